@@ -1,0 +1,126 @@
+"""Shared pieces of the command line: the app, option parsing, output."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+
+from ..errors import ParameterError, WeaverbotsError
+from ..params import names, parse_value
+
+app = typer.Typer(
+    name="weaverbots",
+    help="Swarms of very simple robots that find and gather at the best object "
+    "through sematectonic stigmergy (weaver-ant leaf curling, rvb).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+console = Console(markup=False, highlight=False)
+err_console = Console(stderr=True, markup=False, highlight=False)
+
+
+@app.callback()
+def _root(
+    plugin: list[Path] = typer.Option(
+        [], "--plugin", metavar="FILE.py",
+        help="Import a Python file before running (to register your own decision rules). Repeatable.",
+    ),
+) -> None:
+    for path in plugin:
+        load_plugin(path)
+
+
+def load_plugin(path: Path) -> None:
+    """Import a user's Python file, e.g. one that calls ``register_rule``."""
+    if not path.is_file():
+        raise WeaverbotsError(f"plugin: {str(path)!r} is not a file; allowed: a Python file")
+    spec = importlib.util.spec_from_file_location(f"weaverbots_plugin_{path.stem}", path)
+    if spec is None or spec.loader is None:
+        raise WeaverbotsError(f"plugin: {str(path)!r} cannot be imported as Python")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+
+
+def split_top_level(text: str, sep: str = ",") -> list[str]:
+    """Split on ``sep`` outside brackets: ``[1,2],[1,4]`` -> ``['[1,2]', '[1,4]']``."""
+    parts, depth, cur = [], 0, []
+    for ch in text:
+        if ch == "[":
+            depth += 1
+        elif ch == "]":
+            depth -= 1
+            if depth < 0:
+                raise ParameterError("--set", text, "unbalanced ']'")
+        if ch == sep and depth == 0:
+            parts.append("".join(cur))
+            cur = []
+        else:
+            cur.append(ch)
+    if depth != 0:
+        raise ParameterError("--set", text, "unbalanced '['")
+    parts.append("".join(cur))
+    return parts
+
+
+def parse_set_item(item: str) -> tuple[str, str]:
+    """``name=value`` -> ``(name, value text)``; the name must be a parameter."""
+    if "=" not in item:
+        raise ParameterError("--set", item, "allowed: name=value, e.g. --set w_time=100")
+    name, text = item.split("=", 1)
+    name = name.strip()
+    if name not in names():
+        raise ParameterError(name, text, f"unknown parameter; known: {', '.join(names())}")
+    if not text.strip():
+        raise ParameterError(name, text, "a value is required after '='")
+    return name, text
+
+
+def parse_sets(items: list[str]) -> dict[str, Any]:
+    """``--set name=value`` options (one value each) into a dict of typed values."""
+    out: dict[str, Any] = {}
+    for item in items:
+        name, text = parse_set_item(item)
+        out[name] = parse_value(name, text)
+    return out
+
+
+def parse_set_lists(items: list[str]) -> dict[str, list[Any]]:
+    """``--set name=v1,v2,...`` options into lists of typed values (for sweeps).
+
+    Brackets group: ``state_units=[1,2],[1,4]`` is two values.
+    """
+    out: dict[str, list[Any]] = {}
+    for item in items:
+        name, text = parse_set_item(item)
+        values = [parse_value(name, part) for part in split_top_level(text)]
+        out.setdefault(name, []).extend(values)
+    return out
+
+
+def to_json(obj: Any) -> str:
+    """JSON with NaN written as null (JSON has no NaN)."""
+    return json.dumps(_clean(obj), indent=2)
+
+
+def _clean(obj: Any) -> Any:
+    if isinstance(obj, float) and (math.isnan(obj) or math.isinf(obj)):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def fmt_units(units) -> str:
+    return "[" + ", ".join(f"{u:g}" for u in units) + "]"

@@ -1,0 +1,102 @@
+"""``weaverbots simulate``: run one trial and print its outcome."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .. import __version__
+from ..engines import DEFAULT_ENGINE, check_engine, run_trials
+from ..engines.reference import trace_trial
+from ..scenarios import load_scenario
+from ._common import app, console, fmt_units, parse_sets, to_json
+
+
+def resolve_params(scenario: str, rule: str, robots: int, sets: list[str]):
+    """The scenario's parameters with --rule, --robots and --set applied."""
+    scen = load_scenario(scenario)
+    changes = parse_sets(sets)
+    changes.setdefault("rule", rule)
+    changes.setdefault("robots", robots)
+    if "rule" in changes and rule is not None:
+        changes["rule"] = rule
+    if robots is not None:
+        changes["robots"] = robots
+    return scen, scen.params(**changes)
+
+
+@app.command("simulate")
+def simulate_cmd(
+    scenario: str = typer.Option(..., "--scenario", metavar="NAME_OR_FILE", help="Built-in scenario or a .toml file."),
+    rule: str = typer.Option(..., "--rule", help="random, local, exploring, rvb, or a registered rule."),
+    robots: int = typer.Option(..., "--robots", help="Number of robots."),
+    seed: int = typer.Option(0, "--seed", help="Root seed (>= 0)."),
+    trial: int = typer.Option(0, "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
+    set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE", help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
+    trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE", help="Write the step-by-step trace as JSON."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    engine: str = typer.Option(DEFAULT_ENGINE, "--engine", help="fast or reference."),
+) -> None:
+    """Run one trial and print its outcome: success, time consumption, where it finished."""
+    from ..errors import ParameterError
+    from .._io import check_writable
+    from ..tracefile import write_trace
+
+    check_engine(engine)
+    if seed < 0:
+        raise ParameterError("seed", seed, "allowed: an integer >= 0")
+    if trial < 0:
+        raise ParameterError("trial", trial, "allowed: an integer >= 0")
+    scen, params = resolve_params(scenario, rule, robots, set_)
+    if trace is not None:
+        check_writable(trace, "trace")  # before the run, so a bad path costs nothing
+        tr = trace_trial(params, seed, trial)
+        result = tr.result
+        write_trace(tr, trace)
+        used_engine = "reference"  # the trace is recorded by the reference engine
+    else:
+        batch = run_trials(params, 1, seed, first=trial, engine=engine)
+        from ..model import TrialResult
+        from ..engines.reference import run_trial
+
+        # The laid-out units come from the model's layout step (cheap, exact).
+        from ..engines.reference import trial_stream
+        from ..model import lay_out
+
+        units = tuple(lay_out(params, trial_stream(params, seed, trial)).tolist())
+        ok = bool(batch.success[0])
+        result = TrialResult(ok, int(batch.time[0]) if ok else None,
+                             int(batch.finished_at[0]), units)
+        used_engine = engine
+
+    out = result.to_dict()
+    out.update({
+        "scenario": scen.name,
+        "rule": params.rule,
+        "robots": params.robots,
+        "seed": seed,
+        "trial": trial,
+        "layout": params.layout,
+        "engine": used_engine,
+        "version": __version__,
+        "params": params.to_dict(),
+    })
+    if trace is not None:
+        out["trace"] = str(trace)
+    if json_out:
+        console.print_json(to_json(out))
+        return
+    console.print(f"scenario {scen.name}, rule {params.rule}, {params.robots} robots, "
+                  f"seed {seed}, trial {trial}, engine {used_engine}")
+    console.print(f"layout {params.layout}: {fmt_units(result.state_units)}")
+    if result.success:
+        best = max(result.state_units)
+        console.print(f"success: yes, time consumption {result.time} steps")
+        console.print(f"finished at object {result.finished_at} (state unit {result.finished_unit:g}, "
+                      f"best {best:g}), {params.n0} robots working there")
+    else:
+        console.print(f"success: no, not finished within time_limit={params.time_limit} steps")
+    if trace is not None:
+        console.print(f"trace written to {trace}")

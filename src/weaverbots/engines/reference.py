@@ -1,0 +1,221 @@
+"""The reference engine: the model in plain Python, one step at a time (Fig. 8).
+
+This is the executable specification. It is slow on purpose: every rule is
+called as written in :mod:`weaverbots.rules.builtin`, every robot is an object,
+and nothing is skipped. The compiled engine must give the same outcome for
+every trial, seed for seed.
+
+Step schema (MODEL.md section 4), for ``t = 0, 1, ..., time_limit - 1``:
+
+1. ``V = U * N``: the snapshot every robot that decides in this step sees.
+2. Robots in index order. A robot whose release step is ``t`` enters S. Each
+   active robot advances its timer by one and, when the timer reaches its
+   state's duration, makes the transition:
+
+   * S -> F: **choose** a target with the rule, on the snapshot;
+   * F -> W, or F -> B when the object already holds ``capacity`` robots;
+     ``N_i`` grows at once, so later robots in this step see it;
+   * W -> B: **give up**; ``N_i`` falls at once;
+   * B -> S.
+3. ``reset_wait``: every robot still waiting at an object that was joined in
+   this step restarts its wait count.
+4. Completion: if a best object (``U_i == max U``) holds ``N_i >= n0``, the trial
+   succeeds with time consumption ``t + 1``.
+
+Draw order of a trial's random stream (the compiled engine follows it exactly):
+first the ``shuffled`` layout's permutation (:func:`weaverbots.model.lay_out`),
+then the decisions, in step order and robot index order within a step, each
+consuming what its rule draws (:mod:`weaverbots.rules.builtin`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import RuleError
+from ..model import Robot, State, TrialBatch, TrialResult, lay_out
+from ..params import Params
+from ..rng import TrialRandom, point_seed, trial_key
+from ..rules import registry
+
+
+@dataclass
+class Trace:
+    """Everything that happened in one trial, step by step.
+
+    Row ``t`` of each array is the situation at the *end* of step ``t``
+    (after the step's transitions and before step ``t + 1``).
+
+    Attributes
+    ----------
+    params : Params
+    state_units : ndarray, shape (N,)
+        As laid out.
+    state : ndarray of uint8, shape (T, R)
+        :class:`~weaverbots.model.State` codes (0 = not yet released).
+    timer : ndarray of int32, shape (T, R)
+        Steps spent in the current state after step ``t`` (0 just after a transition).
+    target : ndarray of int32, shape (T, R)
+        The robot's chosen object (-1 when none: off or scanning).
+    occupancy : ndarray of int32, shape (T, N)
+        ``N_i``, robots in W at each object.
+    value : ndarray of float64, shape (T, N)
+        ``V_i = U_i * N_i``.
+    decisions : list of (t, robot, target)
+        Every choice made.
+    result : TrialResult
+    """
+
+    params: Params
+    state_units: np.ndarray
+    state: np.ndarray
+    timer: np.ndarray
+    target: np.ndarray
+    occupancy: np.ndarray
+    value: np.ndarray
+    decisions: list = field(default_factory=list)
+    result: TrialResult | None = None
+    seed: int | None = None
+    trial: int = 0
+
+    @property
+    def steps(self) -> int:
+        return self.state.shape[0]
+
+
+class _Recorder:
+    """Collects the rows of a :class:`Trace` while a trial runs."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple] = []
+        self.decisions: list[tuple[int, int, int]] = []
+
+    def record(self, robots: list[Robot], occupancy: np.ndarray, units: np.ndarray) -> None:
+        self.rows.append((
+            [int(r.state) for r in robots],
+            [r.timer for r in robots],
+            [r.target for r in robots],
+            occupancy.copy(),
+            units * occupancy,
+        ))
+
+    def finish(self, params: Params, units: np.ndarray, result: TrialResult) -> Trace:
+        R, N = params.robots, units.size
+        cols = list(zip(*self.rows)) if self.rows else [[]] * 5
+        shape = lambda w: (len(self.rows), w)  # noqa: E731
+        return Trace(
+            params=params,
+            state_units=units,
+            state=np.asarray(cols[0], dtype=np.uint8).reshape(shape(R)),
+            timer=np.asarray(cols[1], dtype=np.int32).reshape(shape(R)),
+            target=np.asarray(cols[2], dtype=np.int32).reshape(shape(R)),
+            occupancy=np.asarray(cols[3], dtype=np.int32).reshape(shape(N)),
+            value=np.asarray(cols[4], dtype=np.float64).reshape(shape(N)),
+            decisions=self.decisions,
+            result=result,
+        )
+
+
+def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None = None) -> TrialResult:
+    """Run one trial on a given random stream (MODEL.md sections 3-4)."""
+    rule = registry.get(params.rule)
+    units = lay_out(params, rng)
+    n = units.size
+    best = units == units.max()
+    occupancy = np.zeros(n, dtype=np.int64)  # N_i
+    robots = [Robot(r, r * params.release_interval) for r in range(params.robots)]
+    durations = {State.S: params.s_time, State.F: params.f_time,
+                 State.W: params.w_time, State.B: params.b_time}
+
+    for t in range(params.time_limit):
+        values = units * occupancy  # eq. 2, the snapshot of this step
+        values.setflags(write=False)
+        joined = np.zeros(n, dtype=bool)
+
+        for robot in robots:
+            if robot.state is State.OFF:
+                if t < robot.release_step:
+                    continue
+                robot.enter(State.S)  # released: in S from this step on
+            robot.timer += 1
+            if robot.timer < durations[robot.state]:
+                continue
+
+            if robot.state is State.S:  # Choose
+                target = rule.choose(values, rng, params)
+                if not (isinstance(target, (int, np.integer)) and 0 <= target < n):
+                    raise RuleError(
+                        f"rule {params.rule!r} returned {target!r}; a rule must return an object index in 0..{n - 1}"
+                    )
+                robot.target = int(target)
+                robot.enter(State.F)
+                if recorder is not None:
+                    recorder.decisions.append((t, robot.index, robot.target))
+            elif robot.state is State.F:  # arrive
+                if params.capacity and occupancy[robot.target] >= params.capacity:
+                    robot.enter(State.B)  # full: turn back
+                else:
+                    occupancy[robot.target] += 1
+                    joined[robot.target] = True
+                    robot.enter(State.W)
+            elif robot.state is State.W:  # Give up
+                occupancy[robot.target] -= 1
+                robot.enter(State.B)
+            else:  # B: back at the centre
+                robot.target = -1
+                robot.enter(State.S)
+
+        if params.reset_wait and joined.any():
+            for robot in robots:
+                if robot.state is State.W and joined[robot.target]:
+                    robot.timer = 0
+
+        if recorder is not None:
+            recorder.record(robots, occupancy, units)
+
+        done = np.flatnonzero(best & (occupancy >= params.n0))
+        if done.size:
+            return TrialResult(True, t + 1, int(done[0]), tuple(units.tolist()), rng.draws)
+
+    return TrialResult(False, None, -1, tuple(units.tolist()), rng.draws)
+
+
+def trial_stream(params: Params, seed: int, trial: int = 0) -> TrialRandom:
+    """The random stream of trial ``trial`` of the point ``(params, seed)``."""
+    return TrialRandom(trial_key(point_seed(seed, params.canonical_json()), trial))
+
+
+def run_trial(params: Params, seed: int = 0, trial: int = 0) -> TrialResult:
+    """Run trial number ``trial`` of the point ``params`` under root seed ``seed``.
+
+    ``run_trial(p, s, i)`` is exactly trial ``i`` of ``run_point(p, trials, s)``,
+    in every engine.
+    """
+    return simulate_trial(params, trial_stream(params, seed, trial))
+
+
+def trace_trial(params: Params, seed: int = 0, trial: int = 0) -> Trace:
+    """Run one trial and record its full trace (see :class:`Trace`)."""
+    rec = _Recorder()
+    rng = trial_stream(params, seed, trial)
+    result = simulate_trial(params, rng, rec)
+    units = np.asarray(result.state_units)
+    tr = rec.finish(params, units, result)
+    tr.seed, tr.trial = seed, trial
+    return tr
+
+
+def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0) -> TrialBatch:
+    """Trials ``first .. first + trials - 1`` of a point, as a :class:`TrialBatch`."""
+    pseed = point_seed(seed, params.canonical_json())
+    batch = TrialBatch.empty(trials, first)
+    for k in range(trials):
+        res = simulate_trial(params, TrialRandom(trial_key(pseed, first + k)))
+        batch.success[k] = res.success
+        if res.success:
+            batch.time[k] = res.time
+            batch.finished_at[k] = res.finished_at
+            batch.finished_unit[k] = res.finished_unit
+    return batch

@@ -1,0 +1,290 @@
+"""The model's parameters: one frozen, validated dataclass (MODEL.md section 9).
+
+Every name here is the name a user meets everywhere: the Python API, scenario
+files, ``--set name=value`` on the command line and the columns of results.
+Values are validated on construction; nothing is silently clamped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
+
+from .errors import ParameterError
+
+LAYOUTS = ("leaf", "given", "shuffled")
+
+#: Parameters that are integers, with their smallest allowed value.
+_INT_MIN = {
+    "robots": 1,
+    "n0": 1,
+    "capacity": 0,
+    "s_time": 1,
+    "f_time": 1,
+    "w_time": 1,
+    "b_time": 1,
+    "release_interval": 0,
+    "time_limit": 1,
+}
+_BOOLS = ("reset_wait", "rvb_on_equal")
+_FLOATS = ("alpha", "ke_base")
+
+
+@dataclass(frozen=True)
+class Params:
+    """One parameter set of the model (a "point").
+
+    Attributes
+    ----------
+    state_units : tuple of float
+        ``U_i``, one per object, in scenario order (sets ``N``). Larger is easier.
+    layout : str
+        How the units are placed on the circle: ``leaf``, ``given`` or ``shuffled``.
+    robots : int
+        Number of robots.
+    rule : str
+        Name of a registered decision rule (``random``, ``local``,
+        ``exploring``, ``rvb`` or a user's own).
+    n0 : int
+        Robots needed at the same time at a best object to finish.
+    capacity : int
+        Robots that fit on one object; 0 means unlimited.
+    s_time, f_time, w_time, b_time : int
+        Durations of the states S, F, W, B in steps.
+    release_interval : int
+        Steps between robot releases; robot ``r`` starts at ``r * release_interval``.
+    time_limit : int
+        Steps before a trial fails.
+    alpha : float
+        Exponent of eq. 4, ``Ke = KeBase / Rv ** alpha``.
+    ke_base : float
+        KeBase of eq. 4 in degrees, in (0, 180].
+    reset_wait : bool
+        Variant: a waiting robot restarts its wait when another robot joins.
+    rvb_on_equal : bool
+        Variant: ``rvb`` also explores around the best when all visible values
+        are equal (``Rv = 1``).
+    """
+
+    state_units: tuple[float, ...]
+    rule: str
+    robots: int
+    layout: str = "leaf"
+    n0: int = 3
+    capacity: int = 3
+    s_time: int = 2
+    f_time: int = 3
+    w_time: int = 150
+    b_time: int = 3
+    release_interval: int = 10
+    time_limit: int = 600
+    alpha: float = 1.0
+    ke_base: float = 180.0
+    reset_wait: bool = False
+    rvb_on_equal: bool = False
+
+    def __post_init__(self) -> None:
+        # Normalise types first (frozen: go through object.__setattr__), then check.
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("state_units", _coerce_units(self.state_units))
+        for name in _INT_MIN:
+            set_(name, _coerce_int(name, getattr(self, name)))
+        for name in _FLOATS:
+            set_(name, _coerce_float(name, getattr(self, name)))
+        for name in _BOOLS:
+            set_(name, _coerce_bool(name, getattr(self, name)))
+        set_("layout", _coerce_str("layout", self.layout))
+        set_("rule", _coerce_str("rule", self.rule))
+        self._validate()
+
+    def _validate(self) -> None:
+        for name, low in _INT_MIN.items():
+            value = getattr(self, name)
+            if value < low:
+                what = "a positive integer" if low == 1 else f"an integer >= {low}"
+                raise ParameterError(name, value, f"allowed: {what}")
+        if self.layout not in LAYOUTS:
+            raise ParameterError("layout", self.layout, f"allowed: {', '.join(LAYOUTS)}")
+        if not (0.0 < self.ke_base <= 180.0):
+            raise ParameterError("ke_base", self.ke_base, "allowed: degrees in (0, 180]")
+        if not (math.isfinite(self.alpha) and self.alpha >= 0.0):
+            raise ParameterError("alpha", self.alpha, "allowed: a finite number >= 0")
+        if 1 <= self.capacity < self.n0:
+            raise ParameterError(
+                "capacity",
+                self.capacity,
+                f"allowed: 0 (unlimited) or at least n0={self.n0}, "
+                "or the task could never finish",
+            )
+        from .rules import registry  # late: rules import this module
+
+        if self.rule not in registry:
+            raise ParameterError(
+                "rule", self.rule, f"allowed: {', '.join(registry.names())}"
+            )
+
+    # -- derived values -------------------------------------------------------
+
+    @property
+    def n_objects(self) -> int:
+        """``N``, the number of objects."""
+        return len(self.state_units)
+
+    @property
+    def best_unit(self) -> float:
+        """``Umax``, the state unit of the best object(s)."""
+        return max(self.state_units)
+
+    # -- conversion -----------------------------------------------------------
+
+    def replace(self, **changes: Any) -> "Params":
+        """A copy with some parameters changed (validated again)."""
+        unknown = set(changes) - set(names())
+        if unknown:
+            bad = sorted(unknown)[0]
+            raise ParameterError(bad, changes[bad], f"unknown parameter; known: {', '.join(names())}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every parameter by its MODEL.md name, JSON-ready."""
+        d = dataclasses.asdict(self)
+        d["state_units"] = list(self.state_units)
+        return d
+
+    def canonical_json(self) -> str:
+        """A canonical text of the parameters: sorted keys, no spaces.
+
+        Two parameter sets with equal values give the same text, so it serves
+        as the point's identity in seeds and in the results store.
+        """
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "Params":
+        """Build from a mapping of MODEL.md names; unknown names are an error."""
+        known = set(names())
+        for key in values:
+            if key not in known:
+                raise ParameterError(
+                    key, values[key], f"unknown parameter; known: {', '.join(names())}"
+                )
+        for required, what in (("state_units", "a list of positive numbers"),
+                               ("rule", "a rule name"), ("robots", "a positive integer")):
+            if required not in values:
+                raise ParameterError(required, None, f"required: {what}")
+        return cls(**dict(values))
+
+
+def names() -> tuple[str, ...]:
+    """All parameter names, in the order of the dataclass."""
+    return tuple(f.name for f in fields(Params))
+
+
+def defaults() -> dict[str, Any]:
+    """The default of every parameter that has one (all but ``state_units``, ``rule``, ``robots``)."""
+    return {
+        f.name: f.default
+        for f in fields(Params)
+        if f.default is not dataclasses.MISSING
+    }
+
+
+# -- coercion from Python values, TOML values and command-line text -----------
+
+
+def parse_value(name: str, text: str) -> Any:
+    """Parse the text of ``--set name=text`` into the parameter's type.
+
+    A list is written in brackets: ``[1,1,4,8]``.
+    """
+    if name not in names():
+        raise ParameterError(name, text, f"unknown parameter; known: {', '.join(names())}")
+    text = text.strip()
+    if name == "state_units":
+        if not (text.startswith("[") and text.endswith("]")):
+            raise ParameterError(name, text, "allowed: a list in brackets, e.g. [1,1,4,8]")
+        inner = text[1:-1].strip()
+        items = [s.strip() for s in inner.split(",")] if inner else []
+        return [_parse_number(name, s) for s in items]
+    if name in _INT_MIN or name in _FLOATS:
+        return _parse_number(name, text)
+    if name in _BOOLS:
+        return _coerce_bool(name, text)
+    return text
+
+
+def _parse_number(name: str, text: str) -> float | int:
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        raise ParameterError(name, text, "allowed: a number") from None
+
+
+def _coerce_units(value: Any) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ParameterError("state_units", value, "allowed: a non-empty list of positive finite numbers")
+    units = []
+    for u in value:
+        if isinstance(u, bool) or not isinstance(u, (int, float)) and not hasattr(u, "__float__"):
+            raise ParameterError("state_units", list(value), "allowed: a non-empty list of positive finite numbers")
+        f = float(u)
+        if not (math.isfinite(f) and f > 0.0):
+            raise ParameterError("state_units", u, "allowed: each unit a positive finite number")
+        units.append(f)
+    if not units:
+        raise ParameterError("state_units", [], "allowed: a non-empty list of positive finite numbers")
+    return tuple(units)
+
+
+def _coerce_int(name: str, value: Any) -> int:
+    if isinstance(value, bool):
+        raise ParameterError(name, value, "allowed: an integer")
+    if isinstance(value, str):
+        value = _parse_number(name, value)
+    if isinstance(value, float):
+        if not value.is_integer():
+            raise ParameterError(name, value, "allowed: an integer")
+        return int(value)
+    try:
+        import operator
+
+        return operator.index(value)
+    except TypeError:
+        raise ParameterError(name, value, "allowed: an integer") from None
+
+
+def _coerce_float(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ParameterError(name, value, "allowed: a number")
+    if isinstance(value, str):
+        value = _parse_number(name, value)
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "allowed: a number") from None
+    if math.isnan(f):
+        raise ParameterError(name, value, "allowed: a number")
+    return f
+
+
+def _coerce_bool(name: str, value: Any) -> bool:
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0", "yes", "no"):
+        return value.strip().lower() in ("true", "1", "yes")
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    raise ParameterError(name, value, "allowed: true or false")
+
+
+def _coerce_str(name: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ParameterError(name, value, "allowed: a name")
+    return value

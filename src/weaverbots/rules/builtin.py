@@ -1,0 +1,109 @@
+"""The paper's four decision rules, written to be read beside it (MODEL.md section 5).
+
+``P`` is the set of scanned objects with ``V_i > 0``. Ties are broken uniformly
+at random with one ``rng.below(k)`` draw (none when there is no tie).
+"random unlifted" means uniformly among objects with ``V_i == 0``, or among all
+objects when every one is lifted.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import registry
+
+
+def best_object(values: np.ndarray, rng) -> int:
+    """The object with the largest value, ties broken uniformly at random."""
+    ties = np.flatnonzero(values == values.max())
+    return int(rng.choice(ties))
+
+
+def random_unlifted(values: np.ndarray, rng) -> int:
+    """Uniformly among objects with value 0; any object if none is unlifted."""
+    unlifted = np.flatnonzero(values == 0.0)
+    if unlifted.size == 0:
+        return rng.below(values.size)
+    return int(rng.choice(unlifted))
+
+
+def choose_random(values: np.ndarray, rng, params) -> int:
+    """Absolutely random: any object, uniformly."""
+    return rng.below(values.size)
+
+
+def choose_local(values: np.ndarray, rng, params) -> int:
+    """Local rule: the largest value if anything is lifted, else random."""
+    if (values > 0.0).any():
+        return best_object(values, rng)
+    return rng.below(values.size)
+
+
+def sees_a_better_object(values: np.ndarray) -> bool:
+    """Fig. 3's test: ``P`` holds at least two *different* positive values.
+
+    An object is judged better only if a lower (non-zero) value is also visible.
+    """
+    lifted = values[values > 0.0]
+    return lifted.size >= 2 and lifted.max() > lifted.min()
+
+
+def choose_exploring(values: np.ndarray, rng, params) -> int:
+    """Exploring rule (Fig. 3): the largest value only if a lower one is seen."""
+    if sees_a_better_object(values):
+        return best_object(values, rng)
+    return random_unlifted(values, rng)
+
+
+def relative_value(values: np.ndarray) -> float:
+    """Eq. 3: ``Rv = Vmax / Vmin`` over the lifted objects ``P``."""
+    lifted = values[values > 0.0]
+    return float(lifted.max() / lifted.min())
+
+
+def exploration_coefficient(rv: float, alpha: float, ke_base: float) -> float:
+    """Eq. 4: ``Ke = KeBase / Rv ** alpha``, in degrees; ``Ke = KeBase`` at ``Rv = 1``."""
+    return ke_base / rv**alpha
+
+
+def exploration_angle(ke: float, u: float) -> float:
+    """Eq. 5: ``theta_e = Ke * (2u - 1)``, uniform on ``[-Ke, Ke)`` for ``u`` on [0, 1)."""
+    return ke * (2.0 * u - 1.0)
+
+
+def nearest_object(b: int, theta_e: float, n: int) -> int:
+    """The object nearest (circular distance) to heading ``phi_b + theta_e``.
+
+    Objects sit every ``360 / n`` degrees, object ``b`` at ``phi_b = 360 b / n``,
+    so in units of the spacing the heading is ``b + theta_e * n / 360`` and the
+    nearest object is that rounded, modulo ``n``. The rare exact half-way case
+    rounds toward the larger angle (deterministic, no draw).
+    """
+    k = math.floor(b + theta_e * n / 360.0 + 0.5)
+    return k % n
+
+
+def choose_rvb(values: np.ndarray, rng, params) -> int:
+    """Relative-value-based randomness (Fig. 5, eqs. 3-5).
+
+    Step 1 is the exploring rule. Where it would go to the largest value, the
+    robot instead turns to the best object ``b``, adds a uniform variation of
+    amplitude ``Ke`` to that heading, and goes to the object nearest to it.
+    """
+    distinct = sees_a_better_object(values)
+    lifted = np.count_nonzero(values > 0.0)
+    if not distinct and not (params.rvb_on_equal and lifted >= 2):
+        return random_unlifted(values, rng)
+    b = best_object(values, rng)  # 1. heading phi_b of the best object
+    rv = relative_value(values)  # 2. eq. 3 (1 when all lifted values are equal)
+    ke = exploration_coefficient(rv, params.alpha, params.ke_base)  # 3. eq. 4
+    theta_e = exploration_angle(ke, rng.random())  # 4. eq. 5
+    return nearest_object(b, theta_e, values.size)  # 5. nearest object
+
+
+registry.register("random", choose_random, builtin=True)
+registry.register("local", choose_local, builtin=True)
+registry.register("exploring", choose_exploring, builtin=True)
+registry.register("rvb", choose_rvb, builtin=True)
