@@ -124,3 +124,14 @@ def _clean(obj: Any) -> Any:
 
 def fmt_units(units) -> str:
     return "[" + ", ".join(f"{u:g}" for u in units) + "]"
+
+
+def int_option(field: str, text: str, minimum: int = 0) -> int:
+    """An integer command-line value, with our error line (names the value)."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        raise ParameterError(field, text, f"allowed: an integer >= {minimum}") from None
+    if value < minimum:
+        raise ParameterError(field, value, f"allowed: an integer >= {minimum}")
+    return value

@@ -11,19 +11,16 @@ from .. import __version__
 from ..engines import DEFAULT_ENGINE, check_engine, run_trials
 from ..engines.reference import trace_trial
 from ..scenarios import load_scenario
-from ._common import app, console, fmt_units, parse_sets, to_json
+from ._common import app, console, fmt_units, int_option, parse_sets, to_json
 
 
 def resolve_params(scenario: str, rule: str, robots: int, sets: list[str]):
     """The scenario's parameters with --rule, --robots and --set applied."""
     scen = load_scenario(scenario)
     changes = parse_sets(sets)
-    changes.setdefault("rule", rule)
-    changes.setdefault("robots", robots)
-    if "rule" in changes and rule is not None:
-        changes["rule"] = rule
-    if robots is not None:
-        changes["robots"] = robots
+    # The explicit options win over a --set of the same name.
+    changes["rule"] = rule
+    changes["robots"] = robots
     return scen, scen.params(**changes)
 
 
@@ -31,9 +28,9 @@ def resolve_params(scenario: str, rule: str, robots: int, sets: list[str]):
 def simulate_cmd(
     scenario: str = typer.Option(..., "--scenario", metavar="NAME_OR_FILE", help="Built-in scenario or a .toml file."),
     rule: str = typer.Option(..., "--rule", help="random, local, exploring, rvb, or a registered rule."),
-    robots: int = typer.Option(..., "--robots", help="Number of robots."),
-    seed: int = typer.Option(0, "--seed", help="Root seed (>= 0)."),
-    trial: int = typer.Option(0, "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
+    robots: str = typer.Option(..., "--robots", help="Number of robots."),
+    seed: str = typer.Option("0", "--seed", help="Root seed (>= 0)."),
+    trial: str = typer.Option("0", "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE", help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
     trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE", help="Write the step-by-step trace as JSON."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
@@ -45,10 +42,9 @@ def simulate_cmd(
     from ..tracefile import write_trace
 
     check_engine(engine)
-    if seed < 0:
-        raise ParameterError("seed", seed, "allowed: an integer >= 0")
-    if trial < 0:
-        raise ParameterError("trial", trial, "allowed: an integer >= 0")
+    seed = int_option("seed", seed, 0)
+    trial = int_option("trial", trial, 0)
+    robots = int_option("robots", robots, 1)
     scen, params = resolve_params(scenario, rule, robots, set_)
     if trace is not None:
         check_writable(trace, "trace")  # before the run, so a bad path costs nothing
@@ -58,13 +54,11 @@ def simulate_cmd(
         used_engine = "reference"  # the trace is recorded by the reference engine
     else:
         batch = run_trials(params, 1, seed, first=trial, engine=engine)
-        from ..model import TrialResult
-        from ..engines.reference import run_trial
-
-        # The laid-out units come from the model's layout step (cheap, exact).
         from ..engines.reference import trial_stream
-        from ..model import lay_out
+        from ..model import TrialResult, lay_out
 
+        # The laid-out units come from the model's layout step: the first draws
+        # of the trial's stream, so this is exactly the layout the engine used.
         units = tuple(lay_out(params, trial_stream(params, seed, trial)).tolist())
         ok = bool(batch.success[0])
         result = TrialResult(ok, int(batch.time[0]) if ok else None,

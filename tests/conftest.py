@@ -1,0 +1,50 @@
+"""Shared fixtures: small parameter sets and deterministic test rules."""
+
+from __future__ import annotations
+
+import pytest
+
+import weaverbots as wb
+
+
+class FixedRandom:
+    """A stand-in for TrialRandom that returns given values (for rule unit tests)."""
+
+    def __init__(self, u: float = 0.5, pick: int = 0):
+        self.u = u
+        self.pick = pick
+        self.calls = []
+
+    def random(self) -> float:
+        self.calls.append("random")
+        return self.u
+
+    def below(self, k: int) -> int:
+        if k > 1:  # like TrialRandom: a choice among one draws nothing
+            self.calls.append(("below", k))
+        return min(self.pick, k - 1)
+
+    def choice(self, seq):
+        return seq[self.below(len(seq))]
+
+
+def _always(index):
+    def choose(values, rng, params):
+        return index
+
+    return choose
+
+
+@pytest.fixture(scope="session", autouse=True)
+def test_rules():
+    """Rules that always go to object 0 / 1: make hand-checked timelines exact."""
+    for i in (0, 1):
+        name = f"test-always{i}"
+        if name not in wb.rules:
+            wb.register_rule(name, _always(i))
+    yield
+
+
+@pytest.fixture
+def fixed_random():
+    return FixedRandom
