@@ -23,6 +23,7 @@ from ._common import app, err_console  # noqa: F401
 _COMMAND_MODULES = (
     "scenarios",
     "simulate",
+    "sweep",
 )
 
 

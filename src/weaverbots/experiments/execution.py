@@ -1,0 +1,177 @@
+"""Where a sweep's trials run: in this process, on local threads or processes, or on Dask.
+
+A sweep is cut into *chunks*: consecutive trials ``first .. first + n - 1`` of
+one point. Trial ``i`` of a point always draws from the stream keyed by
+``(point_seed(seed, params), i)``, so a chunk's outcomes depend on nothing but
+the point, the root seed and the trial indices; however the chunks are
+spread, the joined batch (:meth:`~weaverbots.model.TrialBatch.concat`) is the
+same. Every backend here only decides *where* chunks run, and yields
+``(chunk, batch)`` pairs as they finish, in any order.
+
+* ``serial``: one chunk after another in this thread (the reference for the others);
+* ``threads``: a thread pool; the fast engine's kernel releases the GIL, so
+  threads run on all cores without a process pool's start-up (importing
+  Numba and loading the cached kernel, about a second, more than a whole
+  sweep of the fast engine often takes);
+* ``processes``: a process pool, for the pure-Python reference engine, which
+  holds the GIL;
+* ``dask``: an existing ``distributed`` cluster; a task per chunk, so work lost
+  with a worker is simply run again elsewhere.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+from dataclasses import dataclass
+from typing import Any, Iterator, Sequence
+
+from ..errors import WeaverbotsError
+from ..model import TrialBatch
+from ..params import Params
+
+#: Largest number of trials in one task: big points are split so that they
+#: spread over workers and a lost worker costs little.
+CHUNK_TRIALS = 5000
+
+#: Seconds to wait for a Dask scheduler before giving up.
+CONNECT_TIMEOUT = 5.0
+
+
+class SchedulerError(WeaverbotsError):
+    """A Dask scheduler that cannot be reached or used."""
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Trials ``first .. first + trials - 1`` of the point ``index`` of a sweep."""
+
+    index: int
+    params: Params
+    seed: int
+    first: int
+    trials: int
+    point_seed: int
+
+    def key(self, engine: str) -> str:
+        """A Dask key that names exactly this computation (equal work, equal key)."""
+        return f"weaverbots-chunk-{self.point_seed:016x}-{self.first}-{self.trials}-{engine}"
+
+
+def split_trials(trials: int, chunk_trials: int = CHUNK_TRIALS) -> list[tuple[int, int]]:
+    """``(first, n)`` pieces of ``0 .. trials - 1``, each at most ``chunk_trials`` long, as equal as can be."""
+    if chunk_trials < 1:
+        raise WeaverbotsError(f"chunk_trials: {chunk_trials!r} is not allowed; allowed: a positive integer")
+    pieces = -(-trials // chunk_trials)
+    base, extra = divmod(trials, pieces)
+    out, first = [], 0
+    for k in range(pieces):
+        n = base + (1 if k < extra else 0)
+        out.append((first, n))
+        first += n
+    return out
+
+
+def run_chunk(params: Params, trials: int, seed: int, first: int, engine: str) -> TrialBatch:
+    """Run one chunk (the task every backend runs; importable by Dask workers)."""
+    from ..engines import run_trials
+
+    return run_trials(params, trials, seed, first=first, engine=engine)
+
+
+def default_workers() -> int:
+    """All cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def choose_backend(engine: str, workers: int, scheduler: Any) -> str:
+    """The backend for a sweep: ``dask`` with a scheduler, else by engine and workers."""
+    if scheduler is not None:
+        return "dask"
+    if workers <= 1:
+        return "serial"
+    return "processes" if engine == "reference" else "threads"
+
+
+def run_local(chunks: Sequence[Chunk], engine: str, workers: int,
+              backend: str = "threads") -> Iterator[tuple[Chunk, TrialBatch]]:
+    """Run chunks here, yielding ``(chunk, batch)`` as each finishes."""
+    if backend == "serial" or workers <= 1 or len(chunks) <= 1:
+        for c in chunks:
+            yield c, run_chunk(c.params, c.trials, c.seed, c.first, engine)
+        return
+    if backend == "processes":
+        import multiprocessing
+
+        # spawn, chosen here and not globally: forking a process that may hold
+        # threads (a Dask client, a thread pool) is unsafe.
+        pool: cf.Executor = cf.ProcessPoolExecutor(min(workers, len(chunks)),
+                                                   mp_context=multiprocessing.get_context("spawn"))
+    else:
+        pool = cf.ThreadPoolExecutor(min(workers, len(chunks)), thread_name_prefix="weaverbots")
+    try:
+        futures = {pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine): c for c in chunks}
+        for fut in cf.as_completed(futures):
+            yield futures[fut], fut.result()
+    finally:
+        # On an error or an interrupt, drop what has not started.
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def connect(address: str, timeout: float = CONNECT_TIMEOUT):
+    """A ``distributed.Client`` on the scheduler at ``address``, or a :class:`SchedulerError` fast.
+
+    Parameters
+    ----------
+    address : str
+        ``tcp://HOST:PORT`` of a running ``dask scheduler``.
+    timeout : float
+        Seconds to wait before giving up.
+    """
+    try:
+        import distributed
+    except ImportError:  # pragma: no cover - dask is a dependency
+        raise SchedulerError("scheduler: the dask distributed package is missing; "
+                             "install it with `pip install 'dask[distributed]'`") from None
+    if not isinstance(address, str) or "://" not in address or not address.split("://", 1)[1]:
+        raise SchedulerError(f"scheduler: {address!r} is not allowed; allowed: an address such as tcp://HOST:PORT")
+    try:
+        return distributed.Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise SchedulerError(f"scheduler: {address!r} is unreachable within {timeout:g} s ({reason[:160]}); "
+                             "allowed: the address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786") from None
+
+
+def run_dask(chunks: Sequence[Chunk], engine: str, client) -> Iterator[tuple[Chunk, TrialBatch]]:
+    """Run chunks on a Dask cluster, yielding ``(chunk, batch)`` as each finishes.
+
+    Each chunk is one task with a key naming its computation; if a worker dies,
+    the scheduler runs its lost tasks on another (the outcomes are the same,
+    whoever computes them).
+    """
+    import distributed
+
+    by_key = {}
+    futures = []
+    for c in chunks:
+        key = c.key(engine)
+        if key in by_key:  # the same work twice in one sweep: compute once
+            by_key[key].append(c)
+            continue
+        by_key[key] = [c]
+        futures.append(client.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine,
+                                     key=key, pure=False, retries=2))
+    done = False
+    try:
+        for fut, batch in distributed.as_completed(futures, with_results=True):
+            for c in by_key[fut.key]:
+                yield c, batch
+            fut.release()
+        done = True
+    finally:
+        if not done:  # an error or an interrupt: do not leave work queued on the cluster
+            client.cancel(futures)

@@ -1,0 +1,453 @@
+"""The results store: one SQLite file per study, crash-safe point by point.
+
+Layout of a store folder ``DIR``:
+
+* ``DIR/results.sqlite``: the store (stdlib :mod:`sqlite3`, WAL journal);
+* ``DIR/manifest.json``: a copy of the manifest, rewritten atomically at the
+  start and the end of every run (the store itself is the authority).
+
+A store is bound, when created, to one root ``seed`` and one trial count
+``trials``: every point in it was computed with them, so its rows can be
+compared with each other. A point's identity key is ``(canonical params JSON,
+seed, trials)``; the engine is not part of it (both engines give identical
+outcomes) but each row records which engine computed it.
+
+Tables (``PRAGMA user_version`` = :data:`STORE_VERSION`):
+
+``meta(key, value)``
+    ``format``, ``seed``, ``trials``, ``created_at``, ``created_by``.
+``runs(run_id, started_at, ended_at, status, command, grid, seed, trials,
+engine, version, points_total, points_computed, points_reused)``
+    The manifest: one row per run, ``status`` ``running`` until it ends
+    (a run killed midway stays ``running``, which is the truth).
+``points(params_json, seed, trials, ...measures..., engine, version, run_id)``
+    One row per point, written in its own transaction, so a point is either
+    there complete or not at all. ``INSERT OR IGNORE`` on the key: a point is
+    never stored twice, even by two runs racing on one store.
+
+Crash safety: WAL with ``synchronous=NORMAL`` keeps every committed point
+through a crash of the process (``kill -9``); a power cut may lose the last
+few commits but never leaves a torn row. It avoids one ``fsync`` per point,
+which would cost more than the fast engine spends on a point.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import sqlite3
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from .._io import atomic_write_bytes, atomic_write_text
+from ..errors import WeaverbotsError
+from ..params import names as param_names
+
+STORE_FILE = "results.sqlite"
+MANIFEST_FILE = "manifest.json"
+FORMAT = "weaverbots-results"
+STORE_VERSION = 1
+
+#: Measure columns of a point row, in order, with their SQLite types.
+MEASURE_COLUMNS = (
+    ("successes", "INTEGER"),
+    ("completion_rate", "REAL"),
+    ("ci_low", "REAL"),
+    ("ci_high", "REAL"),
+    ("time_mean", "REAL"),
+    ("time_std", "REAL"),
+    ("time_median", "REAL"),
+    ("finish_counts", "TEXT"),
+    ("finish_unit_counts", "TEXT"),
+)
+
+_SCHEMA = f"""
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE runs (
+    run_id INTEGER PRIMARY KEY AUTOINCREMENT,
+    started_at TEXT NOT NULL,
+    ended_at TEXT,
+    status TEXT NOT NULL,
+    command TEXT,
+    grid TEXT,
+    seed INTEGER NOT NULL,
+    trials INTEGER NOT NULL,
+    engine TEXT,
+    version TEXT,
+    points_total INTEGER,
+    points_computed INTEGER,
+    points_reused INTEGER
+);
+CREATE TABLE points (
+    params_json TEXT NOT NULL,
+    seed INTEGER NOT NULL,
+    trials INTEGER NOT NULL,
+    scenario TEXT NOT NULL,
+    point_seed TEXT NOT NULL,
+    {", ".join(f"{n} {t}" for n, t in MEASURE_COLUMNS)},
+    engine TEXT NOT NULL,
+    version TEXT NOT NULL,
+    run_id INTEGER,
+    computed_at TEXT NOT NULL,
+    PRIMARY KEY (params_json, seed, trials)
+) WITHOUT ROWID;
+"""
+
+_POINT_COLUMNS = ("params_json", "seed", "trials", "scenario", "point_seed",
+                  *(n for n, _ in MEASURE_COLUMNS), "engine", "version", "run_id", "computed_at")
+
+
+class StoreError(WeaverbotsError):
+    """A store folder that cannot be used: not a store, or another run's store."""
+
+
+def now() -> str:
+    """The current UTC time in ISO 8601, to the microsecond."""
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="microseconds")
+
+
+def store_path(folder: str | Path) -> Path:
+    """The SQLite file of the store in ``folder``."""
+    return Path(folder) / STORE_FILE
+
+
+def inspect_store(folder: str | Path) -> dict[str, str] | None:
+    """The ``meta`` of the store in ``folder`` without changing anything; None if there is none.
+
+    Opens the file read-only, so a folder that turns out to hold another run's
+    store, or something that is not a store, is left exactly as it was.
+
+    Raises
+    ------
+    StoreError
+        ``folder`` is a file, or its ``results.sqlite`` is not a weaverbots store
+        of this format.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise StoreError(f"out: {str(folder)!r} is a file; allowed: a folder (new, or holding a results store)")
+    path = store_path(folder)
+    if not path.exists():
+        return None
+    if not path.is_file():
+        raise StoreError(f"out: {str(path)!r} is not a file; allowed: a folder holding a weaverbots results store")
+    try:
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+        try:
+            version = con.execute("PRAGMA user_version").fetchone()[0]
+            meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+        finally:
+            con.close()
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"out: {str(path)!r} is not a weaverbots results store ({exc}); "
+                         "allowed: a new folder or one holding a results store") from None
+    if meta.get("format") != FORMAT or version != STORE_VERSION:
+        raise StoreError(f"out: {str(path)!r} holds an incompatible store (format {meta.get('format')!r}, "
+                         f"version {version}); allowed: a {FORMAT} store of version {STORE_VERSION}, or a new folder")
+    return meta
+
+
+def check_compatible(folder: str | Path, seed: int, trials: int) -> dict[str, str] | None:
+    """Check, read-only, that ``folder`` is new or holds a store of this ``seed`` and ``trials``.
+
+    Returns the store's meta (None when there is no store yet).
+
+    Raises
+    ------
+    StoreError
+        When the folder holds a different run's store or something else.
+    """
+    meta = inspect_store(folder)
+    if meta is None:
+        return None
+    have = (int(meta["seed"]), int(meta["trials"]))
+    if have != (seed, trials):
+        raise StoreError(
+            f"out: {str(folder)!r} holds the store of another run (seed={have[0]}, trials={have[1]}), "
+            f"not seed={seed}, trials={trials}; allowed: the same --seed and --trials, or a new folder"
+        )
+    return meta
+
+
+class ResultStore:
+    """An open results store. Use :func:`open_store` to get one.
+
+    Attributes
+    ----------
+    folder : Path
+    seed : int
+        The root seed every point in the store was computed with.
+    trials : int
+        Trials per point.
+    """
+
+    def __init__(self, folder: Path, con: sqlite3.Connection, meta: Mapping[str, str], readonly: bool):
+        self.folder = folder
+        self._con = con
+        self.meta = dict(meta)
+        self.seed = int(meta["seed"])
+        self.trials = int(meta["trials"])
+        self.readonly = readonly
+
+    # -- context manager --------------------------------------------------------
+
+    def close(self) -> None:
+        """Close the connection (committed points are already safe)."""
+        if self._con is not None:
+            self._con.close()
+            self._con = None
+
+    def __enter__(self) -> "ResultStore":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- points -----------------------------------------------------------------
+
+    def keys(self) -> set[str]:
+        """Canonical params JSON of every stored point."""
+        return {r[0] for r in self._con.execute(
+            "SELECT params_json FROM points WHERE seed = ? AND trials = ?", (self.seed, self.trials))}
+
+    def __len__(self) -> int:
+        return self._con.execute("SELECT count(*) FROM points").fetchone()[0]
+
+    def get_many(self, identities: Iterable[str]) -> dict[str, dict[str, Any]]:
+        """Stored rows (as dicts, measures decoded) of the points with these identities."""
+        wanted = set(identities)
+        out = {}
+        for row in self._select():
+            if row["params_json"] in wanted:
+                out[row["params_json"]] = row
+        return out
+
+    def put(self, row: Mapping[str, Any]) -> bool:
+        """Store one finished point in its own transaction; False if it was already there.
+
+        ``row`` holds the columns of the ``points`` table (``finish_counts`` and
+        ``finish_unit_counts`` as dicts). Its ``seed`` and ``trials`` must be the
+        store's.
+        """
+        self._check_writable()
+        if (row["seed"], row["trials"]) != (self.seed, self.trials):
+            raise StoreError(f"store: a point of seed={row['seed']}, trials={row['trials']} does not belong "
+                             f"in a store of seed={self.seed}, trials={self.trials}")
+        values = [row.get(c) for c in _POINT_COLUMNS]
+        for i, c in enumerate(_POINT_COLUMNS):
+            if c in ("finish_counts", "finish_unit_counts"):
+                values[i] = json.dumps(values[i], sort_keys=True)
+            elif isinstance(values[i], float) and math.isnan(values[i]):
+                values[i] = None
+        with self._con:  # one transaction: the point is all there or not at all
+            cur = self._con.execute(
+                f"INSERT OR IGNORE INTO points ({', '.join(_POINT_COLUMNS)}) "
+                f"VALUES ({', '.join('?' * len(_POINT_COLUMNS))})", values)
+        return cur.rowcount == 1
+
+    def _select(self) -> list[dict[str, Any]]:
+        cur = self._con.execute(f"SELECT {', '.join(_POINT_COLUMNS)} FROM points ORDER BY run_id, computed_at, params_json")
+        rows = []
+        for values in cur:
+            row = dict(zip(_POINT_COLUMNS, values))
+            for c in ("finish_counts", "finish_unit_counts"):
+                row[c] = json.loads(row[c]) if row[c] else {}
+            for c in ("time_mean", "time_std", "time_median"):
+                if row[c] is None:
+                    row[c] = math.nan
+            rows.append(row)
+        return rows
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Every stored point as a result row (see :func:`weaverbots.experiments.result_row`)."""
+        from ..experiments.runner import row_from_stored
+
+        return [row_from_stored(r) for r in self._select()]
+
+    def to_dataframe(self):
+        """Every stored point as a pandas DataFrame, one row per point.
+
+        Columns: every parameter by its MODEL.md name, ``params`` (a dict),
+        ``scenario``, ``trials``, ``seed``, ``point_seed`` (16 hex digits), the
+        measures, ``engine``, ``version``, ``run_id``, ``computed_at``.
+        """
+        from ..experiments.runner import rows_to_dataframe
+
+        return rows_to_dataframe(self.rows())
+
+    # -- manifest ---------------------------------------------------------------
+
+    def begin_run(self, *, command: Any, grid: Any, engine: str, version: str, points_total: int,
+                  points_reused: int) -> int:
+        """Record the start of a run in the manifest; returns its ``run_id``."""
+        self._check_writable()
+        with self._con:
+            cur = self._con.execute(
+                "INSERT INTO runs (started_at, status, command, grid, seed, trials, engine, version, "
+                "points_total, points_computed, points_reused) VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?, 0, ?)",
+                (now(), json.dumps(command), json.dumps(grid), self.seed, self.trials, engine, version,
+                 points_total, points_reused))
+        self.write_manifest()
+        return int(cur.lastrowid)
+
+    def end_run(self, run_id: int, *, points_computed: int, status: str = "complete") -> None:
+        """Record the end of a run in the manifest."""
+        self._check_writable()
+        with self._con:
+            self._con.execute("UPDATE runs SET ended_at = ?, status = ?, points_computed = ? WHERE run_id = ?",
+                              (now(), status, points_computed, run_id))
+        self.write_manifest()
+
+    def runs(self) -> list[dict[str, Any]]:
+        """The manifest: every run recorded in the store, oldest first."""
+        cur = self._con.execute("SELECT * FROM runs ORDER BY run_id")
+        cols = [d[0] for d in cur.description]
+        out = []
+        for values in cur:
+            r = dict(zip(cols, values))
+            r["command"] = json.loads(r["command"]) if r["command"] else None
+            r["grid"] = json.loads(r["grid"]) if r["grid"] else None
+            out.append(r)
+        return out
+
+    def manifest(self) -> dict[str, Any]:
+        """The store's description and its runs, as written to ``manifest.json``."""
+        return {"format": FORMAT, "store_version": STORE_VERSION, **{k: self.meta[k] for k in sorted(self.meta)},
+                "seed": self.seed, "trials": self.trials, "points": len(self), "runs": self.runs()}
+
+    def write_manifest(self) -> None:
+        """Rewrite ``manifest.json`` atomically (a reader never sees half a file)."""
+        atomic_write_text(self.folder / MANIFEST_FILE, json.dumps(self.manifest(), indent=2) + "\n", "out")
+
+    def _check_writable(self) -> None:
+        if self.readonly:
+            raise StoreError(f"store: {str(self.folder)!r} was opened read-only")
+
+
+def _connect(path: Path, readonly: bool) -> sqlite3.Connection:
+    if readonly:
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, check_same_thread=False)
+    else:
+        # isolation_level=None: transactions are opened explicitly below and by
+        # ``with con`` (which commits), never implicitly half-way.
+        con = sqlite3.connect(path, timeout=30.0, check_same_thread=False)
+        con.execute("PRAGMA journal_mode=WAL")
+        con.execute("PRAGMA synchronous=NORMAL")
+    con.execute("PRAGMA busy_timeout=30000")
+    return con
+
+
+def open_store(folder: str | Path, seed: int | None = None, trials: int | None = None, *,
+               create: bool = False, readonly: bool = False, version: str | None = None) -> ResultStore:
+    """Open the results store in ``folder``.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The store's folder (``--out DIR``).
+    seed, trials : int, optional
+        When given, the store must have been made with them (else
+        :class:`StoreError`, and nothing is changed); required with ``create``.
+    create : bool
+        Make the folder and an empty store when there is none yet.
+    readonly : bool
+        Open without the right to write (e.g. to export).
+    version : str, optional
+        Package version to record as the store's creator.
+
+    Returns
+    -------
+    ResultStore
+
+    Examples
+    --------
+    >>> df = open_store("results/").to_dataframe()   # doctest: +SKIP
+    """
+    folder = Path(folder)
+    if seed is not None and trials is not None:
+        meta = check_compatible(folder, seed, trials)
+    else:
+        meta = inspect_store(folder)
+    path = store_path(folder)
+    if meta is None:
+        if not create:
+            raise StoreError(f"store: {str(folder)!r} holds no results store ({STORE_FILE}); "
+                             "allowed: a folder written by `weaverbots sweep --out`")
+        if seed is None or trials is None:
+            raise StoreError("store: seed and trials are required to create a store")
+        folder.mkdir(parents=True, exist_ok=True)
+        _create(path, seed, trials, version)
+    con = _connect(path, readonly)
+    meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    return ResultStore(folder, con, meta, readonly)
+
+
+def _create(path: Path, seed: int, trials: int, version: str | None) -> None:
+    # Build the schema in a temporary file and rename it into place, so a crash
+    # during creation never leaves a file that looks like a store but is not one.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    for extra in ("", "-wal", "-shm", "-journal"):
+        Path(f"{tmp}{extra}").unlink(missing_ok=True)
+    con = sqlite3.connect(tmp)
+    try:
+        con.executescript(_SCHEMA)
+        with con:
+            con.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [
+                ("format", FORMAT), ("seed", str(seed)), ("trials", str(trials)),
+                ("created_at", now()), ("created_by", version or ""),
+                ("parameters", ",".join(param_names())),
+            ])
+        con.execute(f"PRAGMA user_version = {STORE_VERSION}")
+        con.execute("PRAGMA journal_mode=WAL")
+    finally:
+        con.close()
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    try:
+        os.link(tmp, path)  # fails if another process created the store meanwhile: keep theirs
+    except FileExistsError:
+        pass
+    except OSError:  # a file system without hard links
+        if not path.exists():
+            os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def export_table(df, csv: str | Path | None = None, parquet: str | Path | None = None) -> list[Path]:
+    """Write a results DataFrame to CSV and/or Parquet, each file atomically.
+
+    Dict- and list-valued columns (``params``, ``state_units``, the finish
+    counts) are written as JSON text in CSV; in Parquet ``state_units`` stays a
+    list of floats and the dicts are JSON text. NaN is an empty CSV cell and a
+    Parquet null.
+    """
+    import io
+
+    written = []
+    flat = df.copy()
+    for c in ("params", "finish_counts", "finish_unit_counts"):
+        if c in flat.columns:
+            flat[c] = [json.dumps(v, sort_keys=True) for v in flat[c]]
+    if csv is not None:
+        out = flat.copy()
+        if "state_units" in out.columns:
+            out["state_units"] = [json.dumps(list(v)) for v in out["state_units"]]
+        written.append(atomic_write_text(csv, out.to_csv(index=False), "csv"))
+    if parquet is not None:
+        buf = io.BytesIO()
+        out = flat.copy()
+        if "state_units" in out.columns:
+            out["state_units"] = [list(map(float, v)) for v in out["state_units"]]
+        out.to_parquet(buf, index=False)
+        written.append(atomic_write_bytes(parquet, buf.getvalue(), "parquet"))
+    return written
+
+
+__all__ = ["ResultStore", "StoreError", "open_store", "inspect_store", "check_compatible",
+           "export_table", "STORE_FILE", "MANIFEST_FILE", "STORE_VERSION"]
