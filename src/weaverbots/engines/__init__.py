@@ -1,11 +1,13 @@
 """Engines that run the model.
 
 * ``reference``: plain Python, one step at a time: the executable specification.
-* ``fast``: compiled with Numba; identical outcomes, trial for trial.
+* ``fast``: compiled with Numba; identical outcomes, trial for trial (the default).
 
 Every engine exposes ``run_trials(params, trials, seed, first) -> TrialBatch``
 where trial ``i`` of a point uses the random stream ``trial_key(point_seed(seed,
-params), i)``, so outcomes never depend on chunking or on the engine.
+params), i)``, so outcomes never depend on chunking, workers or the engine.
+The engines are imported on first use: importing this package compiles nothing
+and does not import Numba.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from ..model import TrialBatch
 from ..params import Params
 
 ENGINES = ("fast", "reference")
-DEFAULT_ENGINE = "reference"
+DEFAULT_ENGINE = "fast"
 
 
 def check_engine(engine: str) -> str:
@@ -25,18 +27,52 @@ def check_engine(engine: str) -> str:
     return engine
 
 
+def _check_workers(workers) -> int:
+    if workers is None:
+        from .fast import default_workers
+
+        return default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError("workers", workers, "allowed: a positive integer, or None for all cores")
+    return workers
+
+
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
-               engine: str = DEFAULT_ENGINE) -> TrialBatch:
-    """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``."""
+               engine: str = DEFAULT_ENGINE, workers: int | None = 1) -> TrialBatch:
+    """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``.
+
+    Parameters
+    ----------
+    params : Params
+    trials : int
+        Number of trials, >= 1.
+    seed : int
+        Root seed, >= 0.
+    first : int
+        Index of the first trial.
+    engine : str
+        ``fast`` or ``reference``; both give identical outcomes.
+    workers : int or None
+        Threads for the fast engine (None: all cores); outcomes do not depend
+        on it. The reference engine always runs on one thread.
+    """
     check_engine(engine)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ParameterError("trials", trials, "allowed: a positive integer")
+    if engine == "fast":
+        from . import fast
+
+        return fast.run_trials(params, trials, seed, first, _check_workers(workers))
+    _check_workers(workers)
     from . import reference
 
     return reference.run_trials(params, trials, seed, first)
 
 
 def run_point(params: Params, trials: int = 500, seed: int = 0,
-              engine: str = DEFAULT_ENGINE) -> PointMeasures:
-    """The measures of MODEL.md section 6 for ``trials`` trials of one point."""
-    return summarise(run_trials(params, trials, seed, 0, engine))
+              engine: str = DEFAULT_ENGINE, workers: int | None = None) -> PointMeasures:
+    """The measures of MODEL.md section 6 for ``trials`` trials of one point.
+
+    ``workers=None`` uses all cores (fast engine only).
+    """
+    return summarise(run_trials(params, trials, seed, 0, engine, workers))

@@ -1,0 +1,353 @@
+"""Compiled kernels of the fast engine (Numba), the twin of :mod:`.reference`.
+
+Everything the chunk kernel calls lives in this one file on purpose: Numba's
+on-disk cache (``cache=True``) is invalidated by a change of the file that
+holds the cached function, not by changes in other files it calls into.
+
+Nothing here is compiled at import. :func:`chunk_kernel` builds the cached
+dispatcher of :func:`_run_chunk` on first use; the small helpers are compiled
+with it (or on their first call from Python).
+
+Conventions: every kernel takes only arrays and scalars; integers are
+``int64``; random-stream arithmetic is ``uint64`` throughout, with every
+constant written as ``np.uint64(...)`` so that no operand is ever promoted to
+``float64`` (Numba promotes mixed ``int64``/``uint64`` arithmetic to float).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+from numba import njit, types
+
+# Robot state codes inside the kernel (S/F/W/B of Fig. 7; "off" robots are
+# handled as S robots whose first decision is due at release + s_time - 1).
+_S, _F, _W, _B = 1, 2, 3, 4
+
+#: Rule codes understood by the chunk kernel.
+RULE_RANDOM, RULE_LOCAL, RULE_EXPLORING, RULE_RVB, RULE_USER = 0, 1, 2, 3, 4
+BUILTIN_RULE_CODES = {
+    "random": RULE_RANDOM,
+    "local": RULE_LOCAL,
+    "exploring": RULE_EXPLORING,
+    "rvb": RULE_RVB,
+}
+
+#: Status codes returned by the chunk kernel.
+STATUS_OK, STATUS_BAD_TARGET = 0, 1
+
+_KW = dict(nogil=True, cache=True, error_model="numpy")
+
+
+# -- the random stream (a port of weaverbots.rng) ------------------------------
+
+
+@njit(**_KW)
+def mix64(z):
+    """The SplitMix64 finaliser (:func:`weaverbots.rng.mix64`), on ``uint64``."""
+    z = np.uint64(z)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(**_KW)
+def trial_key(pseed, trial):
+    """Starting state of trial ``trial``'s stream (:func:`weaverbots.rng.trial_key`)."""
+    x = np.uint64(trial) * np.uint64(0xD1B54A32D192ED03) + np.uint64(0x9E3779B97F4A7C15)
+    return mix64(np.uint64(pseed) ^ mix64(x))
+
+
+@njit(**_KW)
+def next_u64(state):
+    """The next 64-bit output of the stream held in ``state[0]`` (advances it)."""
+    s = state[0] + np.uint64(0x9E3779B97F4A7C15)
+    state[0] = s
+    return mix64(s)
+
+
+@njit(**_KW)
+def next_double(state):
+    """A float uniform on [0, 1) from the top 53 bits of one draw (``rng.random()``)."""
+    return np.float64(next_u64(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(**_KW)
+def below(state, k):
+    """An integer uniform on ``{0, ..., k-1}``: ``floor(u * k)``; no draw when ``k <= 1``."""
+    if k <= 1:
+        return np.int64(0)
+    j = np.int64(next_double(state) * k)
+    if j < k:
+        return j
+    return np.int64(k - 1)
+
+
+@njit(**_KW)
+def no_user_rule(values, state, alpha, ke_base, rvb_on_equal):
+    """Placeholder passed as the user kernel when a built-in rule runs."""
+    return np.int64(-1)
+
+
+# -- one chunk of trials ---------------------------------------------------------
+
+
+def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
+               robots, n0, capacity, s_time, f_time, w_time, b_time,
+               release_interval, time_limit, alpha, ke_base, reset_wait,
+               rvb_on_equal, out_time, out_at, out_unit, err):
+    """Run trials ``first .. first + count - 1`` of a point (MODEL.md sections 2-5).
+
+    The step schema of Fig. 8 with event jumping: each robot's next transition
+    step is known (``nxt``), and steps in which no robot makes a transition are
+    skipped, since in them nothing changes: no draw, no change of ``N_i``, and
+    the completion test gives the answer of the step before.
+
+    Within a step with transitions, robots are visited in index order. The
+    decisions (S -> F) are made in that first pass, so they all see the
+    snapshot ``V_i = U_i N_i`` (eq. 2) of the step's start, and they draw from
+    the stream in robot order, as in the reference. The other transitions are
+    queued and applied in a second pass, in robot order, so capacity checks see
+    arrivals and departures of lower-indexed robots at once. Decisions and the
+    other transitions do not interact within a step, so this order gives the
+    reference's outcome.
+
+    The built-in rules decide on a summary of the snapshot (lifted count,
+    ``Vmax``, ``Vmin``, the objects at ``Vmax`` and the unlifted objects),
+    computed once per snapshot, at the first decision after ``N`` changed.
+    ``rvb`` follows eqs. 3-5: ``Rv = Vmax / Vmin``, ``Ke = KeBase / Rv**alpha``,
+    ``theta_e = Ke (2u - 1)``, target ``floor(b + theta_e N / 360 + 1/2) mod N``.
+
+    Parameters
+    ----------
+    rule : int
+        A ``RULE_*`` code; ``RULE_USER`` calls ``kernel``.
+    kernel : first-class function
+        ``kernel(values, state, alpha, ke_base, rvb_on_equal) -> int64``.
+    base_units : float64[:]
+        State units as laid out (``leaf``/``given``), or in scenario order
+        when ``shuffled``.
+    shuffled : bool
+        Draw a Fisher-Yates permutation per trial, before anything else.
+    pseed : uint64
+        The point's seed (:func:`weaverbots.rng.point_seed`).
+    first, count : int
+        Trial indices ``first .. first + count - 1``.
+    out_time, out_at : int64[count]
+        Time consumption and object finished at, -1 on failure.
+    out_unit : float64[count]
+        State unit finished at, NaN on failure.
+    err : int64[2]
+        On a bad user-rule target: ``(trial, target)``.
+
+    Returns
+    -------
+    int
+        ``STATUS_OK`` or ``STATUS_BAD_TARGET``.
+    """
+    n = base_units.size
+    big = np.iinfo(np.int64).max
+    units = base_units.copy()
+    umax = base_units.max()
+    occ = np.zeros(n, np.int64)           # N_i
+    joined = np.empty(n, np.int64)        # last step object i was joined
+    ties = np.empty(n, np.int64)          # objects at Vmax, index order
+    unlifted = np.empty(n, np.int64)      # objects with V_i == 0, index order
+    values = np.empty(n, np.float64)      # V_i, for user kernels only
+    st = np.empty(robots, np.int64)       # state code
+    nxt = np.empty(robots, np.int64)      # step of the robot's next transition
+    tgt = np.empty(robots, np.int64)      # chosen object, -1 when none
+    pend = np.empty(robots, np.int64)     # queued non-decision transitions
+    jl = np.empty(robots, np.int64)       # objects joined in this step
+    rng = np.empty(1, np.uint64)
+    nf = np.float64(n)
+
+    for k in range(count):
+        rng[0] = trial_key(pseed, first + k)
+        if shuffled:
+            for i in range(n):
+                units[i] = base_units[i]
+            for i in range(n - 1, 0, -1):
+                j = below(rng, i + 1)
+                tmp = units[i]
+                units[i] = units[j]
+                units[j] = tmp
+        for i in range(n):
+            occ[i] = 0
+            joined[i] = -1
+        for r in range(robots):
+            st[r] = _S
+            nxt[r] = r * release_interval + s_time - 1
+            tgt[r] = -1
+        # summary of the snapshot: nothing lifted yet
+        dirty = True
+        n_lifted = 0
+        n_ties = 0
+        n_unlifted = 0
+        vmax = 0.0
+        vmin = 0.0
+
+        result_t = -1
+        result_at = -1
+        t = s_time - 1  # robot 0 decides first (release steps ascend)
+        while t < time_limit:
+            newmin = big
+            npend = 0
+            # pass 1: decisions, on the snapshot of the step's start
+            for r in range(robots):
+                x = nxt[r]
+                if x == t:
+                    if st[r] != _S:
+                        pend[npend] = r
+                        npend += 1
+                        continue
+                    if rule == RULE_USER:
+                        for i in range(n):
+                            values[i] = units[i] * occ[i]
+                        g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
+                        if g < 0 or g >= n:
+                            err[0] = first + k
+                            err[1] = g
+                            return STATUS_BAD_TARGET
+                    elif rule == RULE_RANDOM:
+                        g = below(rng, n)
+                    else:
+                        if dirty:
+                            n_lifted = 0
+                            n_ties = 0
+                            n_unlifted = 0
+                            vmax = -1.0
+                            vmin = np.inf
+                            for i in range(n):
+                                c = occ[i]
+                                if c > 0:
+                                    v = units[i] * c
+                                    n_lifted += 1
+                                    if v > vmax:
+                                        vmax = v
+                                        ties[0] = i
+                                        n_ties = 1
+                                    elif v == vmax:
+                                        ties[n_ties] = i
+                                        n_ties += 1
+                                    if v < vmin:
+                                        vmin = v
+                                else:
+                                    unlifted[n_unlifted] = i
+                                    n_unlifted += 1
+                            dirty = False
+                        if rule == RULE_LOCAL:
+                            if n_lifted > 0:
+                                g = ties[below(rng, n_ties)]
+                            else:
+                                g = below(rng, n)
+                        elif (n_lifted >= 2 and vmax > vmin) or (
+                                rule == RULE_RVB and rvb_on_equal and n_lifted >= 2):
+                            b = ties[below(rng, n_ties)]
+                            if rule == RULE_EXPLORING:
+                                g = b
+                            else:
+                                rv = vmax / vmin                      # eq. 3
+                                ke = ke_base / rv**alpha              # eq. 4
+                                theta = ke * (2.0 * next_double(rng) - 1.0)  # eq. 5
+                                g = math.floor(b + theta * nf / 360.0 + 0.5) % n
+                        elif n_unlifted == 0:  # random unlifted, none unlifted
+                            g = below(rng, n)
+                        else:
+                            g = unlifted[below(rng, n_unlifted)]
+                    tgt[r] = g
+                    st[r] = _F
+                    x = t + f_time
+                    nxt[r] = x
+                if x < newmin:
+                    newmin = x
+            # pass 2: arrivals, give-ups, returns, in robot order
+            narr = 0
+            for p in range(npend):
+                r = pend[p]
+                s = st[r]
+                if s == _F:
+                    g = tgt[r]
+                    if capacity > 0 and occ[g] >= capacity:
+                        st[r] = _B  # full: turn back
+                        x = t + b_time
+                    else:
+                        occ[g] += 1
+                        dirty = True
+                        st[r] = _W
+                        x = t + w_time
+                        if joined[g] != t:
+                            joined[g] = t
+                            jl[narr] = g
+                            narr += 1
+                elif s == _W:  # give up
+                    occ[tgt[r]] -= 1
+                    dirty = True
+                    st[r] = _B
+                    x = t + b_time
+                else:  # B: back at the centre
+                    st[r] = _S
+                    tgt[r] = -1
+                    x = t + s_time
+                nxt[r] = x
+                if x < newmin:
+                    newmin = x
+            if narr > 0:
+                if reset_wait:
+                    # newmin stays a lower bound: these give-ups only move later
+                    for r in range(robots):
+                        if st[r] == _W and joined[tgt[r]] == t:
+                            nxt[r] = t + w_time
+                # completion can only be reached at an object joined in this step
+                done = -1
+                for a in range(narr):
+                    g = jl[a]
+                    if units[g] == umax and occ[g] >= n0 and (done < 0 or g < done):
+                        done = g
+                if done >= 0:
+                    result_t = t + 1
+                    result_at = done
+                    break
+            t = newmin
+
+        out_time[k] = result_t
+        out_at[k] = result_at
+        out_unit[k] = units[result_at] if result_at >= 0 else np.nan
+    return STATUS_OK
+
+
+#: Signature of a user rule's kernel.
+KERNEL_SIGNATURE = types.int64(
+    types.float64[::1], types.uint64[::1], types.float64, types.float64, types.boolean
+)
+
+_CHUNK_SIGNATURE = types.int64(
+    types.int64,                          # rule
+    types.FunctionType(KERNEL_SIGNATURE),  # kernel
+    types.float64[::1],                   # base_units
+    types.boolean,                        # shuffled
+    types.uint64,                         # pseed
+    types.int64, types.int64,             # first, count
+    types.int64, types.int64, types.int64,  # robots, n0, capacity
+    types.int64, types.int64, types.int64, types.int64,  # s, f, w, b times
+    types.int64, types.int64,             # release_interval, time_limit
+    types.float64, types.float64,         # alpha, ke_base
+    types.boolean, types.boolean,         # reset_wait, rvb_on_equal
+    types.int64[::1], types.int64[::1], types.float64[::1],  # outputs
+    types.int64[::1],                     # err
+)
+
+_lock = threading.Lock()
+_chunk = None
+
+
+def chunk_kernel():
+    """The compiled :func:`_run_chunk` (compiled, or loaded from cache, on first call)."""
+    global _chunk
+    if _chunk is None:
+        with _lock:
+            if _chunk is None:
+                _chunk = njit(_CHUNK_SIGNATURE, **_KW)(_run_chunk)
+    return _chunk

@@ -1,0 +1,250 @@
+"""The fast engine: the model compiled with Numba, trial for trial the reference's twin.
+
+:func:`run_trials` gives exactly the outcomes of
+:func:`weaverbots.engines.reference.run_trials` (success, time consumption,
+object and unit finished at), seed for seed: it runs the same step schema
+(Fig. 8, MODEL.md section 4) and consumes each trial's SplitMix64 stream in the
+reference's order, with the same ``uint64`` and ``float64`` arithmetic
+(:mod:`weaverbots.rng`, eqs. 3-5 of the paper). The kernel skips steps in
+which no robot makes a transition (event jumping) and decides on a summary of
+each value snapshot; see :func:`weaverbots.engines._kernels._run_chunk`.
+
+The kernel is compiled on first use, not at import, and cached on disk, so
+later processes load it in a fraction of a second. It releases the GIL:
+``workers > 1`` runs chunks of trials on a thread pool, and callers may run
+:func:`run_trials` from their own threads. Outcomes never depend on
+``workers`` or chunking, since every trial owns its stream.
+
+Writing a rule the fast engine can run
+--------------------------------------
+A rule's compiled twin is a Numba function with the signature::
+
+    kernel(values, state, alpha, ke_base, rvb_on_equal) -> int
+
+* ``values``: ``float64[::1]``, the snapshot ``V_i = U_i * N_i`` (eq. 2), one
+  per object, object ``i`` at ``360 * i / N`` degrees. Read it, do not write it.
+* ``state``: ``uint64[::1]`` of length 1, the trial's random stream. Draw only
+  through :func:`next_double` (uniform on [0, 1)), :func:`below` (uniform on
+  ``{0..k-1}``, no draw when ``k == 1``) and :func:`next_u64`.
+* ``alpha``, ``ke_base``, ``rvb_on_equal``: the point's parameters.
+* return the index of the chosen object, in ``0 .. N-1``.
+
+Register it with :func:`kernel_rule`, which also makes the Python twin the
+reference engine runs, calling the same kernel on the same stream::
+
+    import numpy as np
+    from numba import njit
+    from weaverbots.engines.fast import below, kernel_rule
+
+    @njit
+    def lowest_lifted(values, state, alpha, ke_base, rvb_on_equal):
+        best = -1
+        for i in range(values.size):
+            if values[i] > 0 and (best < 0 or values[i] < values[best]):
+                best = i
+        if best < 0:
+            return below(state, values.size)
+        return best
+
+    kernel_rule("lowest-lifted", lowest_lifted)
+
+A rule registered without a kernel (plain Python) still runs under the fast
+engine: it falls back to the reference engine with a
+:class:`ReferenceFallbackWarning`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ..errors import ParameterError, RuleError
+from ..model import TrialBatch, leaf_layout
+from ..params import Params
+from ..rng import GOLDEN, MASK64, point_seed
+from ..rules import registry
+from . import _kernels
+from ._kernels import KERNEL_SIGNATURE, below, mix64, next_double, next_u64, trial_key
+
+__all__ = [
+    "run_trials", "kernel_rule", "kernel_choose", "ReferenceFallbackWarning",
+    "next_u64", "next_double", "below", "mix64", "trial_key", "KERNEL_SIGNATURE",
+]
+
+#: Chunks smaller than this are not worth a thread.
+MIN_CHUNK = 64
+
+# GOLDEN is odd, so the number of draws between two states is recoverable.
+_GOLDEN_INV = pow(GOLDEN, -1, 1 << 64)
+
+
+class ReferenceFallbackWarning(UserWarning):
+    """A rule without a compiled kernel ran on the reference engine instead."""
+
+
+class kernel_choose:
+    """The Python twin of a rule kernel: ``choose(values, rng, params)``.
+
+    Runs ``kernel`` on the reference engine's :class:`~weaverbots.rng.TrialRandom`
+    by handing it the stream's state as a ``uint64[1]`` array and taking back
+    the advanced state, so both engines make the same draws.
+
+    Parameters
+    ----------
+    kernel : numba dispatcher
+        ``kernel(values, state, alpha, ke_base, rvb_on_equal) -> int``.
+    """
+
+    def __init__(self, kernel):
+        self.kernel = kernel
+        self.__doc__ = getattr(kernel, "__doc__", None)
+
+    def __call__(self, values, rng, params) -> int:
+        state = np.array([rng.state], dtype=np.uint64)
+        target = self.kernel(np.array(values, dtype=np.float64), state,
+                             float(params.alpha), float(params.ke_base),
+                             bool(params.rvb_on_equal))
+        new = int(state[0])
+        rng.draws += ((new - rng.state) * _GOLDEN_INV) & MASK64
+        rng.state = new
+        return int(target)
+
+
+def kernel_rule(name: str, kernel, *, description: str = "", replace: bool = False):
+    """Register a compiled rule under ``name`` for both engines.
+
+    Parameters
+    ----------
+    name : str
+        The rule's name.
+    kernel : numba dispatcher
+        ``kernel(values, state, alpha, ke_base, rvb_on_equal) -> int``, see the
+        module docstring.
+    description : str
+        One line for listings (default: the kernel's docstring's first line).
+    replace : bool
+        Allow replacing a user rule of the same name.
+
+    Returns
+    -------
+    Rule
+    """
+    choose = kernel_choose(kernel)
+    if not description:
+        description = (getattr(kernel, "__doc__", None) or "").strip().split("\n")[0]
+    return registry.register(name, choose, kernel=kernel, description=description,
+                             replace=replace)
+
+
+def _check_count(name: str, value, low: int):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        what = "a positive integer" if low == 1 else f"an integer >= {low}"
+        raise ParameterError(name, value, f"allowed: {what}")
+    return int(value)
+
+
+def _chunks(first: int, trials: int, workers: int) -> list[tuple[int, int]]:
+    """Contiguous ``(offset, count)`` pieces, a few per worker for balance."""
+    pieces = 1 if workers == 1 else min(4 * workers, max(1, trials // MIN_CHUNK))
+    size = -(-trials // pieces)
+    return [(o, min(size, trials - o)) for o in range(0, trials, size)]
+
+
+def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
+               workers: int = 1) -> TrialBatch:
+    """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``.
+
+    Trial ``i`` uses the stream ``trial_key(point_seed(seed, params), i)``,
+    exactly as :func:`weaverbots.engines.reference.run_trials`.
+
+    Parameters
+    ----------
+    params : Params
+    trials : int
+        Number of trials, >= 1.
+    seed : int
+        Root seed, >= 0.
+    first : int
+        Index of the first trial, >= 0.
+    workers : int
+        Threads to run chunks of trials on; outcomes do not depend on it.
+
+    Returns
+    -------
+    TrialBatch
+    """
+    trials = _check_count("trials", trials, 1)
+    first = _check_count("first", first, 0)
+    workers = _check_count("workers", workers, 1)
+    rule = registry.get(params.rule)
+    if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
+        code, kernel = _kernels.BUILTIN_RULE_CODES[rule.name], _kernels.no_user_rule
+    elif rule.kernel is not None:
+        code, kernel = _kernels.RULE_USER, rule.kernel
+    else:
+        warnings.warn(
+            f"rule {rule.name!r} has no compiled kernel; running it on the reference "
+            "engine (slow). See weaverbots.engines.fast to write one.",
+            ReferenceFallbackWarning, stacklevel=3,
+        )
+        from . import reference
+
+        return reference.run_trials(params, trials, seed, first)
+
+    units = list(params.state_units)
+    if params.layout == "leaf":
+        units = leaf_layout(units)
+    base = np.ascontiguousarray(units, dtype=np.float64)
+    pseed = np.uint64(point_seed(seed, params.canonical_json()))
+    batch = TrialBatch.empty(trials, first)
+    at, unit, time = batch.finished_at, batch.finished_unit, batch.time
+    run = _kernels.chunk_kernel()
+
+    def chunk(piece: tuple[int, int]) -> np.ndarray:
+        off, count = piece
+        err = np.zeros(2, dtype=np.int64)
+        status = run(
+            code, kernel, base, params.layout == "shuffled", pseed, first + off, count,
+            params.robots, params.n0, params.capacity,
+            params.s_time, params.f_time, params.w_time, params.b_time,
+            params.release_interval, params.time_limit,
+            params.alpha, params.ke_base, params.reset_wait, params.rvb_on_equal,
+            time[off:off + count], at[off:off + count], unit[off:off + count], err,
+        )
+        return err if status != _kernels.STATUS_OK else None
+
+    pieces = _chunks(first, trials, workers)
+    try:
+        if len(pieces) == 1:
+            errors = [chunk(pieces[0])]
+        else:
+            with ThreadPoolExecutor(max_workers=min(workers, len(pieces))) as pool:
+                errors = list(pool.map(chunk, pieces))
+    except Exception as exc:  # a user kernel that does not compile to the signature
+        if code == _kernels.RULE_USER and type(exc).__module__.startswith("numba"):
+            raise RuleError(
+                f"rule {rule.name!r}: its kernel cannot run in the fast engine: "
+                f"it must compile as {KERNEL_SIGNATURE} ({type(exc).__name__}: "
+                f"{str(exc).splitlines()[0] if str(exc) else ''})"
+            ) from exc
+        raise
+    for err in errors:
+        if err is not None:
+            raise RuleError(
+                f"rule {params.rule!r} returned {int(err[1])} in trial {int(err[0])}; "
+                f"a rule must return an object index in 0..{params.n_objects - 1}"
+            )
+    np.greater_equal(time, 0, out=batch.success)
+    return batch
+
+
+def default_workers() -> int:
+    """All cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
