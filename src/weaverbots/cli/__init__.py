@@ -24,6 +24,7 @@ _COMMAND_MODULES = (
     "scenarios",
     "simulate",
     "sweep",
+    "reproduce",
 )
 
 
