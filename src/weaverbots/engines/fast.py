@@ -75,6 +75,9 @@ __all__ = [
     "next_u64", "next_double", "below", "mix64", "trial_key", "KERNEL_SIGNATURE",
 ]
 
+_SIGNATURE_TEXT = ("kernel(values: float64[::1], state: uint64[::1], alpha: float64, "
+                   "ke_base: float64, rvb_on_equal: bool) -> int64")
+
 #: Chunks smaller than this are not worth a thread.
 MIN_CHUNK = 64
 
@@ -140,6 +143,34 @@ def kernel_rule(name: str, kernel, *, description: str = "", replace: bool = Fal
                              replace=replace)
 
 
+def _compiled(rule):
+    """The rule's kernel, compiled for :data:`KERNEL_SIGNATURE`, or a clear error."""
+    kernel = rule.kernel
+    if not callable(getattr(kernel, "compile", None)):
+        raise RuleError(f"rule {rule.name!r}: its kernel must be a numba @njit function, "
+                        f"not {type(kernel).__name__}")
+    try:
+        kernel.compile(KERNEL_SIGNATURE.args)
+    except Exception as exc:
+        first_line = (str(exc).strip().splitlines() or [""])[0]
+        raise RuleError(
+            f"rule {rule.name!r}: its kernel does not compile as {_SIGNATURE_TEXT}: "
+            f"{type(exc).__name__}: {first_line}"
+        ) from exc
+    return kernel
+
+
+def _caller_stacklevel() -> int:
+    """``stacklevel`` that points a warning at the first frame outside this package."""
+    import sys
+
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def _check_count(name: str, value, low: int):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         what = "a positive integer" if low == 1 else f"an integer >= {low}"
@@ -184,12 +215,12 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
         code, kernel = _kernels.BUILTIN_RULE_CODES[rule.name], _kernels.no_user_rule
     elif rule.kernel is not None:
-        code, kernel = _kernels.RULE_USER, rule.kernel
+        code, kernel = _kernels.RULE_USER, _compiled(rule)
     else:
         warnings.warn(
             f"rule {rule.name!r} has no compiled kernel; running it on the reference "
             "engine (slow). See weaverbots.engines.fast to write one.",
-            ReferenceFallbackWarning, stacklevel=3,
+            ReferenceFallbackWarning, stacklevel=_caller_stacklevel(),
         )
         from . import reference
 
@@ -218,20 +249,11 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         return err if status != _kernels.STATUS_OK else None
 
     pieces = _chunks(first, trials, workers)
-    try:
-        if len(pieces) == 1:
-            errors = [chunk(pieces[0])]
-        else:
-            with ThreadPoolExecutor(max_workers=min(workers, len(pieces))) as pool:
-                errors = list(pool.map(chunk, pieces))
-    except Exception as exc:  # a user kernel that does not compile to the signature
-        if code == _kernels.RULE_USER and type(exc).__module__.startswith("numba"):
-            raise RuleError(
-                f"rule {rule.name!r}: its kernel cannot run in the fast engine: "
-                f"it must compile as {KERNEL_SIGNATURE} ({type(exc).__name__}: "
-                f"{str(exc).splitlines()[0] if str(exc) else ''})"
-            ) from exc
-        raise
+    if len(pieces) == 1:
+        errors = [chunk(pieces[0])]
+    else:
+        with ThreadPoolExecutor(max_workers=min(workers, len(pieces))) as pool:
+            errors = list(pool.map(chunk, pieces))
     for err in errors:
         if err is not None:
             raise RuleError(

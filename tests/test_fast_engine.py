@@ -1,0 +1,331 @@
+"""The fast engine is the reference engine's twin: identical outcomes, trial for trial.
+
+The reference engine is the naive twin (STYLE.md): every comparison below runs
+both engines on the same points and seeds and asserts every trial's success,
+time consumption, object and unit finished at are equal.
+"""
+
+from __future__ import annotations
+
+import random
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+from numba import njit
+
+import weaverbots as wb
+from weaverbots import rng as pyrng
+from weaverbots.engines import fast, reference
+from weaverbots.engines.fast import (
+    ReferenceFallbackWarning, below, kernel_rule, next_double, next_u64,
+)
+
+# -- the random stream ---------------------------------------------------------
+
+
+def _keys(count: int, seed: int = 1) -> list[int]:
+    r = random.Random(seed)
+    edge = [0, 1, 2**63 - 1, 2**63, 2**64 - 1, pyrng.GOLDEN, (2**64 - pyrng.GOLDEN) % 2**64]
+    return edge + [r.getrandbits(64) for _ in range(count)]
+
+
+def test_mix64_and_trial_key_match_rng_py():
+    for key in _keys(500):
+        assert int(fast.mix64(np.uint64(key))) == pyrng.mix64(key)
+        for trial in (0, 1, 7, 2**31, 2**40 + 3):
+            assert int(fast.trial_key(np.uint64(key), trial)) == pyrng.trial_key(key, trial)
+
+
+def test_draws_match_trial_random():
+    for key in _keys(300, seed=2):
+        py = pyrng.TrialRandom(key)
+        state = np.array([key], dtype=np.uint64)
+        for j in range(6):
+            assert int(next_u64(state)) == py.next_u64()
+            assert next_double(state) == py.random()
+            for k in (1, 2, 3, 15, 1000, 2**40 + 1):
+                assert int(below(state, k)) == py.below(k)
+            assert int(state[0]) == py.state
+
+
+# -- randomly drawn configurations ----------------------------------------------
+
+#: Unit levels: small integers give exact ties of V = U * N across levels
+#: (4 * 2 == 8 * 1); 0.1 and 0.3 give the inexact 0.1 * 3 != 0.3.
+_LEVELS = [1.0, 2.0, 3.0, 4.0, 8.0, 0.5, 1.5, 0.1, 0.3, 18.0]
+
+
+def _draw_config(i: int):
+    r = random.Random(20261213 + i)
+    kind = r.random()
+    n_obj = r.choice([1, 2, 3, 5, 8, 15, 15, 15, 20, 31])
+    if kind < 0.1:  # many best: all equal
+        units = [r.choice(_LEVELS)] * n_obj
+    elif kind < 0.2:  # a few best among many
+        top = r.choice(_LEVELS)
+        units = [top if r.random() < 0.3 else r.choice([u for u in _LEVELS if u < top] or [top])
+                 for _ in range(n_obj)]
+    else:
+        levels = r.sample(_LEVELS, r.randint(1, 5))
+        units = [r.choice(levels) for _ in range(n_obj)]
+    large = i % 40 == 39
+    n0 = r.randint(1, 5)
+    capacity = r.choice([0, 0, n0, n0 + 1, n0 + r.randint(2, 6)])
+    p = wb.Params(
+        state_units=units,
+        rule=r.choice(["random", "local", "exploring", "rvb", "rvb"]),
+        robots=r.randint(60, 120) if large else r.randint(1, 40),
+        layout=r.choice(["leaf", "given", "shuffled"]),
+        n0=n0,
+        capacity=capacity,
+        s_time=r.randint(1, 5),
+        f_time=r.randint(1, 5),
+        w_time=r.choice([1, 2, r.randint(1, 40), r.randint(20, 200)]),
+        b_time=r.randint(1, 5),
+        release_interval=r.choice([0, 1, r.randint(0, 15)]),
+        time_limit=r.choice([1, r.randint(1, 60), r.randint(50, 300), r.randint(200, 600),
+                             r.randint(200, 600)]),
+        alpha=r.choice([0.0, 0.3, 1.0, 1.0, 1.5, 2.0, r.uniform(0, 3)]),
+        ke_base=r.choice([180.0, 180.0, 90.0, 1e-3, r.uniform(0.1, 180)]),
+        reset_wait=r.random() < 0.4,
+        rvb_on_equal=r.random() < 0.4,
+    )
+    seed = r.randint(0, 2**32)
+    first = r.choice([0, 0, r.randint(1, 10**6)])
+    trials = 2 if large else 6
+    return p, seed, first, trials
+
+
+def _assert_same(a: wb.TrialBatch, b: wb.TrialBatch, what) -> None:
+    for name in ("success", "time", "finished_at"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=f"{name} of {what}")
+    np.testing.assert_array_equal(a.finished_unit, b.finished_unit, err_msg=f"finished_unit of {what}")
+    assert a.first == b.first
+
+
+@pytest.mark.parametrize("i", range(240))
+def test_identical_outcomes_random_configurations(i):
+    p, seed, first, trials = _draw_config(i)
+    a = fast.run_trials(p, trials, seed, first)
+    b = reference.run_trials(p, trials, seed, first)
+    _assert_same(a, b, (p, seed, first))
+
+
+def test_configurations_cover_the_model():
+    configs = [_draw_config(i)[0] for i in range(240)]
+    assert {p.rule for p in configs} == {"random", "local", "exploring", "rvb"}
+    assert {p.layout for p in configs} == {"leaf", "given", "shuffled"}
+    assert {p.reset_wait for p in configs} == {True, False}
+    assert {p.rvb_on_equal for p in configs} == {True, False}
+    assert any(p.capacity == 0 for p in configs) and any(p.capacity > 0 for p in configs)
+    assert any(p.release_interval == 0 for p in configs)
+    assert any(len(set(p.state_units)) == 1 and p.n_objects > 1 for p in configs)
+    assert min(p.robots for p in configs) == 1 and max(p.robots for p in configs) >= 60
+
+
+@pytest.mark.parametrize("name", ["leaf2", "s1", "s2", "s3", "s4"])
+@pytest.mark.parametrize("rule", ["random", "local", "exploring", "rvb"])
+def test_identical_outcomes_on_the_scenarios(name, rule):
+    p = wb.load_scenario(name).params(rule=rule, robots=12)
+    _assert_same(fast.run_trials(p, 6, 11), reference.run_trials(p, 6, 11), (name, rule))
+
+
+def test_rvb_variants_and_shuffled_on_s3():
+    base = wb.load_scenario("s3").params(rule="rvb", robots=9)
+    for changes in ({"reset_wait": True}, {"rvb_on_equal": True}, {"layout": "shuffled"},
+                    {"capacity": 0}, {"alpha": 0.5, "ke_base": 30.0}, {"release_interval": 0}):
+        p = base.replace(**changes)
+        _assert_same(fast.run_trials(p, 8, 5), reference.run_trials(p, 8, 5), changes)
+
+
+# -- chunking and workers ---------------------------------------------------------
+
+
+def _s3(**kw):
+    return wb.load_scenario("s3").params(**{"rule": "rvb", "robots": 12, **kw})
+
+
+def test_outcomes_do_not_depend_on_workers_or_chunking():
+    p = _s3(layout="shuffled")
+    whole = fast.run_trials(p, 3000, seed=4)
+    for workers in (2, 3, 8):
+        _assert_same(fast.run_trials(p, 3000, seed=4, workers=workers), whole, workers)
+    pieces = [fast.run_trials(p, n, seed=4, first=f) for f, n in ((0, 1), (1, 999), (1000, 2000))]
+    _assert_same(wb.TrialBatch.concat(pieces), whole, "pieces")
+    _assert_same(wb.run_trials(p, 3000, seed=4, workers=None), whole, "all cores")
+
+
+def test_run_trials_from_many_threads_at_once():
+    p = _s3()
+    expected = fast.run_trials(p, 400, seed=9)
+    results = [None] * 6
+
+    def work(k):
+        results[k] = fast.run_trials(p, 400, seed=9)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(6)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for res in results:
+        _assert_same(res, expected, "threads")
+
+
+def test_engines_entry_points():
+    p = _s3()
+    assert wb.engines.DEFAULT_ENGINE == "fast"
+    m = wb.run_point(p, trials=300, seed=2)
+    r = wb.run_point(p, trials=300, seed=2, engine="fast", workers=1)
+    assert m == r and m.trials == 300
+    with pytest.raises(wb.ParameterError):
+        wb.run_trials(p, 10, workers=0)
+    with pytest.raises(wb.ParameterError):
+        fast.run_trials(p, 0)
+    with pytest.raises(wb.ParameterError):
+        fast.run_trials(p, 10, seed=-1)
+
+
+# -- user rules ----------------------------------------------------------------
+
+
+@njit
+def _lowest_lifted_or_explore(values, state, alpha, ke_base, rvb_on_equal):
+    """Lowest lifted object, half the time; otherwise a random object."""
+    best = -1
+    for i in range(values.size):
+        if values[i] > 0 and (best < 0 or values[i] < values[best]):
+            best = i
+    if best < 0 or next_double(state) < 0.5:
+        return below(state, values.size)
+    return best
+
+
+@njit
+def _near_best(values, state, alpha, ke_base, rvb_on_equal):
+    """The best object or a neighbour, ties broken at random."""
+    m = values.max()
+    if m == 0.0:
+        return below(state, values.size)
+    count = 0
+    for v in values:
+        if v == m:
+            count += 1
+    j = below(state, count)
+    for i in range(values.size):
+        if values[i] == m:
+            if j == 0:
+                step = below(state, 3) - 1
+                return (i + step) % values.size
+            j -= 1
+    return -1
+
+
+@njit
+def _out_of_range(values, state, alpha, ke_base, rvb_on_equal):
+    return values.size
+
+
+@pytest.fixture
+def user_rules():
+    names = []
+
+    def add(name, kernel):
+        kernel_rule(name, kernel, replace=True)
+        names.append(name)
+
+    yield add
+    for name in names:
+        wb.rules.unregister(name)
+
+
+def test_compiled_user_rule_agrees_across_engines(user_rules):
+    user_rules("test-lowest", _lowest_lifted_or_explore)
+    user_rules("test-near-best", _near_best)
+    for rule in ("test-lowest", "test-near-best"):
+        for changes in ({}, {"layout": "shuffled", "reset_wait": True}, {"capacity": 0, "robots": 25}):
+            p = _s3(rule=rule, **changes)
+            _assert_same(fast.run_trials(p, 10, 3), reference.run_trials(p, 10, 3), (rule, changes))
+            # the Python twin counts the kernel's draws like TrialRandom does
+            res = reference.run_trial(p, 3, 0)
+            assert res.draws > 0
+
+
+def test_user_rule_out_of_range_is_an_error_in_both_engines(user_rules):
+    user_rules("test-bad", _out_of_range)
+    p = _s3(rule="test-bad")
+    with pytest.raises(wb.RuleError, match="0..14"):
+        fast.run_trials(p, 3)
+    with pytest.raises(wb.RuleError, match="0..14"):
+        reference.run_trials(p, 3)
+
+
+def test_kernel_with_wrong_signature_is_a_clear_error():
+    @njit
+    def two_args(values, state):
+        return 0
+
+    wb.register_rule("test-two-args", lambda v, r, p: 0, kernel=two_args, replace=True)
+    try:
+        with pytest.raises(wb.RuleError, match="does not compile"):
+            fast.run_trials(_s3(rule="test-two-args"), 2)
+    finally:
+        wb.rules.unregister("test-two-args")
+
+
+def test_plain_python_rule_falls_back_to_reference_with_a_warning():
+    def pick_first_unlifted(values, rng, params):
+        zeros = np.flatnonzero(values == 0)
+        return int(zeros[rng.below(zeros.size)]) if zeros.size else rng.below(values.size)
+
+    wb.register_rule("test-plain", pick_first_unlifted, replace=True)
+    try:
+        p = _s3(rule="test-plain")
+        with pytest.warns(ReferenceFallbackWarning, match="test-plain.*reference") as rec:
+            got = wb.run_trials(p, 4, 1, engine="fast")
+        assert len(rec) == 1 and rec[0].filename == __file__
+        _assert_same(got, reference.run_trials(p, 4, 1), "fallback")
+    finally:
+        wb.rules.unregister("test-plain")
+
+
+# -- large swarms and many objects ---------------------------------------------------
+
+
+def test_ten_thousand_robots():
+    p = _s3(robots=10_000, release_interval=0, time_limit=200)
+    b = fast.run_trials(p, 3, seed=1)
+    # with every robot released at once, n0 of them land on the tip in one step
+    assert b.success.all()
+    first_arrival = p.s_time + p.f_time  # time consumption t + 1 of the first arrival step
+    assert (b.time == first_arrival).all()
+    assert (b.finished_unit == 18.0).all() and (b.finished_at == 7).all()
+    q = _s3(robots=10_000, capacity=0, release_interval=1, time_limit=50)
+    _assert_same(fast.run_trials(q, 1, 2), reference.run_trials(q, 1, 2), "10k robots")
+
+
+def test_ten_thousand_objects():
+    r = np.random.default_rng(3)
+    units = r.choice([1.0, 2.0, 4.0, 8.0], size=10_000).tolist() + [20.0]
+    p = wb.Params(state_units=units, rule="rvb", robots=60, n0=2, release_interval=2,
+                  time_limit=400, layout="shuffled")
+    b = fast.run_trials(p, 20, seed=5)
+    assert b.success.dtype == bool and len(b) == 20
+    assert ((b.time >= p.s_time + p.f_time) | ~b.success).all()
+    assert (b.time[~b.success] == -1).all() and (b.finished_at[~b.success] == -1).all()
+    assert (b.finished_unit[b.success] == 20.0).all()
+    assert ((b.finished_at[b.success] >= 0) & (b.finished_at[b.success] < 10_001)).all()
+    _assert_same(fast.run_trials(p, 2, 5), reference.run_trials(p, 2, 5), "10k objects")
+
+
+# -- laziness ----------------------------------------------------------------------
+
+
+def test_importing_weaverbots_compiles_nothing():
+    code = ("import sys, weaverbots, weaverbots.engines; "
+            "print('numba' in sys.modules, 'weaverbots.engines.fast' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
