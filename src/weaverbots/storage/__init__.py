@@ -134,7 +134,10 @@ def inspect_store(folder: str | Path) -> dict[str, str] | None:
     if not path.is_file():
         raise StoreError(f"out: {str(path)!r} is not a file; allowed: a folder holding a weaverbots results store")
     try:
-        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+        # immutable=1: no -wal/-shm files are made, not a byte changes. Safe for
+        # these reads: meta and user_version are written once, at creation,
+        # straight into the main file (see _create), never through the WAL.
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro&immutable=1", uri=True)
         try:
             version = con.execute("PRAGMA user_version").fetchone()[0]
             meta = dict(con.execute("SELECT key, value FROM meta").fetchall())

@@ -1,0 +1,255 @@
+"""The results store: reuse, all-or-nothing points, kill -9, other runs' stores, export."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+import weaverbots as wb
+from weaverbots.cli import main
+from weaverbots.experiments import expand_grid, run_sweep, sweep
+from weaverbots.storage import MANIFEST_FILE, STORE_FILE, StoreError, open_store
+
+CLI = [sys.executable, "-c", "from weaverbots.cli import main; main()"]
+TRIALS = 12
+GRID = {"scenarios": "s1", "rules": ["exploring", "rvb"], "robots": "4..6"}
+#: Columns that say when and by which run a point was computed, not what it is.
+CIRCUMSTANCE = ("run_id", "computed_at", "reused")
+
+
+def _content(df) -> list[tuple]:
+    """A frame's rows without their circumstances, comparable and sorted."""
+    cols = [c for c in df.columns if c not in CIRCUMSTANCE]
+    rows = []
+    for r in df[cols].to_dict(orient="records"):
+        rows.append(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v)
+                                for k, v in r.items()}, sort_keys=True, default=list))
+    return sorted(rows)
+
+
+def _fingerprint(folder) -> tuple:
+    """Bytes of every file in a store folder: to prove that nothing changed."""
+    return tuple(sorted((p.name, hashlib.sha256(p.read_bytes()).hexdigest())
+                        for p in folder.iterdir() if p.is_file()))
+
+
+def test_store_is_sqlite_in_wal_mode_with_its_manifest(tmp_path):
+    out = tmp_path / "run"
+    df = sweep(GRID, trials=TRIALS, seed=3, out=out, workers=1)
+    con = sqlite3.connect(out / STORE_FILE)
+    assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert con.execute("SELECT count(*) FROM points").fetchone()[0] == 6
+    assert dict(con.execute("SELECT key, value FROM meta"))["seed"] == "3"
+    con.close()
+    with open_store(out) as st:
+        runs = st.runs()
+        assert st.seed == 3 and st.trials == TRIALS
+        assert _content(st.to_dataframe()) == _content(df)
+    assert len(runs) == 1
+    run = runs[0]
+    assert run["status"] == "complete" and run["started_at"] <= run["ended_at"]
+    assert (run["points_total"], run["points_computed"], run["points_reused"]) == (6, 6, 0)
+    assert run["grid"]["robots"] == [4, 5, 6] and run["version"] == wb.__version__
+    manifest = json.loads((out / MANIFEST_FILE).read_text())
+    assert manifest["seed"] == 3 and manifest["runs"][0]["ended_at"] == run["ended_at"]
+
+
+def test_rerun_computes_only_missing_points(tmp_path):
+    out = tmp_path / "run"
+    first = sweep({**GRID, "robots": "4..5"}, trials=TRIALS, out=out, workers=1)
+    second = sweep(GRID, trials=TRIALS, out=out, workers=1)
+    assert list(second["reused"]) == [True, True, False, True, True, False]
+    assert _content(second[second["reused"]]) == _content(first)
+    third = sweep(GRID, trials=TRIALS, out=out, workers=1)
+    assert third["reused"].all()
+    assert _content(third) == _content(second)
+    with open_store(out) as st:
+        assert len(st) == 6
+        assert [(r["points_computed"], r["points_reused"]) for r in st.runs()] == [(4, 0), (2, 4), (0, 6)]
+
+
+def test_cli_rerun_says_how_many_it_reused(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4..6", "--trials", str(TRIALS),
+            "--out", str(out), "--workers", "1"]
+    assert main(args[:6] + ["4..5"] + args[7:]) == 0
+    capsys.readouterr()
+    assert main(args) == 0
+    assert "3 points: computed 1, reused 2 from" in capsys.readouterr().out
+    assert main(args + ["--json"]) == 0
+    got = capsys.readouterr()
+    assert [r["reused"] for r in json.loads(got.out)] == [True, True, True]
+    assert "computed 0, reused 3" in got.err
+    with open_store(out) as st:
+        assert "--robots 4..6" in st.runs()[-1]["command"]
+
+
+def test_a_point_is_stored_once(tmp_path):
+    out = tmp_path / "run"
+    sweep({**GRID, "robots": "4"}, trials=TRIALS, out=out, workers=1)
+    with open_store(out) as st:
+        assert len(st) == 2
+        stored = next(iter(st.get_many(st.keys()).values()))
+        assert st.put(stored) is False
+        assert len(st) == 2
+
+
+@pytest.mark.parametrize("change", [{"seed": 1}, {"trials": TRIALS + 1}])
+def test_another_runs_store_is_an_error_that_touches_nothing(tmp_path, change):
+    out = tmp_path / "run"
+    sweep(GRID, trials=TRIALS, out=out, workers=1)
+    before = _fingerprint(out)
+    kwargs = {"trials": TRIALS, "seed": 0, **change}
+    with pytest.raises(StoreError, match="another run"):
+        sweep(GRID, out=out, workers=1, **kwargs)
+    assert _fingerprint(out) == before
+
+
+def test_cli_other_store_error_leaves_store_untouched(tmp_path, capsys):
+    out = tmp_path / "run"
+    sweep(GRID, trials=TRIALS, out=out, workers=1)
+    before = _fingerprint(out)
+    code = main(["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4", "--trials", str(TRIALS),
+                 "--seed", "9", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("error: out:") and "seed=0" in err and "seed=9" in err and err.count("\n") == 1
+    assert _fingerprint(out) == before
+    # Bad input of any kind with a good store: nothing is written either.
+    for bad in (["--robots", "3.."], ["--trials", "0"], ["--set", "nope=1"]):
+        argv = ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4", "--trials", str(TRIALS),
+                "--out", str(out), *bad]
+        assert main(argv) == 2
+        assert _fingerprint(out) == before
+    capsys.readouterr()
+
+
+def test_something_else_in_out_is_an_error(tmp_path):
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / STORE_FILE).write_bytes(b"not a database, just bytes" * 100)
+    before = _fingerprint(junk)
+    with pytest.raises(StoreError, match="not a weaverbots results store"):
+        sweep(GRID, trials=TRIALS, out=junk)
+    assert _fingerprint(junk) == before
+    other = tmp_path / "other"
+    other.mkdir()
+    con = sqlite3.connect(other / STORE_FILE)
+    con.execute("CREATE TABLE meta (key TEXT, value TEXT)")
+    con.commit()
+    con.close()
+    before = _fingerprint(other)
+    with pytest.raises(StoreError, match="incompatible"):
+        sweep(GRID, trials=TRIALS, out=other)
+    assert _fingerprint(other) == before
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    with pytest.raises(StoreError, match="is a file"):
+        sweep(GRID, trials=TRIALS, out=afile)
+    with pytest.raises(StoreError, match="holds no results store"):
+        open_store(tmp_path / "nothing-here")
+
+
+def test_export_csv_and_parquet(tmp_path, capsys):
+    out = tmp_path / "run"
+    df = sweep(GRID, trials=TRIALS, out=out, workers=1)
+    csv, pq = tmp_path / "points.csv", tmp_path / "points.parquet"
+    assert main(["export", str(out), "--csv", str(csv), "--parquet", str(pq)]) == 0
+    assert "wrote 6 points" in capsys.readouterr().out
+    a, b = pd.read_csv(csv), pd.read_parquet(pq)
+    for got in (a, b):
+        assert len(got) == 6
+        assert list(got["successes"]) == list(df["successes"])
+        assert list(got["robots"]) == list(df["robots"])
+        assert [json.loads(p) for p in got["params"]] == list(df["params"])
+        assert list(got["point_seed"]) == list(df["point_seed"])
+    assert json.loads(a["state_units"][0]) == list(df["state_units"][0])
+    assert list(b["state_units"][0]) == list(df["state_units"][0])
+    # NaN is an empty cell in CSV and a null in Parquet.
+    nan_rows = df["time_mean"].isna()
+    assert (a["time_mean"].isna() == nan_rows).all() and (b["time_mean"].isna() == nan_rows).all()
+    assert main(["export", str(out)]) == 2
+    assert capsys.readouterr().err.startswith("error: export:")
+    assert main(["export", str(tmp_path / "nothing"), "--csv", str(csv)]) == 2
+    assert capsys.readouterr().err.startswith("error: store:")
+
+
+def test_sweep_csv_option_writes_the_grid(tmp_path, capsys):
+    csv = tmp_path / "grid.csv"
+    assert main(["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4,5", "--trials", "4",
+                 "--csv", str(csv), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert list(pd.read_csv(csv)["successes"]) == [r["successes"] for r in rows]
+
+
+def _count(path) -> int:
+    try:
+        con = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5)
+        try:
+            return con.execute("SELECT count(*) FROM points").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0  # not created yet
+
+
+def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tmp_path):
+    """SIGKILL a real sweep process at several moments, then finish it; compare row for row."""
+    trials = 20
+    grid = ["--scenario", "s1", "--scenario", "s3", "--rule", "exploring,rvb", "--robots", "5..7"]
+    n_points = 12
+    # The slow reference engine, one worker: the sweep lasts long enough to be caught midway.
+    args = [*CLI, "sweep", *grid, "--trials", str(trials), "--seed", "4", "--engine", "reference",
+            "--workers", "1", "--json"]
+    expected = run_sweep(expand_grid(["s1", "s3"], ["exploring", "rvb"], "5..7"), trials, 4,
+                         engine="reference", workers=1)
+    out = tmp_path / "killed"
+    db = out / STORE_FILE
+    counts = []
+    # Kill moments: during start-up (no store yet or empty), at the first stored
+    # point, between points, and wherever a short random delay lands.
+    for wait_rows, extra_delay in [(None, 0.4), (1, 0.0), (3, 0.013), (5, 0.031), (8, 0.0)]:
+        proc = subprocess.Popen(args + ["--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        deadline = time.monotonic() + 60
+        if wait_rows is None:
+            time.sleep(extra_delay)
+        else:
+            while _count(db) < wait_rows and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.002)
+            time.sleep(extra_delay)
+        finished = proc.poll() is not None
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+        proc.stderr.close()
+        assert not finished, "the sweep ended before it could be killed"
+        counts.append(_count(db))
+        if db.exists():
+            con = sqlite3.connect(db)
+            assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+            con.close()
+    print("rows stored at each kill:", counts)
+    assert counts == sorted(counts) and 0 < counts[-1] < n_points, counts
+    done = subprocess.run(args + ["--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(done.stdout)
+    assert len(rows) == n_points
+    assert sum(r["reused"] for r in rows) == counts[-1]
+    with open_store(out) as st:
+        stored = st.to_dataframe()
+        runs = st.runs()
+    assert len(stored) == n_points
+    assert stored["params"].map(lambda p: json.dumps(p, sort_keys=True)).is_unique
+    assert _content(stored) == _content(expected)
+    # The killed runs are in the manifest, honestly unfinished; the last one completed.
+    assert runs[-1]["status"] == "complete"
+    assert all(r["status"] == "running" and r["ended_at"] is None for r in runs[:-1])

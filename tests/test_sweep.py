@@ -1,0 +1,183 @@
+"""Sweeps: honest rows, the same numbers however the work is spread, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import weaverbots as wb
+from weaverbots.cli import main
+from weaverbots.engines import run_point, run_trials
+from weaverbots.experiments import SweepProgress, expand_grid, run_sweep, sweep
+from weaverbots.model import TrialBatch
+from weaverbots.params import names
+from weaverbots.rng import point_seed
+
+#: The command line, run as a separate process.
+CLI = [sys.executable, "-c", "from weaverbots.cli import main; main()"]
+#: Small, so that the tests are quick on the reference engine too.
+TRIALS = 16
+MEASURES = ["successes", "completion_rate", "ci_low", "ci_high", "time_mean", "time_std",
+            "time_median", "finish_counts", "finish_unit_counts"]
+
+
+def _by_point(df):
+    """{(scenario, canonical params): measures} of a result frame."""
+    out = {}
+    for r in df.to_dict(orient="records"):
+        key = (r["scenario"], json.dumps(r["params"], sort_keys=True))
+        out[key] = tuple(None if isinstance(r[m], float) and math.isnan(r[m]) else r[m] for m in MEASURES)
+    return out
+
+
+def test_row_carries_its_parameters_seeds_engine_and_version():
+    df = sweep({"scenarios": "s1", "rules": "rvb", "robots": "6"}, trials=TRIALS, seed=7, workers=1,
+               engine="reference")
+    assert len(df) == 1
+    row = df.iloc[0]
+    p = wb.load_scenario("s1").params(rule="rvb", robots=6)
+    for name in names():
+        assert name in df.columns
+    assert row["params"] == p.to_dict()
+    assert list(row["state_units"]) == list(p.state_units)
+    assert (row["scenario"], row["rule"], row["robots"], row["seed"], row["trials"]) == ("s1", "rvb", 6, 7, TRIALS)
+    assert row["point_seed"] == f"{point_seed(7, p.canonical_json()):016x}"
+    assert row["engine"] == "reference"
+    assert row["version"] == wb.__version__
+    assert not row["reused"]
+    # The measures are exactly those of the point run on its own.
+    m = run_point(p, TRIALS, 7, engine="reference")
+    assert row["successes"] == m.successes
+    assert row["completion_rate"] == m.completion_rate
+    assert (row["ci_low"], row["ci_high"]) == (m.ci_low, m.ci_high)
+    assert row["finish_counts"] == m.to_dict()["finish_counts"]
+    assert row["time_mean"] == m.time_mean or (math.isnan(row["time_mean"]) and math.isnan(m.time_mean))
+
+
+def test_a_point_has_the_same_numbers_whatever_else_is_in_the_grid():
+    small = sweep({"scenarios": "s1", "rules": "rvb", "robots": "5"}, trials=TRIALS, workers=1)
+    big = sweep({"scenarios": ["leaf2", "s1"], "rules": ["exploring", "rvb"], "robots": "4..6"},
+                trials=TRIALS, workers=1)
+    (key, value), = _by_point(small).items()
+    assert _by_point(big)[key] == value
+    assert len(big) == 12
+
+
+def test_same_numbers_with_any_number_of_workers():
+    grid = {"scenarios": ["s1", "s3"], "rules": ["exploring", "rvb"], "robots": "5,7"}
+    one = sweep(grid, trials=TRIALS, workers=1)
+    two = sweep(grid, trials=TRIALS, workers=2)
+    assert _by_point(one) == _by_point(two)
+    # Rows come back in grid order, not in the order the workers finished.
+    assert list(two["robots"]) == [5, 7] * 4
+
+
+def test_same_numbers_however_trials_are_chunked():
+    pts = expand_grid(["s2"], ["rvb", "local"], "6,9")
+    whole = run_sweep(pts, 40, 3, workers=1, chunk_trials=5000)
+    for chunk in (1, 7, 13):
+        assert _by_point(run_sweep(pts, 40, 3, workers=2, chunk_trials=chunk)) == _by_point(whole)
+
+
+def test_chunks_concatenate_to_the_whole_point():
+    p = wb.load_scenario("s1").params(rule="exploring", robots=8)
+    whole = run_trials(p, 23, seed=5)
+    parts = [run_trials(p, n, seed=5, first=a) for a, n in [(0, 7), (7, 7), (14, 9)]]
+    assert TrialBatch.concat(parts[::-1]).equals(whole)
+
+
+def test_progress_reports_every_point():
+    events: list[SweepProgress] = []
+    sweep({"scenarios": "s1", "rules": "rvb", "robots": "3..5"}, trials=TRIALS, workers=1,
+          progress=events.append)
+    assert events[0].points_done == 0 and events[0].trials_done == 0
+    assert events[-1].points_done == events[-1].points_total == 3
+    assert events[-1].trials_done == events[-1].trials_total == 3 * TRIALS
+    assert [e.points_done for e in events] == sorted(e.points_done for e in events)
+
+
+def test_bad_python_inputs_are_errors_before_any_work():
+    grid = {"scenarios": "s1", "rules": "rvb", "robots": "3"}
+    for kwargs, field in [({"trials": 0}, "trials"), ({"seed": -1}, "seed"), ({"workers": 0}, "workers"),
+                          ({"engine": "turbo"}, "engine"), ({"chunk_trials": 0}, "chunk_trials")]:
+        with pytest.raises(wb.ParameterError) as info:
+            sweep(grid, **{"trials": TRIALS, **kwargs})
+        assert info.value.field == field
+
+
+# -- command line --------------------------------------------------------------
+
+
+def _cli_json(capsys, *args):
+    code = main(["sweep", *args, "--json"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    return json.loads(out.out)
+
+
+def test_cli_json_lists_every_point_with_nan_as_null(capsys):
+    rows = _cli_json(capsys, "--scenario", "s1", "--rule", "exploring,rvb", "--robots", "3,6",
+                     "--trials", str(TRIALS), "--set", "alpha=0.5,1", "--workers", "1")
+    assert len(rows) == 2 * 2 * 2
+    assert [(r["rule"], r["robots"], r["alpha"]) for r in rows[:3]] == [
+        ("exploring", 3, 0.5), ("exploring", 3, 1.0), ("exploring", 6, 0.5)]
+    for r in rows:
+        for key in ("scenario", "rule", "robots", "trials", "successes", "completion_rate", "ci_low",
+                    "ci_high", "time_mean", "time_std", "params", "seed", "point_seed", "engine", "version"):
+            assert key in r
+        assert set(r["params"]) == set(names())
+        assert r["trials"] == TRIALS
+    # 3 robots in s1 almost never finish in 16 trials: time_mean is null, not NaN.
+    failed = [r for r in rows if r["successes"] == 0]
+    assert failed and all(r["time_mean"] is None and r["time_std"] is None for r in failed)
+
+
+def test_cli_matches_python_api(capsys):
+    rows = _cli_json(capsys, "--scenario", "s3", "--rule", "rvb", "--robots", "8..10:2",
+                     "--trials", str(TRIALS), "--seed", "11")
+    df = sweep({"scenarios": "s3", "rules": "rvb", "robots": [8, 10]}, trials=TRIALS, seed=11)
+    assert [r["successes"] for r in rows] == list(df["successes"])
+    assert [r["time_mean"] for r in rows] == [None if math.isnan(x) else x for x in df["time_mean"]]
+
+
+def test_cli_table_and_no_progress_bar_when_piped():
+    proc = subprocess.run([*CLI, "sweep", "--scenario", "s1", "--rule", "rvb",
+                           "--robots", "5", "--trials", "4"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # no progress bar, no escape codes
+    assert "\x1b[" not in proc.stdout
+    assert "rvb" in proc.stdout and "1 points computed" in proc.stdout
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--robots", "3.."], "robots"),
+    (["--robots", "5..3"], "robots"),
+    (["--robots", "a..b"], "robots"),
+    (["--robots", "3..20:0"], "robots"),
+    (["--robots", ""], "robots"),
+    (["--trials", "0"], "trials"),
+    (["--set", "speed=1,2"], "speed"),
+    (["--set", "alpha="], "alpha"),
+    (["--set", "rule=rvb"], "rule"),
+    (["--set", "ke_base=90,200"], "ke_base"),
+    (["--rule", "rvb,"], "rule"),
+    (["--engine", "turbo"], "engine"),
+    (["--workers", "0"], "workers"),
+    (["--seed", "-1"], "seed"),
+])
+def test_cli_bad_input_is_one_error_line(capsys, args, field):
+    base = {"--scenario": "s1", "--rule": "rvb", "--robots": "3", "--trials": "4"}
+    for k, v in zip(args[::2], args[1::2]):
+        base[k] = v
+    argv = ["sweep"] + [x for kv in base.items() for x in kv]
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {field}:"), err
+    assert "allowed" in lines[0] or "required" in lines[0]
