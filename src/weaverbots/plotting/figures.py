@@ -49,10 +49,10 @@ def params_line(p: dict, trials: int) -> str:
             f"release every {p['release_interval']}, time limit {p['time_limit']}, {trials} trials/point")
 
 
-def _curve(df, scenario, rule, layout="leaf", alpha=1.0, ke_base=180.0):
+def _curve(df, scenario, rule, layout="leaf", alpha=1.0, ke_base=180.0, variant="default"):
     from ..reproduce.claims import curve
 
-    return curve(df, scenario, rule, layout, alpha, ke_base)
+    return curve(df, scenario, rule, layout, alpha, ke_base, variant)
 
 
 def _rate_panel(ax, c, style, label=None, ls="-"):
@@ -167,6 +167,30 @@ def fig_layout(df):
     axes[0, 0].legend(loc="lower right", fontsize=FONT["legend"] - 1)
     fig.suptitle("Layout study: rvb vs exploring when easiness is (leaf) or is not (shuffled per trial, "
                  "one fixed random order) spatially correlated", fontsize=FONT["annotation"] + 1)
+    return fig
+
+
+VARIANT_STYLE = {"default": "-", "reset_wait": "--", "rvb_on_equal": ":"}
+
+
+def fig_variants(df):
+    """The variant study: exploring and rvb with reset_wait or rvb_on_equal switched on."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.8), sharex=True, sharey=True, constrained_layout=True)
+    for ax, s in zip(axes.flat, ("s1", "s2", "s3", "s4")):
+        for variant, ls in VARIANT_STYLE.items():
+            for rule in ("exploring", "rvb"):
+                c = _curve(df, s, rule, variant=variant)
+                if len(c):
+                    ax.plot(c.robots, c.completion_rate, ls=ls, marker=RULE_STYLE[rule]["marker"], ms=3,
+                            color=RULE_STYLE[rule]["color"], label=f"{rule}, {variant}")
+        ax.set_title(s)
+        _finish(ax, "completion rate" if ax in axes[:, 0] else "", (-0.02, 1.02))
+    for ax in axes[1]:
+        ax.set_xlabel("number of robots")
+    axes[0, 0].legend(loc="lower right", fontsize=FONT["legend"] - 1)
+    fig.suptitle("Variant study (layout leaf): reset_wait and rvb_on_equal switched on one at a time",
+                 fontsize=FONT["annotation"] + 1)
     return fig
 
 

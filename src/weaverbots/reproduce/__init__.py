@@ -24,6 +24,7 @@ class StudyResult:
     out: Path
     results: object  #: pandas DataFrame, one row per point, with ``layout_label``
     verdicts: list
+    findings: list = field(default_factory=list)
     figures: dict = field(default_factory=dict)  #: figure id -> list of paths
     wall_time: float = 0.0
     computed: int = 0
@@ -37,11 +38,13 @@ def run_study_points(points: list[StudyPoint], trials: int, seed: int, store: Pa
     from ..experiments.grid import Point
     from ..experiments.runner import run_sweep
 
-    label = {p.params.canonical_json(): p.layout_label for p in points}
+    label = {p.params.canonical_json(): (p.layout_label, p.variant_label) for p in points}
     df = run_sweep([Point(p.scenario, p.params) for p in points], trials, seed, store=store,
                    workers=workers, scheduler=scheduler, engine=engine, progress=progress,
                    command=["reproduce"])
-    df["layout_label"] = [label[_canonical(d)] for d in df["params"]]
+    labels = [label[_canonical(d)] for d in df["params"]]
+    df["layout_label"] = [lay for lay, _ in labels]
+    df["variant_label"] = [var for _, var in labels]
     return df
 
 
@@ -71,7 +74,7 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     """
     from .._io import OutputError
     from . import report
-    from .claims import all_verdicts
+    from .claims import all_verdicts, findings
 
     t0 = time.perf_counter()
     out = Path(out)
@@ -85,7 +88,7 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     t_sim = time.perf_counter() - t0
     verdicts = all_verdicts(df, plan.sensitivity_robots)
     figures = report.draw_figures(df, out, plan)
-    result = StudyResult(out, df, verdicts, figures, computed=int((~df.reused).sum()),
+    result = StudyResult(out, df, verdicts, findings(df), figures, computed=int((~df.reused).sum()),
                          reused=int(df.reused.sum()))
     result.wall_time = time.perf_counter() - t0
     report.write_reports(result, plan, trials=trials, seed=seed, quick=quick, sim_time=t_sim)

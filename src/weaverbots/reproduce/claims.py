@@ -43,11 +43,16 @@ class Verdict:
 # -- selecting curves ----------------------------------------------------------
 
 
+def _default_variant(df: pd.DataFrame):
+    return df.variant_label == "default" if "variant_label" in df else np.ones(len(df), bool)
+
+
 def curve(df: pd.DataFrame, scenario: str, rule: str, layout: str = "leaf",
-          alpha: float = 1.0, ke_base: float = 180.0) -> pd.DataFrame:
+          alpha: float = 1.0, ke_base: float = 180.0, variant: str = "default") -> pd.DataFrame:
     """The rows of one curve against robots, sorted by robots, defaults elsewhere."""
+    var = (df.variant_label == variant) if "variant_label" in df else (variant == "default")
     sel = df[(df.scenario == scenario) & (df.rule == rule) & (df.layout_label == layout)
-             & np.isclose(df.alpha, alpha) & np.isclose(df.ke_base, ke_base)]
+             & np.isclose(df.alpha, alpha) & np.isclose(df.ke_base, ke_base) & var]
     return sel.sort_values("robots").drop_duplicates("robots")
 
 
@@ -212,14 +217,20 @@ def s4_more_time(df: pd.DataFrame) -> Verdict:
     more = int((a > b).sum())
     small = robots <= 10
     more_small = int((a[small] > b[small]).sum())
-    verdict = HOLDS if a.size and more >= 0.75 * a.size else PARTLY if more else FAILS
+    # "longer time on average ..., especially with small sized groups": slower on
+    # average over robot counts, and at (nearly) every small-group count.
+    on_average = bool(a.size) and a.mean() > b.mean()
+    especially_small = small.any() and more_small >= 0.75 * small.sum()
+    verdict = HOLDS if on_average and especially_small else PARTLY if on_average or more_small else FAILS
     return Verdict(
         "s4-more-time", "Fig. 13",
         "In s4 rvb needs more time on average, especially with small groups.",
         f"rvb slower at {more} of {a.size} robot counts ({more_small} of {int(small.sum())} with <= 10 robots); "
         f"mean {_fmt(float(a.mean()) if a.size else math.nan)} vs {_fmt(float(b.mean()) if b.size else math.nan)} steps",
         verdict,
-        "slower at most robot counts" if verdict == HOLDS else "not slower at most robot counts",
+        "slower on average, and with (nearly) every small group" if verdict == HOLDS else
+        f"slower on average: {'yes' if on_average else 'no'}; with >= 75% of small groups: "
+        f"{'yes' if especially_small else 'no'}",
         {"slower": more, "points": int(a.size)},
     )
 
@@ -249,10 +260,9 @@ def alpha_advantage(df: pd.DataFrame, robots: int) -> pd.DataFrame:
     """Fig. 14's data: rvb's rate minus exploring's against alpha, per scenario."""
     rows = []
     for s in PAPER_SCENARIOS_ALL:
-        ex = df[(df.scenario == s) & (df.rule == "exploring") & (df.layout_label == "leaf")
-                & (df.robots == robots) & np.isclose(df.alpha, 1.0) & np.isclose(df.ke_base, 180.0)]
-        rv = df[(df.scenario == s) & (df.rule == "rvb") & (df.layout_label == "leaf")
-                & (df.robots == robots) & np.isclose(df.ke_base, 180.0)]
+        base = (df.scenario == s) & (df.layout_label == "leaf") & (df.robots == robots) & _default_variant(df)
+        ex = df[base & (df.rule == "exploring") & np.isclose(df.alpha, 1.0) & np.isclose(df.ke_base, 180.0)]
+        rv = df[base & (df.rule == "rvb") & np.isclose(df.ke_base, 180.0)]
         if not len(ex):
             continue
         e = ex.iloc[0]
@@ -314,7 +324,7 @@ def alpha_optimum(df: pd.DataFrame, robots: int) -> Verdict:
 def ke_curve(df: pd.DataFrame, robots: int) -> pd.DataFrame:
     """Fig. 15's data: rvb's rate against KeBase, per scenario."""
     sel = df[(df.rule == "rvb") & (df.layout_label == "leaf") & (df.robots == robots)
-             & np.isclose(df.alpha, 1.0) & df.scenario.isin(PAPER_SCENARIOS_ALL)]
+             & np.isclose(df.alpha, 1.0) & df.scenario.isin(PAPER_SCENARIOS_ALL) & _default_variant(df)]
     return sel.sort_values(["scenario", "ke_base"])
 
 
@@ -392,3 +402,57 @@ def all_verdicts(df: pd.DataFrame, sensitivity_robots: int) -> list[Verdict]:
         alpha_optimum(df, sensitivity_robots), ke_larger_s3(df, sensitivity_robots),
         ke_smaller_s4(df, sensitivity_robots), layout_dependence(df),
     ]
+
+
+@dataclass
+class Finding:
+    """Something measured beyond the paper's claims (no verdict: nothing was claimed)."""
+
+    title: str
+    measured: str
+    explanation: str
+    evidence: dict = field(default_factory=dict)
+
+
+def _mean_rate(c: pd.DataFrame) -> float:
+    return float(c.completion_rate.mean()) if len(c) else math.nan
+
+
+def findings(df: pd.DataFrame) -> list[Finding]:
+    """The variant study and the paper's own reading of the layout."""
+    out = []
+    if "variant_label" in df and (df.variant_label != "default").any():
+        res = {}
+        for s in PAPER_SCENARIOS_ALL:
+            res[s] = {
+                "rvb": _mean_rate(curve(df, s, "rvb")),
+                "rvb reset_wait": _mean_rate(curve(df, s, "rvb", variant="reset_wait")),
+                "rvb rvb_on_equal": _mean_rate(curve(df, s, "rvb", variant="rvb_on_equal")),
+                "exploring": _mean_rate(curve(df, s, "exploring")),
+                "exploring reset_wait": _mean_rate(curve(df, s, "exploring", variant="reset_wait")),
+            }
+        out.append(Finding(
+            "The model's variants (MODEL.md sections 3 and 5)",
+            "mean completion rate over the robot counts of the variant study: "
+            + "; ".join(f"{s}: " + ", ".join(f"{k} {v:.2f}" for k, v in r.items()) for s, r in res.items()),
+            "reset_wait keeps robots at an object as long as others keep joining it; rvb_on_equal makes "
+            "rvb explore around the best even when all lifted values are equal (the reading of the "
+            "paper's Fig. 13 discussion, 'if all currently working robots are located at the best "
+            "objects, Rv = 1, the next robot will explore widely').",
+            {"mean_rate": res},
+        ))
+    res = {}
+    for s in PAPER_SCENARIOS_ALL:
+        rv, ex = curve(df, s, "rvb", "fixed-random"), curve(df, s, "exploring", "fixed-random")
+        res[s] = (best_rate(rv), best_rate(ex))
+    if any(not math.isnan(v[0]) for v in res.values()):
+        out.append(Finding(
+            "The paper's own layout: 'the orders ... were randomly chosen'",
+            "best completion rate with one fixed random order per scenario (rvb vs exploring): "
+            + ", ".join(f"{s} {_fmt(r)} vs {_fmt(e)}" for s, (r, e) in res.items()),
+            "Read literally, section 4.2 places the objects in a random order. Under that reading this "
+            "reconstruction does not reproduce rvb's advantage: it appears only when easiness rises "
+            "smoothly toward a single tip (the leaf layout, MODEL.md's default).",
+            {"best": res},
+        ))
+    return out

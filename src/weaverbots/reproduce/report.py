@@ -22,6 +22,7 @@ FIGURES = {
     "fig14": ("fig14_alpha", "Fig. 14: rvb's advantage against alpha"),
     "fig15": ("fig15_ke_base", "Fig. 15: rvb's completion rate against KeBase"),
     "layout": ("layout_study", "Layout study: leaf, shuffled, one fixed random order"),
+    "variants": ("variant_study", "Variant study: reset_wait and rvb_on_equal"),
 }
 #: Which figure shows each claim's evidence.
 CLAIM_FIGURE = {
@@ -43,6 +44,7 @@ def draw_figures(df, out: Path, plan) -> dict:
     made["fig14"] = F.save(F.fig14(df, plan.sensitivity_robots), out, FIGURES["fig14"][0])
     made["fig15"] = F.save(F.fig15(df, plan.sensitivity_robots), out, FIGURES["fig15"][0])
     made["layout"] = F.save(F.fig_layout(df), out, FIGURES["layout"][0])
+    made["variants"] = F.save(F.fig_variants(df), out, FIGURES["variants"][0])
     return made
 
 
@@ -95,7 +97,10 @@ def write_reports(result, plan, *, trials, seed, quick, sim_time) -> None:
     md += ["## Claims", "", "| # | figure | the paper says | measured here | verdict |", "|---|---|---|---|---|"]
     for i, v in enumerate(result.verdicts, 1):
         md.append(f"| {i} | {v.figure} | {v.statement} | {v.measured} | **{v.verdict}**: {v.explanation} |")
-    md += ["", "## Figures", ""]
+    md += ["", "## Findings beyond the paper's claims", ""]
+    for f in result.findings:
+        md += [f"**{f.title}.** {f.measured}. {f.explanation}", ""]
+    md += ["## Figures", ""]
     for fid, (stem, caption) in FIGURES.items():
         md += [f"### {caption}", "", f"![{caption}]({stem}.png)", "", f"Vector: [{stem}.svg]({stem}.svg)", ""]
     md += ["## The run", "", "| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in facts] + [""]
@@ -113,6 +118,7 @@ def write_reports(result, plan, *, trials, seed, quick, sim_time) -> None:
         data = base64.b64encode((out / f"{stem}.png").read_bytes()).decode()
         figs += (f"<figure id='{fid}'><img alt='{e(caption)}' src='data:image/png;base64,{data}'>"
                  f"<figcaption>{e(caption)}</figcaption></figure>")
+    finds = "".join(f"<p><b>{e(f.title)}.</b> {e(f.measured)}. {e(f.explanation)}</p>" for f in result.findings)
     facts_html = "".join(f"<tr><th>{e(k)}</th><td>{e(v)}</td></tr>" for k, v in facts)
     quick_html = "<p class='warn'>Quick plan: a smoke test, not findings.</p>" if quick else ""
     page = f"""<!DOCTYPE html>
@@ -128,6 +134,7 @@ figure{{margin:1.5em 0}}img{{max-width:100%;border:1px solid #eee}}figcaption{{f
 <p><b>Verdicts:</b> {e(_summary(result.verdicts))}.</p>
 <h2>Claims</h2>
 <table><tr><th>#</th><th>figure</th><th>the paper says</th><th>measured here</th><th>verdict</th></tr>{rows}</table>
+<h2>Findings beyond the paper's claims</h2>{finds}
 <h2>Figures</h2>{figs}
 <h2>The run</h2><table>{facts_html}</table>
 </body></html>

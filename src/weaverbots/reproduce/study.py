@@ -69,22 +69,31 @@ def _params(scenario: str, rule: str, robots: int, layout: str = "leaf", **kw) -
     return scen.params(rule=rule, robots=robots, **kw)
 
 
+#: The variant study: each MODEL.md variant switched on alone, for both rules
+#: (``rvb_on_equal`` only changes rvb). Not a claim of the paper: a finding.
+VARIANTS = ("reset_wait", "rvb_on_equal")
+
+
 @dataclass(frozen=True)
 class StudyPoint:
-    """A point with the study's label of its layout (``fixed-random`` is ``given`` to the model)."""
+    """A point with the study's labels: its layout (``fixed-random`` is ``given``
+    to the model) and which variant is switched on (``default`` for none)."""
 
     scenario: str
     params: Params
     layout_label: str = "leaf"
+    variant_label: str = "default"
 
 
 def study_points(plan: StudyPlan) -> list[StudyPoint]:
     """Every point of the study, each once."""
     pts: dict[tuple, StudyPoint] = {}
 
-    def add(scenario, rule, robots, layout="leaf", **kw):
+    def add(scenario, rule, robots, layout="leaf", variant="default", **kw):
+        if variant != "default":
+            kw[variant] = True
         p = _params(scenario, rule, robots, layout, **kw)
-        pts.setdefault((p.canonical_json(), layout), StudyPoint(scenario, p, layout))
+        pts.setdefault((p.canonical_json(), layout), StudyPoint(scenario, p, layout, variant))
 
     for rule in ("random", "local", "exploring"):  # Fig. 4
         for r in plan.robots:
@@ -104,4 +113,9 @@ def study_points(plan: StudyPlan) -> list[StudyPoint]:
             for rule in ("exploring", "rvb"):
                 for r in plan.layout_robots:
                     add(s, rule, r, layout)
+    for s in PAPER_SCENARIOS:  # the variant study
+        for variant in VARIANTS:
+            for rule in ("exploring", "rvb") if variant == "reset_wait" else ("rvb",):
+                for r in plan.layout_robots:
+                    add(s, rule, r, variant=variant)
     return list(pts.values())
