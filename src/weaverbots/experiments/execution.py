@@ -167,7 +167,7 @@ def run_dask(chunks: Sequence[Chunk], engine: str, client) -> Iterator[tuple[Chu
                                      key=key, pure=False, retries=2))
     done = False
     try:
-        for fut, batch in distributed.as_completed(futures, with_results=True):
+        for fut, batch in distributed.as_completed(futures, loop=client.loop, with_results=True):
             for c in by_key[fut.key]:
                 yield c, batch
             fut.release()

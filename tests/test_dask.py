@@ -1,0 +1,126 @@
+"""Sweeps on a real Dask cluster (scheduler and two worker processes on 127.0.0.1).
+
+Loopback only: every address here is 127.0.0.1 (the dashboard too, on a free port).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import socket
+import time
+
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+from weaverbots.cli import main  # noqa: E402
+from weaverbots.experiments import SchedulerError, connect, expand_grid, run_sweep  # noqa: E402
+
+TRIALS = 24
+MEASURES = ["successes", "completion_rate", "ci_low", "ci_high", "time_mean", "time_std",
+            "time_median", "finish_counts", "finish_unit_counts", "point_seed"]
+
+
+def _cluster():
+    return distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                    dashboard_address="127.0.0.1:0", silence_logs=40)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with _cluster() as c:
+        yield c
+
+
+def _measures(df) -> list[tuple]:
+    return [tuple(None if isinstance(v, float) and math.isnan(v) else v for v in row)
+            for row in df[["scenario", "rule", "robots", *MEASURES]].itertuples(index=False)]
+
+
+def test_dask_sweep_equals_local(cluster):
+    pts = expand_grid(["s1", "s3"], ["exploring", "rvb"], "4..6")
+    local = run_sweep(pts, TRIALS, 2, workers=1)
+    remote = run_sweep(pts, TRIALS, 2, scheduler=cluster.scheduler_address)
+    assert _measures(remote) == _measures(local)
+    assert len(remote) == 12
+
+
+def test_dask_chunks_of_a_big_point_equal_local(cluster):
+    pts = expand_grid("s2", "rvb", "8")
+    local = run_sweep(pts, 60, 5, workers=1)
+    with distributed.Client(cluster.scheduler_address) as client:
+        remote = run_sweep(pts, 60, 5, scheduler=client, chunk_trials=7)  # 9 tasks for one point
+    assert _measures(remote) == _measures(local)
+
+
+def test_cli_scheduler_option_with_a_store(cluster, tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["sweep", "--scenario", "leaf2", "--rule", "local,exploring", "--robots", "3..5", "--trials",
+            str(TRIALS), "--json", "--out", str(out)]
+    assert main(args + ["--scheduler", cluster.scheduler_address]) == 0
+    remote = json.loads(capsys.readouterr().out)
+    assert main(args[:-2] + ["--workers", "1"]) == 0  # no store: computed locally
+    local = json.loads(capsys.readouterr().out)
+    keys = ["rule", "robots", "successes", "time_mean", "time_std", "finish_counts", "point_seed"]
+    assert [[r[k] for k in keys] for r in remote] == [[r[k] for k in keys] for r in local]
+    assert not any(r["reused"] for r in remote)
+
+
+def test_killing_a_worker_midway_still_gives_identical_results():
+    # The slow reference engine and small chunks: tasks are in flight on both
+    # workers when one is killed, and Dask runs the lost ones again.
+    pts = expand_grid(["s1", "s3"], ["exploring", "rvb"], "5,6")
+    expected = run_sweep(pts, 30, 8, engine="reference", workers=1)
+    with _cluster() as cluster, distributed.Client(cluster.scheduler_address) as client:
+        client.wait_for_workers(2, timeout=30)
+        pids = client.run(os.getpid)  # worker address -> process id
+        lost: list = []
+
+        def kill_once(ev):
+            # Kill the worker of a task being computed right now, once.
+            if ev.trials_done > 0 and not lost:
+                busy = {a: keys for a, keys in client.processing().items() if keys}
+                if busy:
+                    addr = sorted(busy)[0]
+                    lost.extend(busy[addr])
+                    lost.append(pids[addr])
+                    os.kill(pids[addr], signal.SIGKILL)
+
+        got = run_sweep(pts, 30, 8, engine="reference", scheduler=client, chunk_trials=5,
+                        progress=kill_once)
+        assert len(lost) >= 2, "no worker was killed while computing"
+        client.wait_for_workers(1, timeout=30)
+        assert lost[-1] not in client.run(os.getpid).values()
+    assert _measures(got) == _measures(expected)
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_unreachable_scheduler_fails_fast():
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    t0 = time.monotonic()
+    with pytest.raises(SchedulerError, match="unreachable"):
+        connect(address, timeout=1.0)
+    assert time.monotonic() - t0 < 5
+
+
+def test_cli_unreachable_scheduler_is_an_error_that_touches_no_store(tmp_path, capsys):
+    out = tmp_path / "run"
+    t0 = time.monotonic()
+    code = main(["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4", "--trials", "4",
+                 "--out", str(out), "--scheduler", f"tcp://127.0.0.1:{_closed_port()}"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("error: scheduler:") and "unreachable" in err and err.count("\n") == 1
+    assert time.monotonic() - t0 < 15
+    assert not out.exists()
+    assert main(["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4", "--trials", "4",
+                 "--scheduler", "127.0.0.1"]) == 2
+    assert capsys.readouterr().err.startswith("error: scheduler:")
