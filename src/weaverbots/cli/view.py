@@ -1,0 +1,76 @@
+"""``weaverbots view``: see one trial, as the behaviour chart or an animation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ._common import app, console
+
+
+@app.command("view")
+def view_cmd(
+    out: Path = typer.Option(..., "--out", metavar="FILE",
+                             help="Output file; its extension picks the view: .png/.svg/.pdf behaviour chart "
+                                  "(Fig. 9), .html animated view (standalone, offline), .gif/.mp4 animation."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", metavar="NAME_OR_FILE",
+                                           help="Built-in scenario or a .toml file."),
+    rule: Optional[str] = typer.Option(None, "--rule", help="random, local, exploring, rvb, or a registered rule."),
+    robots: Optional[int] = typer.Option(None, "--robots", help="Number of robots."),
+    seed: int = typer.Option(0, "--seed", help="Root seed (>= 0)."),
+    trial: int = typer.Option(0, "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
+    set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
+                                   help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
+    trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE.json",
+                                         help="Render a trace written by `simulate --trace` instead of running a trial."),
+    max_frames: Optional[int] = typer.Option(None, "--max-frames",
+                                             help="Animations: at most this many frames (default 240 gif, 900 mp4); "
+                                                  "longer trials are subsampled evenly."),
+    fps: Optional[int] = typer.Option(None, "--fps", help="Animations: frames per second (default 12 gif, 30 mp4)."),
+) -> None:
+    """Render one trial: the behaviour chart of the paper's Fig. 9, or an animated view."""
+    from ..engines.reference import trace_trial
+    from ..errors import ParameterError, WeaverbotsError
+    from ..plotting import check_view_path, render_view
+
+    # Everything that can be wrong is checked before the (possibly long) run.
+    check_view_path(out)
+    if max_frames is not None and max_frames < 1:
+        raise ParameterError("max-frames", max_frames, "allowed: an integer >= 1")
+    if fps is not None and fps < 1:
+        raise ParameterError("fps", fps, "allowed: an integer >= 1")
+    if trace is not None:
+        given = [name for name, v in (("--scenario", scenario), ("--rule", rule), ("--robots", robots),
+                                      ("--set", set_ or None)) if v is not None]
+        if given:
+            raise WeaverbotsError(f"trace: {str(trace)!r} cannot be combined with {', '.join(given)}; "
+                                  "allowed: --trace alone (a trace file holds its own parameters)")
+        from ..tracefile import read_trace
+
+        tr = read_trace(trace)
+        name = trace.stem
+    else:
+        for field, v in (("scenario", scenario), ("rule", rule), ("robots", robots)):
+            if v is None:
+                raise WeaverbotsError(f"{field}: missing; allowed: --{field} VALUE, "
+                                      "or --trace FILE.json instead of --scenario/--rule/--robots")
+        if seed < 0:
+            raise ParameterError("seed", seed, "allowed: an integer >= 0")
+        if trial < 0:
+            raise ParameterError("trial", trial, "allowed: an integer >= 0")
+        from .simulate import resolve_params
+
+        scen, params = resolve_params(scenario, rule, robots, set_)
+        tr = trace_trial(params, seed, trial)
+        name = scen.name
+    render_view(tr, out, name, max_frames=max_frames, fps=fps)
+    res = tr.result
+    outcome = (f"success at time {res.time}, object {res.finished_at}" if res is not None and res.success
+               else "not finished")
+    kind = {".html": "animated view", ".gif": "animation", ".mp4": "animation"}.get(out.suffix.lower(),
+                                                                                   "behaviour chart")
+    console.print(f"{kind} written to {out}", soft_wrap=True)
+    console.print(f"{name}, rule {tr.params.rule}, {tr.params.robots} robots, seed {tr.seed}, trial {tr.trial}: "
+                  f"{tr.steps} steps, {outcome}", soft_wrap=True)

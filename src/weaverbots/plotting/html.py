@@ -1,0 +1,94 @@
+"""The animated trial view: one standalone HTML file (canvas + inlined JavaScript).
+
+Everything the page needs is inside the file: the style sheet, the script
+(``view.js`` beside this module) and the trace as compact little-endian typed
+arrays in base64, so it opens offline from disk with no server and no network.
+A 100-robot, 1,000-step trial is about 1 MB.
+
+The page exposes ``window.weaverbotsView`` (``setStep``, ``getStep``,
+``robotStates``, ``robotPositions``, ``steps``, ...) and a status table whose
+rows carry ``data-robot``, ``data-state`` and ``data-target``, so tests (and
+users at the console) can drive and read it.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as _html
+import json
+import re
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .._io import atomic_write_text
+from . import style
+from .trace_view import (LANE_OFFSET, SCAN_RADIUS, WAIT_RADIUS, behaviour_segments, best_objects,
+                         completion, outcome_text, slot_spacing, wait_slots)
+
+
+def _b64(array: np.ndarray, dtype: str) -> str:
+    return base64.b64encode(np.ascontiguousarray(array, dtype=np.dtype(dtype).newbyteorder("<")).tobytes()).decode("ascii")
+
+
+def view_data(trace, scenario: str | None = None) -> dict:
+    """The page's data: parameters, colours, completion and the trace's arrays."""
+    p = trace.params
+    state = np.asarray(trace.state, dtype=np.uint8)
+    T, R = state.shape
+    units = [float(u) for u in trace.state_units]
+    segments = behaviour_segments(trace)
+    slots = wait_slots(trace, segments)
+    max_slots = int(slots.max()) + 1 if slots.size and slots.max() >= 0 else 1
+    done = completion(trace)
+    head = f"{scenario} · " if scenario else ""
+    return {
+        "format": "weaverbots-view", "version": 1, "weaverbots": __version__,
+        "meta": {
+            "title": f"{head}rule {p.rule}, {p.robots} robots, seed {trace.seed}, trial {trace.trial}",
+            "params": (f"layout {p.layout} · n0 {p.n0} · capacity {p.capacity} · "
+                       f"S/F/W/B {p.s_time}/{p.f_time}/{p.w_time}/{p.b_time} steps · "
+                       f"time_limit {p.time_limit}"),
+            "outcome": outcome_text(trace),
+        },
+        "steps": int(T), "robots": int(R), "objects": len(units),
+        "s_time": p.s_time, "f_time": p.f_time, "w_time": p.w_time, "b_time": p.b_time,
+        "n0": p.n0, "capacity": p.capacity, "time_limit": p.time_limit,
+        "units": units, "unit_labels": [style.fmt_unit(u) for u in units],
+        "unit_colors": style.unit_colors(units) if units else [],
+        "robot_colors": style.robot_colors(R),
+        "robot_text": [style.text_on(c) for c in style.robot_colors(R)],
+        "best_color": style.BEST_COLOR, "complete_color": style.COMPLETE_COLOR,
+        "best": best_objects(trace),
+        "completion": None if done is None else {
+            "step": done.step, "time": done.time, "target": done.target, "robots": list(done.robots)},
+        "geometry": {"wait_radius": WAIT_RADIUS, "spacing": slot_spacing(max_slots),
+                     "scan_radius": SCAN_RADIUS, "lane_offset": LANE_OFFSET},
+        "state": _b64(state, "u1"),
+        "target": _b64(trace.target, "i2"),
+        "timer": _b64(np.minimum(np.asarray(trace.timer), 32767), "i2"),
+        "slot": _b64(np.maximum(slots, -1), "i1"),
+        "value": _b64(trace.value, "f4"),
+        "occupancy": _b64(trace.occupancy, "i2"),
+    }
+
+
+def view_html(trace, scenario: str | None = None) -> str:
+    """The standalone HTML page of ``trace`` as a string."""
+    pkg = resources.files(__package__)
+    template = pkg.joinpath("view.html").read_text(encoding="utf-8")
+    script = pkg.joinpath("view.js").read_text(encoding="utf-8")
+    data = view_data(trace, scenario)
+    # In a <script> element only "</" (and "<!--") can end it early; \u003c is
+    # the same character to the JSON parser.
+    payload = json.dumps(data, separators=(",", ":")).replace("<", "\\u003c")
+    parts = {"TITLE": _html.escape(data["meta"]["title"]), "DATA": payload, "SCRIPT": script}
+    # One pass, so text inside a substituted part is never substituted again.
+    return re.sub(r"__(TITLE|DATA|SCRIPT)__", lambda m: parts[m.group(1)], template)
+
+
+def save_html(trace, path: str | Path, scenario: str | None = None) -> Path:
+    """Write the animated view of ``trace`` to ``path``, atomically."""
+    return atomic_write_text(path, view_html(trace, scenario), field="out")

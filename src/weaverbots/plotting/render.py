@@ -1,0 +1,81 @@
+"""One entry point for every view of a trial, chosen by the output file's extension.
+
+==========  ===============================================================
+``.png``    the behaviour chart (Fig. 9) and the values panel, 150 dpi
+``.svg``    the same, as vector graphics
+``.pdf``    the same, as vector graphics
+``.html``   the animated view, one standalone file (opens offline)
+``.gif``    the animation, for slides (Pillow)
+``.mp4``    the animation, for slides (needs ffmpeg; ``pip install imageio-ffmpeg``)
+==========  ===============================================================
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .._io import check_writable
+from ._mpl import PlottingError
+
+CHART_FORMATS = (".png", ".svg", ".pdf")
+ANIMATION_FORMATS = (".gif", ".mp4")
+VIEW_FORMATS = CHART_FORMATS + (".html",) + ANIMATION_FORMATS
+
+
+def check_view_path(path: str | Path) -> Path:
+    """Fail before any work when ``path`` has an unknown extension, cannot be written,
+    or needs a tool that is missing (ffmpeg for .mp4).
+
+    Raises
+    ------
+    PlottingError
+        Unknown extension, or mp4 without ffmpeg.
+    weaverbots._io.OutputError
+        A missing or unwritable folder, or a directory given as the file.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if p.is_dir():
+        check_writable(p, "out")  # says: a directory, allowed: a file path
+    if suffix not in VIEW_FORMATS:
+        raise PlottingError(
+            f"out: {str(p)!r} has the extension {suffix or '(none)'!r}, which is not allowed; "
+            f"allowed: {', '.join(VIEW_FORMATS)}")
+    check_writable(p, "out")
+    if suffix == ".mp4":
+        from .animation import check_ffmpeg
+
+        check_ffmpeg(p)
+    return p
+
+
+def render_view(trace, path: str | Path, scenario: str | None = None, *, max_frames: int | None = None,
+                fps: int | None = None, dpi: int = 150) -> Path:
+    """Write the view of ``trace`` that ``path``'s extension asks for (see the module table).
+
+    Parameters
+    ----------
+    trace : weaverbots.engines.reference.Trace
+        From :func:`weaverbots.trace_trial` or :func:`weaverbots.tracefile.read_trace`.
+    path : str or Path
+        Output file; written atomically (complete or not at all).
+    scenario : str, optional
+        Scenario name for titles.
+    max_frames, fps : int, optional
+        Animations only: frame budget (longer trials are subsampled) and rate.
+    dpi : int
+        PNG resolution.
+    """
+    p = check_view_path(path)
+    suffix = p.suffix.lower()
+    if suffix in CHART_FORMATS:
+        from .chart import save_chart
+
+        return save_chart(trace, p, scenario, dpi=dpi)
+    if suffix == ".html":
+        from .html import save_html
+
+        return save_html(trace, p, scenario)
+    from .animation import save_animation
+
+    return save_animation(trace, p, scenario, max_frames=max_frames, fps=fps)
