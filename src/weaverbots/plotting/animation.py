@@ -26,7 +26,7 @@ import numpy as np
 from . import style
 from ._mpl import PlottingError, figure, output_file
 from .trace_view import (best_objects, completion, frame_steps, object_angles, outcome_text,
-                         robot_positions, wait_slots)
+                         robot_positions, value_scale, wait_slots)
 
 #: Most frames written by default, per format (subsample longer trials).
 MAX_FRAMES = {"gif": 240, "mp4": 900}
@@ -85,7 +85,7 @@ def _scene(trace, scenario: str | None):
     ucol = style.unit_colors(units) if n else []
     rcol = style.robot_colors(R)
     umax = units.max() if n else 1.0
-    vscale = max(value.max() if value.size else 0.0, p.n0 * umax, 1e-9)
+    vscale, _ = value_scale(trace)
     ang = object_angles(n)
     c, s = np.cos(ang), np.sin(ang)
 

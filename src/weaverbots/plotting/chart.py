@@ -21,7 +21,7 @@ import numpy as np
 
 from . import style
 from ._mpl import figure, output_file
-from .trace_view import behaviour_segments, best_objects, completion, outcome_text
+from .trace_view import behaviour_segments, best_objects, completion, outcome_text, value_scale
 
 #: Row geometry of the top panel (row k spans k - 0.5 .. k + 0.5).
 _TRAVEL = (-0.44, 0.11)  # bottom offset and height of the F/B strip
@@ -83,7 +83,8 @@ def draw_chart(trace, scenario: str | None = None):
     bars("S", alpha=0.85, lw=0, zorder=2)
     bars("F", lw=0, zorder=2)
     bars("B", alpha=0.35, lw=0, zorder=2)
-    bars("W", edgecolor="#333333", lw=0.4, zorder=3)
+    # Outlines separate stacked robots; on hair-thin lanes they would hide the colours.
+    bars("W", edgecolor="#333333", lw=0.4 if max_slots <= 8 else 0, zorder=3)
 
     labels = [f"{k}  U={style.fmt_unit(u)}" + ("  ★" if k in best else "") for k, u in enumerate(units)]
     ax.set_yticks([_CENTRE_ROW] + list(range(n)), ["centre (S)"] + labels, fontsize=style.FONT["tick"])
@@ -151,13 +152,12 @@ def _values_panel(axv, trace, units, best, done):
         axv.plot(x, v, drawstyle="steps-post", color=style.BEST_COLOR if is_best else colors[k],
                  lw=2.0 if is_best else 1.0, alpha=1.0 if is_best else 0.85, zorder=3 if is_best else 2,
                  label=f"{k} (U={style.fmt_unit(units[k])})" + (" ★" if is_best else ""))
-    if units.size:
-        thr = trace.params.n0 * units.max()
+    top, thr = value_scale(trace)
+    if units.size and thr <= top:
         axv.axhline(thr, color=style.BEST_COLOR, lw=0.8, ls=":", zorder=1)
         axv.annotate(f"n0 × max U = {thr:g}", xy=(0, thr), xytext=(3, 2), textcoords="offset points",
                      fontsize=style.FONT["annotation"], color="#8a6a00", va="bottom")
-        top = max(thr, value.max() if value.size else 0)
-        axv.set_ylim(0, top * 1.15 if top else 1)
+    axv.set_ylim(0, top * 1.15)
     axv.set_xlabel("time step", fontsize=style.FONT["label"])
     axv.set_ylabel("value $V_i = U_i N_i$", fontsize=style.FONT["label"])
     axv.tick_params(labelsize=style.FONT["tick"])

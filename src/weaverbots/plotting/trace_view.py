@@ -238,6 +238,22 @@ def frame_steps(steps: int, max_frames: int) -> np.ndarray:
     return rows
 
 
+def value_scale(trace) -> tuple[float, float]:
+    """``(scale, threshold)`` for drawing values: the completion threshold
+    ``n0 * max U``, and the value that fills a bar or axis.
+
+    The scale is the largest value reached, raised to the threshold when that
+    is within reach (at most 1.5 times higher); a threshold far out of reach
+    (``n0`` above the swarm) would flatten everything else.
+    """
+    value = np.asarray(trace.value)
+    vmax = float(value.max()) if value.size else 0.0
+    units = np.asarray(trace.state_units)
+    thr = float(trace.params.n0 * units.max()) if units.size else 0.0
+    scale = max(thr, vmax) if (vmax == 0 or thr <= 1.5 * vmax) else vmax
+    return max(scale, 1e-9), thr
+
+
 def outcome_text(trace) -> str:
     """``success at step 109 (time 110), object 7 (U=8), robots 1, 6, 7`` or the failure."""
     c = completion(trace)

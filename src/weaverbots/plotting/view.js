@@ -37,8 +37,12 @@
   }
   let vmax = 0;
   for (let k = 0; k < value.length; k++) if (value[k] > vmax) vmax = value[k];
-  const vscale = Math.max(vmax, D.n0 * Math.max(...D.units), 1e-9);
   const umax = Math.max(...D.units);
+  // Bars and curves scale to the largest value reached; the completion
+  // threshold n0 * max U joins the scale only when it is in reach (a huge n0
+  // would flatten everything).
+  const thr = D.n0 * umax;
+  const vscale = Math.max(thr <= 1.5 * vmax || vmax === 0 ? Math.max(thr, vmax) : vmax, 1e-9);
   const isBest = new Array(N).fill(false);
   D.best.forEach(function (i) { isBest[i] = true; });
   const done = D.completion;  // {step, time, target, robots} or null
@@ -86,8 +90,10 @@
     c.fillStyle = "#fff"; c.fillRect(0, 0, w, h);
     const pad = 4, xs = function (t) { return (w - 2 * pad) * t / Math.max(T - 1, 1) + pad; };
     const ys = function (v) { return h - pad - (h - 2 * pad) * v / vscale; };
-    c.strokeStyle = "#e6e6e6"; c.lineWidth = 1;
-    c.beginPath(); c.moveTo(pad, ys(D.n0 * umax)); c.lineTo(w - pad, ys(D.n0 * umax)); c.stroke();
+    if (thr <= vscale) {
+      c.strokeStyle = D.best_color; c.setLineDash([2, 3]); c.lineWidth = 1;
+      c.beginPath(); c.moveTo(pad, ys(thr)); c.lineTo(w - pad, ys(thr)); c.stroke(); c.setLineDash([]);
+    }
     const order = [];
     for (let i = 0; i < N; i++) order.push(i);
     order.sort(function (a, b) { return (isBest[a] - isBest[b]) || (D.units[a] - D.units[b]); });
@@ -143,7 +149,7 @@
       ctx.fillStyle = D.unit_colors[i]; ctx.fill();
       if (isBest[i]) { ctx.strokeStyle = D.best_color; ctx.lineWidth = 3; ctx.stroke(); }
       // label beyond the longest bar: index and unit, and the value when lifted
-      const lr = objMax + barMax + 14, lx = px(c) + c * lr, ly = py(s) - s * lr;
+      const lr = objMax + barMax + 20, lx = px(c) + c * lr, ly = py(s) - s * lr;
       ctx.textAlign = "center"; ctx.textBaseline = "middle";
       ctx.fillStyle = isBest[i] ? "#8a6a00" : "#555"; ctx.font = (isBest[i] ? "bold " : "") + "10px sans-serif";
       ctx.fillText(i + " (U" + D.unit_labels[i] + ")", lx, v > 0 ? ly - 6 : ly);
