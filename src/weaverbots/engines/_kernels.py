@@ -21,6 +21,7 @@ import threading
 
 import numpy as np
 from numba import njit, types
+from numba.cpython.unsafe.numbers import trailing_zeros  # cttz; Numba is pinned
 
 # Robot state codes inside the kernel (S/F/W/B of Fig. 7; "off" robots are
 # handled as S robots whose first decision is due at release + s_time - 1).
@@ -153,16 +154,31 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
     umax = base_units.max()
     occ = np.zeros(n, np.int64)           # N_i
     joined = np.empty(n, np.int64)        # last step object i was joined
-    ties = np.empty(n, np.int64)          # objects at Vmax, index order
-    unlifted = np.empty(n, np.int64)      # objects with V_i == 0, index order
+    ties = np.empty(n, np.int64)          # objects at Vmax, ascending
+    lifted = np.empty(n, np.int64)        # objects with N_i > 0, ascending
     values = np.empty(n, np.float64)      # V_i, for user kernels only
     st = np.empty(robots, np.int64)       # state code
     nxt = np.empty(robots, np.int64)      # step of the robot's next transition
     tgt = np.empty(robots, np.int64)      # chosen object, -1 when none
+    due = np.empty(robots, np.int64)      # robots making a transition this step
     pend = np.empty(robots, np.int64)     # queued non-decision transitions
     jl = np.empty(robots, np.int64)       # objects joined in this step
     rng = np.empty(1, np.uint64)
     nf = np.float64(n)
+
+    # Event queue. Up to 64 robots: a timing wheel, one bit per robot in the
+    # slot of its next transition step (modulo a power of two longer than any
+    # state), so finding the next event step and its robots in index order costs
+    # a few word operations. More robots: a scan of ``nxt`` per event step.
+    longest = max(max(s_time, f_time), max(w_time, b_time))
+    size = 1
+    while size <= longest:
+        size *= 2
+    use_wheel = robots <= 64 and size <= 65536
+    wheel = np.zeros(size if use_wheel else 1, np.uint64)
+    mask = size - 1
+    one = np.uint64(1)
+    zero = np.uint64(0)
 
     for k in range(count):
         rng[0] = trial_key(pseed, first + k)
@@ -179,90 +195,115 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
             joined[i] = -1
         for r in range(robots):
             st[r] = _S
-            nxt[r] = r * release_interval + s_time - 1
+            nxt[r] = r * release_interval + s_time - 1  # first decision
             tgt[r] = -1
-        # summary of the snapshot: nothing lifted yet
+        released = 0  # wheel: robots [0, released) are in the wheel
+        # summary of the snapshot (recomputed when dirty)
         dirty = True
         n_lifted = 0
         n_ties = 0
-        n_unlifted = 0
         vmax = 0.0
         vmin = 0.0
+        ke = -1.0
 
         result_t = -1
         result_at = -1
         t = s_time - 1  # robot 0 decides first (release steps ascend)
         while t < time_limit:
+            # the robots due at step t, in index order
+            nd = 0
             newmin = big
-            npend = 0
+            if use_wheel:
+                m = wheel[t & mask]
+                wheel[t & mask] = zero
+                while released < robots and nxt[released] == t:
+                    m |= one << np.uint64(released)
+                    released += 1
+                while m != zero:
+                    due[nd] = trailing_zeros(m)
+                    nd += 1
+                    m &= m - one
+            else:
+                for r in range(robots):
+                    x = nxt[r]
+                    if x == t:
+                        due[nd] = r
+                        nd += 1
+                    elif x < newmin:
+                        newmin = x
+
             # pass 1: decisions, on the snapshot of the step's start
-            for r in range(robots):
-                x = nxt[r]
-                if x == t:
-                    if st[r] != _S:
-                        pend[npend] = r
-                        npend += 1
-                        continue
-                    if rule == RULE_USER:
-                        for i in range(n):
-                            values[i] = units[i] * occ[i]
-                        g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
-                        if g < 0 or g >= n:
-                            err[0] = first + k
-                            err[1] = g
-                            return STATUS_BAD_TARGET
-                    elif rule == RULE_RANDOM:
+            npend = 0
+            for d in range(nd):
+                r = due[d]
+                if st[r] != _S:
+                    pend[npend] = r
+                    npend += 1
+                    continue
+                if rule == RULE_USER:
+                    for i in range(n):
+                        values[i] = units[i] * occ[i]
+                    g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
+                    if g < 0 or g >= n:
+                        err[0] = first + k
+                        err[1] = g
+                        return STATUS_BAD_TARGET
+                elif rule == RULE_RANDOM:
+                    g = below(rng, n)
+                else:
+                    if dirty:
+                        n_ties = 0
+                        vmax = -1.0
+                        vmin = np.inf
+                        for a in range(n_lifted):  # ascending, so ties are too
+                            i = lifted[a]
+                            v = units[i] * occ[i]   # eq. 2
+                            if v > vmax:
+                                vmax = v
+                                ties[0] = i
+                                n_ties = 1
+                            elif v == vmax:
+                                ties[n_ties] = i
+                                n_ties += 1
+                            if v < vmin:
+                                vmin = v
+                        dirty = False
+                        ke = -1.0  # eq. 4 not yet evaluated for this snapshot
+                    if rule == RULE_LOCAL:
+                        if n_lifted > 0:
+                            g = ties[below(rng, n_ties)]
+                        else:
+                            g = below(rng, n)
+                    elif (n_lifted >= 2 and vmax > vmin) or (
+                            rule == RULE_RVB and rvb_on_equal and n_lifted >= 2):
+                        b = ties[below(rng, n_ties)]
+                        if rule == RULE_EXPLORING:
+                            g = b
+                        else:
+                            if ke < 0.0:
+                                rv = vmax / vmin                  # eq. 3
+                                # eq. 4; pow(rv, 1) is rv exactly, so skip the call
+                                ke = ke_base / (rv if alpha == 1.0 else rv**alpha)
+                            theta = ke * (2.0 * next_double(rng) - 1.0)  # eq. 5
+                            g = math.floor(b + theta * nf / 360.0 + 0.5) % n
+                    elif n_lifted == n:  # random unlifted, none unlifted
                         g = below(rng, n)
                     else:
-                        if dirty:
-                            n_lifted = 0
-                            n_ties = 0
-                            n_unlifted = 0
-                            vmax = -1.0
-                            vmin = np.inf
-                            for i in range(n):
-                                c = occ[i]
-                                if c > 0:
-                                    v = units[i] * c
-                                    n_lifted += 1
-                                    if v > vmax:
-                                        vmax = v
-                                        ties[0] = i
-                                        n_ties = 1
-                                    elif v == vmax:
-                                        ties[n_ties] = i
-                                        n_ties += 1
-                                    if v < vmin:
-                                        vmin = v
-                                else:
-                                    unlifted[n_unlifted] = i
-                                    n_unlifted += 1
-                            dirty = False
-                        if rule == RULE_LOCAL:
-                            if n_lifted > 0:
-                                g = ties[below(rng, n_ties)]
-                            else:
-                                g = below(rng, n)
-                        elif (n_lifted >= 2 and vmax > vmin) or (
-                                rule == RULE_RVB and rvb_on_equal and n_lifted >= 2):
-                            b = ties[below(rng, n_ties)]
-                            if rule == RULE_EXPLORING:
-                                g = b
-                            else:
-                                rv = vmax / vmin                      # eq. 3
-                                ke = ke_base / rv**alpha              # eq. 4
-                                theta = ke * (2.0 * next_double(rng) - 1.0)  # eq. 5
-                                g = math.floor(b + theta * nf / 360.0 + 0.5) % n
-                        elif n_unlifted == 0:  # random unlifted, none unlifted
-                            g = below(rng, n)
-                        else:
-                            g = unlifted[below(rng, n_unlifted)]
-                    tgt[r] = g
-                    st[r] = _F
-                    x = t + f_time
-                    nxt[r] = x
-                if x < newmin:
+                        # the j-th unlifted object: step over the lifted ones
+                        g = below(rng, n - n_lifted)
+                        for a in range(n_lifted):
+                            if lifted[a] > g:
+                                break
+                            g += 1
+                tgt[r] = g
+                st[r] = _F
+                x = t + f_time
+                nxt[r] = x
+                if use_wheel:
+                    wheel[x & mask] |= one << np.uint64(r)
+                elif x < newmin:
                     newmin = x
+
             # pass 2: arrivals, give-ups, returns, in robot order
             narr = 0
             for p in range(npend):
@@ -276,6 +317,13 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     else:
                         occ[g] += 1
                         dirty = True
+                        if occ[g] == 1:  # newly lifted: insert, keeping order
+                            a = n_lifted
+                            while a > 0 and lifted[a - 1] > g:
+                                lifted[a] = lifted[a - 1]
+                                a -= 1
+                            lifted[a] = g
+                            n_lifted += 1
                         st[r] = _W
                         x = t + w_time
                         if joined[g] != t:
@@ -283,8 +331,17 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                             jl[narr] = g
                             narr += 1
                 elif s == _W:  # give up
-                    occ[tgt[r]] -= 1
+                    g = tgt[r]
+                    occ[g] -= 1
                     dirty = True
+                    if occ[g] == 0:  # no longer lifted: remove, keeping order
+                        a = 0
+                        while lifted[a] != g:
+                            a += 1
+                        n_lifted -= 1
+                        while a < n_lifted:
+                            lifted[a] = lifted[a + 1]
+                            a += 1
                     st[r] = _B
                     x = t + b_time
                 else:  # B: back at the centre
@@ -292,14 +349,21 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     tgt[r] = -1
                     x = t + s_time
                 nxt[r] = x
-                if x < newmin:
+                if use_wheel:
+                    wheel[x & mask] |= one << np.uint64(r)
+                elif x < newmin:
                     newmin = x
+
             if narr > 0:
                 if reset_wait:
-                    # newmin stays a lower bound: these give-ups only move later
+                    # scan: newmin stays a lower bound, these give-ups only move later
+                    x = t + w_time
                     for r in range(robots):
-                        if st[r] == _W and joined[tgt[r]] == t:
-                            nxt[r] = t + w_time
+                        if st[r] == _W and joined[tgt[r]] == t and nxt[r] != x:
+                            if use_wheel:
+                                wheel[nxt[r] & mask] &= ~(one << np.uint64(r))
+                                wheel[x & mask] |= one << np.uint64(r)
+                            nxt[r] = x
                 # completion can only be reached at an object joined in this step
                 done = -1
                 for a in range(narr):
@@ -310,8 +374,21 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     result_t = t + 1
                     result_at = done
                     break
-            t = newmin
 
+            # the next step in which some robot makes a transition
+            if use_wheel:
+                stop = time_limit
+                if released < robots and nxt[released] < stop:
+                    stop = nxt[released]
+                t += 1
+                while t < stop and wheel[t & mask] == zero:
+                    t += 1
+            else:
+                t = newmin
+
+        if use_wheel:  # leave the wheel empty for the next trial
+            for r in range(released):
+                wheel[nxt[r] & mask] = zero
         out_time[k] = result_t
         out_at[k] = result_at
         out_unit[k] = units[result_at] if result_at >= 0 else np.nan
