@@ -7,6 +7,7 @@ time consumption, object and unit finished at are equal.
 
 from __future__ import annotations
 
+import os
 import random
 import subprocess
 import sys
@@ -139,6 +140,22 @@ def test_rvb_variants_and_shuffled_on_s3():
                     {"capacity": 0}, {"alpha": 0.5, "ke_base": 30.0}, {"release_interval": 0}):
         p = base.replace(**changes)
         _assert_same(fast.run_trials(p, 8, 5), reference.run_trials(p, 8, 5), changes)
+
+
+@pytest.mark.parametrize("changes", [
+    {"robots": 64}, {"robots": 65}, {"robots": 64, "release_interval": 0},
+    {"robots": 65, "release_interval": 0, "capacity": 0},
+    {"robots": 5, "w_time": 40_000, "time_limit": 3000},   # wheel of 65536 slots
+    {"robots": 5, "w_time": 70_000, "time_limit": 3000},   # too long for the wheel: scan
+    {"robots": 6, "release_interval": 700, "time_limit": 4000, "w_time": 300},
+    {"robots": 40, "s_time": 1, "f_time": 1, "b_time": 1, "w_time": 1, "n0": 1, "capacity": 1},
+])
+def test_event_queue_boundaries(changes):
+    """Both event queues (timing wheel up to 64 robots, scan above) and their edges."""
+    for layout in ("leaf", "shuffled"):
+        p = wb.load_scenario("s3").params(**{"rule": "rvb", "robots": 12, "layout": layout,
+                                             "reset_wait": layout == "shuffled", **changes})
+        _assert_same(fast.run_trials(p, 4, 8), reference.run_trials(p, 4, 8), changes)
 
 
 # -- chunking and workers ---------------------------------------------------------
@@ -319,6 +336,41 @@ def test_ten_thousand_objects():
     assert (b.finished_unit[b.success] == 20.0).all()
     assert ((b.finished_at[b.success] >= 0) & (b.finished_at[b.success] < 10_001)).all()
     _assert_same(fast.run_trials(p, 2, 5), reference.run_trials(p, 2, 5), "10k objects")
+
+
+_MEMORY_PROBE = """
+import resource, weaverbots as wb
+from numba.core.runtime import rtsys
+from weaverbots.engines import fast
+p = wb.load_scenario("s3").params(rule="rvb", robots=12)
+fast.run_trials(p, 100)
+before = rtsys.get_allocation_stats()
+rss = []
+for _ in range(4):
+    fast.run_trials(p, 50_000, workers=2)
+    rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+after = rtsys.get_allocation_stats()
+print(after.alloc - before.alloc, after.free - before.free, rss[1], rss[-1])
+"""
+
+
+def test_memory_is_flat_however_many_trials_run():
+    env = {**os.environ, "NUMBA_NRT_STATS": "1"}
+    out = subprocess.run([sys.executable, "-c", _MEMORY_PROBE], capture_output=True,
+                         text=True, check=True, env=env)
+    alloc, free, rss_early, rss_late = map(int, out.stdout.split())
+    # every allocation the kernel makes (its work arrays, once per chunk) is freed
+    assert alloc == free
+    assert alloc <= 4 * 8 * 20  # per chunk, not per trial
+    assert rss_late - rss_early < 20_000  # kB: repeated runs do not grow the process
+
+
+def test_point_seed_is_that_of_rng_py():
+    p = _s3(alpha=0.0)
+    q = _s3(alpha=-0.0)  # equal, but a different canonical text, hence seed
+    assert fast._point_seed(p, 3) == pyrng.point_seed(3, p.canonical_json())
+    assert fast._point_seed(q, 3) == pyrng.point_seed(3, q.canonical_json())
+    _assert_same(fast.run_trials(q, 5, 3), reference.run_trials(q, 5, 3), "alpha -0.0")
 
 
 # -- laziness ----------------------------------------------------------------------

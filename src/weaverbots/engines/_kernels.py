@@ -417,14 +417,27 @@ _CHUNK_SIGNATURE = types.int64(
 )
 
 _lock = threading.Lock()
-_chunk = None
+_compiled: dict = {}
 
 
 def chunk_kernel():
-    """The compiled :func:`_run_chunk` (compiled, or loaded from cache, on first call)."""
-    global _chunk
-    if _chunk is None:
+    """The compiled :func:`_run_chunk` and the placeholder rule kernel, built on first call.
+
+    Returns ``(run, placeholder)``. ``run`` is the entry point of the one
+    compiled overload (compiled, or loaded from the disk cache, on first
+    call): calling it directly skips the dispatcher's per-call type matching,
+    which would cost far more than a small chunk of trials. Its arguments must
+    therefore have exactly the types of ``_CHUNK_SIGNATURE``. ``placeholder``
+    is :func:`no_user_rule` as a C callback, the cheapest value to pass for
+    ``kernel`` when a built-in rule runs.
+    """
+    if not _compiled:
         with _lock:
-            if _chunk is None:
-                _chunk = njit(_CHUNK_SIGNATURE, **_KW)(_run_chunk)
-    return _chunk
+            if not _compiled:
+                from numba import cfunc
+
+                disp = njit(_CHUNK_SIGNATURE, **_KW)(_run_chunk)
+                placeholder = cfunc(KERNEL_SIGNATURE, nopython=True, cache=True)(no_user_rule.py_func)
+                _compiled["run"] = disp.overloads[disp.signatures[0]].entry_point
+                _compiled["placeholder"] = placeholder
+    return _compiled["run"], _compiled["placeholder"]

@@ -55,6 +55,7 @@ engine: it falls back to the reference engine with a
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import warnings
@@ -143,6 +144,22 @@ def kernel_rule(name: str, kernel, *, description: str = "", replace: bool = Fal
                              replace=replace)
 
 
+@functools.lru_cache(maxsize=4096)
+def _cached_point_seed(params: Params, seed: int, alpha_sign: float) -> int:
+    return point_seed(seed, params.canonical_json())
+
+
+def _point_seed(params: Params, seed: int) -> int:
+    """:func:`weaverbots.rng.point_seed` of the point, memoised (its JSON text is slow).
+
+    Equal parameters have equal canonical text, except ``alpha`` of 0.0 and
+    -0.0, which are equal but print differently: the sign is part of the key.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        return point_seed(seed, "")  # raises the ParameterError
+    return _cached_point_seed(params, seed, math.copysign(1.0, params.alpha))
+
+
 def _compiled(rule):
     """The rule's kernel, compiled for :data:`KERNEL_SIGNATURE`, or a clear error."""
     kernel = rule.kernel
@@ -213,7 +230,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     workers = _check_count("workers", workers, 1)
     rule = registry.get(params.rule)
     if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
-        code, kernel = _kernels.BUILTIN_RULE_CODES[rule.name], _kernels.no_user_rule
+        code, kernel = _kernels.BUILTIN_RULE_CODES[rule.name], None
     elif rule.kernel is not None:
         code, kernel = _kernels.RULE_USER, _compiled(rule)
     else:
@@ -230,20 +247,25 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     if params.layout == "leaf":
         units = leaf_layout(units)
     base = np.ascontiguousarray(units, dtype=np.float64)
-    pseed = np.uint64(point_seed(seed, params.canonical_json()))
+    pseed = np.uint64(_point_seed(params, seed))
     batch = TrialBatch.empty(trials, first)
     at, unit, time = batch.finished_at, batch.finished_unit, batch.time
-    run = _kernels.chunk_kernel()
+    run, placeholder = _kernels.chunk_kernel()
+    if kernel is None:
+        kernel = placeholder
+    # exact argument types: ``run`` is the compiled entry point, no dispatcher
+    shuffled = params.layout == "shuffled"
+    ints = tuple(int(getattr(params, name)) for name in (
+        "robots", "n0", "capacity", "s_time", "f_time", "w_time", "b_time",
+        "release_interval", "time_limit"))
+    floats = (float(params.alpha), float(params.ke_base))
+    flags = (bool(params.reset_wait), bool(params.rvb_on_equal))
 
     def chunk(piece: tuple[int, int]) -> np.ndarray:
         off, count = piece
         err = np.zeros(2, dtype=np.int64)
         status = run(
-            code, kernel, base, params.layout == "shuffled", pseed, first + off, count,
-            params.robots, params.n0, params.capacity,
-            params.s_time, params.f_time, params.w_time, params.b_time,
-            params.release_interval, params.time_limit,
-            params.alpha, params.ke_base, params.reset_wait, params.rvb_on_equal,
+            code, kernel, base, shuffled, pseed, first + off, count, *ints, *floats, *flags,
             time[off:off + count], at[off:off + count], unit[off:off + count], err,
         )
         return err if status != _kernels.STATUS_OK else None
