@@ -218,7 +218,7 @@ def test_html_is_standalone_and_carries_the_trace(tmp_path, capsys, trace):
     T, R, N = trace.steps, 8, 15
     assert (d["steps"], d["robots"], d["objects"]) == (T, R, N)
     state = np.frombuffer(base64.b64decode(d["state"]), dtype="<u1").reshape(T, R)
-    target = np.frombuffer(base64.b64decode(d["target"]), dtype="<i2").reshape(T, R)
+    target = np.frombuffer(base64.b64decode(d["target"]["b64"]), dtype="<" + d["target"]["dtype"]).reshape(T, R)
     value = np.frombuffer(base64.b64decode(d["value"]), dtype="<f4").reshape(T, N)
     assert np.array_equal(state, trace.state) and np.array_equal(target, trace.target)
     assert np.allclose(value, trace.value)

@@ -109,8 +109,12 @@ def draw_chart(trace, scenario: str | None = None):
                     xy=(done.time, 1.0), xycoords=("data", "axes fraction"), xytext=(0, 2),
                     textcoords="offset points", ha="right" if done.time > 0.5 * T else "left", va="bottom",
                     fontsize=style.FONT["annotation"], color=style.COMPLETE_COLOR, annotation_clip=False)
-        ax.plot([done.time], [done.target], marker="o", ms=9, mfc="none", mec=style.COMPLETE_COLOR,
-                mew=1.5, zorder=6, clip_on=False)
+        # a marker on the frame, in the finishing object's row, that hides no bar
+        from matplotlib.transforms import ScaledTranslation
+
+        right = ax.transData + ScaledTranslation(4 / 72, 0, fig.dpi_scale_trans)  # 4 pt right of the line
+        ax.plot([done.time], [done.target], marker="<", ms=7, color=style.COMPLETE_COLOR, zorder=6,
+                clip_on=False, transform=right)
 
     _legends(fig, ax, colors, R)
     _values_panel(axv, trace, units, best, done)

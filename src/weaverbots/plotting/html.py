@@ -33,6 +33,16 @@ def _b64(array: np.ndarray, dtype: str) -> str:
     return base64.b64encode(np.ascontiguousarray(array, dtype=np.dtype(dtype).newbyteorder("<")).tobytes()).decode("ascii")
 
 
+def _packed(array) -> dict:
+    """An integer array as ``{"dtype", "b64"}`` in the smallest of int8/int16/int32 that holds it."""
+    a = np.asarray(array)
+    lo, hi = (int(a.min()), int(a.max())) if a.size else (0, 0)
+    for dtype, (mn, mx) in (("i1", (-128, 127)), ("i2", (-32768, 32767))):
+        if mn <= lo and hi <= mx:
+            return {"dtype": dtype, "b64": _b64(a, dtype)}
+    return {"dtype": "i4", "b64": _b64(a, "i4")}
+
+
 def view_data(trace, scenario: str | None = None) -> dict:
     """The page's data: parameters, colours, completion and the trace's arrays."""
     p = trace.params
@@ -67,11 +77,11 @@ def view_data(trace, scenario: str | None = None) -> dict:
         "geometry": {"wait_radius": WAIT_RADIUS, "spacing": slot_spacing(max_slots),
                      "scan_radius": SCAN_RADIUS, "lane_offset": LANE_OFFSET},
         "state": _b64(state, "u1"),
-        "target": _b64(trace.target, "i2"),
-        "timer": _b64(np.minimum(np.asarray(trace.timer), 32767), "i2"),
-        "slot": _b64(np.maximum(slots, -1), "i1"),
+        "target": _packed(trace.target),
+        "timer": _packed(trace.timer),
+        "slot": _packed(slots),
         "value": _b64(trace.value, "f4"),
-        "occupancy": _b64(trace.occupancy, "i2"),
+        "occupancy": _packed(trace.occupancy),
     }
 
 

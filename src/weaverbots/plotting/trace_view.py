@@ -151,7 +151,7 @@ def best_objects(trace) -> list[int]:
 
 
 def wait_slots(trace, segments: list[Segment] | None = None) -> np.ndarray:
-    """Lane of each robot at its object at every row: int8 array (T, R), -1 unless in W."""
+    """Lane of each robot at its object at every row: int16 array (T, R), -1 unless in W."""
     T, R = np.asarray(trace.state).shape
     slots = np.full((T, R), -1, dtype=np.int16)
     for seg in segments if segments is not None else behaviour_segments(trace):

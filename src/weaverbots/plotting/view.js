@@ -14,11 +14,16 @@
   }
   // Typed arrays were written little-endian by numpy, the byte order of every browser.
   const state = bytes(D.state);                                  // uint8 (T, R)
-  const target = new Int16Array(bytes(D.target).buffer);         // int16 (T, R)
-  const timer = new Int16Array(bytes(D.timer).buffer);           // int16 (T, R)
-  const slot = new Int8Array(bytes(D.slot).buffer);              // int8  (T, R)
+  // Integer arrays come in the smallest type that holds them: {dtype, b64}.
+  function ints(p) {
+    const b = bytes(p.b64).buffer;
+    return p.dtype === "i1" ? new Int8Array(b) : p.dtype === "i2" ? new Int16Array(b) : new Int32Array(b);
+  }
+  const target = ints(D.target);                                 // (T, R), -1 none
+  const timer = ints(D.timer);                                   // (T, R)
+  const slot = ints(D.slot);                                     // (T, R), -1 unless W
   const value = new Float32Array(bytes(D.value).buffer);         // float32 (T, N)
-  const occupancy = new Int16Array(bytes(D.occupancy).buffer);   // int16 (T, N)
+  const occupancy = ints(D.occupancy);                           // (T, N)
 
   // Geometry: the same rules as weaverbots.plotting.trace_view.robot_positions.
   const G = D.geometry;
