@@ -11,6 +11,7 @@ line: ``3..20``, ``4,8,12``, ``3..20:2`` (every second), ``3..6,10``.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import re
 from dataclasses import dataclass, field
@@ -38,7 +39,18 @@ class Point(NamedTuple):
     @property
     def identity(self) -> str:
         """The point's identity: the canonical JSON of its parameters."""
-        return self.params.canonical_json()
+        return identity(self.params)
+
+
+@functools.lru_cache(maxsize=65536)
+def identity(params: Params) -> str:
+    """``params.canonical_json()``, remembered.
+
+    A sweep needs it several times per point (deduplication, seed, store key)
+    and building it (``dataclasses.asdict`` and ``json.dumps``) takes a good
+    share of what the fast engine spends on a whole point.
+    """
+    return params.canonical_json()
 
 
 def parse_robots(spec: str | int | Iterable[int]) -> list[int]:
@@ -169,7 +181,7 @@ class Grid:
             if "state_units" in changes:
                 changes["state_units"] = list(changes["state_units"])
             params = scen.params(rule=rule, robots=robots, **changes)
-            key = (scen.name, params.canonical_json())
+            key = (scen.name, identity(params))
             if key not in seen:
                 seen.add(key)
                 out.append(Point(scen.name, params))

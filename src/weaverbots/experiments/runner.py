@@ -84,10 +84,22 @@ def check_workers(workers: Any) -> int:
     return workers
 
 
+def params_dict(identity: str) -> dict[str, Any]:
+    """Every parameter by MODEL.md name, in dataclass order, from a point's canonical JSON.
+
+    The same as ``Params.to_dict()``, without ``dataclasses.asdict``'s deep copy.
+    """
+    loaded = json.loads(identity)
+    return {name: loaded[name] for name in param_names()}
+
+
 def result_row(point: Point, measures, *, trials: int, seed: int, pseed: int, engine: str,
-               version: str, reused: bool = False) -> dict[str, Any]:
-    """The tidy row of one point (see the module docstring)."""
-    d = point.params.to_dict()
+               version: str, reused: bool = False, params: dict | None = None) -> dict[str, Any]:
+    """The tidy row of one point (see the module docstring).
+
+    ``params`` is the point's ``Params.to_dict()`` when the caller already has it.
+    """
+    d = params if params is not None else params_dict(point.identity)
     m = measures.to_dict() if hasattr(measures, "to_dict") else dict(measures)
     row: dict[str, Any] = {"scenario": point.scenario, "rule": d["rule"], "robots": d["robots"]}
     for name in param_names():
@@ -110,7 +122,7 @@ def row_from_stored(stored: Mapping[str, Any], scenario: str | None = None, reus
     params = Params.from_mapping(json.loads(stored["params_json"]))
     return result_row(Point(scenario or stored["scenario"], params), stored, trials=stored["trials"],
                       seed=stored["seed"], pseed=int(stored["point_seed"], 16), engine=stored["engine"],
-                      version=stored["version"], reused=reused)
+                      version=stored["version"], reused=reused, params=params_dict(stored["params_json"]))
 
 
 def _store_record(row: Mapping[str, Any], identity: str, run_id: int | None) -> dict[str, Any]:
@@ -126,9 +138,12 @@ def rows_to_dataframe(rows: Sequence[Mapping[str, Any]]):
     import pandas as pd
 
     cols = _columns()
-    df = pd.DataFrame(list(rows), columns=cols + [c for c in (rows[0] if rows else {}) if c not in cols])
-    df["state_units"] = [list(v) for v in df["state_units"]]
-    return df
+    cols += [c for c in (rows[0] if rows else {}) if c not in cols]
+    # Column by column: twenty times faster than from a list of dicts, which
+    # matters when the fast engine computes a point in a millisecond or two.
+    data = {c: [r.get(c) for r in rows] for c in cols}
+    data["state_units"] = [list(v) for v in data["state_units"]]
+    return pd.DataFrame(data, columns=cols)
 
 
 def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, workers: int | None = None,
@@ -246,7 +261,7 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
     if st is not None:
         run_id = st.begin_run(command=command if command is not None else sys.argv,
                               grid=grid if grid is not None else [
-                                  {"scenario": p.scenario, "params": p.params.to_dict()} for p in pts],
+                                  {"scenario": p.scenario, "params": json.loads(i)} for p, i in zip(pts, identities)],
                               engine=engine, version=version, points_total=len(pts), points_reused=n_reused)
 
     t0 = time.perf_counter()
@@ -273,14 +288,15 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
             state["trials"] += len(batch)
             if len(got) == pieces[ident]:
                 del partial[ident]
-                measures = summarise(got[0] if len(got) == 1 else TrialBatch.concat(got))
+                measures = summarise(got[0] if len(got) == 1 else TrialBatch.concat(got)).to_dict()
+                pdict = params_dict(ident)
                 first_row = None
                 for i in todo[ident]:
                     rows[i] = result_row(pts[i], measures, trials=trials, seed=seed, pseed=pseeds[ident],
-                                         engine=engine, version=version, reused=False)
+                                         engine=engine, version=version, reused=False, params=dict(pdict))
                     first_row = first_row or rows[i]
                     state["points"] += 1
-                if st is not None:
+                if st is not None:  # one transaction: the point is stored whole or not at all
                     st.put(_store_record(first_row, ident, run_id))
                 computed += 1
             report()

@@ -4,7 +4,9 @@ Layout of a store folder ``DIR``:
 
 * ``DIR/results.sqlite``: the store (stdlib :mod:`sqlite3`, WAL journal);
 * ``DIR/manifest.json``: a copy of the manifest, rewritten atomically at the
-  start and the end of every run (the store itself is the authority).
+  end of every run (the store itself is the authority: a run killed midway
+  is in its ``runs`` table at once, and in ``manifest.json`` from the next
+  run's end).
 
 A store is bound, when created, to one root ``seed`` and one trial count
 ``trials``: every point in it was computed with them, so its rows can be
@@ -292,7 +294,6 @@ class ResultStore:
                 "points_total, points_computed, points_reused) VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?, 0, ?)",
                 (now(), json.dumps(command), json.dumps(grid), self.seed, self.trials, engine, version,
                  points_total, points_reused))
-        self.write_manifest()
         return int(cur.lastrowid)
 
     def end_run(self, run_id: int, *, points_computed: int, status: str = "complete") -> None:
@@ -303,30 +304,70 @@ class ResultStore:
                               (now(), status, points_computed, run_id))
         self.write_manifest()
 
-    def runs(self) -> list[dict[str, Any]]:
-        """The manifest: every run recorded in the store, oldest first."""
+    def runs(self, decode: bool = True) -> list[dict[str, Any]]:
+        """The manifest: every run recorded in the store, oldest first.
+
+        With ``decode=False`` the ``command`` and ``grid`` stay JSON text.
+        """
         cur = self._con.execute("SELECT * FROM runs ORDER BY run_id")
         cols = [d[0] for d in cur.description]
         out = []
         for values in cur:
             r = dict(zip(cols, values))
-            r["command"] = json.loads(r["command"]) if r["command"] else None
-            r["grid"] = json.loads(r["grid"]) if r["grid"] else None
+            if decode:
+                r["command"] = json.loads(r["command"]) if r["command"] else None
+                r["grid"] = json.loads(r["grid"]) if r["grid"] else None
             out.append(r)
         return out
 
-    def manifest(self) -> dict[str, Any]:
+    def manifest(self, decode: bool = True) -> dict[str, Any]:
         """The store's description and its runs, as written to ``manifest.json``."""
         return {"format": FORMAT, "store_version": STORE_VERSION, **{k: self.meta[k] for k in sorted(self.meta)},
-                "seed": self.seed, "trials": self.trials, "points": len(self), "runs": self.runs()}
+                "seed": self.seed, "trials": self.trials, "points": len(self), "runs": self.runs(decode)}
 
     def write_manifest(self) -> None:
-        """Rewrite ``manifest.json`` atomically (a reader never sees half a file)."""
-        atomic_write_text(self.folder / MANIFEST_FILE, json.dumps(self.manifest(), indent=2) + "\n", "out")
+        """Rewrite ``manifest.json`` atomically (a reader never sees half a file).
+
+        Written to a temporary file and renamed into place, without ``fsync``:
+        the copy survives a crash of the process, and after a power cut the
+        store, which is the authority, still has the manifest.
+        """
+        path = self.folder / MANIFEST_FILE
+        tmp = path.with_name(f".{MANIFEST_FILE}.{os.getpid()}.tmp")
+        try:
+            tmp.write_text(_manifest_text(self.manifest(decode=False)))
+            os.replace(tmp, path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise StoreError(f"out: cannot write {str(path)!r}: {exc}") from None
 
     def _check_writable(self) -> None:
         if self.readonly:
             raise StoreError(f"store: {str(self.folder)!r} was opened read-only")
+
+
+def _manifest_text(manifest: Mapping[str, Any]) -> str:
+    """The manifest as JSON, one line per key and per run.
+
+    ``json.dumps(indent=...)`` runs in pure Python and costs milliseconds on a
+    long grid; compact lines go through the C encoder and stay readable.
+    """
+    lines = [f"  {json.dumps(k)}: {json.dumps(v, separators=(',', ':'))}"
+             for k, v in manifest.items() if k != "runs"]
+    runs = ",\n".join(f"    {_run_text(r)}" for r in manifest.get("runs", []))
+    lines.append(f'  "runs": [\n{runs}\n  ]' if runs else '  "runs": []')
+    return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+def _run_text(run: Mapping[str, Any]) -> str:
+    # command and grid are already JSON text in the store: splice them in as
+    # they are rather than decode and encode a long grid again.
+    parts = []
+    for k, v in run.items():
+        text = (v or "null") if k in ("command", "grid") and (v is None or isinstance(v, str)) else \
+            json.dumps(v, separators=(",", ":"))
+        parts.append(f"{json.dumps(k)}:{text}")
+    return "{" + ",".join(parts) + "}"
 
 
 def _connect(path: Path, readonly: bool) -> sqlite3.Connection:
@@ -393,16 +434,21 @@ def _create(path: Path, seed: int, trials: int, version: str | None) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     for extra in ("", "-wal", "-shm", "-journal"):
         Path(f"{tmp}{extra}").unlink(missing_ok=True)
-    con = sqlite3.connect(tmp)
+    con = sqlite3.connect(tmp, isolation_level=None)
     try:
-        con.executescript(_SCHEMA)
-        with con:
-            con.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [
-                ("format", FORMAT), ("seed", str(seed)), ("trials", str(trials)),
-                ("created_at", now()), ("created_by", version or ""),
-                ("parameters", ",".join(param_names())),
-            ])
+        # No syncing while the file is private; one fsync below makes it durable.
+        con.execute("PRAGMA synchronous=OFF")
+        con.execute("BEGIN")
+        for statement in _SCHEMA.split(";"):
+            if statement.strip():
+                con.execute(statement)
+        con.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [
+            ("format", FORMAT), ("seed", str(seed)), ("trials", str(trials)),
+            ("created_at", now()), ("created_by", version or ""),
+            ("parameters", ",".join(param_names())),
+        ])
         con.execute(f"PRAGMA user_version = {STORE_VERSION}")
+        con.execute("COMMIT")
         con.execute("PRAGMA journal_mode=WAL")
     finally:
         con.close()
