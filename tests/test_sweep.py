@@ -181,3 +181,47 @@ def test_cli_bad_input_is_one_error_line(capsys, args, field):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {field}:"), err
     assert "allowed" in lines[0] or "required" in lines[0]
+
+
+def test_progress_bar_on_a_terminal_only():
+    """On a (pseudo-)terminal the sweep shows a Rich progress bar; piped it shows none (above)."""
+    import os
+    import pty
+
+    leader, follower = pty.openpty()
+    env = {**os.environ, "COLUMNS": "150", "TERM": "xterm"}
+    proc = subprocess.Popen([*CLI, "sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4..6",
+                             "--trials", "8"], stdin=follower, stdout=follower, stderr=follower, env=env)
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            data = os.read(leader, 65536)
+        except OSError:  # the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(leader)
+    assert proc.wait(timeout=120) == 0
+    text = b"".join(chunks).decode("utf-8", "replace")
+    assert "3/3 points" in text and "trials/s" in text
+    assert "3 points computed" in text
+
+
+def test_json_mode_shows_no_progress_even_on_a_terminal(monkeypatch, capsys):
+    from weaverbots.cli import sweep as sweep_cli
+
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True, raising=False)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert sweep_cli._show_progress(json_out=False) is True
+    assert sweep_cli._show_progress(json_out=True) is False
+
+
+def test_reference_engine_on_a_process_pool_gives_the_same_numbers():
+    grid = {"scenarios": "s1", "rules": ["exploring", "rvb"], "robots": "5,6"}
+    serial = sweep(grid, trials=TRIALS, engine="reference", workers=1)
+    pooled = sweep(grid, trials=TRIALS, engine="reference", workers=2, chunk_trials=5)
+    fast = sweep(grid, trials=TRIALS, engine="fast", workers=2)
+    assert _by_point(pooled) == _by_point(serial) == _by_point(fast)
+    assert set(pooled["engine"]) == {"reference"} and set(fast["engine"]) == {"fast"}

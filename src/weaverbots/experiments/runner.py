@@ -118,9 +118,12 @@ def result_row(point: Point, measures, *, trials: int, seed: int, pseed: int, en
 
 
 def row_from_stored(stored: Mapping[str, Any], scenario: str | None = None, reused: bool = True) -> dict[str, Any]:
-    """A result row from a row of the store's ``points`` table."""
-    params = Params.from_mapping(json.loads(stored["params_json"]))
-    return result_row(Point(scenario or stored["scenario"], params), stored, trials=stored["trials"],
+    """A result row from a row of the store's ``points`` table.
+
+    The parameters are taken as stored, not validated again, so that a store
+    stays readable where a user's rule it names is not registered.
+    """
+    return result_row(Point(scenario or stored["scenario"], None), stored, trials=stored["trials"],
                       seed=stored["seed"], pseed=int(stored["point_seed"], 16), engine=stored["engine"],
                       version=stored["version"], reused=reused, params=params_dict(stored["params_json"]))
 
