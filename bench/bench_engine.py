@@ -32,16 +32,20 @@ def robot_steps(params: wb.Params, batch: wb.TrialBatch) -> int:
     return int(steps.sum()) * params.robots
 
 
-def measure(run, params, trials: int, repeats: int) -> tuple[float, float, wb.TrialBatch]:
-    """Median trials/s and robot-steps/s over ``repeats`` runs (seeds 1..repeats)."""
-    rates, step_rates, batch = [], [], None
+def measure(run, params, trials: int, repeats: int):
+    """Medians over ``repeats`` runs (seeds 1..repeats) of trials/s and
+    robot-steps/s (wall clock) and of trials per CPU-second of this process
+    (less sensitive to other load on the machine)."""
+    rates, step_rates, cpu_rates, batch = [], [], [], None
     for seed in range(1, repeats + 1):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         batch = run(params, trials, seed)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         rates.append(trials / dt)
         step_rates.append(robot_steps(params, batch) / dt)
-    return statistics.median(rates), statistics.median(step_rates), batch
+        cpu_rates.append(trials / dc)
+    return (statistics.median(rates), statistics.median(step_rates),
+            statistics.median(cpu_rates), batch)
 
 
 def main() -> None:
@@ -61,18 +65,20 @@ def main() -> None:
     for workers in (1, 2):
         run = lambda p, n, s, w=workers: fast.run_trials(p, n, s, workers=w)  # noqa: E731
         run(params, min(args.trials, 20_000), 0)  # warm-up of this configuration
-        rate, step_rate, batch = measure(run, params, args.trials, args.repeats)
-        rows.append((f"fast, {workers} core{'s' if workers > 1 else ''}", args.trials, rate, step_rate, batch))
+        rate, step_rate, cpu_rate, batch = measure(run, params, args.trials, args.repeats)
+        rows.append((f"fast, {workers} core{'s' if workers > 1 else ''}", args.trials,
+                     rate, step_rate, cpu_rate, batch))
     reference.run_trials(params, 5, 0)
-    rate, step_rate, batch = measure(reference.run_trials, params, args.ref_trials, args.repeats)
-    rows.append(("reference, 1 core", args.ref_trials, rate, step_rate, batch))
+    rate, step_rate, cpu_rate, batch = measure(reference.run_trials, params, args.ref_trials, args.repeats)
+    rows.append(("reference, 1 core", args.ref_trials, rate, step_rate, cpu_rate, batch))
 
     print(f"{'engine':<20}{'trials/run':>12}{'trials/s':>14}{'robot-steps/s':>16}"
-          f"{'rate':>8}{'mean time':>11}")
-    for name, n, rate, step_rate, batch in rows:
+          f"{'trials/CPU-s':>14}{'rate':>8}{'mean time':>11}")
+    for name, n, rate, step_rate, cpu_rate, batch in rows:
         ok = batch.success
-        print(f"{name:<20}{n:>12,}{rate:>14,.0f}{step_rate:>16,.0f}"
+        print(f"{name:<20}{n:>12,}{rate:>14,.0f}{step_rate:>16,.0f}{cpu_rate:>14,.0f}"
               f"{ok.mean():>8.3f}{batch.time[ok].mean():>11.1f}")
+    print(f"load average during the run: {os.getloadavg()[0]:.2f} (other work skews the figures)")
     print(f"speed-up fast (1 core) / reference: {rows[0][2] / rows[2][2]:,.0f}x; "
           f"2 cores / 1 core: {rows[1][2] / rows[0][2]:.2f}x")
 

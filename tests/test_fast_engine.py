@@ -15,7 +15,7 @@ import threading
 
 import numpy as np
 import pytest
-from numba import njit
+from numba import config as numba_config, njit
 
 import weaverbots as wb
 from weaverbots import rng as pyrng
@@ -280,6 +280,7 @@ def test_user_rule_out_of_range_is_an_error_in_both_engines(user_rules):
         reference.run_trials(p, 3)
 
 
+@pytest.mark.skipif(numba_config.DISABLE_JIT, reason="nothing is compiled with NUMBA_DISABLE_JIT=1")
 def test_kernel_with_wrong_signature_is_a_clear_error():
     @njit
     def two_args(values, state):

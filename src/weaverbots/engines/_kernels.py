@@ -21,7 +21,13 @@ import threading
 
 import numpy as np
 from numba import njit, types
+from numba import config as _numba_config
 from numba.cpython.unsafe.numbers import trailing_zeros  # cttz; Numba is pinned
+
+if _numba_config.DISABLE_JIT:  # kernels run as Python (coverage): a Python twin of cttz
+    def trailing_zeros(m):  # noqa: F811
+        m = int(m)
+        return (m & -m).bit_length() - 1
 
 # Robot state codes inside the kernel (S/F/W/B of Fig. 7; "off" robots are
 # handled as S robots whose first decision is due at release + s_time - 1).
@@ -86,9 +92,8 @@ def below(state, k):
     return np.int64(k - 1)
 
 
-@njit(**_KW)
 def no_user_rule(values, state, alpha, ke_base, rvb_on_equal):
-    """Placeholder passed as the user kernel when a built-in rule runs."""
+    """Placeholder passed as the user kernel when a built-in rule runs (never called)."""
     return np.int64(-1)
 
 
@@ -431,13 +436,15 @@ def chunk_kernel():
     is :func:`no_user_rule` as a C callback, the cheapest value to pass for
     ``kernel`` when a built-in rule runs.
     """
+    if not _compiled and _numba_config.DISABLE_JIT:
+        _compiled["run"], _compiled["placeholder"] = _run_chunk, no_user_rule
     if not _compiled:
         with _lock:
             if not _compiled:
                 from numba import cfunc
 
                 disp = njit(_CHUNK_SIGNATURE, **_KW)(_run_chunk)
-                placeholder = cfunc(KERNEL_SIGNATURE, nopython=True, cache=True)(no_user_rule.py_func)
+                placeholder = cfunc(KERNEL_SIGNATURE, nopython=True, cache=True)(no_user_rule)
                 _compiled["run"] = disp.overloads[disp.signatures[0]].entry_point
                 _compiled["placeholder"] = placeholder
     return _compiled["run"], _compiled["placeholder"]

@@ -163,6 +163,8 @@ def _point_seed(params: Params, seed: int) -> int:
 def _compiled(rule):
     """The rule's kernel, compiled for :data:`KERNEL_SIGNATURE`, or a clear error."""
     kernel = rule.kernel
+    if _kernels._numba_config.DISABLE_JIT:  # kernels run as Python
+        return kernel
     if not callable(getattr(kernel, "compile", None)):
         raise RuleError(f"rule {rule.name!r}: its kernel must be a numba @njit function, "
                         f"not {type(kernel).__name__}")
