@@ -4,7 +4,8 @@ Top panel: time across, one row per object (labelled with its state unit),
 and a row for the centre. A robot waiting at object ``k`` is a wide bar in
 row ``k``, in the robot's colour; robots waiting together are stacked, so the
 height of the stack is ``N_k`` (the paper's "height of each rectangle
-represents how much one robot manipulates the object"). Moving forward to
+represents how much one robot manipulates the object"); beyond 8 robots at
+one object (unlimited capacity) each row is scaled to its own largest stack. Moving forward to
 ``k`` is a thin solid strip at the bottom of row ``k``, moving back a thin
 pale one; scanning is a tick in the centre row. The best object's row is
 shaded gold and the completion is a red line at the time consumption.
@@ -27,6 +28,7 @@ from .trace_view import behaviour_segments, best_objects, completion, outcome_te
 _TRAVEL = (-0.44, 0.11)  # bottom offset and height of the F/B strip
 _WAIT = (-0.30, 0.74)  # bottom offset and total height of the W lanes
 _CENTRE_ROW = -1.3  # y of the centre (scan) row
+_SHARED_LANES = 8  # up to this many robots at one object, all rows share one lane height
 
 
 def chart_title(trace, scenario: str | None = None) -> str:
@@ -47,7 +49,17 @@ def draw_chart(trace, scenario: str | None = None):
     best = best_objects(trace)
     done = completion(trace)
     max_slots = max([s.slot for s in segments if s.state == "W"] + [0]) + 1
-    lane_h = _WAIT[1] / max_slots
+    # Lanes of equal height in every row, so stacks compare across objects; only
+    # when very many robots share an object (capacity 0) does each row get its
+    # own lane count, or every lane would be a hairline.
+    if max_slots <= _SHARED_LANES:
+        lane_h = np.full(n, _WAIT[1] / max_slots)
+    else:
+        per = np.ones(n)
+        for seg in segments:
+            if seg.state == "W":
+                per[seg.target] = max(per[seg.target], seg.slot + 1)
+        lane_h = _WAIT[1] / per
 
     fig = figure(style.CHART_SIZE, layout="constrained")
     gs = fig.add_gridspec(2, 1, height_ratios=[3.2, 1.3])
@@ -69,22 +81,30 @@ def draw_chart(trace, scenario: str | None = None):
         left = np.array([s.start for s in sel], dtype=float)
         width = np.array([s.length for s in sel], dtype=float)
         if kind == "W":
-            bottom = np.array([s.target + _WAIT[0] + s.slot * lane_h for s in sel])
-            height = lane_h * 0.92
+            bottom = np.array([s.target + _WAIT[0] + s.slot * lane_h[s.target] for s in sel])
+            height = np.array([lane_h[s.target] for s in sel]) * 0.92
         elif kind == "S":
             bottom = np.full(len(sel), _CENTRE_ROW - 0.35)
             height = 0.7
         else:
             bottom = np.array([s.target + _TRAVEL[0] for s in sel])
             height = _TRAVEL[1]
-        ax.barh(bottom, width, left=left, height=height, align="edge",
-                color=[colors[s.robot] for s in sel], **kw)
+        # One collection per state: thousands of bars draw in one call, not
+        # one Rectangle artist each.
+        from matplotlib.collections import PolyCollection
+
+        top = bottom + height
+        verts = np.stack([np.column_stack([left, bottom]), np.column_stack([left + width, bottom]),
+                          np.column_stack([left + width, top]), np.column_stack([left, top])], axis=1)
+        kw.setdefault("edgecolor", "none")
+        ax.add_collection(PolyCollection(verts, facecolors=[colors[s.robot] for s in sel],
+                                         linewidths=kw.pop("lw", 0), **kw))
 
     bars("S", alpha=0.85, lw=0, zorder=2)
     bars("F", lw=0, zorder=2)
     bars("B", alpha=0.35, lw=0, zorder=2)
     # Outlines separate stacked robots; on hair-thin lanes they would hide the colours.
-    bars("W", edgecolor="#333333", lw=0.4 if max_slots <= 8 else 0, zorder=3)
+    bars("W", edgecolor="#333333", lw=0.4 if max_slots <= _SHARED_LANES else 0, zorder=3)
 
     labels = [f"{k}  U={style.fmt_unit(u)}" + ("  ★" if k in best else "") for k, u in enumerate(units)]
     ax.set_yticks([_CENTRE_ROW] + list(range(n)), ["centre (S)"] + labels, fontsize=style.FONT["tick"])
@@ -141,6 +161,10 @@ def _legends(fig, ax, colors, R):
         ax.legend(handles=robots, loc="upper left", bbox_to_anchor=(1.005, 0.62), fontsize=style.FONT["legend"],
                   ncols=2 if R > 10 else 1, frameon=False, title="robots (release order)",
                   title_fontsize=style.FONT["legend"])
+    else:
+        # Too many robots for a legend: say how colours are given instead.
+        ax.text(1.01, 0.62, f"{R} robots:\none colour each,\nby release order", transform=ax.transAxes,
+                ha="left", va="top", fontsize=style.FONT["legend"], color=style.TEXT_COLOR)
 
 
 def _values_panel(axv, trace, units, best, done):
