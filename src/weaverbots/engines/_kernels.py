@@ -106,25 +106,33 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                rvb_on_equal, out_time, out_at, out_unit, err):
     """Run trials ``first .. first + count - 1`` of a point (MODEL.md sections 2-5).
 
-    The step schema of Fig. 8 with event jumping: each robot's next transition
-    step is known (``nxt``), and steps in which no robot makes a transition are
-    skipped, since in them nothing changes: no draw, no change of ``N_i``, and
-    the completion test gives the answer of the step before.
+    The step schema of Fig. 8 with event jumping. Every robot's next transition
+    step is known (``nxt``: entering a state at step ``t`` schedules its end at
+    ``t + duration``; a robot released at ``r * release_interval`` makes its
+    first decision ``s_time - 1`` steps later). Steps in which no robot makes a
+    transition are skipped: in them nothing changes, no draw is made, and the
+    completion test gives the answer of the step before (false). The queue of
+    next transitions is a timing wheel of bit masks for up to 64 robots, a scan
+    of ``nxt`` per event step for more.
 
-    Within a step with transitions, robots are visited in index order. The
-    decisions (S -> F) are made in that first pass, so they all see the
+    Within a step with transitions, the due robots are taken in index order.
+    The decisions (S -> F) are made in a first pass, so they all see the
     snapshot ``V_i = U_i N_i`` (eq. 2) of the step's start, and they draw from
     the stream in robot order, as in the reference. The other transitions are
-    queued and applied in a second pass, in robot order, so capacity checks see
-    arrivals and departures of lower-indexed robots at once. Decisions and the
-    other transitions do not interact within a step, so this order gives the
-    reference's outcome.
+    applied in a second pass, in robot order, so an arrival's capacity check
+    sees the arrivals and give-ups of lower-indexed robots at once. Decisions
+    neither change ``N`` nor depend on the current one, so splitting the step
+    into these passes gives the reference's outcome. Then ``reset_wait`` and
+    the completion test, which can only newly hold at an object joined in this
+    step (``N_i`` grows only by arrivals).
 
-    The built-in rules decide on a summary of the snapshot (lifted count,
-    ``Vmax``, ``Vmin``, the objects at ``Vmax`` and the unlifted objects),
-    computed once per snapshot, at the first decision after ``N`` changed.
-    ``rvb`` follows eqs. 3-5: ``Rv = Vmax / Vmin``, ``Ke = KeBase / Rv**alpha``,
-    ``theta_e = Ke (2u - 1)``, target ``floor(b + theta_e N / 360 + 1/2) mod N``.
+    The built-in rules decide on a summary of the snapshot: the lifted objects
+    (kept sorted as ``N`` changes), ``Vmax``, ``Vmin`` and the objects at
+    ``Vmax``, recomputed at the first decision after ``N`` changed, and ``Ke``
+    at the first ``rvb`` exploration on it. ``rvb`` follows eqs. 3-5:
+    ``Rv = Vmax / Vmin``, ``Ke = KeBase / Rv**alpha``, ``theta_e = Ke (2u - 1)``,
+    target ``floor(b + theta_e N / 360 + 1/2) mod N``, in the reference's
+    floating-point operations and order.
 
     Parameters
     ----------
@@ -290,7 +298,14 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                                 # eq. 4; pow(rv, 1) is rv exactly, so skip the call
                                 ke = ke_base / (rv if alpha == 1.0 else rv**alpha)
                             theta = ke * (2.0 * next_double(rng) - 1.0)  # eq. 5
-                            g = math.floor(b + theta * nf / 360.0 + 0.5) % n
+                            g = math.floor(b + theta * nf / 360.0 + 0.5)
+                            # Python's g % n; |theta| <= 180 keeps g in [-n, 2n)
+                            if g < 0:
+                                g += n
+                            elif g >= n:
+                                g -= n
+                            if g < 0 or g >= n:  # cannot happen; kept exact anyway
+                                g = g % n
                     elif n_lifted == n:  # random unlifted, none unlifted
                         g = below(rng, n)
                     else:
