@@ -101,6 +101,11 @@ def test_a_point_is_stored_once(tmp_path):
         assert len(st) == 2
         stored = next(iter(st.get_many(st.keys()).values()))
         assert st.put(stored) is False
+        assert st.put_many(list(st.get_many(st.keys()).values())) == 0
+        assert len(st) == 2
+        wrong = {**stored, "seed": 99}
+        with pytest.raises(StoreError, match="does not belong"):
+            st.put(wrong)
         assert len(st) == 2
 
 

@@ -225,3 +225,22 @@ def test_reference_engine_on_a_process_pool_gives_the_same_numbers():
     fast = sweep(grid, trials=TRIALS, engine="fast", workers=2)
     assert _by_point(pooled) == _by_point(serial) == _by_point(fast)
     assert set(pooled["engine"]) == {"reference"} and set(fast["engine"]) == {"fast"}
+
+
+def test_backend_choice():
+    from weaverbots.experiments.execution import choose_backend
+
+    assert choose_backend("fast", 1, None, ["rvb"]) == "serial"
+    assert choose_backend("fast", 4, None, ["rvb"]) == "threads"
+    assert choose_backend("reference", 4, None, ["rvb", "local"]) == "processes"
+    # A user's rule is registered here only: a spawned process would not know it.
+    assert choose_backend("reference", 4, None, ["rvb", "test-always0"]) == "threads"
+    assert choose_backend("fast", 4, "tcp://127.0.0.1:8786", ["rvb"]) == "dask"
+
+
+def test_a_users_rule_sweeps_on_the_reference_engine_with_workers():
+    p = wb.Params(state_units=(1, 2, 4), rule="test-always0", robots=4, layout="given", capacity=0)
+    serial = run_sweep([("mine", p)], 10, 0, engine="reference", workers=1)
+    pooled = run_sweep([("mine", p)], 10, 0, engine="reference", workers=2, chunk_trials=3)
+    # Every robot goes to object 0 (unit 1), never the best: no trial can succeed.
+    assert list(serial["successes"]) == list(pooled["successes"]) == [0]

@@ -87,13 +87,23 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def choose_backend(engine: str, workers: int, scheduler: Any) -> str:
-    """The backend for a sweep: ``dask`` with a scheduler, else by engine and workers."""
+def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[str] = ()) -> str:
+    """The backend for a sweep: ``dask`` with a scheduler, else by engine and workers.
+
+    The reference engine holds the GIL, so it gets processes, but only when
+    every rule is built in: a user's rule, registered in this process only,
+    would be unknown in a freshly spawned one.
+    """
     if scheduler is not None:
         return "dask"
     if workers <= 1:
         return "serial"
-    return "processes" if engine == "reference" else "threads"
+    if engine == "reference":
+        from ..rules import registry
+
+        if all(registry.get(r).builtin for r in rules):
+            return "processes"
+    return "threads"
 
 
 def run_local(chunks: Sequence[Chunk], engine: str, workers: int,

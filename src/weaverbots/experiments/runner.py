@@ -277,7 +277,7 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
                                    time.perf_counter() - t0))
 
     report()
-    backend = choose_backend(engine, workers, client)
+    backend = choose_backend(engine, workers, client, {c.params.rule for c in chunks})
     results = (run_dask(chunks, engine, client) if backend == "dask"
                else run_local(chunks, engine, workers, backend))
     partial: dict[str, list[TrialBatch]] = {}
@@ -299,7 +299,9 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
                                          engine=engine, version=version, reused=False, params=dict(pdict))
                     first_row = first_row or rows[i]
                     state["points"] += 1
-                if st is not None:  # one transaction: the point is stored whole or not at all
+                if st is not None:
+                    # Committed at once, in a transaction of its own: a crash
+                    # a moment later loses nothing computed before it.
                     st.put(_store_record(first_row, ident, run_id))
                 computed += 1
             report()

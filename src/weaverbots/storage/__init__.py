@@ -23,9 +23,10 @@ engine, version, points_total, points_computed, points_reused)``
     The manifest: one row per run, ``status`` ``running`` until it ends
     (a run killed midway stays ``running``, which is the truth).
 ``points(params_json, seed, trials, ...measures..., engine, version, run_id)``
-    One row per point, written in its own transaction, so a point is either
-    there complete or not at all. ``INSERT OR IGNORE`` on the key: a point is
-    never stored twice, even by two runs racing on one store.
+    One row per point, written by a transaction that holds whole points only,
+    so a point is either there complete or not at all. ``INSERT OR IGNORE``
+    on the key: a point is never stored twice, even by two runs racing on
+    one store.
 
 Crash safety: WAL with ``synchronous=NORMAL`` keeps every committed point
 through a crash of the process (``kill -9``); a power cut may lose the last
@@ -41,7 +42,7 @@ import math
 import os
 import sqlite3
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 from .._io import atomic_write_bytes, atomic_write_text
 from ..errors import WeaverbotsError
@@ -236,21 +237,35 @@ class ResultStore:
         ``finish_unit_counts`` as dicts). Its ``seed`` and ``trials`` must be the
         store's.
         """
+        return self.put_many([row]) == 1
+
+    def put_many(self, rows: Sequence[Mapping[str, Any]]) -> int:
+        """Store finished points in one transaction; returns how many were new.
+
+        Each point is whole or absent, never half there: the transaction
+        holds complete rows only, and commits all of them or none.
+        """
         self._check_writable()
-        if (row["seed"], row["trials"]) != (self.seed, self.trials):
-            raise StoreError(f"store: a point of seed={row['seed']}, trials={row['trials']} does not belong "
-                             f"in a store of seed={self.seed}, trials={self.trials}")
-        values = [row.get(c) for c in _POINT_COLUMNS]
-        for i, c in enumerate(_POINT_COLUMNS):
-            if c in ("finish_counts", "finish_unit_counts"):
-                values[i] = json.dumps(values[i], sort_keys=True)
-            elif isinstance(values[i], float) and math.isnan(values[i]):
-                values[i] = None
-        with self._con:  # one transaction: the point is all there or not at all
-            cur = self._con.execute(
+        batch = []
+        for row in rows:
+            if (row["seed"], row["trials"]) != (self.seed, self.trials):
+                raise StoreError(f"store: a point of seed={row['seed']}, trials={row['trials']} does not belong "
+                                 f"in a store of seed={self.seed}, trials={self.trials}")
+            values = [row.get(c) for c in _POINT_COLUMNS]
+            for i, c in enumerate(_POINT_COLUMNS):
+                if c in ("finish_counts", "finish_unit_counts"):
+                    values[i] = json.dumps(values[i], sort_keys=True)
+                elif isinstance(values[i], float) and math.isnan(values[i]):
+                    values[i] = None
+            batch.append(values)
+        if not batch:
+            return 0
+        before = self._con.total_changes
+        with self._con:  # one transaction: committed whole or not at all
+            self._con.executemany(
                 f"INSERT OR IGNORE INTO points ({', '.join(_POINT_COLUMNS)}) "
-                f"VALUES ({', '.join('?' * len(_POINT_COLUMNS))})", values)
-        return cur.rowcount == 1
+                f"VALUES ({', '.join('?' * len(_POINT_COLUMNS))})", batch)
+        return self._con.total_changes - before
 
     def _select(self) -> list[dict[str, Any]]:
         cur = self._con.execute(f"SELECT {', '.join(_POINT_COLUMNS)} FROM points ORDER BY run_id, computed_at, params_json")
