@@ -35,7 +35,7 @@ FPS = {"gif": 12, "mp4": 30}
 
 _LETTERS = "-SFWB"
 _BAR = 0.26  # longest value bar, in zone radii
-_DPI = 80
+_DPI = 100  # 600 x 640 px: sharp on a slide, a GIF of a few hundred kB to a few MB
 
 
 def find_ffmpeg() -> str | None:
