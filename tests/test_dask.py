@@ -124,3 +124,13 @@ def test_cli_unreachable_scheduler_is_an_error_that_touches_no_store(tmp_path, c
     assert main(["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4", "--trials", "4",
                  "--scheduler", "127.0.0.1"]) == 2
     assert capsys.readouterr().err.startswith("error: scheduler:")
+
+
+def test_workers_of_another_version_are_refused(cluster, monkeypatch, tmp_path):
+    import weaverbots
+
+    monkeypatch.setattr(weaverbots, "__version__", "0.0.0-not-the-workers")
+    out = tmp_path / "run"
+    with pytest.raises(SchedulerError, match="workers run weaverbots"):
+        run_sweep(expand_grid("s1", "rvb", "4"), 4, 0, scheduler=cluster.scheduler_address, store=out)
+    assert not out.exists()

@@ -156,6 +156,33 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
                              "allowed: the address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786") from None
 
 
+def worker_version() -> str:
+    """The weaverbots version of the process it runs in (run on Dask workers)."""
+    from .. import __version__
+
+    return __version__
+
+
+def check_cluster(client) -> None:
+    """Fail early when the cluster's workers run another weaverbots, or none.
+
+    A row records the version that computed it; a worker of another version
+    could compute other numbers under this version's name.
+    """
+    from .. import __version__
+
+    try:
+        versions = client.run(worker_version)
+    except Exception as exc:  # whatever the workers raise: no usable weaverbots there
+        raise SchedulerError(f"scheduler: the workers cannot run weaverbots ({type(exc).__name__}: "
+                             f"{' '.join(str(exc).split())[:160]}); allowed: workers with weaverbots "
+                             f"{__version__} installed") from None
+    other = sorted({v for v in versions.values() if v != __version__})
+    if other:
+        raise SchedulerError(f"scheduler: workers run weaverbots {', '.join(other)}, this process "
+                             f"{__version__}; allowed: workers with the same version")
+
+
 def run_dask(chunks: Sequence[Chunk], engine: str, client) -> Iterator[tuple[Chunk, TrialBatch]]:
     """Run chunks on a Dask cluster, yielding ``(chunk, batch)`` as each finishes.
 

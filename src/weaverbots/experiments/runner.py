@@ -22,7 +22,7 @@ from ..measures import summarise
 from ..model import TrialBatch
 from ..params import Params, names as param_names
 from ..rng import point_seed
-from .execution import (CHUNK_TRIALS, Chunk, choose_backend, connect, default_workers, run_dask,
+from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, default_workers, run_dask,
                         run_local, split_trials)
 from .grid import Grid, Point, as_points
 
@@ -226,6 +226,8 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
         else:
             client = scheduler
     try:
+        if client is not None:
+            check_cluster(client)
         st = open_store(store, seed, trials, create=True, version=__version__) if own_store else store
         try:
             return _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
