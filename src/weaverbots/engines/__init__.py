@@ -12,6 +12,8 @@ and does not import Numba.
 
 from __future__ import annotations
 
+import os
+
 from ..errors import ParameterError
 from ..measures import PointMeasures, summarise
 from ..model import TrialBatch
@@ -27,10 +29,16 @@ def check_engine(engine: str) -> str:
     return engine
 
 
+def default_workers() -> int:
+    """All cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def _check_workers(workers) -> int:
     if workers is None:
-        from .fast import default_workers
-
         return default_workers()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError("workers", workers, "allowed: a positive integer, or None for all cores")

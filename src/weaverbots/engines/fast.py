@@ -68,7 +68,7 @@ from ..model import TrialBatch, leaf_layout
 from ..params import Params
 from ..rng import GOLDEN, MASK64, point_seed
 from ..rules import registry
-from . import _kernels
+from . import _kernels, default_workers
 from ._kernels import KERNEL_SIGNATURE, below, mix64, next_double, next_u64, trial_key
 
 __all__ = [
@@ -197,7 +197,7 @@ def _check_count(name: str, value, low: int):
     return int(value)
 
 
-def _chunks(first: int, trials: int, workers: int) -> list[tuple[int, int]]:
+def _chunks(trials: int, workers: int) -> list[tuple[int, int]]:
     """Contiguous ``(offset, count)`` pieces, a few per worker for balance."""
     pieces = 1 if workers == 1 else min(4 * workers, max(1, trials // MIN_CHUNK))
     size = -(-trials // pieces)
@@ -205,7 +205,7 @@ def _chunks(first: int, trials: int, workers: int) -> list[tuple[int, int]]:
 
 
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
-               workers: int = 1) -> TrialBatch:
+               workers: int | None = 1) -> TrialBatch:
     """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``.
 
     Trial ``i`` uses the stream ``trial_key(point_seed(seed, params), i)``,
@@ -220,8 +220,10 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         Root seed, >= 0.
     first : int
         Index of the first trial, >= 0.
-    workers : int
-        Threads to run chunks of trials on; outcomes do not depend on it.
+    workers : int or None
+        Threads to run chunks of trials on (None: all cores); outcomes do not
+        depend on it. The kernel releases the GIL, so callers may also run
+        this function from threads of their own with ``workers=1``.
 
     Returns
     -------
@@ -229,7 +231,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     """
     trials = _check_count("trials", trials, 1)
     first = _check_count("first", first, 0)
-    workers = _check_count("workers", workers, 1)
+    workers = default_workers() if workers is None else _check_count("workers", workers, 1)
     rule = registry.get(params.rule)
     if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
         code, kernel = _kernels.BUILTIN_RULE_CODES[rule.name], None
@@ -272,7 +274,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         )
         return err if status != _kernels.STATUS_OK else None
 
-    pieces = _chunks(first, trials, workers)
+    pieces = _chunks(trials, workers)
     if len(pieces) == 1:
         errors = [chunk(pieces[0])]
     else:
@@ -286,11 +288,3 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
             )
     np.greater_equal(time, 0, out=batch.success)
     return batch
-
-
-def default_workers() -> int:
-    """All cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
