@@ -2,7 +2,19 @@
 
 A thin layer over :func:`weaverbots.experiments.run_sweep` and
 :mod:`weaverbots.storage`: it parses the grid, shows progress on a terminal,
-and prints a table or JSON.
+and prints a table or JSON. Examples::
+
+    weaverbots sweep --scenario s1 --scenario s3 --rule exploring,rvb --robots 3..20 \
+        --trials 500 --out results/
+    weaverbots sweep --scenario s1 --rule rvb --robots 3..20:2 --set alpha=0.5,1,1.5 --json
+    weaverbots sweep --scenario s1 --rule rvb --robots 4,8 --set state_units=[1,2],[1,4]
+    weaverbots sweep ... --scheduler tcp://127.0.0.1:8786      # on a Dask cluster
+    weaverbots export results/ --csv points.csv --parquet points.parquet
+
+Rerunning a sweep with the same ``--out`` computes only the points missing
+from the store and says how many it reused. Export is its own command, so
+that a store filled by many sweeps (or by ``weaverbots reproduce``) can be
+exported whole; ``sweep --csv/--parquet`` writes just that sweep's points.
 """
 
 from __future__ import annotations
@@ -123,24 +135,24 @@ def _json_rows(df) -> list[dict]:
 def sweep_cmd(
     scenario: list[str] = typer.Option(..., "--scenario", metavar="NAME_OR_FILE",
                                        help="Built-in scenario or a .toml file. Repeatable."),
-    rule: list[str] = typer.Option(..., "--rule", help="Decision rule(s): random, local, exploring, rvb; "
+    rule: list[str] = typer.Option(..., "--rule", metavar="RULE", help="Decision rule(s): random, local, exploring, rvb; "
                                    "repeatable or comma-separated."),
     robots: list[str] = typer.Option(..., "--robots", metavar="SPEC",
                                      help="Robot counts: 3..20, 4,8,12, 3..20:2, 3..6,10. Repeatable."),
-    trials: int = typer.Option(500, "--trials", help="Trials per point."),
-    seed: int = typer.Option(0, "--seed", help="Root seed (>= 0)."),
+    trials: int = typer.Option(500, "--trials", metavar="N", help="Trials per point."),
+    seed: int = typer.Option(0, "--seed", metavar="N", help="Root seed (>= 0)."),
     set_: list[str] = typer.Option([], "--set", metavar="NAME=V1,V2,...",
                                    help="Sweep a parameter over values; a list keeps its brackets: "
                                    "state_units=[1,2],[1,4] is two values. Repeatable."),
     out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
                                        help="Results store folder: reuse points already there, store each new one."),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Local workers (default: all cores)."),
+    workers: Optional[int] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                             help="Run on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
-    engine: Optional[str] = typer.Option(None, "--engine", help="fast or reference (default: the package's default)."),
+    engine: Optional[str] = typer.Option(None, "--engine", metavar="fast|reference", help="Engine (default: the package's default, fast)."),
     csv: Optional[Path] = typer.Option(None, "--csv", metavar="FILE", help="Also write the points as CSV."),
     parquet: Optional[Path] = typer.Option(None, "--parquet", metavar="FILE", help="Also write the points as Parquet."),
-    chunk_trials: int = typer.Option(5000, "--chunk-trials", help="Largest number of trials in one task."),
+    chunk_trials: int = typer.Option(5000, "--chunk-trials", metavar="N", help="Largest number of trials in one task."),
     json_out: bool = typer.Option(False, "--json", help="Print a JSON list, one object per point."),
 ) -> None:
     """Sweep a grid (scenarios x rules x robots x each --set list) and report every point."""

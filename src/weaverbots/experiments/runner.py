@@ -15,12 +15,12 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from ..errors import ParameterError
 from ..measures import summarise
 from ..model import TrialBatch
-from ..params import Params, names as param_names
+from ..params import names as param_names
 from ..rng import point_seed
 from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, default_workers, run_dask,
                         run_local, split_trials)
