@@ -197,6 +197,22 @@ def test_sweep_csv_option_writes_the_grid(tmp_path, capsys):
     assert list(pd.read_csv(csv)["successes"]) == [r["successes"] for r in rows]
 
 
+def test_temporaries_of_killed_writers_are_cleared(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = [out / f".{STORE_FILE}.{dead.pid}.tmp", out / f".{STORE_FILE}.{dead.pid}.tmp-wal",
+             out / f".{MANIFEST_FILE}.{dead.pid}.tmp"]
+    alive = out / f".{MANIFEST_FILE}.{os.getppid()}.tmp"  # its writer may still finish
+    mine = out / ".unrelated.123.tmp"  # not ours: never touched
+    for f in [*stale, alive, mine]:
+        f.write_text("half")
+    sweep({**GRID, "robots": "4"}, trials=TRIALS, out=out, workers=1)
+    assert not any(f.exists() for f in stale)
+    assert alive.exists() and mine.exists()
+
+
 def _count(path) -> int:
     try:
         con = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5)
@@ -258,3 +274,4 @@ def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tm
     # The killed runs are in the manifest, honestly unfinished; the last one completed.
     assert runs[-1]["status"] == "complete"
     assert all(r["status"] == "running" and r["ended_at"] is None for r in runs[:-1])
+    assert not list(out.glob(".*.tmp*"))  # nothing half-written left behind

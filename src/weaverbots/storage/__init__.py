@@ -438,9 +438,29 @@ def open_store(folder: str | Path, seed: int | None = None, trials: int | None =
             raise StoreError("store: seed and trials are required to create a store")
         folder.mkdir(parents=True, exist_ok=True)
         _create(path, seed, trials, version)
+    if not readonly:
+        _remove_stale_temporaries(folder)
     con = _connect(path, readonly)
     meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
     return ResultStore(folder, con, meta, readonly)
+
+
+def _remove_stale_temporaries(folder: Path) -> None:
+    """Delete temporary files left by processes that were killed while writing them.
+
+    Their names carry the writer's process id (``.NAME.PID.tmp``); a file whose
+    writer is still alive is left alone.
+    """
+    for tmp in [*folder.glob(f".{STORE_FILE}.*.tmp*"), *folder.glob(f".{MANIFEST_FILE}.*.tmp")]:
+        pid = tmp.name.split(".")[-2]  # .results.sqlite.PID.tmp[-wal], .manifest.json.PID.tmp
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            tmp.unlink(missing_ok=True)
+        except PermissionError:  # alive, someone else's
+            pass
 
 
 def _create(path: Path, seed: int, trials: int, version: str | None) -> None:
