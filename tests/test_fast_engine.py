@@ -158,6 +158,18 @@ def test_event_queue_boundaries(changes):
         _assert_same(fast.run_trials(p, 4, 8), reference.run_trials(p, 4, 8), changes)
 
 
+@pytest.mark.parametrize("rule", ["random", "local", "exploring", "rvb"])
+@pytest.mark.parametrize("changes", [
+    {"robots": 100, "n0": 20, "capacity": 0, "w_time": 40},
+    {"robots": 90, "n0": 5, "capacity": 6, "w_time": 30, "reset_wait": True, "layout": "shuffled"},
+    {"robots": 70, "n0": 4, "capacity": 4, "w_time": 10, "release_interval": 3},
+])
+def test_long_trials_of_large_swarms(rule, changes):
+    """More than 64 robots (the scanned event queue) over long trials."""
+    p = wb.load_scenario("s2").params(rule=rule, **changes)
+    _assert_same(fast.run_trials(p, 2, 1), reference.run_trials(p, 2, 1), (rule, changes))
+
+
 # -- chunking and workers ---------------------------------------------------------
 
 

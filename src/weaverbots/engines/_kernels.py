@@ -210,7 +210,7 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
             st[r] = _S
             nxt[r] = r * release_interval + s_time - 1  # first decision
             tgt[r] = -1
-        released = 0  # wheel: robots [0, released) are in the wheel
+        released = 0  # robots [0, released) are on the field (and in the queue)
         # summary of the snapshot (recomputed when dirty)
         dirty = True
         n_lifted = 0
@@ -229,21 +229,23 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
             if use_wheel:
                 m = wheel[t & mask]
                 wheel[t & mask] = zero
-                while released < robots and nxt[released] == t:
-                    m |= one << np.uint64(released)
-                    released += 1
                 while m != zero:
                     due[nd] = trailing_zeros(m)
                     nd += 1
                     m &= m - one
             else:
-                for r in range(robots):
+                for r in range(released):
                     x = nxt[r]
                     if x == t:
                         due[nd] = r
                         nd += 1
                     elif x < newmin:
                         newmin = x
+            # robots released now come last: their indices are the highest yet
+            while released < robots and nxt[released] == t:
+                due[nd] = released
+                nd += 1
+                released += 1
 
             # pass 1: decisions, on the snapshot of the step's start
             npend = 0
@@ -378,7 +380,7 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                 if reset_wait:
                     # scan: newmin stays a lower bound, these give-ups only move later
                     x = t + w_time
-                    for r in range(robots):
+                    for r in range(released):
                         if st[r] == _W and joined[tgt[r]] == t and nxt[r] != x:
                             if use_wheel:
                                 wheel[nxt[r] & mask] &= ~(one << np.uint64(r))
@@ -396,15 +398,14 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     break
 
             # the next step in which some robot makes a transition
+            release = nxt[released] if released < robots else big
             if use_wheel:
-                stop = time_limit
-                if released < robots and nxt[released] < stop:
-                    stop = nxt[released]
+                stop = min(time_limit, release)
                 t += 1
                 while t < stop and wheel[t & mask] == zero:
                     t += 1
             else:
-                t = newmin
+                t = min(newmin, release)
 
         if use_wheel:  # leave the wheel empty for the next trial
             for r in range(released):
