@@ -9,6 +9,7 @@ engine and the package version.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
@@ -20,11 +21,18 @@ from typing import Any, Callable, Mapping, Sequence
 from ..errors import ParameterError
 from ..measures import summarise
 from ..model import TrialBatch
-from ..params import names as param_names
+from ..params import names as _names
 from ..rng import point_seed
 from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, default_workers, run_dask,
                         run_local, split_trials)
 from .grid import Grid, Point, as_points
+
+@functools.lru_cache(maxsize=1)
+def param_names() -> tuple[str, ...]:
+    """:func:`weaverbots.params.names`, remembered (it walks the dataclass's fields
+    each time, and rows need it per point)."""
+    return _names()
+
 
 #: Columns of a result row, in order; the parameters come after ``robots``.
 MEASURES = ("successes", "completion_rate", "ci_low", "ci_high", "time_mean", "time_std",
