@@ -272,9 +272,13 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
 
     run_id = None
     if st is not None:
-        run_id = st.begin_run(command=command if command is not None else sys.argv,
-                              grid=grid if grid is not None else [
-                                  {"scenario": p.scenario, "params": json.loads(i)} for p, i in zip(pts, identities)],
+        from ..storage import RawJSON
+
+        if grid is None:
+            # The points themselves; their identities are canonical JSON already.
+            grid = RawJSON("[" + ",".join(f'{{"scenario":{json.dumps(p.scenario)},"params":{i}}}'
+                                          for p, i in zip(pts, identities)) + "]")
+        run_id = st.begin_run(command=command if command is not None else sys.argv, grid=grid,
                               engine=engine, version=version, points_total=len(pts), points_reused=n_reused)
 
     t0 = time.perf_counter()

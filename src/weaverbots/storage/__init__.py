@@ -41,6 +41,7 @@ import json
 import math
 import os
 import sqlite3
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -100,6 +101,13 @@ CREATE TABLE points (
 
 _POINT_COLUMNS = ("params_json", "seed", "trials", "scenario", "point_seed",
                   *(n for n, _ in MEASURE_COLUMNS), "engine", "version", "run_id", "computed_at")
+
+
+@dataclass(frozen=True)
+class RawJSON:
+    """JSON text that is already encoded (stored as it is, not encoded again)."""
+
+    text: str
 
 
 class StoreError(WeaverbotsError):
@@ -301,13 +309,17 @@ class ResultStore:
 
     def begin_run(self, *, command: Any, grid: Any, engine: str, version: str, points_total: int,
                   points_reused: int) -> int:
-        """Record the start of a run in the manifest; returns its ``run_id``."""
+        """Record the start of a run in the manifest; returns its ``run_id``.
+
+        ``grid`` is any JSON-ready description, or a :class:`RawJSON` text.
+        """
         self._check_writable()
+        grid_text = grid.text if isinstance(grid, RawJSON) else json.dumps(grid)
         with self._con:
             cur = self._con.execute(
                 "INSERT INTO runs (started_at, status, command, grid, seed, trials, engine, version, "
                 "points_total, points_computed, points_reused) VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?, 0, ?)",
-                (now(), json.dumps(command), json.dumps(grid), self.seed, self.trials, engine, version,
+                (now(), json.dumps(command), grid_text, self.seed, self.trials, engine, version,
                  points_total, points_reused))
         return int(cur.lastrowid)
 
