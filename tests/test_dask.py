@@ -134,3 +134,12 @@ def test_workers_of_another_version_are_refused(cluster, monkeypatch, tmp_path):
     with pytest.raises(SchedulerError, match="workers run weaverbots"):
         run_sweep(expand_grid("s1", "rvb", "4"), 4, 0, scheduler=cluster.scheduler_address, store=out)
     assert not out.exists()
+
+
+def test_a_cluster_without_workers_is_an_error():
+    with distributed.LocalCluster(n_workers=0, processes=True, host="127.0.0.1",
+                                  dashboard_address="127.0.0.1:0", silence_logs=40) as empty:
+        t0 = time.monotonic()
+        with pytest.raises(SchedulerError, match="no workers"):
+            run_sweep(expand_grid("s1", "rvb", "4"), 4, 0, scheduler=empty.scheduler_address)
+        assert time.monotonic() - t0 < 15

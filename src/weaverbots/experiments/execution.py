@@ -164,13 +164,18 @@ def worker_version() -> str:
 
 
 def check_cluster(client) -> None:
-    """Fail early when the cluster's workers run another weaverbots, or none.
+    """Fail early when the cluster has no workers, or they run another weaverbots.
 
     A row records the version that computed it; a worker of another version
     could compute other numbers under this version's name.
     """
     from .. import __version__
 
+    try:
+        client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+    except (TimeoutError, OSError):
+        raise SchedulerError(f"scheduler: {client.scheduler.address!r} has no workers after "
+                             f"{CONNECT_TIMEOUT:g} s; allowed: a cluster with at least one worker") from None
     try:
         versions = client.run(worker_version)
     except Exception as exc:  # whatever the workers raise: no usable weaverbots there
