@@ -143,3 +143,50 @@ def test_a_cluster_without_workers_is_an_error():
         with pytest.raises(SchedulerError, match="no workers"):
             run_sweep(expand_grid("s1", "rvb", "4"), 4, 0, scheduler=empty.scheduler_address)
         assert time.monotonic() - t0 < 15
+
+
+def _free_port() -> int:
+    return _closed_port()
+
+
+def test_a_scheduler_killed_midway_is_an_error_and_a_rerun_completes(tmp_path):
+    """The scheduler process dies (SIGKILL) mid-sweep: a SchedulerError, the store keeps what was done."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from weaverbots.storage import open_store
+
+    dask_cli = str(Path(sys.executable).with_name("dask"))
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    scheduler = subprocess.Popen([dask_cli, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                  "--dashboard-address", "127.0.0.1:0"], **quiet)
+    worker = subprocess.Popen([dask_cli, "worker", address, "--nworkers", "1", "--nthreads", "1",
+                               "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0"], **quiet)
+    pts = expand_grid(["s1", "s3"], ["exploring", "rvb"], "5..7")
+    out = tmp_path / "run"
+    try:
+        with distributed.Client(address, timeout=30) as probe:
+            probe.wait_for_workers(1, timeout=30)
+
+        def kill_scheduler(ev):
+            if ev.points_done >= 2 and scheduler.poll() is None:
+                os.kill(scheduler.pid, signal.SIGKILL)
+
+        with pytest.raises(SchedulerError, match="went away"):
+            run_sweep(pts, 20, 1, engine="reference", scheduler=address, store=out, chunk_trials=5,
+                      progress=kill_scheduler)
+    finally:
+        for proc in (worker, scheduler):
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait(timeout=30)
+    with open_store(out) as st:
+        kept = len(st)
+        assert st.runs()[-1]["status"] == "failed"
+    assert 2 <= kept < len(pts)
+    done = run_sweep(pts, 20, 1, engine="reference", workers=1, store=out)
+    assert int(done["reused"].sum()) == kept
+    assert _measures(done) == _measures(run_sweep(pts, 20, 1, engine="reference", workers=1))

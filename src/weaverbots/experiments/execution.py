@@ -209,11 +209,21 @@ def run_dask(chunks: Sequence[Chunk], engine: str, client) -> Iterator[tuple[Chu
                                      key=key, pure=False, retries=2))
     done = False
     try:
-        for fut, batch in distributed.as_completed(futures, loop=client.loop, with_results=True):
+        for fut, batch in distributed.as_completed(futures, loop=client.loop, with_results=True,
+                                                   raise_errors=False):
+            if fut.status == "error":
+                raise batch  # the task's own error, e.g. a rule that misbehaves
+            if fut.status != "finished":
+                raise SchedulerError(
+                    f"scheduler: task {fut.key!r} was {fut.status}: the cluster went away mid-sweep; "
+                    "points finished so far are in the store (if any): rerun to compute the rest")
             for c in by_key[fut.key]:
                 yield c, batch
             fut.release()
         done = True
     finally:
         if not done:  # an error or an interrupt: do not leave work queued on the cluster
-            client.cancel(futures)
+            try:
+                client.cancel(futures)
+            except Exception:  # the cluster is gone already: nothing left to cancel
+                pass

@@ -296,7 +296,7 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
                else run_local(chunks, engine, workers, backend))
     partial: dict[str, list[TrialBatch]] = {}
     computed = 0
-    status = "interrupted"
+    status = "failed"  # until it completes, or is interrupted
     try:
         for chunk, batch in results:
             ident = identities[chunk.index]
@@ -320,6 +320,9 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
                 computed += 1
             report()
         status = "complete"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
     finally:
         if st is not None:
             st.end_run(run_id, points_computed=computed, status=status)

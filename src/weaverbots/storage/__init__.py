@@ -21,7 +21,8 @@ Tables (``PRAGMA user_version`` = :data:`STORE_VERSION`):
 ``runs(run_id, started_at, ended_at, status, command, grid, seed, trials,
 engine, version, points_total, points_computed, points_reused)``
     The manifest: one row per run, ``status`` ``running`` until it ends
-    (a run killed midway stays ``running``, which is the truth).
+    ``complete``, ``interrupted`` (Ctrl-C) or ``failed`` (an error, e.g. a
+    lost cluster); a run killed outright stays ``running``, which is the truth.
 ``points(params_json, seed, trials, ...measures..., engine, version, run_id)``
     One row per point, written by a transaction that holds whole points only,
     so a point is either there complete or not at all. ``INSERT OR IGNORE``
