@@ -315,6 +315,15 @@ def test_compiled_user_rule_agrees_across_engines(user_rules):
             assert res.draws > 0
 
 
+def test_kernel_registered_as_its_own_choose_runs_in_both_engines():
+    wb.register_rule("test-own-twin", _near_best, kernel=_near_best, replace=True)
+    try:
+        p = _s3(rule="test-own-twin")
+        _assert_same(fast.run_trials(p, 8, 2), reference.run_trials(p, 8, 2), "own twin")
+    finally:
+        wb.rules.unregister("test-own-twin")
+
+
 def test_user_rule_out_of_range_is_an_error_in_both_engines(user_rules):
     user_rules("test-bad", _out_of_range)
     p = _s3(rule="test-bad")

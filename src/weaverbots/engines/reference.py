@@ -121,6 +121,13 @@ class _Recorder:
 def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None = None) -> TrialResult:
     """Run one trial on a given random stream (MODEL.md sections 3-4)."""
     rule = registry.get(params.rule)
+    choose = rule.choose
+    if rule.kernel is not None and choose is rule.kernel:
+        # a compiled rule registered as its own choose: run its Python twin,
+        # which calls the same kernel on this stream (weaverbots.engines.fast)
+        from .fast import kernel_choose
+
+        choose = kernel_choose(rule.kernel)
     units = lay_out(params, rng)
     n = units.size
     best = units == units.max()
@@ -144,7 +151,7 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
                 continue
 
             if robot.state is State.S:  # Choose
-                target = rule.choose(values, rng, params)
+                target = choose(values, rng, params)
                 if not (isinstance(target, (int, np.integer)) and 0 <= target < n):
                     raise RuleError(
                         f"rule {params.rule!r} returned {target!r}; a rule must return an object index in 0..{n - 1}"
