@@ -275,3 +275,26 @@ def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tm
     assert runs[-1]["status"] == "complete"
     assert all(r["status"] == "running" and r["ended_at"] is None for r in runs[:-1])
     assert not list(out.glob(".*.tmp*"))  # nothing half-written left behind
+
+
+def test_ctrl_c_keeps_finished_points_and_marks_the_run_interrupted(tmp_path):
+    out = tmp_path / "run"
+    db = out / STORE_FILE
+    proc = subprocess.Popen([*CLI, "sweep", "--scenario", "s1", "--scenario", "s3", "--rule", "exploring,rvb",
+                             "--robots", "5..7", "--trials", "20", "--engine", "reference", "--workers", "1",
+                             "--out", str(out), "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while _count(db) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "sweep interrupted: the points finished so far are stored in" in stderr
+    assert stdout == ""
+    with open_store(out) as st:
+        run = st.runs()[-1]
+        kept = len(st)
+    assert run["status"] == "interrupted" and run["ended_at"] is not None
+    assert 2 <= kept < 12 and run["points_computed"] == kept

@@ -175,14 +175,20 @@ def sweep_cmd(
             check_writable(path, field)
     command = _command_line(scenario, rule, robots, trials, seed, set_, out, workers, scheduler, engine)
 
-    if _show_progress(json_out):
-        with _Bar() as bar:
+    try:
+        if _show_progress(json_out):
+            with _Bar() as bar:
+                df = run_sweep(points, trials, seed, store=out, workers=workers, scheduler=scheduler,
+                               engine=engine, progress=bar, chunk_trials=chunk_trials, command=command,
+                               grid=grid.to_dict())
+        else:
             df = run_sweep(points, trials, seed, store=out, workers=workers, scheduler=scheduler,
-                           engine=engine, progress=bar, chunk_trials=chunk_trials, command=command,
-                           grid=grid.to_dict())
-    else:
-        df = run_sweep(points, trials, seed, store=out, workers=workers, scheduler=scheduler,
-                       engine=engine, chunk_trials=chunk_trials, command=command, grid=grid.to_dict())
+                           engine=engine, chunk_trials=chunk_trials, command=command, grid=grid.to_dict())
+    except KeyboardInterrupt:
+        if out is not None:
+            err_console.print(f"sweep interrupted: the points finished so far are stored in {out}; "
+                              "rerun the same command to compute the rest")
+        raise
 
     if csv is not None or parquet is not None:
         from ..storage import export_table
