@@ -202,6 +202,17 @@ def test_identical_outcomes_hypothesis(p, seed, first):
                  (p, seed, first))
 
 
+def test_huge_durations_release_intervals_and_trial_indices():
+    for changes in ({"w_time": 10**15, "robots": 8}, {"release_interval": 10**17, "robots": 50},
+                    {"s_time": 10**12, "b_time": 10**18, "release_interval": 2**40}):
+        p = _s3(time_limit=300, **changes)
+        for first in (0, 2**62 - 5):
+            _assert_same(fast.run_trials(p, 4, 6, first), reference.run_trials(p, 4, 6, first),
+                         (changes, first))
+    with pytest.raises(wb.ParameterError):
+        fast.run_trials(_s3(), 10, first=2**62)
+
+
 # -- chunking and workers ---------------------------------------------------------
 
 

@@ -208,8 +208,11 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
             joined[i] = -1
         for r in range(robots):
             st[r] = _S
-            nxt[r] = r * release_interval + s_time - 1  # first decision
             tgt[r] = -1
+            if release_interval > 0 and r > (time_limit - 1) // release_interval:
+                nxt[r] = big  # released after the time limit (and no overflow)
+            else:
+                nxt[r] = r * release_interval + s_time - 1  # first decision
         released = 0  # robots [0, released) are on the field (and in the queue)
         # summary of the snapshot (recomputed when dirty)
         dirty = True

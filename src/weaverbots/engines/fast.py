@@ -79,6 +79,9 @@ __all__ = [
 _SIGNATURE_TEXT = ("kernel(values: float64[::1], state: uint64[::1], alpha: float64, "
                    "ke_base: float64, rvb_on_equal: bool) -> int64")
 
+#: Largest trial index and time_limit the kernel's int64 arithmetic takes.
+_MAX_STEP = 2**62
+
 #: Chunks smaller than this are not worth a thread.
 MIN_CHUNK = 64
 
@@ -231,6 +234,11 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     """
     trials = _check_count("trials", trials, 1)
     first = _check_count("first", first, 0)
+    if first + trials > _MAX_STEP:
+        raise ParameterError("first", first, f"allowed: first + trials at most {_MAX_STEP}")
+    if params.time_limit > _MAX_STEP:
+        raise ParameterError("time_limit", params.time_limit,
+                             f"allowed in the fast engine: at most {_MAX_STEP}")
     workers = default_workers() if workers is None else _check_count("workers", workers, 1)
     rule = registry.get(params.rule)
     if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
@@ -259,9 +267,14 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         kernel = placeholder
     # exact argument types: ``run`` is the compiled entry point, no dispatcher
     shuffled = params.layout == "shuffled"
-    ints = tuple(int(getattr(params, name)) for name in (
-        "robots", "n0", "capacity", "s_time", "f_time", "w_time", "b_time",
-        "release_interval", "time_limit"))
+    # A state that lasts longer than the trial never ends within it, whatever
+    # its length: shortening it to time_limit + 1 changes no outcome and keeps
+    # the kernel's int64 step arithmetic far from overflow.
+    limit = params.time_limit
+    lasts = tuple(min(getattr(params, name), limit + 1)
+                  for name in ("s_time", "f_time", "w_time", "b_time"))
+    ints = (params.robots, params.n0, params.capacity, *lasts,
+            params.release_interval, limit)
     floats = (float(params.alpha), float(params.ke_base))
     flags = (bool(params.reset_wait), bool(params.rvb_on_equal))
 
