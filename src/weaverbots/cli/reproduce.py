@@ -25,7 +25,10 @@ def reproduce_cmd(
     quick: bool = typer.Option(False, "--quick", help="A small plan for a first look or a test (seconds)."),
     json_out: bool = typer.Option(False, "--json", help="Print the verdicts as JSON."),
 ) -> None:
-    """Run the paper's study (Figs. 4, 10-15, layout study), write figures and the claim-by-claim report."""
+    """Run the paper's whole study: its figures and a claim-by-claim report, in one command.
+
+    Figures 4 and 10-15, the layout and variant studies, report.md and report.html.
+    """
     from ..engines import check_engine
     from ..reproduce import reproduce
     from .sweep import _Bar, _show_progress

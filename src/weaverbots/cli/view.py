@@ -30,7 +30,7 @@ def view_cmd(
                                                   "longer trials are subsampled evenly."),
     fps: Optional[int] = typer.Option(None, "--fps", help="Animations: frames per second (default 12 gif, 30 mp4)."),
 ) -> None:
-    """Render one trial: the behaviour chart of the paper's Fig. 9, or an animated view."""
+    """Render one trial as a behaviour chart (png/svg/pdf, as the paper's Fig. 9) or an animation (html/gif/mp4)."""
     from ..engines.reference import trace_trial
     from ..errors import ParameterError, WeaverbotsError
     from ..plotting import check_view_path, render_view
