@@ -267,14 +267,18 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         kernel = placeholder
     # exact argument types: ``run`` is the compiled entry point, no dispatcher
     shuffled = params.layout == "shuffled"
-    # A state that lasts longer than the trial never ends within it, whatever
-    # its length: shortening it to time_limit + 1 changes no outcome and keeps
-    # the kernel's int64 step arithmetic far from overflow.
+    # Values past what can matter are shortened to a value with the same effect,
+    # so that any integer a Params holds fits the kernel's int64 arithmetic:
+    # a state lasting longer than the trial never ends within it (time_limit + 1
+    # does the same); robot 1 released at or after the limit never starts
+    # (release_interval = time_limit does the same); n0 > robots can never be
+    # met (robots + 1), and a capacity of robots never turns anyone back.
     limit = params.time_limit
     lasts = tuple(min(getattr(params, name), limit + 1)
                   for name in ("s_time", "f_time", "w_time", "b_time"))
-    ints = (params.robots, params.n0, params.capacity, *lasts,
-            params.release_interval, limit)
+    ints = (params.robots, min(params.n0, params.robots + 1),
+            min(params.capacity, params.robots), *lasts,
+            min(params.release_interval, limit), limit)
     floats = (float(params.alpha), float(params.ke_base))
     flags = (bool(params.reset_wait), bool(params.rvb_on_equal))
 
