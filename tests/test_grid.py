@@ -118,3 +118,18 @@ def test_split_trials_covers_every_trial_once(trials, chunk):
     assert sum(n for _, n in pieces) == trials
     assert max(n for _, n in pieces) <= chunk
     assert max(n for _, n in pieces) - min(n for _, n in pieces) <= 1
+
+
+def test_pack_groups_consecutive_chunks_without_splitting_any():
+    from weaverbots.experiments.execution import Chunk, pack, task_trials
+
+    p = load_scenario("s1").params(rule="rvb", robots=3)
+    chunks = [Chunk(i, p, 0, 0, n, i) for i, n in enumerate([500, 500, 500, 4000, 6000, 100])]
+    tasks = pack(chunks, 1200)
+    assert [[c.index for c in t] for t in tasks] == [[0, 1], [2], [3], [4], [5]]
+    assert [c for t in tasks for c in t] == chunks  # all, once, in order
+    assert pack([], 100) == []
+    # Enough tasks for four per worker, never more than chunk_trials each, at least one trial.
+    assert task_trials(50_000, 2, 5000) == 5000
+    assert task_trials(50_000, 16, 5000) == 782
+    assert task_trials(3, 8, 5000) == 1

@@ -15,13 +15,18 @@ same. Every backend here only decides *where* chunks run, and yields
   sweep of the fast engine often takes);
 * ``processes``: a process pool, for the pure-Python reference engine, which
   holds the GIL;
-* ``dask``: an existing ``distributed`` cluster; a task per chunk, so work lost
-  with a worker is simply run again elsewhere.
+* ``dask``: an existing ``distributed`` cluster; work lost with a worker is
+  simply run again elsewhere.
+
+Chunks are grouped into *tasks* (:func:`pack`): a big point is several
+chunks, many small points share a task, and there are enough tasks to keep
+every worker busy.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import hashlib
 import os
 from dataclasses import dataclass
 from typing import Any, Iterator, Sequence
@@ -79,6 +84,42 @@ def run_chunk(params: Params, trials: int, seed: int, first: int, engine: str) -
     return run_trials(params, trials, seed, first=first, engine=engine)
 
 
+def pack(chunks: Sequence[Chunk], max_trials: int) -> list[tuple[Chunk, ...]]:
+    """Group consecutive chunks into tasks of at most ``max_trials`` trials.
+
+    Many small points then cost one task each handful, not one each: fewer
+    futures and wake-ups locally, far less scheduling on Dask. A chunk larger
+    than ``max_trials`` is a task on its own (chunks are never split here).
+    """
+    tasks: list[tuple[Chunk, ...]] = []
+    current: list[Chunk] = []
+    size = 0
+    for c in chunks:
+        if current and size + c.trials > max_trials:
+            tasks.append(tuple(current))
+            current, size = [], 0
+        current.append(c)
+        size += c.trials
+    if current:
+        tasks.append(tuple(current))
+    return tasks
+
+
+def task_trials(total: int, parallelism: int, chunk_trials: int = CHUNK_TRIALS) -> int:
+    """Trials per task: at most ``chunk_trials``, and small enough for about four
+    tasks per worker, so that every worker is kept busy to the end."""
+    return max(1, min(chunk_trials, -(-total // (4 * max(1, parallelism)))))
+
+
+def run_task(specs: Sequence[tuple[Params, int, int, int]], engine: str) -> list[TrialBatch]:
+    """Run a task's chunks, given as ``(params, trials, seed, first)``, one after another."""
+    return [run_chunk(p, n, seed, first, engine) for p, n, seed, first in specs]
+
+
+def _specs(task: Sequence[Chunk]) -> list[tuple[Params, int, int, int]]:
+    return [(c.params, c.trials, c.seed, c.first) for c in task]
+
+
 def default_workers() -> int:
     """All cores this process may use."""
     try:
@@ -106,26 +147,27 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
     return "threads"
 
 
-def run_local(chunks: Sequence[Chunk], engine: str, workers: int,
+def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
               backend: str = "threads") -> Iterator[tuple[Chunk, TrialBatch]]:
-    """Run chunks here, yielding ``(chunk, batch)`` as each finishes."""
-    if backend == "serial" or workers <= 1 or len(chunks) <= 1:
-        for c in chunks:
-            yield c, run_chunk(c.params, c.trials, c.seed, c.first, engine)
+    """Run tasks (see :func:`pack`) here, yielding ``(chunk, batch)`` as each task finishes."""
+    if backend == "serial" or workers <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            for c in task:
+                yield c, run_chunk(c.params, c.trials, c.seed, c.first, engine)
         return
     if backend == "processes":
         import multiprocessing
 
         # spawn, chosen here and not globally: forking a process that may hold
         # threads (a Dask client, a thread pool) is unsafe.
-        pool: cf.Executor = cf.ProcessPoolExecutor(min(workers, len(chunks)),
+        pool: cf.Executor = cf.ProcessPoolExecutor(min(workers, len(tasks)),
                                                    mp_context=multiprocessing.get_context("spawn"))
     else:
-        pool = cf.ThreadPoolExecutor(min(workers, len(chunks)), thread_name_prefix="weaverbots")
+        pool = cf.ThreadPoolExecutor(min(workers, len(tasks)), thread_name_prefix="weaverbots")
     try:
-        futures = {pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine): c for c in chunks}
+        futures = {pool.submit(run_task, _specs(task), engine): task for task in tasks}
         for fut in cf.as_completed(futures):
-            yield futures[fut], fut.result()
+            yield from zip(futures[fut], fut.result())
     finally:
         # On an error or an interrupt, drop what has not started.
         pool.shutdown(wait=True, cancel_futures=True)
@@ -188,25 +230,22 @@ def check_cluster(client) -> None:
                              f"{__version__}; allowed: workers with the same version")
 
 
-def run_dask(chunks: Sequence[Chunk], engine: str, client) -> Iterator[tuple[Chunk, TrialBatch]]:
-    """Run chunks on a Dask cluster, yielding ``(chunk, batch)`` as each finishes.
+def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[tuple[Chunk, TrialBatch]]:
+    """Run tasks (see :func:`pack`) on a Dask cluster, yielding ``(chunk, batch)`` as each finishes.
 
-    Each chunk is one task with a key naming its computation; if a worker dies,
-    the scheduler runs its lost tasks on another (the outcomes are the same,
+    Each task has a key naming exactly its computation; if a worker dies, the
+    scheduler runs its lost tasks on another (the outcomes are the same,
     whoever computes them).
     """
     import distributed
 
-    by_key = {}
+    by_key: dict[str, Sequence[Chunk]] = {}
     futures = []
-    for c in chunks:
-        key = c.key(engine)
-        if key in by_key:  # the same work twice in one sweep: compute once
-            by_key[key].append(c)
-            continue
-        by_key[key] = [c]
-        futures.append(client.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine,
-                                     key=key, pure=False, retries=2))
+    for task in tasks:
+        h = hashlib.blake2b(",".join(c.key(engine) for c in task).encode(), digest_size=16)
+        key = f"weaverbots-task-{h.hexdigest()}"
+        by_key[key] = task
+        futures.append(client.submit(run_task, _specs(task), engine, key=key, pure=False, retries=2))
     done = False
     try:
         for fut, batch in distributed.as_completed(futures, loop=client.loop, with_results=True,
@@ -217,8 +256,7 @@ def run_dask(chunks: Sequence[Chunk], engine: str, client) -> Iterator[tuple[Chu
                 raise SchedulerError(
                     f"scheduler: task {fut.key!r} was {fut.status}: the cluster went away mid-sweep; "
                     "points finished so far are in the store (if any): rerun to compute the rest")
-            for c in by_key[fut.key]:
-                yield c, batch
+            yield from zip(by_key[fut.key], batch)
             fut.release()
         done = True
     finally:

@@ -23,8 +23,8 @@ from ..measures import summarise
 from ..model import TrialBatch
 from ..params import names as _names
 from ..rng import point_seed
-from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, default_workers, run_dask,
-                        run_local, split_trials)
+from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, default_workers, pack,
+                        run_dask, run_local, split_trials, task_trials)
 from .grid import Grid, Point, as_points
 
 @functools.lru_cache(maxsize=1)
@@ -292,8 +292,10 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
 
     report()
     backend = choose_backend(engine, workers, client, {c.params.rule for c in chunks})
-    results = (run_dask(chunks, engine, client) if backend == "dask"
-               else run_local(chunks, engine, workers, backend))
+    parallelism = sum(client.nthreads().values()) if backend == "dask" else workers
+    tasks = pack(chunks, task_trials(trials_total, parallelism, chunk_trials))
+    results = (run_dask(tasks, engine, client) if backend == "dask"
+               else run_local(tasks, engine, workers, backend))
     partial: dict[str, list[TrialBatch]] = {}
     computed = 0
     status = "failed"  # until it completes, or is interrupted
