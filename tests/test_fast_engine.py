@@ -373,6 +373,18 @@ def test_plain_python_rule_falls_back_to_reference_with_a_warning():
             got = wb.run_trials(p, 4, 1, engine="fast")
         assert len(rec) == 1 and rec[0].filename == __file__
         _assert_same(got, reference.run_trials(p, 4, 1), "fallback")
+        # called from no user's code (a thread pool; the CLI's framework): one line
+        # from "weaverbots", without a puzzling source line
+        import warnings
+        from concurrent.futures import ThreadPoolExecutor
+
+        with warnings.catch_warnings(record=True) as rec:
+            warnings.simplefilter("always")
+            with ThreadPoolExecutor(1) as pool:
+                pool.submit(fast.run_trials, p, 2, 1).result()
+        assert [(w.category, w.filename) for w in rec] == [(ReferenceFallbackWarning, "weaverbots")]
+        assert "\n" not in warnings.formatwarning(rec[0].message, rec[0].category,
+                                                  rec[0].filename, rec[0].lineno).strip()
     finally:
         wb.rules.unregister("test-plain")
 

@@ -182,15 +182,32 @@ def _compiled(rule):
     return kernel
 
 
-def _caller_stacklevel() -> int:
-    """``stacklevel`` that points a warning at the first frame outside this package."""
+_fallback_registry: dict = {}
+
+
+def _warn_fallback(message: str) -> None:
+    """Warn with :class:`ReferenceFallbackWarning`, once per message and caller.
+
+    The warning points at the first frame outside this package, as a warning
+    should. When that frame is not a user's code (the command line's framework,
+    a thread pool of the standard library) it is reported as coming from
+    ``weaverbots`` itself, so that it prints as one line without a source line
+    that would only puzzle.
+    """
     import sys
+    import sysconfig
 
     package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    frame, level = sys._getframe(1), 1
+    frame, level = sys._getframe(1), 2  # level 1 is this function
     while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
         frame, level = frame.f_back, level + 1
-    return level
+    where = os.path.abspath(frame.f_code.co_filename) if frame is not None else ""
+    libraries = {sysconfig.get_paths()[k] for k in ("stdlib", "purelib", "platlib")}
+    if frame is None or any(where.startswith(lib) for lib in libraries):
+        warnings.warn_explicit(message, ReferenceFallbackWarning, "weaverbots", 0,
+                               module="weaverbots", registry=_fallback_registry)
+    else:
+        warnings.warn(message, ReferenceFallbackWarning, stacklevel=level)
 
 
 def _check_count(name: str, value, low: int):
@@ -246,11 +263,8 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     elif rule.kernel is not None:
         code, kernel = _kernels.RULE_USER, _compiled(rule)
     else:
-        warnings.warn(
-            f"rule {rule.name!r} has no compiled kernel; running it on the reference "
-            "engine (slow). See weaverbots.engines.fast to write one.",
-            ReferenceFallbackWarning, stacklevel=_caller_stacklevel(),
-        )
+        _warn_fallback(f"rule {rule.name!r} has no compiled kernel; running it on the "
+                       "reference engine (slow). See weaverbots.engines.fast to write one.")
         from . import reference
 
         return reference.run_trials(params, trials, seed, first)
