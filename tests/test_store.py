@@ -54,7 +54,10 @@ def test_store_is_sqlite_in_wal_mode_with_its_manifest(tmp_path):
     with open_store(out) as st:
         runs = st.runs()
         assert st.seed == 3 and st.trials == TRIALS
-        assert _content(st.to_dataframe()) == _content(df)
+        stored = st.to_dataframe()
+        assert _content(stored) == _content(df)
+    assert set(stored["run_id"]) == {1} and stored["computed_at"].is_monotonic_increasing
+    assert "reused" not in stored.columns and list(stored.columns[:3]) == ["scenario", "rule", "robots"]
     assert len(runs) == 1
     run = runs[0]
     assert run["status"] == "complete" and run["started_at"] <= run["ended_at"]

@@ -148,8 +148,9 @@ def rows_to_dataframe(rows: Sequence[Mapping[str, Any]]):
     """Result rows as a pandas DataFrame with the columns in their usual order."""
     import pandas as pd
 
-    cols = _columns()
-    cols += [c for c in (rows[0] if rows else {}) if c not in cols]
+    usual = _columns()
+    first = rows[0] if rows else dict.fromkeys(usual)
+    cols = [c for c in usual if c in first] + [c for c in first if c not in usual]
     # Column by column: twenty times faster than from a list of dicts, which
     # matters when the fast engine computes a point in a millisecond or two.
     data = {c: [r.get(c) for r in rows] for c in cols}

@@ -293,14 +293,22 @@ class ResultStore:
         """Every stored point as a result row (see :func:`weaverbots.experiments.result_row`)."""
         from ..experiments.runner import row_from_stored
 
-        return [row_from_stored(r) for r in self._select()]
+        out = []
+        for stored in self._select():
+            row = row_from_stored(stored)
+            del row["reused"]  # a sweep's notion: every row here is stored
+            row["run_id"] = stored["run_id"]
+            row["computed_at"] = stored["computed_at"]
+            out.append(row)
+        return out
 
     def to_dataframe(self):
         """Every stored point as a pandas DataFrame, one row per point.
 
-        Columns: every parameter by its MODEL.md name, ``params`` (a dict),
-        ``scenario``, ``trials``, ``seed``, ``point_seed`` (16 hex digits), the
-        measures, ``engine``, ``version``, ``run_id``, ``computed_at``.
+        Columns: ``scenario``, every parameter by its MODEL.md name,
+        ``trials``, ``seed``, the measures, ``params`` (a dict), ``point_seed``
+        (16 hex digits), ``engine``, ``version``, ``run_id`` (see :meth:`runs`)
+        and ``computed_at``; in the order the points were computed.
         """
         from ..experiments.runner import rows_to_dataframe
 
