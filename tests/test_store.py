@@ -166,6 +166,8 @@ def test_something_else_in_out_is_an_error(tmp_path):
         sweep(GRID, trials=TRIALS, out=afile)
     with pytest.raises(StoreError, match="holds no results store"):
         open_store(tmp_path / "nothing-here")
+    with pytest.raises(StoreError, match="cannot create a results store"):
+        sweep(GRID, trials=TRIALS, out=afile / "below-a-file")
 
 
 def test_export_csv_and_parquet(tmp_path, capsys):

@@ -457,8 +457,12 @@ def open_store(folder: str | Path, seed: int | None = None, trials: int | None =
                              "allowed: a folder written by `weaverbots sweep --out`")
         if seed is None or trials is None:
             raise StoreError("store: seed and trials are required to create a store")
-        folder.mkdir(parents=True, exist_ok=True)
-        _create(path, seed, trials, version)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            _create(path, seed, trials, version)
+        except OSError as exc:
+            raise StoreError(f"out: cannot create a results store in {str(folder)!r}: "
+                             f"{exc.strerror or exc}; allowed: a folder that can be written") from None
     if not readonly:
         _remove_stale_temporaries(folder)
     con = _connect(path, readonly)
