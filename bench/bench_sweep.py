@@ -10,8 +10,9 @@ timed against the engine running the very same trials:
   results store (one SQLite transaction per point);
 * ``engine alone, N threads`` vs ``sweep, N workers (+ store)``: on all cores.
 
-Each figure is the median of ``--repeats`` rounds (every variant once per
-round, so that load from other processes falls on all alike) after a warm-up (which also
+Each figure is the median (and the best) of ``--repeats`` rounds (every
+variant once per round, so that load from other processes falls on all
+alike; the best is the least disturbed by it) after a warm-up (which also
 compiles or loads the fast kernel). Run::
 
     python bench/bench_sweep.py [--engine fast] [--repeats 7] [--trials 500]
@@ -95,11 +96,14 @@ def main() -> None:
     for _ in range(args.repeats):
         for name, fn, _ in figures:
             times[name].append(_timed(fn))
-    got = {name: statistics.median(ts) for name, ts in times.items()}
+    med = {name: statistics.median(ts) for name, ts in times.items()}
+    best = {name: min(ts) for name, ts in times.items()}
+    print(f"{'':32s} {'median':>8s}    {'trials/s':>10s}  {'ratio':>6s}   {'best':>8s}  {'ratio':>6s}")
     for name, _, base in figures:
-        t = got[name]
-        ratio = f"  {t / got[base]:.3f}x {base}" if base else ""
-        print(f"{name:32s} {t:8.4f} s  {n * trials / t:12,.0f} trials/s{ratio}")
+        r_med = f"{med[name] / med[base]:6.3f}" if base else " " * 6
+        r_best = f"{best[name] / best[base]:6.3f}" if base else " " * 6
+        print(f"{name:32s} {med[name]:8.4f} s  {n * trials / med[name]:10,.0f}  {r_med}   "
+              f"{best[name]:8.4f}  {r_best}" + (f"   (ratios to {base})" if base else ""))
 
 if __name__ == "__main__":
     main()
