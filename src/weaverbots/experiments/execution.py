@@ -5,8 +5,8 @@ one point. Trial ``i`` of a point always draws from the stream keyed by
 ``(point_seed(seed, params), i)``, so a chunk's outcomes depend on nothing but
 the point, the root seed and the trial indices; however the chunks are
 spread, the joined batch (:meth:`~weaverbots.model.TrialBatch.concat`) is the
-same. Every backend here only decides *where* chunks run, and yields
-``(chunk, batch)`` pairs as they finish, in any order.
+same. Every backend here only decides *where* chunks run, and yields the
+``(chunk, batch)`` pairs that finish together, in any order.
 
 * ``serial``: one chunk after another in this thread (the reference for the others);
 * ``threads``: a thread pool; the fast engine's kernel releases the GIL, so
@@ -148,12 +148,13 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
 
 
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
-              backend: str = "threads") -> Iterator[tuple[Chunk, TrialBatch]]:
-    """Run tasks (see :func:`pack`) here, yielding ``(chunk, batch)`` as each task finishes."""
+              backend: str = "threads") -> Iterator[list[tuple[Chunk, TrialBatch]]]:
+    """Run tasks (see :func:`pack`) here, yielding the ``(chunk, batch)`` pairs that
+    finish together: a task's, or in the serial backend each chunk alone."""
     if backend == "serial" or workers <= 1 or len(tasks) <= 1:
         for task in tasks:
             for c in task:
-                yield c, run_chunk(c.params, c.trials, c.seed, c.first, engine)
+                yield [(c, run_chunk(c.params, c.trials, c.seed, c.first, engine))]
         return
     if backend == "processes":
         import multiprocessing
@@ -167,7 +168,7 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
     try:
         futures = {pool.submit(run_task, _specs(task), engine): task for task in tasks}
         for fut in cf.as_completed(futures):
-            yield from zip(futures[fut], fut.result())
+            yield list(zip(futures[fut], fut.result()))
     finally:
         # On an error or an interrupt, drop what has not started.
         pool.shutdown(wait=True, cancel_futures=True)
@@ -230,8 +231,9 @@ def check_cluster(client) -> None:
                              f"{__version__}; allowed: workers with the same version")
 
 
-def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[tuple[Chunk, TrialBatch]]:
-    """Run tasks (see :func:`pack`) on a Dask cluster, yielding ``(chunk, batch)`` as each finishes.
+def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[list[tuple[Chunk, TrialBatch]]]:
+    """Run tasks (see :func:`pack`) on a Dask cluster, yielding each task's ``(chunk, batch)``
+    pairs as it finishes.
 
     Each task has a key naming exactly its computation; if a worker dies, the
     scheduler runs its lost tasks on another (the outcomes are the same,
@@ -256,7 +258,7 @@ def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[
                 raise SchedulerError(
                     f"scheduler: task {fut.key!r} was {fut.status}: the cluster went away mid-sweep; "
                     "points finished so far are in the store (if any): rerun to compute the rest")
-            yield from zip(by_key[fut.key], batch)
+            yield list(zip(by_key[fut.key], batch))
             fut.release()
         done = True
     finally:

@@ -298,15 +298,18 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
     results = (run_dask(tasks, engine, client) if backend == "dask"
                else run_local(tasks, engine, workers, backend))
     partial: dict[str, list[TrialBatch]] = {}
-    computed = 0
+    committed = 0  # points written to the store by this run
     status = "failed"  # until it completes, or is interrupted
     try:
-        for chunk, batch in results:
-            ident = identities[chunk.index]
-            got = partial.setdefault(ident, [])
-            got.append(batch)
-            state["trials"] += len(batch)
-            if len(got) == pieces[ident]:
+        for finished_together in results:
+            finished: list[dict] = []  # points completed by this group, for the store
+            for chunk, batch in finished_together:
+                ident = identities[chunk.index]
+                got = partial.setdefault(ident, [])
+                got.append(batch)
+                state["trials"] += len(batch)
+                if len(got) < pieces[ident]:
+                    continue
                 del partial[ident]
                 measures = summarise(got[0] if len(got) == 1 else TrialBatch.concat(got)).to_dict()
                 pdict = params_dict(ident)
@@ -317,10 +320,12 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
                     first_row = first_row or rows[i]
                     state["points"] += 1
                 if st is not None:
-                    # Committed at once, in a transaction of its own: a crash
-                    # a moment later loses nothing computed before it.
-                    st.put(_store_record(first_row, ident, run_id))
-                computed += 1
+                    finished.append(_store_record(first_row, ident, run_id))
+            if finished:
+                # Committed at once, whole points only: points that finished
+                # together (one task's) share a transaction, any other point
+                # has its own. A crash a moment later loses nothing done before.
+                committed += st.put_many(finished)
             report()
         status = "complete"
     except KeyboardInterrupt:
@@ -328,7 +333,7 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
         raise
     finally:
         if st is not None:
-            st.end_run(run_id, points_computed=computed, status=status)
+            st.end_run(run_id, points_computed=committed, status=status)
     return rows_to_dataframe(rows)
 
 
