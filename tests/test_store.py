@@ -303,3 +303,38 @@ def test_ctrl_c_keeps_finished_points_and_marks_the_run_interrupted(tmp_path):
         kept = len(st)
     assert run["status"] == "interrupted" and run["ended_at"] is not None
     assert 2 <= kept < 12 and run["points_computed"] == kept
+
+
+def test_kill_9_of_a_threaded_fast_sweep_then_rerun_gives_the_same_rows(tmp_path):
+    """The default path: fast engine on a thread pool, points committed a task at a time."""
+    trials, seed = 3000, 6
+    grid = ["--scenario", "s1", "--scenario", "s2", "--scenario", "s3", "--rule", "local,exploring,rvb",
+            "--robots", "3..14"]
+    n_points = 3 * 3 * 12
+    args = [*CLI, "sweep", *grid, "--trials", str(trials), "--seed", str(seed), "--engine", "fast",
+            "--workers", "2", "--json"]
+    out = tmp_path / "killed"
+    db = out / STORE_FILE
+    counts = []
+    for wait_rows in (1, 20):
+        proc = subprocess.Popen(args + ["--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 60
+        while _count(db) < wait_rows and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.001)
+        finished = proc.poll() is not None
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+        if finished:
+            pytest.skip("the machine ran the sweep faster than it could be killed")
+        counts.append(_count(db))
+    print("rows stored at each kill:", counts)
+    assert 0 < counts[-1] < n_points, counts
+    done = subprocess.run(args + ["--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert sum(r["reused"] for r in json.loads(done.stdout)) == counts[-1]
+    expected = run_sweep(expand_grid(["s1", "s2", "s3"], ["local", "exploring", "rvb"], "3..14"),
+                         trials, seed, workers=2)
+    with open_store(out) as st:
+        stored = st.to_dataframe()
+    assert len(stored) == n_points
+    assert _content(stored) == _content(expected)
