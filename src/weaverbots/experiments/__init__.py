@@ -9,6 +9,17 @@
 A point's numbers depend only on its parameters and the root seed: not on
 what else is in the grid, the number of workers, or how its trials are
 split into tasks.
+
+Example::
+
+    from weaverbots.experiments import expand_grid, run_sweep
+    from weaverbots.storage import open_store
+
+    points = expand_grid(["s1", "s2", "s3"], ["exploring", "rvb"], "3..20",
+                         {"alpha": [0.5, 1.0, 1.5]})          # (scenario, Params) pairs
+    df = run_sweep(points, trials=500, seed=0, store="results/")   # reuses what is stored
+    df = run_sweep(points, 500, 0, scheduler="tcp://127.0.0.1:8786")  # same numbers, on Dask
+    open_store("results/").to_dataframe()                        # everything ever stored there
 """
 
 from .execution import CHUNK_TRIALS, SchedulerError, connect, split_trials
