@@ -152,9 +152,22 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
     """Run tasks (see :func:`pack`) here, yielding the ``(chunk, batch)`` pairs that
     finish together: a task's, or in the serial backend each chunk alone."""
     if backend == "serial" or workers <= 1 or len(tasks) <= 1:
-        for task in tasks:
-            for c in task:
+        chunks = [c for task in tasks for c in task]
+        if engine == "reference" or len(chunks) <= 1:
+            for c in chunks:
                 yield [(c, run_chunk(c.params, c.trials, c.seed, c.first, engine))]
+            return
+        # One worker computes, one chunk after another, in a thread of its own
+        # (the fast kernel releases the GIL), while the caller summarises and
+        # stores the chunk before: the sweep's own work hides behind the engine's.
+        with cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots") as pool:
+            futures = [pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine) for c in chunks]
+            try:
+                for c, fut in zip(chunks, futures):
+                    yield [(c, fut.result())]
+            finally:
+                for fut in futures:  # on an error or an interrupt, drop what has not started
+                    fut.cancel()
         return
     if backend == "processes":
         import multiprocessing

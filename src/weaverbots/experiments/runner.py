@@ -249,6 +249,65 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
             client.close()
 
 
+class _StoreWriter:
+    """Commits finished points to the store from a thread of its own.
+
+    SQLite releases the GIL while it writes, so the store's commits overlap
+    the computation instead of adding to it. Each queued group is whole
+    points; groups that queue up while a commit is under way are committed
+    together (still whole points only). :meth:`close` commits everything
+    queued before it returns, and re-raises a failed commit.
+    """
+
+    def __init__(self, store) -> None:
+        import queue
+        import threading
+
+        self.store = store
+        self.committed = 0
+        self.error: BaseException | None = None
+        self._queue: "queue.SimpleQueue" = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._loop, name="weaverbots-store", daemon=True)
+        self._thread.start()
+
+    def put(self, records: list[dict]) -> None:
+        if self.error is not None:
+            raise self.error
+        self._queue.put(records)
+
+    def _loop(self) -> None:
+        import queue
+
+        stop = False
+        while not stop:
+            batch = self._queue.get()
+            if batch is None:
+                return
+            batch = list(batch)
+            while True:  # take whatever else is waiting: one transaction for all
+                try:
+                    more = self._queue.get_nowait()
+                except queue.Empty:
+                    break
+                if more is None:
+                    stop = True
+                    break
+                batch.extend(more)
+            if self.error is None:
+                try:
+                    self.committed += self.store.put_many(batch)
+                except BaseException as exc:  # re-raised by put() or close()
+                    self.error = exc
+
+    def close(self) -> int:
+        """Commit what is queued, stop the thread; the number of points committed."""
+        self._queue.put(None)
+        self._thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.committed
+
+
 def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials, command, grid, version):
     identities = [p.identity for p in pts]
     stored = st.get_many(identities) if st is not None else {}
@@ -300,6 +359,7 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
     partial: dict[str, list[TrialBatch]] = {}
     committed = 0  # points written to the store by this run
     status = "failed"  # until it completes, or is interrupted
+    writer = _StoreWriter(st) if st is not None else None
     try:
         for finished_together in results:
             finished: list[dict] = []  # points completed by this group, for the store
@@ -322,10 +382,10 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
                 if st is not None:
                     finished.append(_store_record(first_row, ident, run_id))
             if finished:
-                # Committed at once, whole points only: points that finished
-                # together (one task's) share a transaction, any other point
-                # has its own. A crash a moment later loses nothing done before.
-                committed += st.put_many(finished)
+                # Whole points only: points that finished together (one task's)
+                # share a transaction. The writer commits them at once, beside
+                # the computation; a crash loses nothing it has committed.
+                writer.put(finished)
             report()
         status = "complete"
     except KeyboardInterrupt:
@@ -333,7 +393,14 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
         raise
     finally:
         if st is not None:
-            st.end_run(run_id, points_computed=committed, status=status)
+            try:
+                committed = writer.close()  # every finished point is committed first
+            except BaseException:
+                status = "failed"
+                committed = writer.committed
+                raise
+            finally:
+                st.end_run(run_id, points_computed=committed, status=status)
     return rows_to_dataframe(rows)
 
 
