@@ -149,25 +149,32 @@ def fig15(df, robots):
     return fig
 
 
-def fig_layout(df):
-    """The layout study: exploring and rvb under leaf, shuffled and one fixed random order."""
+def _four_scenarios(df, styles: dict, curve_kw: str, title: str):
+    """Four panels (s1-s4): exploring and rvb, one line style per value of
+    ``curve_kw`` (``layout`` or ``variant``) as given by ``styles``."""
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.8), sharex=True, sharey=True, constrained_layout=True)
     for ax, s in zip(axes.flat, ("s1", "s2", "s3", "s4")):
-        for layout, ls in LAYOUT_STYLE.items():
+        for value, ls in styles.items():
             for rule in ("exploring", "rvb"):
-                c = _curve(df, s, rule, layout)
+                c = _curve(df, s, rule, **{curve_kw: value})
                 if len(c):
                     ax.plot(c.robots, c.completion_rate, ls=ls, marker=RULE_STYLE[rule]["marker"], ms=3,
-                            color=RULE_STYLE[rule]["color"], label=f"{rule}, {layout}")
+                            color=RULE_STYLE[rule]["color"], label=f"{rule}, {value}")
         ax.set_title(s)
         _finish(ax, "completion rate" if ax in axes[:, 0] else "", (-0.02, 1.02))
     for ax in axes[1]:
         ax.set_xlabel("number of robots")
     axes[0, 0].legend(loc="lower right", fontsize=FONT["legend"] - 1)
-    fig.suptitle("Layout study: rvb vs exploring when easiness is (leaf) or is not (shuffled per trial, "
-                 "one fixed random order) spatially correlated", fontsize=FONT["annotation"] + 1)
+    fig.suptitle(title, fontsize=FONT["annotation"] + 1)
     return fig
+
+
+def fig_layout(df):
+    """The layout study: exploring and rvb under leaf, shuffled and one fixed random order."""
+    return _four_scenarios(df, LAYOUT_STYLE, "layout",
+                           "Layout study: rvb vs exploring when easiness is (leaf) or is not (shuffled per "
+                           "trial, one fixed random order) spatially correlated")
 
 
 VARIANT_STYLE = {"default": "-", "reset_wait": "--", "rvb_on_equal": ":"}
@@ -175,23 +182,8 @@ VARIANT_STYLE = {"default": "-", "reset_wait": "--", "rvb_on_equal": ":"}
 
 def fig_variants(df):
     """The variant study: exploring and rvb with reset_wait or rvb_on_equal switched on."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.8), sharex=True, sharey=True, constrained_layout=True)
-    for ax, s in zip(axes.flat, ("s1", "s2", "s3", "s4")):
-        for variant, ls in VARIANT_STYLE.items():
-            for rule in ("exploring", "rvb"):
-                c = _curve(df, s, rule, variant=variant)
-                if len(c):
-                    ax.plot(c.robots, c.completion_rate, ls=ls, marker=RULE_STYLE[rule]["marker"], ms=3,
-                            color=RULE_STYLE[rule]["color"], label=f"{rule}, {variant}")
-        ax.set_title(s)
-        _finish(ax, "completion rate" if ax in axes[:, 0] else "", (-0.02, 1.02))
-    for ax in axes[1]:
-        ax.set_xlabel("number of robots")
-    axes[0, 0].legend(loc="lower right", fontsize=FONT["legend"] - 1)
-    fig.suptitle("Variant study (layout leaf): reset_wait and rvb_on_equal switched on one at a time",
-                 fontsize=FONT["annotation"] + 1)
-    return fig
+    return _four_scenarios(df, VARIANT_STYLE, "variant",
+                           "Variant study (layout leaf): reset_wait and rvb_on_equal switched on one at a time")
 
 
 def save(fig, out_dir: Path, stem: str) -> list[Path]:
