@@ -26,7 +26,11 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
     denom = 1.0 + z2 / trials
     centre = (p + z2 / (2 * trials)) / denom
     half = z * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials * trials)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # At 0 (or all) successes the bound is exactly 0 (or 1); rounding would
+    # leave a speck such as 7e-18.
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return (low, high)
 
 
 @dataclass(frozen=True)
@@ -75,23 +79,45 @@ def _none_if_nan(x: float):
 
 
 def summarise(batch: TrialBatch) -> PointMeasures:
-    """The measures of a point from its trials' outcomes."""
+    """The measures of a point from its trials' outcomes.
+
+    A sweep calls this once per point, so it avoids ``np.unique`` where a
+    ``bincount`` or a single comparison does (its plain twin in
+    ``tests/test_measures.py`` is held to the same answers).
+    """
     n = len(batch)
     ok = batch.success
-    k = int(ok.sum())
-    times = batch.time[ok].astype(np.float64)
+    times = batch.time[ok]
+    k = int(times.size)
     lo, hi = wilson_interval(k, n)
-    idx, cnt = np.unique(batch.finished_at[ok], return_counts=True)
-    uidx, ucnt = np.unique(batch.finished_unit[ok], return_counts=True)
+    mean = std = median = math.nan
+    finish_counts: dict = {}
+    unit_counts: dict = {}
+    if k:
+        mean = float(times.mean())
+        if k >= 2:
+            std = float(times.std(ddof=1))
+        t = np.sort(times)
+        half = k // 2
+        median = float(t[half]) if k % 2 else (float(t[half - 1]) + float(t[half])) / 2.0
+        counts = np.bincount(batch.finished_at[ok])
+        nz = counts.nonzero()[0]
+        finish_counts = dict(zip(nz.tolist(), counts[nz].tolist()))
+        units = batch.finished_unit[ok]
+        if (units == units[0]).all():  # the usual case: one best unit
+            unit_counts = {float(units[0]): k}
+        else:
+            vals, cnt = np.unique(units, return_counts=True)
+            unit_counts = dict(zip(vals.tolist(), cnt.tolist()))
     return PointMeasures(
         trials=n,
         successes=k,
         completion_rate=k / n if n else math.nan,
         ci_low=lo,
         ci_high=hi,
-        time_mean=float(times.mean()) if k else math.nan,
-        time_std=float(times.std(ddof=1)) if k >= 2 else math.nan,
-        time_median=float(np.median(times)) if k else math.nan,
-        finish_counts={int(i): int(c) for i, c in zip(idx, cnt)},
-        finish_unit_counts={float(u): int(c) for u, c in zip(uidx, ucnt)},
+        time_mean=mean,
+        time_std=std,
+        time_median=median,
+        finish_counts=finish_counts,
+        finish_unit_counts=unit_counts,
     )

@@ -296,6 +296,10 @@ class _StoreWriter:
             if self.error is None:
                 try:
                     self.committed += self.store.put_many(batch)
+                    if self._queue.empty():
+                        # Idle: copy the log into the store now, beside the
+                        # computation, so that closing it at the end is quick.
+                        self.store.checkpoint()
                 except BaseException as exc:  # re-raised by put() or close()
                     self.error = exc
 

@@ -208,6 +208,15 @@ class ResultStore:
 
     # -- context manager --------------------------------------------------------
 
+    def checkpoint(self) -> None:
+        """Copy committed points from the write-ahead log into the store file.
+
+        SQLite does this by itself when the last connection closes; doing it
+        while a sweep still computes takes that wait off the sweep's end.
+        """
+        if self._con is not None and not self.readonly:
+            self._con.execute("PRAGMA wal_checkpoint(PASSIVE)")
+
     def close(self) -> None:
         """Close the connection (committed points are already safe)."""
         if self._con is not None:
