@@ -9,6 +9,8 @@ engine and the package version.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+
 import functools
 import json
 import math
@@ -240,7 +242,7 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
         st = open_store(store, seed, trials, create=True, version=__version__) if own_store else store
         try:
             return _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
-                        command, grid, __version__)
+                        command, grid, __version__, close_store=own_store)
         finally:
             if own_store:
                 st.close()
@@ -312,7 +314,8 @@ class _StoreWriter:
         return self.committed
 
 
-def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials, command, grid, version):
+def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials, command, grid, version,
+         close_store=False):
     identities = [p.identity for p in pts]
     stored = st.get_many(identities) if st is not None else {}
     rows: list[dict | None] = [None] * len(pts)
@@ -396,16 +399,31 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
         status = "interrupted"
         raise
     finally:
-        if st is not None:
-            try:
-                committed = writer.close()  # every finished point is committed first
-            except BaseException:
-                status = "failed"
-                committed = writer.committed
-                raise
-            finally:
-                st.end_run(run_id, points_computed=committed, status=status)
-    return rows_to_dataframe(rows)
+        if st is not None and status != "complete":
+            _finish_store(writer, st, run_id, status)
+    if st is None:
+        return rows_to_dataframe(rows)
+    # Done: the last commit, the run's record and (for a store this sweep
+    # opened) the close go on beside building the DataFrame.
+    with cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots-store") as pool:
+        books = pool.submit(_finish_store, writer, st, run_id, status, close_store)
+        df = rows_to_dataframe(rows)
+        books.result()  # re-raises a failed commit
+    return df
+
+
+def _finish_store(writer: "_StoreWriter", st, run_id, status: str, close: bool = False) -> None:
+    """Commit every finished point, then record how the run ended (and close)."""
+    try:
+        committed = writer.close()
+    except BaseException:
+        status = "failed"
+        committed = writer.committed
+        raise
+    finally:
+        st.end_run(run_id, points_computed=committed, status=status)
+    if close:
+        st.close()
 
 
 def sweep(grid_or_specs: Any, trials: int = 500, seed: int = 0, out: str | Path | None = None,
