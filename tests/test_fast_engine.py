@@ -25,6 +25,8 @@ from weaverbots.engines.fast import (
     ReferenceFallbackWarning, below, kernel_rule, next_double, next_u64,
 )
 
+from strategies import param_sets
+
 # -- the random stream ---------------------------------------------------------
 
 
@@ -171,31 +173,9 @@ def test_long_trials_of_large_swarms(rule, changes):
     _assert_same(fast.run_trials(p, 2, 1), reference.run_trials(p, 2, 1), (rule, changes))
 
 
-@st.composite
-def _param_sets(draw):
-    n0 = draw(st.integers(1, 5))
-    return wb.Params(
-        state_units=draw(st.lists(st.sampled_from(_LEVELS), min_size=1, max_size=20)),
-        rule=draw(st.sampled_from(["random", "local", "exploring", "rvb"])),
-        robots=draw(st.integers(1, 70)),
-        layout=draw(st.sampled_from(["leaf", "given", "shuffled"])),
-        n0=n0,
-        capacity=draw(st.sampled_from([0, n0, n0 + 1, n0 + 4])),
-        s_time=draw(st.integers(1, 5)),
-        f_time=draw(st.integers(1, 5)),
-        w_time=draw(st.integers(1, 200)),
-        b_time=draw(st.integers(1, 5)),
-        release_interval=draw(st.integers(0, 20)),
-        time_limit=draw(st.integers(1, 400)),
-        alpha=draw(st.floats(0.0, 3.0)),
-        ke_base=draw(st.floats(1e-3, 180.0)),
-        reset_wait=draw(st.booleans()),
-        rvb_on_equal=draw(st.booleans()),
-    )
-
-
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(p=_param_sets(), seed=st.integers(0, 2**40), first=st.integers(0, 10**9))
+@given(p=param_sets(levels=_LEVELS, max_objects=20, max_robots=70, max_n0=5, max_state_time=5,
+                    max_w_time=200, max_release=20, max_time_limit=400), seed=st.integers(0, 2**40), first=st.integers(0, 10**9))
 def test_identical_outcomes_hypothesis(p, seed, first):
     """The same property, with shrinking to a small counterexample if it fails."""
     _assert_same(fast.run_trials(p, 3, seed, first), reference.run_trials(p, 3, seed, first),

@@ -8,31 +8,7 @@ from hypothesis import given, settings, strategies as st
 import weaverbots as wb
 from weaverbots.rules.builtin import exploration_coefficient
 
-units = st.lists(st.sampled_from([1.0, 2.0, 3.0, 4.0, 8.0, 0.5]), min_size=1, max_size=12)
-
-
-@st.composite
-def param_sets(draw):
-    n0 = draw(st.integers(1, 4))
-    cap = draw(st.sampled_from([0, n0, n0 + 1, n0 + 3]))
-    return wb.Params(
-        state_units=draw(units),
-        rule=draw(st.sampled_from(["random", "local", "exploring", "rvb"])),
-        robots=draw(st.integers(1, 14)),
-        layout=draw(st.sampled_from(["leaf", "given", "shuffled"])),
-        n0=n0,
-        capacity=cap,
-        s_time=draw(st.integers(1, 4)),
-        f_time=draw(st.integers(1, 4)),
-        w_time=draw(st.integers(1, 40)),
-        b_time=draw(st.integers(1, 4)),
-        release_interval=draw(st.integers(0, 6)),
-        time_limit=draw(st.integers(1, 150)),
-        alpha=draw(st.floats(0.0, 3.0)),
-        ke_base=draw(st.floats(1.0, 180.0)),
-        reset_wait=draw(st.booleans()),
-        rvb_on_equal=draw(st.booleans()),
-    )
+from strategies import param_sets
 
 
 @settings(max_examples=150, deadline=None)
