@@ -16,13 +16,15 @@ from ._common import app, console, int_option, to_json
 def reproduce_cmd(
     out: Path = typer.Option(Path("reproduction"), "--out", metavar="DIR",
                              help="Folder for figures, report.md, report.html and the results store."),
-    trials: str = typer.Option("500", "--trials", help="Trials per point (the paper: 500)."),
+    trials: Optional[str] = typer.Option(None, "--trials",
+                                         help="Trials per point (default 500, as the paper; 40 with --quick)."),
     seed: str = typer.Option("0", "--seed", help="Root seed."),
     workers: Optional[str] = typer.Option(None, "--workers", help="Local threads (default: all cores)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                             help="Run on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
     engine: Optional[str] = typer.Option(None, "--engine", help="fast (default) or reference."),
-    quick: bool = typer.Option(False, "--quick", help="A small plan for a first look or a test (seconds)."),
+    quick: bool = typer.Option(False, "--quick",
+                               help="A small plan and 40 trials per point: a first look or a test (seconds)."),
     json_out: bool = typer.Option(False, "--json", help="Print the verdicts as JSON."),
 ) -> None:
     """Run the paper's whole study: its figures and a claim-by-claim report, in one command.
@@ -33,7 +35,7 @@ def reproduce_cmd(
     from ..reproduce import reproduce
     from .sweep import _Bar, _show_progress
 
-    trials_n = int_option("trials", trials, 1)
+    trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "500"), 1)
     seed_n = int_option("seed", seed, 0)
     workers_n = None if workers is None else int_option("workers", workers, 1)
     if engine is not None:
