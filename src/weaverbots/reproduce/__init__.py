@@ -88,7 +88,7 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     t_sim = time.perf_counter() - t0
     verdicts = all_verdicts(df, plan.sensitivity_robots)
     figures = report.draw_figures(df, out, plan)
-    result = StudyResult(out, df, verdicts, findings(df), figures, computed=int((~df.reused).sum()),
+    result = StudyResult(out, df, verdicts, findings(df, plan.alt_sensitivity_robots), figures, computed=int((~df.reused).sum()),
                          reused=int(df.reused.sum()))
     result.wall_time = time.perf_counter() - t0
     report.write_reports(result, plan, trials=trials, seed=seed, quick=quick, sim_time=t_sim)

@@ -418,9 +418,20 @@ def _mean_rate(c: pd.DataFrame) -> float:
     return float(c.completion_rate.mean()) if len(c) else math.nan
 
 
-def findings(df: pd.DataFrame) -> list[Finding]:
-    """The variant study and the paper's own reading of the layout."""
+def findings(df: pd.DataFrame, alt_robots: int | None = None) -> list[Finding]:
+    """The variant study, the paper's own reading of the layout, and (with
+    ``alt_robots``) Figs. 14-15's verdicts at another robot count."""
     out = []
+    if alt_robots is not None and (df.robots == alt_robots).any():
+        checks = [alpha_small_hurts(df, alt_robots), alpha_optimum(df, alt_robots),
+                  ke_larger_s3(df, alt_robots), ke_smaller_s4(df, alt_robots)]
+        out.append(Finding(
+            f"Figs. 14-15 at {alt_robots} robots",
+            "; ".join(f"{v.statement} -> {v.verdict} ({v.measured})" for v in checks),
+            "The paper does not say at how many robots it measured Figs. 14-15; the same checks at "
+            f"{alt_robots} robots show how far the verdicts depend on that choice.",
+            {v.claim: v.verdict for v in checks},
+        ))
     if "variant_label" in df and (df.variant_label != "default").any():
         res = {}
         for s in PAPER_SCENARIOS_ALL:

@@ -22,6 +22,9 @@ ROBOTS = tuple(range(3, 21))
 #: which it used. At 12 rvb has reached its plateau in s1-s3 (it needs about 10-12
 #: there, per section 4.2) but not in s4 (about 16), which the figures show.
 SENSITIVITY_ROBOTS = 12
+#: The same two studies again at this many robots, to show whether their
+#: verdicts depend on the count the paper left unstated (a finding, not a claim).
+ALT_SENSITIVITY_ROBOTS = 16
 ALPHAS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
 KE_BASES = (10.0, 20.0, 30.0, 45.0, 60.0, 75.0, 90.0, 120.0, 150.0, 180.0)
 #: Layouts of the layout study. ``fixed-random`` is one random order per
@@ -42,12 +45,13 @@ class StudyPlan:
     ke_bases: tuple[float, ...] = KE_BASES
     sensitivity_robots: int = SENSITIVITY_ROBOTS
     layout_robots: tuple[int, ...] = ROBOTS
+    alt_sensitivity_robots: int | None = ALT_SENSITIVITY_ROBOTS
 
     @classmethod
     def quick(cls) -> "StudyPlan":
         """A small plan for tests and a first look (seconds, not a result)."""
         return cls(robots=(3, 6, 9, 12, 15, 18), alphas=(0.25, 1.0, 1.5, 3.0),
-                   ke_bases=(20.0, 90.0, 180.0), layout_robots=(6, 12, 18))
+                   ke_bases=(20.0, 90.0, 180.0), layout_robots=(6, 12, 18), alt_sensitivity_robots=None)
 
 
 def fixed_random_order(name: str) -> list[float]:
@@ -102,12 +106,14 @@ def study_points(plan: StudyPlan) -> list[StudyPoint]:
         for rule in ("exploring", "rvb"):
             for r in plan.robots:
                 add(s, rule, r)
+    counts = [plan.sensitivity_robots] + ([plan.alt_sensitivity_robots] if plan.alt_sensitivity_robots else [])
     for s in PAPER_SCENARIOS:  # Fig. 14 (exploring at 12 robots is above)
-        add(s, "exploring", plan.sensitivity_robots)
-        for a in plan.alphas:
-            add(s, "rvb", plan.sensitivity_robots, alpha=a)
-        for k in plan.ke_bases:  # Fig. 15
-            add(s, "rvb", plan.sensitivity_robots, ke_base=k)
+        for robots in counts:
+            add(s, "exploring", robots)
+            for a in plan.alphas:
+                add(s, "rvb", robots, alpha=a)
+            for k in plan.ke_bases:  # Fig. 15
+                add(s, "rvb", robots, ke_base=k)
     for s in PAPER_SCENARIOS:  # the layout study
         for layout in LAYOUTS:
             for rule in ("exploring", "rvb"):
