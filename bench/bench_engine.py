@@ -10,7 +10,7 @@ reference engine on one core (it has no parallel mode), on fewer trials.
 
 Usage::
 
-    /work/venv/bin/python bench/bench_engine.py [--trials 200000] [--ref-trials 300] [--repeats 5]
+    python bench/bench_engine.py [--trials 200000] [--ref-trials 300] [--repeats 5]
 """
 
 from __future__ import annotations
