@@ -38,20 +38,13 @@ def run_study_points(points: list[StudyPoint], trials: int, seed: int, store: Pa
     from ..experiments.grid import Point
     from ..experiments.runner import run_sweep
 
-    label = {p.params.canonical_json(): (p.layout_label, p.variant_label) for p in points}
     df = run_sweep([Point(p.scenario, p.params) for p in points], trials, seed, store=store,
                    workers=workers, scheduler=scheduler, engine=engine, progress=progress,
                    command=["reproduce"])
-    labels = [label[_canonical(d)] for d in df["params"]]
-    df["layout_label"] = [lay for lay, _ in labels]
-    df["variant_label"] = [var for _, var in labels]
+    # run_sweep returns one row per point, in the order given.
+    df["layout_label"] = [p.layout_label for p in points]
+    df["variant_label"] = [p.variant_label for p in points]
     return df
-
-
-def _canonical(d: dict) -> str:
-    from ..params import Params
-
-    return Params.from_mapping(d).canonical_json()
 
 
 def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool = False,

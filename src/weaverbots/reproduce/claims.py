@@ -16,6 +16,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from .study import PAPER_SCENARIOS
+
 HOLDS, PARTLY, FAILS = "holds", "partly holds", "does not hold"
 
 #: A completion rate at least this high is "near-perfect" / "near the highest".
@@ -43,14 +45,17 @@ class Verdict:
 # -- selecting curves ----------------------------------------------------------
 
 
-def _default_variant(df: pd.DataFrame):
-    return df.variant_label == "default" if "variant_label" in df else np.ones(len(df), bool)
+def _variant_is(df: pd.DataFrame, variant: str = "default"):
+    """Rows of the given variant; a table without the column holds only ``default``."""
+    if "variant_label" in df:
+        return df.variant_label == variant
+    return np.full(len(df), variant == "default")
 
 
 def curve(df: pd.DataFrame, scenario: str, rule: str, layout: str = "leaf",
           alpha: float = 1.0, ke_base: float = 180.0, variant: str = "default") -> pd.DataFrame:
     """The rows of one curve against robots, sorted by robots, defaults elsewhere."""
-    var = (df.variant_label == variant) if "variant_label" in df else (variant == "default")
+    var = _variant_is(df, variant)
     sel = df[(df.scenario == scenario) & (df.rule == rule) & (df.layout_label == layout)
              & np.isclose(df.alpha, alpha) & np.isclose(df.ke_base, ke_base) & var]
     return sel.sort_values("robots").drop_duplicates("robots")
@@ -236,7 +241,7 @@ def s4_more_time(df: pd.DataFrame) -> Verdict:
 
 
 def s4_more_robots(df: pd.DataFrame) -> Verdict:
-    reach = {s: robots_to_reach(curve(df, s, "rvb")) for s in PAPER_SCENARIOS_ALL}
+    reach = {s: robots_to_reach(curve(df, s, "rvb")) for s in PAPER_SCENARIOS}
     others = [reach[s] for s in ("s1", "s2", "s3") if reach[s] is not None]
     r4 = reach["s4"]
     verdict = FAILS
@@ -253,14 +258,13 @@ def s4_more_robots(df: pd.DataFrame) -> Verdict:
     )
 
 
-PAPER_SCENARIOS_ALL = ("s1", "s2", "s3", "s4")
 
 
 def alpha_advantage(df: pd.DataFrame, robots: int) -> pd.DataFrame:
     """Fig. 14's data: rvb's rate minus exploring's against alpha, per scenario."""
     rows = []
-    for s in PAPER_SCENARIOS_ALL:
-        base = (df.scenario == s) & (df.layout_label == "leaf") & (df.robots == robots) & _default_variant(df)
+    for s in PAPER_SCENARIOS:
+        base = (df.scenario == s) & (df.layout_label == "leaf") & (df.robots == robots) & _variant_is(df)
         ex = df[base & (df.rule == "exploring") & np.isclose(df.alpha, 1.0) & np.isclose(df.ke_base, 180.0)]
         rv = df[base & (df.rule == "rvb") & np.isclose(df.ke_base, 180.0)]
         if not len(ex):
@@ -324,7 +328,7 @@ def alpha_optimum(df: pd.DataFrame, robots: int) -> Verdict:
 def ke_curve(df: pd.DataFrame, robots: int) -> pd.DataFrame:
     """Fig. 15's data: rvb's rate against KeBase, per scenario."""
     sel = df[(df.rule == "rvb") & (df.layout_label == "leaf") & (df.robots == robots)
-             & np.isclose(df.alpha, 1.0) & df.scenario.isin(PAPER_SCENARIOS_ALL) & _default_variant(df)]
+             & np.isclose(df.alpha, 1.0) & df.scenario.isin(PAPER_SCENARIOS) & _variant_is(df)]
     return sel.sort_values(["scenario", "ke_base"])
 
 
@@ -371,7 +375,7 @@ def ke_smaller_s4(df: pd.DataFrame, robots: int) -> Verdict:
 
 def layout_dependence(df: pd.DataFrame) -> Verdict:
     res = {}
-    for s in PAPER_SCENARIOS_ALL:
+    for s in PAPER_SCENARIOS:
         res[s] = {}
         for lay in ("leaf", "shuffled", "fixed-random"):
             rv, ex = curve(df, s, "rvb", lay), curve(df, s, "exploring", lay)
@@ -434,7 +438,7 @@ def findings(df: pd.DataFrame, alt_robots: int | None = None) -> list[Finding]:
         ))
     if "variant_label" in df and (df.variant_label != "default").any():
         res = {}
-        for s in PAPER_SCENARIOS_ALL:
+        for s in PAPER_SCENARIOS:
             res[s] = {
                 "rvb": _mean_rate(curve(df, s, "rvb")),
                 "rvb reset_wait": _mean_rate(curve(df, s, "rvb", variant="reset_wait")),
@@ -453,7 +457,7 @@ def findings(df: pd.DataFrame, alt_robots: int | None = None) -> list[Finding]:
             {"mean_rate": res},
         ))
     res = {}
-    for s in PAPER_SCENARIOS_ALL:
+    for s in PAPER_SCENARIOS:
         rv, ex = curve(df, s, "rvb", "fixed-random"), curve(df, s, "exploring", "fixed-random")
         res[s] = (best_rate(rv), best_rate(ex))
     if any(not math.isnan(v[0]) for v in res.values()):
