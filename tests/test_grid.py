@@ -121,7 +121,7 @@ def test_split_trials_covers_every_trial_once(trials, chunk):
 
 
 def test_pack_groups_consecutive_chunks_without_splitting_any():
-    from weaverbots.experiments.execution import Chunk, pack, task_trials
+    from weaverbots.experiments.execution import Chunk, pack
 
     p = load_scenario("s1").params(rule="rvb", robots=3)
     chunks = [Chunk(i, p, 0, 0, n, i) for i, n in enumerate([500, 500, 500, 4000, 6000, 100])]
@@ -129,7 +129,16 @@ def test_pack_groups_consecutive_chunks_without_splitting_any():
     assert [[c.index for c in t] for t in tasks] == [[0, 1], [2], [3], [4], [5]]
     assert [c for t in tasks for c in t] == chunks  # all, once, in order
     assert pack([], 100) == []
-    # Enough tasks for four per worker, never more than chunk_trials each, at least one trial.
-    assert task_trials(50_000, 2, 5000) == 5000
-    assert task_trials(50_000, 16, 5000) == 782
-    assert task_trials(3, 8, 5000) == 1
+    # Guided, with parallelism: at most max_trials, and at most 1/(2 * workers)
+    # of what is left (but one chunk at least), so the last tasks are small.
+    many = [Chunk(i, p, 0, 0, 500, i) for i in range(100)]
+    tasks = pack(many, 5000, 2)
+    sizes = [sum(c.trials for c in t) for t in tasks]
+    assert [c for t in tasks for c in t] == many
+    assert sizes == [5000] * 7 + [3500, 2500, 2000, 1500, 1000, 1000] + [500] * 7
+    left = 50_000
+    for size in sizes:
+        assert size <= max(500, min(5000, -(-left // 4)))
+        left -= size
+    assert [len(t) for t in pack(many[:3], 5000, 8)] == [1, 1, 1]
+    assert pack(many, 5000) == pack(many, 5000, 0)  # without parallelism: max_trials only

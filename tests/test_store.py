@@ -109,6 +109,10 @@ def test_a_point_is_stored_once(tmp_path):
         wrong = {**stored, "seed": 99}
         with pytest.raises(StoreError, match="does not belong"):
             st.put(wrong)
+        # A row without its identity is an error, not quietly dropped (with
+        # the rows of its transaction).
+        with pytest.raises(sqlite3.IntegrityError):
+            st.put_many([{**stored, "params_json": "{}"}, {**stored, "params_json": None}])
         assert len(st) == 2
 
 
@@ -306,7 +310,7 @@ def test_ctrl_c_keeps_finished_points_and_marks_the_run_interrupted(tmp_path):
 
 
 def test_kill_9_of_a_threaded_fast_sweep_then_rerun_gives_the_same_rows(tmp_path):
-    """The default path: fast engine on a thread pool, points committed a task at a time."""
+    """The default path: fast engine on a thread pool, points committed in groups."""
     trials, seed = 3000, 6
     grid = ["--scenario", "s1", "--scenario", "s2", "--scenario", "s3", "--rule", "local,exploring,rvb",
             "--robots", "3..14"]
@@ -338,3 +342,59 @@ def test_kill_9_of_a_threaded_fast_sweep_then_rerun_gives_the_same_rows(tmp_path
         stored = st.to_dataframe()
     assert len(stored) == n_points
     assert _content(stored) == _content(expected)
+
+
+def test_a_new_store_is_made_beside_the_computation_and_its_failure_is_an_error(tmp_path, monkeypatch):
+    import weaverbots.storage as storage
+
+    def cannot(*args, **kwargs):
+        raise StoreError("out: cannot create a results store in 'new': No space left on device; "
+                         "allowed: a folder that can be written")
+
+    monkeypatch.setattr(storage, "open_store", cannot)
+    with pytest.raises(StoreError, match="No space left on device"):
+        sweep(GRID, trials=TRIALS, out=tmp_path / "new", workers=2)
+    assert list((tmp_path / "new").iterdir()) == []  # the folder was made; no store, nothing half-made
+
+
+def test_points_are_committed_in_groups_and_the_last_ones_with_the_runs_end(tmp_path, monkeypatch):
+    import functools
+
+    from weaverbots.experiments import runner
+
+    sweep(GRID, trials=TRIALS, out=tmp_path / "a", workers=1)
+    with open_store(tmp_path / "a") as st:
+        records = sorted(st.get_many(st.keys()).values(), key=lambda r: r["params_json"])
+    monkeypatch.setattr(runner, "COMMIT_INTERVAL", 3600.0)
+    out = tmp_path / "b"
+    keeper = runner._StoreKeeper(
+        functools.partial(open_store, out, 0, TRIALS, create=True, version="test"),
+        dict(command=["test"], grid=None, engine="fast", version="test", points_total=6, points_reused=0),
+        close=True)
+    keeper._opening.result()  # opened beside the caller; wait for it here, to make the test exact
+    db = out / STORE_FILE
+    keeper.add([dict(records[0])])
+    assert _count(db) == 0  # within the interval: held for the next group commit
+    keeper.add([dict(records[1])], eager=True)
+    assert _count(db) == 2  # a core to spare: committed at once, with what was held
+    keeper.add([dict(r) for r in records[2:]])
+    assert _count(db) == 2
+    keeper.end("complete")
+    assert keeper.committed == 6
+    with open_store(out) as st:
+        (run,) = st.runs()
+        assert len(st) == 6 and set(st.to_dataframe()["run_id"]) == {run["run_id"]}
+    assert run["status"] == "complete" and run["points_computed"] == 6
+    assert json.loads((out / MANIFEST_FILE).read_text())["points"] == 6
+
+
+def test_a_new_store_file_is_written_once_in_wal_mode(tmp_path):
+    with open_store(tmp_path / "s", 1, 5, create=True, version="test") as st:
+        assert st._con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    header = (tmp_path / "s" / STORE_FILE).read_bytes()[:100]
+    assert header[:16] == b"SQLite format 3\x00" and header[18:20] == b"\x02\x02"  # WAL, from the first byte
+    con = sqlite3.connect(f"{(tmp_path / 's' / STORE_FILE).as_uri()}?mode=ro&immutable=1", uri=True)
+    assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    assert dict(con.execute("SELECT key, value FROM meta"))["trials"] == "5"
+    con.close()
+    assert sorted(p.name for p in (tmp_path / "s").iterdir()) == [STORE_FILE]  # no temporaries left

@@ -84,31 +84,38 @@ def run_chunk(params: Params, trials: int, seed: int, first: int, engine: str) -
     return run_trials(params, trials, seed, first=first, engine=engine)
 
 
-def pack(chunks: Sequence[Chunk], max_trials: int) -> list[tuple[Chunk, ...]]:
+def pack(chunks: Sequence[Chunk], max_trials: int, parallelism: int = 0) -> list[tuple[Chunk, ...]]:
     """Group consecutive chunks into tasks of at most ``max_trials`` trials.
 
     Many small points then cost one task each handful, not one each: fewer
     futures and wake-ups locally, far less scheduling on Dask. A chunk larger
     than ``max_trials`` is a task on its own (chunks are never split here).
+
+    With ``parallelism`` (the number of workers), tasks also shrink towards
+    the end (guided scheduling): each holds at most ``1 / (2 * parallelism)``
+    of the trials not yet packed, so the last tasks are small and no worker
+    is left computing a big one alone while the others idle.
     """
+    remaining = sum(c.trials for c in chunks)
+
+    def limit() -> int:
+        if parallelism < 1:
+            return max_trials
+        return max(1, min(max_trials, -(-remaining // (2 * parallelism))))
+
     tasks: list[tuple[Chunk, ...]] = []
     current: list[Chunk] = []
-    size = 0
+    size, cap = 0, limit()
     for c in chunks:
-        if current and size + c.trials > max_trials:
+        if current and size + c.trials > cap:
             tasks.append(tuple(current))
-            current, size = [], 0
+            remaining -= size
+            current, size, cap = [], 0, limit()
         current.append(c)
         size += c.trials
     if current:
         tasks.append(tuple(current))
     return tasks
-
-
-def task_trials(total: int, parallelism: int, chunk_trials: int = CHUNK_TRIALS) -> int:
-    """Trials per task: at most ``chunk_trials``, and small enough for about four
-    tasks per worker, so that every worker is kept busy to the end."""
-    return max(1, min(chunk_trials, -(-total // (4 * max(1, parallelism)))))
 
 
 def run_task(specs: Sequence[tuple[Params, int, int, int]], engine: str) -> list[TrialBatch]:
@@ -147,11 +154,15 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
     return "threads"
 
 
+def _one_at_a_time(tasks: Sequence[Sequence[Chunk]], backend: str, workers: int) -> bool:
+    return backend == "serial" or workers <= 1 or len(tasks) <= 1
+
+
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
               backend: str = "threads") -> Iterator[list[tuple[Chunk, TrialBatch]]]:
     """Run tasks (see :func:`pack`) here, yielding the ``(chunk, batch)`` pairs that
     finish together: a task's, or in the serial backend each chunk alone."""
-    if backend == "serial" or workers <= 1 or len(tasks) <= 1:
+    if _one_at_a_time(tasks, backend, workers):
         chunks = [c for task in tasks for c in task]
         if engine == "reference" or len(chunks) <= 1:
             for c in chunks:

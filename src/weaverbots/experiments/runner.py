@@ -10,7 +10,6 @@ engine and the package version.
 from __future__ import annotations
 
 import concurrent.futures as cf
-
 import functools
 import json
 import math
@@ -25,8 +24,9 @@ from ..measures import summarise
 from ..model import TrialBatch
 from ..params import names as _names
 from ..rng import point_seed
+from ..storage import PreparedRows
 from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, default_workers, pack,
-                        run_dask, run_local, split_trials, task_trials)
+                        run_dask, run_local, split_trials)
 from .grid import Grid, Point, as_points
 
 @functools.lru_cache(maxsize=1)
@@ -138,11 +138,12 @@ def row_from_stored(stored: Mapping[str, Any], scenario: str | None = None, reus
                       version=stored["version"], reused=reused, params=params_dict(stored["params_json"]))
 
 
-def _store_record(row: Mapping[str, Any], identity: str, run_id: int | None) -> dict[str, Any]:
+def _store_record(row: Mapping[str, Any], identity: str) -> dict[str, Any]:
+    """A row of the store's ``points`` table (its ``run_id`` is added once the run has one)."""
     from ..storage import now
 
     rec = {k: row[k] for k in ("seed", "trials", "scenario", "point_seed", *MEASURES, "engine", "version")}
-    rec.update(params_json=identity, run_id=run_id, computed_at=now())
+    rec.update(params_json=identity, computed_at=now())
     return rec
 
 
@@ -218,11 +219,12 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
         grid = points.to_dict()
     pts = as_points(points)
 
-    from ..storage import ResultStore, check_compatible, open_store
+    from ..storage import ResultStore, check_compatible, make_folder, open_store
 
     own_store = store is not None and not isinstance(store, ResultStore)
+    meta = None
     if own_store:
-        check_compatible(store, seed, trials)  # read-only: a wrong folder stays untouched
+        meta = check_compatible(store, seed, trials)  # read-only: a wrong folder stays untouched
     elif isinstance(store, ResultStore) and (store.seed, store.trials) != (seed, trials):
         from ..storage import StoreError
 
@@ -236,86 +238,126 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
             client, own_client = connect(scheduler), True
         else:
             client = scheduler
+    st = None
     try:
         if client is not None:
             check_cluster(client)
-        st = open_store(store, seed, trials, create=True, version=__version__) if own_store else store
-        try:
-            return _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
-                        command, grid, __version__, close_store=own_store)
-        finally:
-            if own_store:
-                st.close()
+        if not own_store:
+            st = source = store
+        elif meta is not None:
+            # An existing store: opened here, for the points it can give back.
+            st = source = open_store(store, seed, trials, version=__version__)
+        else:
+            # A new store: nothing in it to reuse, so the computation need not
+            # wait for it. The folder is made (or refused) now; the store file
+            # is created in a thread of its own, beside the computation.
+            make_folder(store)
+            source = functools.partial(open_store, store, seed, trials, create=True, version=__version__)
+        return _run(pts, trials, seed, st, source, workers, client, engine, progress, chunk_trials,
+                    command, grid, __version__, close_store=own_store)
     finally:
+        if own_store and st is not None:
+            st.close()  # closed already, unless the run failed before its store was kept
         if own_client:
             client.close()
 
 
-class _StoreWriter:
-    """Commits finished points to the store from a thread of its own.
+#: Seconds between commits to the store, at least: points finished meanwhile
+#: share a transaction (group commit). A crash loses at most this much work;
+#: a commit per point would cost more than the fast engine spends on one.
+COMMIT_INTERVAL = 0.25
 
-    SQLite releases the GIL while it writes, so the store's commits overlap
-    the computation instead of adding to it. Each queued group is whole
-    points; groups that queue up while a commit is under way are committed
-    together (still whole points only). :meth:`close` commits everything
-    queued before it returns, and re-raises a failed commit.
+
+class _StoreKeeper:
+    """The results store's side of a sweep, kept by the thread that collects results.
+
+    Opening (or creating) the store and recording the run's start happen in a
+    thread of their own, beside the computation, which does not wait for
+    them. Finished points are encoded as they come and committed, whole
+    points only, at most every :data:`COMMIT_INTERVAL` seconds; :meth:`end`
+    commits the rest in the transaction that records how the run ended.
+
+    Everything after the opening happens in the caller's thread, on purpose:
+    a second Python thread would wait for the GIL at each step of each
+    statement while the caller summarises points or builds the DataFrame.
+
+    Parameters
+    ----------
+    source : ResultStore, or a callable that opens one
+        The store (a callable is called in the opening thread).
+    begin : dict
+        Keywords of :meth:`~weaverbots.storage.ResultStore.begin_run`.
+    close : bool
+        Close the store at :meth:`end` (a store the sweep opened).
     """
 
-    def __init__(self, store) -> None:
-        import queue
-        import threading
-
-        self.store = store
+    def __init__(self, source, begin: dict, close: bool) -> None:
+        self.store = None
+        self.run_id: int | None = None
         self.committed = 0
-        self.error: BaseException | None = None
-        self._queue: "queue.SimpleQueue" = queue.SimpleQueue()
-        self._thread = threading.Thread(target=self._loop, name="weaverbots-store", daemon=True)
-        self._thread.start()
+        self._raw: list[dict] = []  # finished points, not yet encoded (the store is still opening)
+        self._pending = PreparedRows()  # encoded, not yet committed
+        self._last_commit = time.perf_counter()
+        self._close = close
+        self._pool = cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots-store")
+        self._opening = self._pool.submit(self._open, source, begin)
 
-    def put(self, records: list[dict]) -> None:
-        if self.error is not None:
-            raise self.error
-        self._queue.put(records)
+    @staticmethod
+    def _open(source, begin: dict):
+        store = source() if callable(source) else source
+        try:
+            return store, store.begin_run(**begin)
+        except BaseException:
+            if callable(source):
+                store.close()
+            raise
 
-    def _loop(self) -> None:
-        import queue
+    def _ready(self, wait: bool) -> bool:
+        """Whether the store is open (waiting for it with ``wait``); re-raises a failed opening."""
+        if self.store is None:
+            if not wait and not self._opening.done():
+                return False
+            try:
+                self.store, self.run_id = self._opening.result()
+            finally:
+                self._pool.shutdown(wait=False)
+            self._encode()
+        return True
 
-        stop = False
-        while not stop:
-            batch = self._queue.get()
-            if batch is None:
-                return
-            batch = list(batch)
-            while True:  # take whatever else is waiting: one transaction for all
-                try:
-                    more = self._queue.get_nowait()
-                except queue.Empty:
-                    break
-                if more is None:
-                    stop = True
-                    break
-                batch.extend(more)
-            if self.error is None:
-                try:
-                    self.committed += self.store.put_many(batch)
-                    if self._queue.empty():
-                        # Idle: copy the log into the store now, beside the
-                        # computation, so that closing it at the end is quick.
-                        self.store.checkpoint()
-                except BaseException as exc:  # re-raised by put() or close()
-                    self.error = exc
+    def _encode(self) -> None:
+        for r in self._raw:
+            r["run_id"] = self.run_id
+        self._pending.extend(self.store.prepare(self._raw))
+        self._raw = []
 
-    def close(self) -> int:
-        """Commit what is queued, stop the thread; the number of points committed."""
-        self._queue.put(None)
-        self._thread.join()
-        if self.error is not None:
-            raise self.error
-        return self.committed
+    def add(self, records: list[dict], *, eager: bool = False) -> None:
+        """Finished points (whole): encoded now, committed with the next group commit
+        (``eager``: at once, whatever the interval, when a core is free for it)."""
+        self._raw.extend(records)
+        if self._ready(wait=False):
+            self._encode()
+            if eager or time.perf_counter() - self._last_commit >= COMMIT_INTERVAL:
+                self.committed += self.store.put_many(self._pending)
+                self._pending = PreparedRows()
+                self._last_commit = time.perf_counter()
+
+    def end(self, status: str) -> None:
+        """Commit what is left with the run's end (``complete``, ``interrupted`` or ``failed``).
+
+        Waits for the opening; closes the store when asked to.
+        """
+        try:
+            self._ready(wait=True)
+            self.committed += self.store.finish_run(self.run_id, self._pending, points_before=self.committed,
+                                                    status=status)
+            self._pending = PreparedRows()
+        finally:
+            if self._close and self.store is not None:
+                self.store.close()
 
 
-def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials, command, grid, version,
-         close_store=False):
+def _run(pts, trials, seed, st, source, workers, client, engine, progress, chunk_trials, command, grid,
+         version, close_store=False):
     identities = [p.identity for p in pts]
     stored = st.get_many(identities) if st is not None else {}
     rows: list[dict | None] = [None] * len(pts)
@@ -328,46 +370,49 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
             todo.setdefault(ident, []).append(i)
     n_reused = sum(r is not None for r in rows)
 
-    chunks: list[Chunk] = []
-    pseeds: dict[str, int] = {}
-    for ident, idxs in todo.items():
-        p = pts[idxs[0]]
-        pseeds[ident] = ps = point_seed(seed, ident)
-        for first, n in split_trials(trials, chunk_trials):
-            chunks.append(Chunk(idxs[0], p.params, seed, first, n, ps))
-    pieces = {ident: -(-trials // chunk_trials) for ident in todo}
-
-    run_id = None
-    if st is not None:
+    keeper = None
+    if source is not None:
         from ..storage import RawJSON
 
         if grid is None:
             # The points themselves; their identities are canonical JSON already.
             grid = RawJSON("[" + ",".join(f'{{"scenario":{json.dumps(p.scenario)},"params":{i}}}'
                                           for p, i in zip(pts, identities)) + "]")
-        run_id = st.begin_run(command=command if command is not None else sys.argv, grid=grid,
-                              engine=engine, version=version, points_total=len(pts), points_reused=n_reused)
+        keeper = _StoreKeeper(source, dict(command=command if command is not None else sys.argv, grid=grid,
+                                           engine=engine, version=version, points_total=len(pts),
+                                           points_reused=n_reused), close=close_store)
 
-    t0 = time.perf_counter()
-    trials_total = trials * len(todo)
-    state = {"points": n_reused, "trials": 0}
-
-    def report() -> None:
-        if progress is not None:
-            progress(SweepProgress(state["points"], len(pts), n_reused, state["trials"], trials_total,
-                                   time.perf_counter() - t0))
-
-    report()
-    backend = choose_backend(engine, workers, client, {c.params.rule for c in chunks})
-    parallelism = sum(client.nthreads().values()) if backend == "dask" else workers
-    tasks = pack(chunks, task_trials(trials_total, parallelism, chunk_trials))
-    results = (run_dask(tasks, engine, client) if backend == "dask"
-               else run_local(tasks, engine, workers, backend))
-    partial: dict[str, list[TrialBatch]] = {}
-    committed = 0  # points written to the store by this run
     status = "failed"  # until it completes, or is interrupted
-    writer = _StoreWriter(st) if st is not None else None
     try:
+        chunks: list[Chunk] = []
+        pseeds: dict[str, int] = {}
+        for ident, idxs in todo.items():
+            p = pts[idxs[0]]
+            pseeds[ident] = ps = point_seed(seed, ident)
+            for first, n in split_trials(trials, chunk_trials):
+                chunks.append(Chunk(idxs[0], p.params, seed, first, n, ps))
+        pieces = {ident: -(-trials // chunk_trials) for ident in todo}
+
+        t0 = time.perf_counter()
+        trials_total = trials * len(todo)
+        state = {"points": n_reused, "trials": 0}
+
+        def report() -> None:
+            if progress is not None:
+                progress(SweepProgress(state["points"], len(pts), n_reused, state["trials"], trials_total,
+                                       time.perf_counter() - t0))
+
+        report()
+        backend = choose_backend(engine, workers, client, {c.params.rule for c in chunks})
+        parallelism = sum(client.nthreads().values()) if backend == "dask" else workers
+        tasks = pack(chunks, chunk_trials, parallelism)
+        results = (run_dask(tasks, engine, client) if backend == "dask"
+                   else run_local(tasks, engine, workers, backend))
+        # The store's commits wait for a group commit while every core here
+        # computes; with a core to spare (fewer workers than cores, or a
+        # cluster elsewhere) each group is committed at once.
+        spare_core = backend == "dask" or parallelism < default_workers()
+        partial: dict[str, list[TrialBatch]] = {}
         for finished_together in results:
             finished: list[dict] = []  # points completed by this group, for the store
             for chunk, batch in finished_together:
@@ -386,44 +431,26 @@ def _run(pts, trials, seed, st, workers, client, engine, progress, chunk_trials,
                                          engine=engine, version=version, reused=False, params=dict(pdict))
                     first_row = first_row or rows[i]
                     state["points"] += 1
-                if st is not None:
-                    finished.append(_store_record(first_row, ident, run_id))
+                if keeper is not None:
+                    finished.append(_store_record(first_row, ident))
             if finished:
-                # Whole points only: points that finished together (one task's)
-                # share a transaction. The writer commits them at once, beside
-                # the computation; a crash loses nothing it has committed.
-                writer.put(finished)
+                # Whole points only, committed in groups (see _StoreKeeper);
+                # a crash loses nothing committed.
+                keeper.add(finished, eager=spare_core)
             report()
         status = "complete"
     except KeyboardInterrupt:
         status = "interrupted"
         raise
     finally:
-        if st is not None and status != "complete":
-            _finish_store(writer, st, run_id, status)
-    if st is None:
-        return rows_to_dataframe(rows)
-    # Done: the last commit, the run's record and (for a store this sweep
-    # opened) the close go on beside building the DataFrame.
-    with cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots-store") as pool:
-        books = pool.submit(_finish_store, writer, st, run_id, status, close_store)
-        df = rows_to_dataframe(rows)
-        books.result()  # re-raises a failed commit
-    return df
-
-
-def _finish_store(writer: "_StoreWriter", st, run_id, status: str, close: bool = False) -> None:
-    """Commit every finished point, then record how the run ended (and close)."""
-    try:
-        committed = writer.close()
-    except BaseException:
-        status = "failed"
-        committed = writer.committed
-        raise
-    finally:
-        st.end_run(run_id, points_computed=committed, status=status)
-    if close:
-        st.close()
+        if keeper is not None and status != "complete":
+            try:
+                keeper.end(status)
+            except Exception:  # the error already on its way out says more
+                pass
+    if keeper is not None:
+        keeper.end(status)
+    return rows_to_dataframe(rows)
 
 
 def sweep(grid_or_specs: Any, trials: int = 500, seed: int = 0, out: str | Path | None = None,

@@ -25,14 +25,18 @@ engine, version, points_total, points_computed, points_reused)``
     lost cluster); a run killed outright stays ``running``, which is the truth.
 ``points(params_json, seed, trials, ...measures..., engine, version, run_id)``
     One row per point, written by a transaction that holds whole points only,
-    so a point is either there complete or not at all. ``INSERT OR IGNORE``
+    so a point is either there complete or not at all. ``ON CONFLICT DO NOTHING``
     on the key: a point is never stored twice, even by two runs racing on
     one store.
 
 Crash safety: WAL with ``synchronous=NORMAL`` keeps every committed point
 through a crash of the process (``kill -9``); a power cut may lose the last
 few commits but never leaves a torn row. It avoids one ``fsync`` per point,
-which would cost more than the fast engine spends on a point.
+which would cost more than the fast engine spends on a point. A sweep
+commits each finished point at once when it has a core to spare, and
+otherwise in groups at most a quarter of a second apart
+(:data:`weaverbots.experiments.runner.COMMIT_INTERVAL`): a crash costs at
+most that much computing, and the rerun does it again.
 """
 
 from __future__ import annotations
@@ -102,6 +106,16 @@ CREATE TABLE points (
 
 _POINT_COLUMNS = ("params_json", "seed", "trials", "scenario", "point_seed",
                   *(n for n, _ in MEASURE_COLUMNS), "engine", "version", "run_id", "computed_at")
+
+
+#: A point already stored is kept as it is (ON CONFLICT DO NOTHING); unlike
+#: INSERT OR IGNORE, a row missing a column is an error, not silently dropped.
+_INSERT_SQL = (f"INSERT INTO points ({', '.join(_POINT_COLUMNS)}) "
+               f"VALUES ({', '.join('?' * len(_POINT_COLUMNS))}) ON CONFLICT DO NOTHING")
+
+
+class PreparedRows(list):
+    """Point rows as ``points`` column values, from :meth:`ResultStore.prepare`."""
 
 
 @dataclass(frozen=True)
@@ -208,15 +222,6 @@ class ResultStore:
 
     # -- context manager --------------------------------------------------------
 
-    def checkpoint(self) -> None:
-        """Copy committed points from the write-ahead log into the store file.
-
-        SQLite does this by itself when the last connection closes; doing it
-        while a sweep still computes takes that wait off the sweep's end.
-        """
-        if self._con is not None and not self.readonly:
-            self._con.execute("PRAGMA wal_checkpoint(PASSIVE)")
-
     def close(self) -> None:
         """Close the connection (committed points are already safe)."""
         if self._con is not None:
@@ -264,7 +269,29 @@ class ResultStore:
         holds complete rows only, and commits all of them or none.
         """
         self._check_writable()
-        batch = []
+        return self._commit(self.prepare(rows))
+
+    def finish_run(self, run_id: int, rows: Sequence[Mapping[str, Any]] = (), *, points_before: int = 0,
+                   status: str = "complete") -> int:
+        """Store a run's last points and record its end, in one transaction; how many points were new.
+
+        The same as :meth:`put_many` then :meth:`end_run`, one commit cheaper.
+        ``points_before`` is how many points the run stored before these.
+        """
+        self._check_writable()
+        new = self._commit(self.prepare(rows), (run_id, status, points_before))
+        self.write_manifest()
+        return new
+
+    def prepare(self, rows: Sequence[Mapping[str, Any]]) -> "PreparedRows":
+        """Rows checked to belong in this store and encoded as ``points`` columns.
+
+        :meth:`put_many` and :meth:`finish_run` take these as they are, so a
+        sweep can encode points as they finish and keep its commits short.
+        """
+        if isinstance(rows, PreparedRows):
+            return rows
+        batch = PreparedRows()
         for row in rows:
             if (row["seed"], row["trials"]) != (self.seed, self.trials):
                 raise StoreError(f"store: a point of seed={row['seed']}, trials={row['trials']} does not belong "
@@ -276,14 +303,24 @@ class ResultStore:
                 elif isinstance(values[i], float) and math.isnan(values[i]):
                     values[i] = None
             batch.append(values)
-        if not batch:
-            return 0
+        return batch
+
+    def _commit(self, batch: list[list[Any]], end: tuple[int, str, int] | None = None) -> int:
+        """Insert ``batch`` (and record a run's end) in one transaction; how many points were new.
+
+        ``end`` is ``(run_id, status, points_before)``: the run's
+        ``points_computed`` is ``points_before`` plus the new points.
+        """
         before = self._con.total_changes
         with self._con:  # one transaction: committed whole or not at all
-            self._con.executemany(
-                f"INSERT OR IGNORE INTO points ({', '.join(_POINT_COLUMNS)}) "
-                f"VALUES ({', '.join('?' * len(_POINT_COLUMNS))})", batch)
-        return self._con.total_changes - before
+            if batch:
+                self._con.executemany(_INSERT_SQL, batch)
+            new = self._con.total_changes - before
+            if end is not None:
+                run_id, status, points_before = end
+                self._con.execute("UPDATE runs SET ended_at = ?, status = ?, points_computed = ? WHERE run_id = ?",
+                                  (now(), status, points_before + new, run_id))
+        return new
 
     def _select(self) -> list[dict[str, Any]]:
         cur = self._con.execute(f"SELECT {', '.join(_POINT_COLUMNS)} FROM points ORDER BY run_id, computed_at, params_json")
@@ -344,9 +381,7 @@ class ResultStore:
     def end_run(self, run_id: int, *, points_computed: int, status: str = "complete") -> None:
         """Record the end of a run in the manifest."""
         self._check_writable()
-        with self._con:
-            self._con.execute("UPDATE runs SET ended_at = ?, status = ?, points_computed = ? WHERE run_id = ?",
-                              (now(), status, points_computed, run_id))
+        self._commit([], (run_id, status, points_computed))
         self.write_manifest()
 
     def runs(self, decode: bool = True) -> list[dict[str, Any]]:
@@ -466,17 +501,33 @@ def open_store(folder: str | Path, seed: int | None = None, trials: int | None =
                              "allowed: a folder written by `weaverbots sweep --out`")
         if seed is None or trials is None:
             raise StoreError("store: seed and trials are required to create a store")
+        make_folder(folder)
         try:
-            folder.mkdir(parents=True, exist_ok=True)
             _create(path, seed, trials, version)
         except OSError as exc:
-            raise StoreError(f"out: cannot create a results store in {str(folder)!r}: "
-                             f"{exc.strerror or exc}; allowed: a folder that can be written") from None
+            raise _cannot_create(folder, exc) from None
     if not readonly:
         _remove_stale_temporaries(folder)
     con = _connect(path, readonly)
     meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
     return ResultStore(folder, con, meta, readonly)
+
+
+def make_folder(folder: str | Path) -> Path:
+    """Make the folder of a new store (and its parents), or a :class:`StoreError` that says why not."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise PermissionError(13, "Permission denied")
+    except OSError as exc:
+        raise _cannot_create(folder, exc) from None
+    return folder
+
+
+def _cannot_create(folder: Path, exc: OSError) -> StoreError:
+    return StoreError(f"out: cannot create a results store in {str(folder)!r}: "
+                      f"{exc.strerror or exc}; allowed: a folder that can be written")
 
 
 def _remove_stale_temporaries(folder: Path) -> None:
@@ -498,32 +549,37 @@ def _remove_stale_temporaries(folder: Path) -> None:
 
 
 def _create(path: Path, seed: int, trials: int, version: str | None) -> None:
-    # Build the schema in a temporary file and rename it into place, so a crash
-    # during creation never leaves a file that looks like a store but is not one.
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    for extra in ("", "-wal", "-shm", "-journal"):
-        Path(f"{tmp}{extra}").unlink(missing_ok=True)
-    con = sqlite3.connect(tmp, isolation_level=None)
+    # Build the store in memory, write it to a temporary file and link that
+    # into place, so a crash during creation never leaves a file that looks
+    # like a store but is not one. In memory, SQLite makes no journal files
+    # of its own on the way: the file system sees one file, written once.
+    mem = sqlite3.connect(":memory:", isolation_level=None)
     try:
-        # No syncing while the file is private; one fsync below makes it durable.
-        con.execute("PRAGMA synchronous=OFF")
-        con.execute("BEGIN")
+        mem.execute("BEGIN")
         for statement in _SCHEMA.split(";"):
             if statement.strip():
-                con.execute(statement)
-        con.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [
+                mem.execute(statement)
+        mem.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [
             ("format", FORMAT), ("seed", str(seed)), ("trials", str(trials)),
             ("created_at", now()), ("created_by", version or ""),
             ("parameters", ",".join(param_names())),
         ])
-        con.execute(f"PRAGMA user_version = {STORE_VERSION}")
-        con.execute("COMMIT")
-        con.execute("PRAGMA journal_mode=WAL")
+        mem.execute(f"PRAGMA user_version = {STORE_VERSION}")
+        mem.execute("COMMIT")
+        image = bytearray(mem.serialize())
     finally:
-        con.close()
-    fd = os.open(tmp, os.O_RDONLY)
+        mem.close()
+    # Bytes 18 and 19 of the header, the file format's write and read
+    # versions: 2 is WAL mode (https://www.sqlite.org/fileformat2.html), so the
+    # store opens in WAL mode without a journal-mode switch of its own.
+    image[18:20] = b"\x02\x02"
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    for extra in ("", "-wal", "-shm", "-journal"):
+        Path(f"{tmp}{extra}").unlink(missing_ok=True)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
-        os.fsync(fd)
+        os.write(fd, image)
+        os.fsync(fd)  # the one sync: durable before it has its name
     finally:
         os.close(fd)
     try:
@@ -567,5 +623,5 @@ def export_table(df, csv: str | Path | None = None, parquet: str | Path | None =
     return written
 
 
-__all__ = ["ResultStore", "StoreError", "open_store", "inspect_store", "check_compatible",
+__all__ = ["ResultStore", "StoreError", "open_store", "inspect_store", "check_compatible", "make_folder", "PreparedRows",
            "export_table", "STORE_FILE", "MANIFEST_FILE", "STORE_VERSION"]
