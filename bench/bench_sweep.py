@@ -7,7 +7,8 @@ timed against the engine running the very same trials:
 * ``sweep, 1 worker``: ``run_sweep(..., workers=1)``: the same work plus
   seeds, summaries, rows and the DataFrame (the fair comparison);
 * ``sweep, 1 worker, store``: the same, writing every point to a fresh
-  results store (one SQLite transaction per point);
+  results store (created beside the computation; each point committed as
+  it finishes, or in group commits while every core computes);
 * ``engine alone, N threads`` vs ``sweep, N workers (+ store)``: on all cores.
 
 Each figure is the median (and the best) of ``--repeats`` rounds (every
