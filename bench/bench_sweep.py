@@ -14,7 +14,9 @@ timed against the engine running the very same trials:
 Each figure is the median (and the best) of ``--repeats`` rounds (every
 variant once per round, so that load from other processes falls on all
 alike; the best is the least disturbed by it) after a warm-up (which also
-compiles or loads the fast kernel). Run::
+compiles or loads the fast kernel). Ratios are given three ways: of the
+medians, the median of each round's own ratio (``paired``: a sweep against
+the engine alone measured a moment before it), and of the bests. Run::
 
     python bench/bench_sweep.py [--engine fast] [--repeats 7] [--trials 500]
 
@@ -99,11 +101,15 @@ def main() -> None:
             times[name].append(_timed(fn))
     med = {name: statistics.median(ts) for name, ts in times.items()}
     best = {name: min(ts) for name, ts in times.items()}
-    print(f"{'':32s} {'median':>8s}    {'trials/s':>10s}  {'ratio':>6s}   {'best':>8s}  {'ratio':>6s}")
+    print(f"{'':32s} {'median':>8s}    {'trials/s':>10s}  {'ratio':>6s}  {'paired':>6s}   {'best':>8s}  {'ratio':>6s}")
     for name, _, base in figures:
         r_med = f"{med[name] / med[base]:6.3f}" if base else " " * 6
+        # The median of each round's own ratio: load that comes and goes over
+        # seconds falls on both figures of a round alike and cancels.
+        r_pair = (f"{statistics.median(a / b for a, b in zip(times[name], times[base])):6.3f}"
+                  if base else " " * 6)
         r_best = f"{best[name] / best[base]:6.3f}" if base else " " * 6
-        print(f"{name:32s} {med[name]:8.4f} s  {n * trials / med[name]:10,.0f}  {r_med}   "
+        print(f"{name:32s} {med[name]:8.4f} s  {n * trials / med[name]:10,.0f}  {r_med}  {r_pair}   "
               f"{best[name]:8.4f}  {r_best}" + (f"   (ratios to {base})" if base else ""))
 
 if __name__ == "__main__":
