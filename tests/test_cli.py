@@ -100,6 +100,18 @@ def test_plugin_rule(tmp_path, capsys):
     assert code == 0 and d["success"] and d["finished_at"] == 7 and d["time"] == 25
 
 
+@pytest.mark.parametrize("text, says", [
+    ("def broken(:\n", "is not valid Python (line 1"),
+    ("import weaverbots_no_such_module\n", "failed while being imported (ModuleNotFoundError"),
+])
+def test_a_broken_plugin_is_one_error_line(tmp_path, capsys, text, says):
+    plug = tmp_path / "broken.py"
+    plug.write_text(text)
+    code, out, err = run(["--plugin", str(plug), "scenarios"], capsys)
+    assert code == 2 and out == ""
+    assert err.startswith("error: plugin: ") and says in err and len(err.strip().splitlines()) == 1
+
+
 BAD = [
     (["--scenario", "nope"], "scenario", "nope"),
     (["--rule", "best"], "rule", "best"),

@@ -190,3 +190,38 @@ def test_a_scheduler_killed_midway_is_an_error_and_a_rerun_completes(tmp_path):
     done = run_sweep(pts, 20, 1, engine="reference", workers=1, store=out)
     assert int(done["reused"].sum()) == kept
     assert _measures(done) == _measures(run_sweep(pts, 20, 1, engine="reference", workers=1))
+
+
+def test_a_plugin_files_rule_is_sent_to_the_workers(cluster, tmp_path):
+    import weaverbots as wb
+
+    plug = tmp_path / "second.py"
+    plug.write_text(
+        "import weaverbots\n"
+        "@weaverbots.register_rule('test-dask-second', replace=True)\n"
+        "def second(values, rng, params):\n"
+        "    order = sorted(range(values.size), key=lambda i: (-values[i], i))\n"
+        "    return order[1]\n"
+    )
+    wb.load_plugin(plug)
+    try:
+        pts = expand_grid(["s1", "s2"], ["test-dask-second", "rvb"], "5,6")
+        local = run_sweep(pts, TRIALS, 3, engine="reference", workers=1)
+        remote = run_sweep(pts, TRIALS, 3, engine="reference", scheduler=cluster.scheduler_address)
+        assert _measures(remote) == _measures(local)
+    finally:
+        wb.rules.unregister("test-dask-second")
+
+
+def test_a_rule_registered_here_only_is_refused_before_any_work(cluster, tmp_path):
+    import weaverbots as wb
+
+    wb.register_rule("test-here-only", lambda values, rng, params: 0)
+    out = tmp_path / "run"
+    try:
+        with pytest.raises(SchedulerError, match="registered in this process only"):
+            run_sweep(expand_grid("s1", "test-here-only", "5"), TRIALS, 0, scheduler=cluster.scheduler_address,
+                      store=out)
+    finally:
+        wb.rules.unregister("test-here-only")
+    assert not out.exists()  # refused before the store was touched

@@ -237,6 +237,38 @@ def test_backend_choice():
     assert choose_backend("fast", 4, "tcp://127.0.0.1:8786", ["rvb"]) == "dask"
 
 
+PLUGIN = (
+    "import weaverbots\n"
+    "@weaverbots.register_rule('test-second-best', replace=True)\n"
+    "def second_best(values, rng, params):\n"
+    "    # the object of the second-highest value (ties by index)\n"
+    "    order = sorted(range(values.size), key=lambda i: (-values[i], i))\n"
+    "    return order[1]\n"
+)
+
+
+def test_a_plugin_files_rule_runs_in_spawned_processes(tmp_path):
+    from weaverbots.experiments.execution import choose_backend
+    from weaverbots.rules import plugins
+
+    plug = tmp_path / "second.py"
+    plug.write_text(PLUGIN)
+    plugin = wb.load_plugin(plug)
+    try:
+        assert plugin.rules == ("test-second-best",) and plugins.load_plugin(plug) is plugin  # loaded once
+        # Processes load the plugin file too, so they can run its rule.
+        assert choose_backend("reference", 2, None, ["rvb", "test-second-best"]) == "processes"
+        grid = {"scenarios": "s1", "rules": ["test-second-best"], "robots": "5,6"}
+        serial = sweep(grid, trials=TRIALS, engine="reference", workers=1)
+        pooled = sweep(grid, trials=TRIALS, engine="reference", workers=2, chunk_trials=4)
+        assert _by_point(pooled) == _by_point(serial)
+    finally:
+        wb.rules.unregister("test-second-best")
+    # Unregistered since: loading the file again registers the rule afresh.
+    assert wb.load_plugin(plug).rules == ("test-second-best",) and "test-second-best" in wb.rules
+    wb.rules.unregister("test-second-best")
+
+
 def test_a_users_rule_sweeps_on_the_reference_engine_with_workers():
     p = wb.Params(state_units=(1, 2, 4), rule="test-always0", robots=4, layout="given", capacity=0)
     serial = run_sweep([("mine", p)], 10, 0, engine="reference", workers=1)

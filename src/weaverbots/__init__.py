@@ -30,11 +30,12 @@ from .measures import PointMeasures, summarise, wilson_interval
 from .model import State, TrialBatch, TrialResult
 from .params import Params
 from .rules import register_rule, registry as rules
+from .rules.plugins import load_plugin
 from .scenarios import Scenario, builtin_names, load_scenario
 
 __all__ = [
     "__version__", "Params", "Scenario", "load_scenario", "builtin_names",
-    "register_rule", "rules", "run_trial", "trace_trial", "run_trials", "run_point",
+    "register_rule", "load_plugin", "rules", "run_trial", "trace_trial", "run_trials", "run_point",
     "Trace", "TrialResult", "TrialBatch", "PointMeasures", "State", "summarise",
     "wilson_interval", "WeaverbotsError", "ParameterError", "RuleError", "ScenarioError",
 ]

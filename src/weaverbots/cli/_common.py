@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -32,23 +30,14 @@ err_console = Console(stderr=True, markup=False, highlight=False)
 def _root(
     plugin: list[Path] = typer.Option(
         [], "--plugin", metavar="FILE.py",
-        help="Import a Python file before running (to register your own decision rules). Repeatable.",
+        help="Import a Python file before running (to register your own decision rules; "
+             "its rules also run on worker processes and Dask workers). Repeatable.",
     ),
 ) -> None:
+    from ..rules.plugins import load_plugin
+
     for path in plugin:
         load_plugin(path)
-
-
-def load_plugin(path: Path) -> None:
-    """Import a user's Python file, e.g. one that calls ``register_rule``."""
-    if not path.is_file():
-        raise WeaverbotsError(f"plugin: {str(path)!r} is not a file; allowed: a Python file")
-    spec = importlib.util.spec_from_file_location(f"weaverbots_plugin_{path.stem}", path)
-    if spec is None or spec.loader is None:
-        raise WeaverbotsError(f"plugin: {str(path)!r} cannot be imported as Python")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
 
 
 def split_top_level(text: str, sep: str = ",") -> list[str]:

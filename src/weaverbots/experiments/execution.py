@@ -139,17 +139,18 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
     """The backend for a sweep: ``dask`` with a scheduler, else by engine and workers.
 
     The reference engine holds the GIL, so it gets processes, but only when
-    every rule is built in: a user's rule, registered in this process only,
-    would be unknown in a freshly spawned one.
+    every rule is built in or comes from a plugin file (which the processes
+    load too): a rule registered in this process only would be unknown in a
+    freshly spawned one.
     """
     if scheduler is not None:
         return "dask"
     if workers <= 1:
         return "serial"
     if engine == "reference":
-        from ..rules import registry
+        from ..rules.plugins import plugins_for
 
-        if all(registry.get(r).builtin for r in rules):
+        if not plugins_for(rules)[1]:  # every rule built in, or from a plugin file the processes load too
             return "processes"
     return "threads"
 
@@ -159,7 +160,8 @@ def _one_at_a_time(tasks: Sequence[Sequence[Chunk]], backend: str, workers: int)
 
 
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
-              backend: str = "threads") -> Iterator[list[tuple[Chunk, TrialBatch]]]:
+              backend: str = "threads", plugins: Sequence[tuple[str, str, str]] = ()
+              ) -> Iterator[list[tuple[Chunk, TrialBatch]]]:
     """Run tasks (see :func:`pack`) here, yielding the ``(chunk, batch)`` pairs that
     finish together: a task's, or in the serial backend each chunk alone."""
     if _one_at_a_time(tasks, backend, workers):
@@ -185,8 +187,11 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
 
         # spawn, chosen here and not globally: forking a process that may hold
         # threads (a Dask client, a thread pool) is unsafe.
+        from ..rules.plugins import execute_all
+
         pool: cf.Executor = cf.ProcessPoolExecutor(min(workers, len(tasks)),
-                                                   mp_context=multiprocessing.get_context("spawn"))
+                                                   mp_context=multiprocessing.get_context("spawn"),
+                                                   initializer=execute_all, initargs=(list(plugins),))
     else:
         pool = cf.ThreadPoolExecutor(min(workers, len(tasks)), thread_name_prefix="weaverbots")
     try:
@@ -253,6 +258,44 @@ def check_cluster(client) -> None:
     if other:
         raise SchedulerError(f"scheduler: workers run weaverbots {', '.join(other)}, this process "
                              f"{__version__}; allowed: workers with the same version")
+
+
+def worker_rules() -> list[str]:
+    """The rules known where it runs (run on Dask workers)."""
+    from ..rules import registry
+
+    return registry.names()
+
+
+def send_rules(client, rules: Sequence[str]) -> None:
+    """Make the user's rules among ``rules`` known on the cluster's workers, or fail early.
+
+    Rules from plugin files are sent as a worker plugin; a rule registered in
+    this process only cannot be, and is an error before any work is queued.
+    """
+    from ..rules.plugins import plugins_for, specs
+
+    plugins, unsendable = plugins_for(rules)
+    if unsendable:
+        raise SchedulerError(
+            f"rule: {', '.join(map(repr, unsendable))} is registered in this process only and cannot run on "
+            "Dask workers; allowed: the paper's rules, or rules from a plugin file (weaverbots --plugin "
+            "FILE.py, or weaverbots.load_plugin), which are sent to the workers")
+    if not plugins:
+        return
+    payload = specs(plugins)
+    name = "weaverbots-rules-" + hashlib.blake2b(repr(payload).encode(), digest_size=8).hexdigest()
+    try:
+        from ._dask_plugin import RulePlugins
+
+        client.register_plugin(RulePlugins(payload), name=name)
+    except Exception as exc:  # the plugin's own error on a worker, e.g. an import it needs
+        raise SchedulerError(f"plugin: the workers cannot load {', '.join(p.path for p in plugins)} "
+                             f"({type(exc).__name__}: {' '.join(str(exc).split())[:160]})") from None
+    missing = {r for known in client.run(worker_rules).values() for r in rules if r not in known}
+    if missing:
+        raise SchedulerError(f"rule: {', '.join(map(repr, sorted(missing)))} is unknown on some workers "
+                             "after loading the plugins; allowed: rules the plugin files register")
 
 
 def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[list[tuple[Chunk, TrialBatch]]]:

@@ -24,9 +24,10 @@ from ..measures import summarise
 from ..model import TrialBatch
 from ..params import names as _names
 from ..rng import point_seed
+from ..rules.plugins import plugins_for, specs as plugin_specs
 from ..storage import PreparedRows
 from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, default_workers, pack,
-                        run_dask, run_local, split_trials)
+                        run_dask, run_local, send_rules, split_trials)
 from .grid import Grid, Point, as_points
 
 @functools.lru_cache(maxsize=1)
@@ -242,6 +243,7 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
     try:
         if client is not None:
             check_cluster(client)
+            send_rules(client, sorted({p.params.rule for p in pts}))
         if not own_store:
             st = source = store
         elif meta is not None:
@@ -403,11 +405,14 @@ def _run(pts, trials, seed, st, source, workers, client, engine, progress, chunk
                                        time.perf_counter() - t0))
 
         report()
-        backend = choose_backend(engine, workers, client, {c.params.rule for c in chunks})
+        used_rules = sorted({c.params.rule for c in chunks})
+        backend = choose_backend(engine, workers, client, used_rules)
         parallelism = sum(client.nthreads().values()) if backend == "dask" else workers
         tasks = pack(chunks, chunk_trials, parallelism)
-        results = (run_dask(tasks, engine, client) if backend == "dask"
-                   else run_local(tasks, engine, workers, backend))
+        if backend == "dask":
+            results = run_dask(tasks, engine, client)
+        else:
+            results = run_local(tasks, engine, workers, backend, plugin_specs(plugins_for(used_rules)[0]))
         # The store's commits wait for a group commit while every core here
         # computes; with a core to spare (fewer workers than cores, or a
         # cluster elsewhere) each group is committed at once.
