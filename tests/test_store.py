@@ -398,3 +398,24 @@ def test_a_new_store_file_is_written_once_in_wal_mode(tmp_path):
     assert dict(con.execute("SELECT key, value FROM meta"))["trials"] == "5"
     con.close()
     assert sorted(p.name for p in (tmp_path / "s").iterdir()) == [STORE_FILE]  # no temporaries left
+
+
+def test_a_store_that_cannot_be_written_is_a_store_error_and_keeps_its_points(tmp_path):
+    out = tmp_path / "run"
+    sweep({**GRID, "robots": "4"}, trials=TRIALS, out=out, workers=1)
+    other = sqlite3.connect(out / STORE_FILE, isolation_level=None)
+    other.execute("BEGIN IMMEDIATE")  # another writer holds the store's write lock
+    try:
+        with open_store(out) as st:
+            st._con.execute("PRAGMA busy_timeout=20")
+            stored = list(st.get_many(st.keys()).values())
+            fresh = [{**r, "params_json": r["params_json"].replace('"robots":4', '"robots":9')} for r in stored]
+            with pytest.raises(StoreError, match="cannot write to the results store .*database is locked"):
+                st.put_many(fresh)
+            with pytest.raises(StoreError, match="database is locked"):
+                st.begin_run(command=[], grid=None, engine="fast", version="x", points_total=0, points_reused=0)
+    finally:
+        other.execute("ROLLBACK")
+        other.close()
+    with open_store(out) as st:
+        assert len(st) == 2 and len(st.runs()) == 1  # nothing lost, nothing half-written

@@ -41,6 +41,7 @@ most that much computing, and the rerun does it again.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import math
@@ -312,7 +313,7 @@ class ResultStore:
         ``points_computed`` is ``points_before`` plus the new points.
         """
         before = self._con.total_changes
-        with self._con:  # one transaction: committed whole or not at all
+        with self._writing(), self._con:  # one transaction: committed whole or not at all
             if batch:
                 self._con.executemany(_INSERT_SQL, batch)
             new = self._con.total_changes - before
@@ -370,7 +371,7 @@ class ResultStore:
         """
         self._check_writable()
         grid_text = grid.text if isinstance(grid, RawJSON) else json.dumps(grid)
-        with self._con:
+        with self._writing(), self._con:
             cur = self._con.execute(
                 "INSERT INTO runs (started_at, status, command, grid, seed, trials, engine, version, "
                 "points_total, points_computed, points_reused) VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?, 0, ?)",
@@ -420,6 +421,19 @@ class ResultStore:
         except OSError as exc:
             tmp.unlink(missing_ok=True)
             raise StoreError(f"out: cannot write {str(path)!r}: {exc}") from None
+
+    @contextlib.contextmanager
+    def _writing(self):
+        """SQLite's operational errors (a full disk, a lock held too long) as a :class:`StoreError`.
+
+        The transaction is rolled back: what was committed before stays.
+        """
+        try:
+            yield
+        except sqlite3.OperationalError as exc:
+            raise StoreError(f"out: cannot write to the results store in {str(self.folder)!r} ({exc}); "
+                             "the points committed before are kept: free the disk or the lock, "
+                             "then rerun to compute the rest") from None
 
     def _check_writable(self) -> None:
         if self.readonly:
