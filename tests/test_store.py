@@ -419,3 +419,72 @@ def test_a_store_that_cannot_be_written_is_a_store_error_and_keeps_its_points(tm
         other.close()
     with open_store(out) as st:
         assert len(st) == 2 and len(st.runs()) == 1  # nothing lost, nothing half-written
+
+
+def _keeper_with_a_held_point(tmp_path, monkeypatch):
+    """A keeper on a new store, one point committed and one held back."""
+    import functools
+
+    from weaverbots.experiments import runner
+
+    sweep({**GRID, "robots": "4"}, trials=TRIALS, out=tmp_path / "a", workers=1)
+    with open_store(tmp_path / "a") as st:
+        records = sorted(st.get_many(st.keys()).values(), key=lambda r: r["params_json"])
+    monkeypatch.setattr(runner, "COMMIT_INTERVAL", 3600.0)
+    keeper = runner._StoreKeeper(
+        functools.partial(open_store, tmp_path / "b", 0, TRIALS, create=True, version="test"),
+        dict(command=["test"], grid=None, engine="fast", version="test", points_total=2, points_reused=0),
+        close=True)
+    keeper._settle()  # opened beside the caller; wait for it here, to make the test exact
+    keeper.add([dict(records[0])], eager=True)
+    keeper.add([dict(records[1])])
+    assert _count(tmp_path / "b" / STORE_FILE) == 1
+    return keeper, tmp_path / "b"
+
+
+@pytest.mark.parametrize("failure, status", [(StoreError("out: disk full"), "failed"),
+                                             (KeyboardInterrupt(), "interrupted")])
+def test_when_the_last_commit_fails_the_run_is_still_marked_and_keeps_its_points(tmp_path, monkeypatch,
+                                                                                   failure, status):
+    keeper, out = _keeper_with_a_held_point(tmp_path, monkeypatch)
+    real = keeper.store.finish_run
+    calls = []
+
+    def once(*args, **kwargs):  # the first try fails; the fall-back's succeeds
+        calls.append(kwargs["status"])
+        if len(calls) == 1:
+            raise failure
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(keeper.store, "finish_run", once)
+    with pytest.raises(type(failure)):
+        keeper.end("complete")
+    keeper.end("complete")  # ends once: a second call does nothing
+    assert calls == ["complete", status]
+    with open_store(out) as st:
+        (run,) = st.runs()
+        assert len(st) == 2
+    assert (run["status"], run["points_computed"]) == (status, 2) and run["ended_at"] is not None
+
+
+def test_a_read_only_store_is_refused_before_any_work(tmp_path):
+    out = tmp_path / "run"
+    sweep({**GRID, "robots": "4"}, trials=TRIALS, out=out, workers=1)
+    with open_store(out, readonly=True) as st:
+        with pytest.raises(StoreError, match="read-only"):
+            run_sweep(expand_grid("s1", "rvb", "4,5"), TRIALS, 0, store=st)
+    with open_store(out) as st:
+        assert len(st) == 2 and len(st.runs()) == 1  # no run recorded, no point added
+
+
+def test_a_store_created_meanwhile_for_another_run_is_refused_untouched(tmp_path, monkeypatch):
+    import weaverbots.storage as storage
+
+    out = tmp_path / "run"
+    sweep({**GRID, "robots": "4"}, trials=TRIALS, seed=0, out=out, workers=1)
+    before = _fingerprint(out)
+    # As if this process had checked the folder just before another one made its store there.
+    monkeypatch.setattr(storage, "check_compatible", lambda *args: None)
+    with pytest.raises(StoreError, match="holds the store of another run"):
+        open_store(out, 1, TRIALS, create=True)
+    assert _fingerprint(out) == before

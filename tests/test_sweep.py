@@ -269,6 +269,36 @@ def test_a_plugin_files_rule_runs_in_spawned_processes(tmp_path):
     wb.rules.unregister("test-second-best")
 
 
+def test_a_newer_version_of_a_plugin_file_is_the_one_sent(tmp_path):
+    from weaverbots.rules.plugins import plugins_for
+
+    old, new = tmp_path / "v1.py", tmp_path / "v2.py"
+    old.write_text(PLUGIN)
+    new.write_text(PLUGIN.replace("return order[1]", "return order[0]"))
+    first = wb.load_plugin(old)
+    try:
+        second = wb.load_plugin(new)  # re-registers the rule (replace=True)
+        assert first.rules == second.rules == ("test-second-best",)
+        assert plugins_for(["test-second-best"]) == ([second], [])
+        wb.register_rule("test-second-best", lambda values, rng, params: 0, replace=True)
+        assert plugins_for(["test-second-best"]) == ([], ["test-second-best"])  # replaced by hand
+    finally:
+        wb.rules.unregister("test-second-best")
+
+
+def test_local_runs_tick_while_every_task_computes():
+    from weaverbots.experiments.execution import Chunk, pack, run_local
+
+    p = wb.load_scenario("s3").params(rule="rvb", robots=12)
+    chunks = [Chunk(i, p, 0, 0, 5000, i) for i in range(2)]
+    tasks = pack(chunks, 5000)
+    ticked = list(run_local(tasks, "fast", 2, "threads", tick=0.0005))
+    plain = list(run_local(tasks, "fast", 2, "threads"))
+    assert [] in ticked and [] not in plain  # each task takes milliseconds: ticks come meanwhile
+    done = sorted((c.index, b.time.tolist()) for group in ticked for c, b in group)
+    assert done == sorted((c.index, b.time.tolist()) for group in plain for c, b in group)
+
+
 def test_a_users_rule_sweeps_on_the_reference_engine_with_workers():
     p = wb.Params(state_units=(1, 2, 4), rule="test-always0", robots=4, layout="given", capacity=0)
     serial = run_sweep([("mine", p)], 10, 0, engine="reference", workers=1)

@@ -160,10 +160,14 @@ def _one_at_a_time(tasks: Sequence[Sequence[Chunk]], backend: str, workers: int)
 
 
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
-              backend: str = "threads", plugins: Sequence[tuple[str, str, str]] = ()
-              ) -> Iterator[list[tuple[Chunk, TrialBatch]]]:
+              backend: str = "threads", plugins: Sequence[tuple[str, str, str]] = (),
+              tick: float | None = None) -> Iterator[list[tuple[Chunk, TrialBatch]]]:
     """Run tasks (see :func:`pack`) here, yielding the ``(chunk, batch)`` pairs that
-    finish together: a task's, or in the serial backend each chunk alone."""
+    finish together: a task's, or in the serial backend each chunk alone.
+
+    With ``tick``, an empty list is yielded whenever ``tick`` seconds pass
+    with nothing finished (so the caller can commit what it holds).
+    """
     if _one_at_a_time(tasks, backend, workers):
         chunks = [c for task in tasks for c in task]
         if engine == "reference" or len(chunks) <= 1:
@@ -177,7 +181,13 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
             futures = [pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine) for c in chunks]
             try:
                 for c, fut in zip(chunks, futures):
-                    yield [(c, fut.result())]
+                    while True:
+                        try:
+                            batch = fut.result(timeout=tick)
+                            break
+                        except cf.TimeoutError:
+                            yield []
+                    yield [(c, batch)]
             finally:
                 for fut in futures:  # on an error or an interrupt, drop what has not started
                     fut.cancel()
@@ -196,8 +206,13 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
         pool = cf.ThreadPoolExecutor(min(workers, len(tasks)), thread_name_prefix="weaverbots")
     try:
         futures = {pool.submit(run_task, _specs(task), engine): task for task in tasks}
-        for fut in cf.as_completed(futures):
-            yield list(zip(futures[fut], fut.result()))
+        running = set(futures)
+        while running:
+            done, running = cf.wait(running, timeout=tick, return_when=cf.FIRST_COMPLETED)
+            if not done:
+                yield []
+            for fut in done:
+                yield list(zip(futures[fut], fut.result()))
     finally:
         # On an error or an interrupt, drop what has not started.
         pool.shutdown(wait=True, cancel_futures=True)

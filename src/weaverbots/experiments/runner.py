@@ -226,12 +226,16 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
     meta = None
     if own_store:
         meta = check_compatible(store, seed, trials)  # read-only: a wrong folder stays untouched
-    elif isinstance(store, ResultStore) and (store.seed, store.trials) != (seed, trials):
+    elif isinstance(store, ResultStore):
         from ..storage import StoreError
 
-        raise StoreError(f"out: {str(store.folder)!r} holds the store of another run (seed={store.seed}, "
-                         f"trials={store.trials}), not seed={seed}, trials={trials}; "
-                         "allowed: the same seed and trials, or a new folder")
+        if store.readonly:
+            raise StoreError(f"store: {str(store.folder)!r} was opened read-only; "
+                             "allowed: a store opened to write, or its folder")
+        if (store.seed, store.trials) != (seed, trials):
+            raise StoreError(f"out: {str(store.folder)!r} holds the store of another run (seed={store.seed}, "
+                             f"trials={store.trials}), not seed={seed}, trials={trials}; "
+                             "allowed: the same seed and trials, or a new folder")
 
     client, own_client = None, False
     if scheduler is not None:
@@ -297,6 +301,7 @@ class _StoreKeeper:
         self.store = None
         self.run_id: int | None = None
         self.committed = 0
+        self.ended = False
         self._raw: list[dict] = []  # finished points, not yet encoded (the store is still opening)
         self._pending = PreparedRows()  # encoded, not yet committed
         self._last_commit = time.perf_counter()
@@ -326,6 +331,23 @@ class _StoreKeeper:
             self._encode()
         return True
 
+    def _settle(self) -> None:
+        """Wait for the opening to be over, through Ctrl-C (re-raised after), and
+        take its store if it opened: nothing may close the store under it."""
+        interrupted = None
+        while True:
+            try:
+                cf.wait([self._opening])
+                break
+            except KeyboardInterrupt as exc:  # the opening takes milliseconds: see it through
+                interrupted = exc
+        try:
+            self._ready(wait=True)
+        except Exception:  # a failed opening: there is no store to take
+            pass
+        if interrupted is not None:
+            raise interrupted
+
     def _encode(self) -> None:
         for r in self._raw:
             r["run_id"] = self.run_id
@@ -333,29 +355,60 @@ class _StoreKeeper:
         self._raw = []
 
     def add(self, records: list[dict], *, eager: bool = False) -> None:
-        """Finished points (whole): encoded now, committed with the next group commit
-        (``eager``: at once, whatever the interval, when a core is free for it)."""
+        """Finished points (whole, maybe none): encoded now, committed with the next
+        group commit once it is due (``eager``: at once, when a core is free for it)."""
         self._raw.extend(records)
         if self._ready(wait=False):
             self._encode()
-            if eager or time.perf_counter() - self._last_commit >= COMMIT_INTERVAL:
-                self.committed += self.store.put_many(self._pending)
+            if self._pending and (eager or time.perf_counter() - self._last_commit >= COMMIT_INTERVAL):
+                new = self.store.put_many(self._pending)
                 self._pending = PreparedRows()
+                self.committed += new
                 self._last_commit = time.perf_counter()
 
     def end(self, status: str) -> None:
-        """Commit what is left with the run's end (``complete``, ``interrupted`` or ``failed``).
+        """Commit what is left with the run's end (``complete``, ``interrupted`` or ``failed``), once.
 
-        Waits for the opening; closes the store when asked to.
+        Waits for the opening. If that commit fails (or is interrupted), the
+        run is still marked ``failed`` (``interrupted``) as well as can be,
+        and the error is re-raised. Closes the store when asked to.
         """
+        if self.ended:
+            return
+        self.ended = True
         try:
             self._ready(wait=True)
-            self.committed += self.store.finish_run(self.run_id, self._pending, points_before=self.committed,
-                                                    status=status)
+            new = self.store.finish_run(self.run_id, self._pending, points_before=self.committed,
+                                        status=status)
             self._pending = PreparedRows()
+            self.committed += new
+        except BaseException as exc:
+            final = "interrupted" if isinstance(exc, KeyboardInterrupt) else (
+                "failed" if status == "complete" else status)
+            self._end_anyway(final)
+            raise
         finally:
-            if self._close and self.store is not None:
-                self.store.close()
+            try:
+                self._settle()
+            finally:
+                if self._close and self.store is not None:
+                    self.store.close()
+
+    def _end_anyway(self, status: str) -> None:
+        """Record the run's end after a failure: with the held points if that
+        works, else the end alone; silently, as the first error says more."""
+        try:
+            self._settle()
+            if self.store is None or self.run_id is None:
+                return
+            try:
+                self.committed += self.store.finish_run(self.run_id, self._pending,
+                                                        points_before=self.committed, status=status)
+                self._pending = PreparedRows()
+            except Exception:
+                self.store.end_run(self.run_id, points_computed=self.committed, status=status)
+        except BaseException:
+            pass
 
 
 def _run(pts, trials, seed, st, source, workers, client, engine, progress, chunk_trials, command, grid,
@@ -412,7 +465,8 @@ def _run(pts, trials, seed, st, source, workers, client, engine, progress, chunk
         if backend == "dask":
             results = run_dask(tasks, engine, client)
         else:
-            results = run_local(tasks, engine, workers, backend, plugin_specs(plugins_for(used_rules)[0]))
+            results = run_local(tasks, engine, workers, backend, plugin_specs(plugins_for(used_rules)[0]),
+                                tick=COMMIT_INTERVAL if keeper is not None else None)
         # The store's commits wait for a group commit while every core here
         # computes; with a core to spare (fewer workers than cores, or a
         # cluster elsewhere) each group is committed at once.
@@ -438,23 +492,25 @@ def _run(pts, trials, seed, st, source, workers, client, engine, progress, chunk
                     state["points"] += 1
                 if keeper is not None:
                     finished.append(_store_record(first_row, ident))
-            if finished:
-                # Whole points only, committed in groups (see _StoreKeeper);
-                # a crash loses nothing committed.
+            if keeper is not None:
+                # Whole points only, committed in groups (see _StoreKeeper); an
+                # empty group (a tick while every task computes) lets a due
+                # group commit happen. A crash loses nothing committed.
                 keeper.add(finished, eager=spare_core)
-            report()
+            if finished_together:
+                report()
         status = "complete"
+        if keeper is not None:
+            keeper.end(status)
     except KeyboardInterrupt:
         status = "interrupted"
         raise
     finally:
-        if keeper is not None and status != "complete":
+        if keeper is not None and not keeper.ended:
             try:
-                keeper.end(status)
+                keeper.end("failed" if status == "complete" else status)
             except Exception:  # the error already on its way out says more
                 pass
-    if keeper is not None:
-        keeper.end(status)
     return rows_to_dataframe(rows)
 
 

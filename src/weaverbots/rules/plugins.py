@@ -21,12 +21,24 @@ from ..errors import WeaverbotsError
 
 @dataclass(frozen=True)
 class Plugin:
-    """A loaded plugin file: its module name, source text and the rules it registered."""
+    """A loaded plugin file: its module name, source text and the rules it registered.
+
+    ``registered`` holds the very :class:`~weaverbots.rules.Rule` objects, so
+    that a rule replaced since (by another version of the file, or by hand)
+    is not taken for this plugin's.
+    """
 
     module: str
     path: str
     source: str
     rules: tuple[str, ...]
+    registered: tuple = ()
+
+    def current(self) -> tuple[str, ...]:
+        """The names of its rules that are still the ones it registered."""
+        from . import registry
+
+        return tuple(r.name for r in self.registered if r.name in registry and registry.get(r.name) is r)
 
 
 #: Plugins loaded in this process, in load order.
@@ -71,12 +83,12 @@ def load_plugin(path: str | Path) -> Plugin:
     module = _module_name(p, source)
     for plugin in list(loaded):
         if plugin.module == module:
-            if all(r in registry for r in plugin.rules):
+            if len(plugin.current()) == len(plugin.registered):
                 return plugin
-            # Some of its rules were unregistered since: load it afresh.
+            # Some of its rules were unregistered or replaced since: load it afresh.
             loaded.remove(plugin)
             sys.modules.pop(module, None)
-    before = set(registry.names())
+    before = {r.name: r for r in registry}
     try:
         execute(module, str(p), source)
     except SyntaxError as exc:
@@ -86,7 +98,8 @@ def load_plugin(path: str | Path) -> Plugin:
     except Exception as exc:
         raise WeaverbotsError(f"plugin: {str(p)!r} failed while being imported ({type(exc).__name__}: "
                               f"{' '.join(str(exc).split())[:160]}); allowed: a file that imports cleanly") from None
-    plugin = Plugin(module, str(p), source, tuple(n for n in registry.names() if n not in before))
+    mine = tuple(r for r in registry if before.get(r.name) is not r)  # new, or replaced by this file
+    plugin = Plugin(module, str(p), source, tuple(r.name for r in mine), mine)
     loaded.append(plugin)
     return plugin
 
@@ -96,8 +109,10 @@ def plugins_for(rules) -> tuple[list[Plugin], list[str]]:
     from . import registry
 
     needed = {r for r in rules if not registry.get(r).builtin}
-    found = [p for p in loaded if needed.intersection(p.rules)]
-    covered = {r for p in found for r in p.rules}
+    # A plugin counts for the rules that are still its own (a newer version of
+    # a file replaces the older one's); they run in load order, as here.
+    found = [p for p in loaded if needed.intersection(p.current())]
+    covered = {r for p in found for r in p.current()}
     return found, sorted(needed - covered)
 
 

@@ -522,8 +522,18 @@ def open_store(folder: str | Path, seed: int | None = None, trials: int | None =
             raise _cannot_create(folder, exc) from None
     if not readonly:
         _remove_stale_temporaries(folder)
-    con = _connect(path, readonly)
-    meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    try:
+        con = _connect(path, readonly)
+        meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"out: {str(path)!r} is not a readable results store ({exc}); "
+                         "allowed: a new folder or one holding a results store") from None
+    if seed is not None and trials is not None and (meta.get("seed"), meta.get("trials")) != (str(seed), str(trials)):
+        # Another process created the store a moment ago, for another run.
+        con.close()
+        raise StoreError(f"out: {str(folder)!r} holds the store of another run (seed={meta.get('seed')}, "
+                         f"trials={meta.get('trials')}), not seed={seed}, trials={trials}; "
+                         "allowed: the same --seed and --trials, or a new folder")
     return ResultStore(folder, con, meta, readonly)
 
 
@@ -590,12 +600,13 @@ def _create(path: Path, seed: int, trials: int, version: str | None) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     for extra in ("", "-wal", "-shm", "-journal"):
         Path(f"{tmp}{extra}").unlink(missing_ok=True)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        os.write(fd, image)
-        os.fsync(fd)  # the one sync: durable before it has its name
-    finally:
-        os.close(fd)
+    with open(tmp, "xb") as fh:  # buffered: a short write is retried or raised, never kept
+        fh.write(image)
+        fh.flush()
+        os.fsync(fh.fileno())  # the one sync: durable before it has its name
+    if os.path.getsize(tmp) != len(image):  # pragma: no cover - the file system lied
+        tmp.unlink(missing_ok=True)
+        raise OSError(5, "the new store file was not written whole")
     try:
         os.link(tmp, path)  # fails if another process created the store meanwhile: keep theirs
     except FileExistsError:
