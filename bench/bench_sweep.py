@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import os
 import shutil
 import statistics
 import tempfile
@@ -68,8 +69,12 @@ def main() -> None:
 
     def sweep(workers, store):
         def run():
-            # Only the sweep is timed; making and removing the temporary folder is not.
+            # Only the sweep is timed; making and removing the temporary folder is not,
+            # and neither is the file system's journal of it: synced before the
+            # sweep starts, so that the sweep's own syncs wait for its own work only.
             folder = Path(tempfile.mkdtemp(prefix="wb-bench-")) if store else None
+            if store:
+                os.sync()
             try:
                 t0 = time.perf_counter()
                 run_sweep(points, trials, seed, workers=workers, engine=engine,
