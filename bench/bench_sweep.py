@@ -104,6 +104,7 @@ def main() -> None:
     for _ in range(args.repeats):
         for name, fn, _ in figures:
             times[name].append(_timed(fn))
+    print(f"load average during the run: {os.getloadavg()[0]:.2f} (other work skews the figures)")
     med = {name: statistics.median(ts) for name, ts in times.items()}
     best = {name: min(ts) for name, ts in times.items()}
     print(f"{'':32s} {'median':>8s}    {'trials/s':>10s}  {'ratio':>6s}  {'paired':>6s}   {'best':>8s}  {'ratio':>6s}")
