@@ -280,8 +280,9 @@ class _StoreKeeper:
     Opening (or creating) the store and recording the run's start happen in a
     thread of their own, beside the computation, which does not wait for
     them. Finished points are encoded as they come and committed, whole
-    points only, at most every :data:`COMMIT_INTERVAL` seconds; :meth:`end`
-    commits the rest in the transaction that records how the run ended.
+    points only: at once when a core is spare, otherwise in group commits
+    :data:`COMMIT_INTERVAL` seconds apart; :meth:`end` commits the rest in the
+    transaction that records how the run ended.
 
     Everything after the opening happens in the caller's thread, on purpose:
     a second Python thread would wait for the GIL at each step of each
