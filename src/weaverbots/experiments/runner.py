@@ -227,15 +227,12 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
     if own_store:
         meta = check_compatible(store, seed, trials)  # read-only: a wrong folder stays untouched
     elif isinstance(store, ResultStore):
-        from ..storage import StoreError
+        from ..storage import StoreError, check_same_run
 
         if store.readonly:
             raise StoreError(f"store: {str(store.folder)!r} was opened read-only; "
                              "allowed: a store opened to write, or its folder")
-        if (store.seed, store.trials) != (seed, trials):
-            raise StoreError(f"out: {str(store.folder)!r} holds the store of another run (seed={store.seed}, "
-                             f"trials={store.trials}), not seed={seed}, trials={trials}; "
-                             "allowed: the same seed and trials, or a new folder")
+        check_same_run(store.folder, store.meta, seed, trials)
 
     client, own_client = None, False
     if scheduler is not None:

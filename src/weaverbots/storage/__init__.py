@@ -192,13 +192,18 @@ def check_compatible(folder: str | Path, seed: int, trials: int) -> dict[str, st
     meta = inspect_store(folder)
     if meta is None:
         return None
+    check_same_run(folder, meta, seed, trials)
+    return meta
+
+
+def check_same_run(folder: str | Path, meta: Mapping[str, str], seed: int, trials: int) -> None:
+    """A :class:`StoreError` unless the store's ``meta`` says it was made with this ``seed`` and ``trials``."""
     have = (int(meta["seed"]), int(meta["trials"]))
     if have != (seed, trials):
         raise StoreError(
             f"out: {str(folder)!r} holds the store of another run (seed={have[0]}, trials={have[1]}), "
             f"not seed={seed}, trials={trials}; allowed: the same --seed and --trials, or a new folder"
         )
-    return meta
 
 
 class ResultStore:
@@ -528,12 +533,12 @@ def open_store(folder: str | Path, seed: int | None = None, trials: int | None =
     except sqlite3.DatabaseError as exc:
         raise StoreError(f"out: {str(path)!r} is not a readable results store ({exc}); "
                          "allowed: a new folder or one holding a results store") from None
-    if seed is not None and trials is not None and (meta.get("seed"), meta.get("trials")) != (str(seed), str(trials)):
-        # Another process created the store a moment ago, for another run.
-        con.close()
-        raise StoreError(f"out: {str(folder)!r} holds the store of another run (seed={meta.get('seed')}, "
-                         f"trials={meta.get('trials')}), not seed={seed}, trials={trials}; "
-                         "allowed: the same --seed and --trials, or a new folder")
+    if seed is not None and trials is not None:
+        try:  # another process may have created the store a moment ago, for another run
+            check_same_run(folder, meta, seed, trials)
+        except StoreError:
+            con.close()
+            raise
     return ResultStore(folder, con, meta, readonly)
 
 
@@ -648,5 +653,5 @@ def export_table(df, csv: str | Path | None = None, parquet: str | Path | None =
     return written
 
 
-__all__ = ["ResultStore", "StoreError", "open_store", "inspect_store", "check_compatible", "make_folder", "PreparedRows",
-           "export_table", "STORE_FILE", "MANIFEST_FILE", "STORE_VERSION"]
+__all__ = ["ResultStore", "StoreError", "open_store", "inspect_store", "check_compatible", "check_same_run",
+           "make_folder", "PreparedRows", "export_table", "STORE_FILE", "MANIFEST_FILE", "STORE_VERSION"]
