@@ -155,10 +155,6 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
     return "threads"
 
 
-def _one_at_a_time(tasks: Sequence[Sequence[Chunk]], backend: str, workers: int) -> bool:
-    return backend == "serial" or workers <= 1 or len(tasks) <= 1
-
-
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
               backend: str = "threads", plugins: Sequence[tuple[str, str, str]] = (),
               tick: float | None = None) -> Iterator[list[tuple[Chunk, TrialBatch]]]:
@@ -168,7 +164,7 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
     With ``tick``, an empty list is yielded whenever ``tick`` seconds pass
     with nothing finished (so the caller can commit what it holds).
     """
-    if _one_at_a_time(tasks, backend, workers):
+    if backend == "serial" or workers <= 1 or len(tasks) <= 1:
         chunks = [c for task in tasks for c in task]
         if engine == "reference" or len(chunks) <= 1:
             for c in chunks:

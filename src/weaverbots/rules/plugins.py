@@ -31,8 +31,12 @@ class Plugin:
     module: str
     path: str
     source: str
-    rules: tuple[str, ...]
     registered: tuple = ()
+
+    @property
+    def rules(self) -> tuple[str, ...]:
+        """The names of the rules it registered."""
+        return tuple(r.name for r in self.registered)
 
     def current(self) -> tuple[str, ...]:
         """The names of its rules that are still the ones it registered."""
@@ -99,7 +103,7 @@ def load_plugin(path: str | Path) -> Plugin:
         raise WeaverbotsError(f"plugin: {str(p)!r} failed while being imported ({type(exc).__name__}: "
                               f"{' '.join(str(exc).split())[:160]}); allowed: a file that imports cleanly") from None
     mine = tuple(r for r in registry if before.get(r.name) is not r)  # new, or replaced by this file
-    plugin = Plugin(module, str(p), source, tuple(r.name for r in mine), mine)
+    plugin = Plugin(module, str(p), source, mine)
     loaded.append(plugin)
     return plugin
 
