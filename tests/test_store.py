@@ -357,21 +357,28 @@ def test_a_new_store_is_made_beside_the_computation_and_its_failure_is_an_error(
     assert list((tmp_path / "new").iterdir()) == []  # the folder was made; no store, nothing half-made
 
 
-def test_points_are_committed_in_groups_and_the_last_ones_with_the_runs_end(tmp_path, monkeypatch):
+def _new_keeper(tmp_path, monkeypatch, grid):
+    """The stored records of ``grid``'s points, and a keeper on a new store
+    (opened, group commits an hour apart): to feed it those points by hand."""
     import functools
 
     from weaverbots.experiments import runner
 
-    sweep(GRID, trials=TRIALS, out=tmp_path / "a", workers=1)
+    sweep(grid, trials=TRIALS, out=tmp_path / "a", workers=1)
     with open_store(tmp_path / "a") as st:
         records = sorted(st.get_many(st.keys()).values(), key=lambda r: r["params_json"])
     monkeypatch.setattr(runner, "COMMIT_INTERVAL", 3600.0)
-    out = tmp_path / "b"
     keeper = runner._StoreKeeper(
-        functools.partial(open_store, out, 0, TRIALS, create=True, version="test"),
-        dict(command=["test"], grid=None, engine="fast", version="test", points_total=6, points_reused=0),
+        functools.partial(open_store, tmp_path / "b", 0, TRIALS, create=True, version="test"),
+        dict(command=["test"], grid=None, engine="fast", version="test", points_total=len(records),
+             points_reused=0),
         close=True)
-    keeper._opening.result()  # opened beside the caller; wait for it here, to make the test exact
+    keeper._settle()  # opened beside the caller; wait for it here, to make the test exact
+    return keeper, records, tmp_path / "b"
+
+
+def test_points_are_committed_in_groups_and_the_last_ones_with_the_runs_end(tmp_path, monkeypatch):
+    keeper, records, out = _new_keeper(tmp_path, monkeypatch, GRID)
     db = out / STORE_FILE
     keeper.add([dict(records[0])])
     assert _count(db) == 0  # within the interval: held for the next group commit
@@ -423,23 +430,11 @@ def test_a_store_that_cannot_be_written_is_a_store_error_and_keeps_its_points(tm
 
 def _keeper_with_a_held_point(tmp_path, monkeypatch):
     """A keeper on a new store, one point committed and one held back."""
-    import functools
-
-    from weaverbots.experiments import runner
-
-    sweep({**GRID, "robots": "4"}, trials=TRIALS, out=tmp_path / "a", workers=1)
-    with open_store(tmp_path / "a") as st:
-        records = sorted(st.get_many(st.keys()).values(), key=lambda r: r["params_json"])
-    monkeypatch.setattr(runner, "COMMIT_INTERVAL", 3600.0)
-    keeper = runner._StoreKeeper(
-        functools.partial(open_store, tmp_path / "b", 0, TRIALS, create=True, version="test"),
-        dict(command=["test"], grid=None, engine="fast", version="test", points_total=2, points_reused=0),
-        close=True)
-    keeper._settle()  # opened beside the caller; wait for it here, to make the test exact
+    keeper, records, out = _new_keeper(tmp_path, monkeypatch, {**GRID, "robots": "4"})
     keeper.add([dict(records[0])], eager=True)
     keeper.add([dict(records[1])])
-    assert _count(tmp_path / "b" / STORE_FILE) == 1
-    return keeper, tmp_path / "b"
+    assert _count(out / STORE_FILE) == 1
+    return keeper, out
 
 
 @pytest.mark.parametrize("failure, status", [(StoreError("out: disk full"), "failed"),
