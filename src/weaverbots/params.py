@@ -32,6 +32,12 @@ _INT_MIN = {
 _BOOLS = ("reset_wait", "rvb_on_equal")
 _FLOATS = ("alpha", "ke_base")
 
+#: Parameters added after the seed material was frozen (MODEL.md section 10).
+#: At its default such a parameter is left out of :meth:`Params.canonical_json`,
+#: so every point that existed before it keeps its seed and so the outcome of
+#: every trial. A parameter added later goes here, with its default.
+ADDED: tuple[str, ...] = ()
+
 
 @dataclass(frozen=True)
 class Params:
@@ -158,9 +164,15 @@ class Params:
         """A canonical text of the parameters: sorted keys, no spaces.
 
         Two parameter sets with equal values give the same text, so it serves
-        as the point's identity in seeds and in the results store.
+        as the point's identity in seeds and in the results store. Parameters
+        in :data:`ADDED` are left out while at their default (MODEL.md
+        section 10: a new parameter at its default stays out of the seed).
         """
-        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        d = self.to_dict()
+        for name in ADDED:
+            if d[name] == _DEFAULTS[name]:
+                del d[name]
+        return json.dumps(d, sort_keys=True, separators=(",", ":"))
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "Params":
@@ -190,6 +202,9 @@ def defaults() -> dict[str, Any]:
         for f in fields(Params)
         if f.default is not dataclasses.MISSING
     }
+
+
+_DEFAULTS = defaults()
 
 
 # -- coercion from Python values, TOML values and command-line text -----------
