@@ -44,20 +44,59 @@ def leaf_layout(units) -> list[float]:
     return v[0:-1:2] + [v[-1]] + list(reversed(v[1:-1:2]))
 
 
+def _fisher_yates(units: list, rng: TrialRandom) -> list:
+    """Permute ``units`` in place: for ``i`` from ``N-1`` down to 1,
+    ``j = rng.below(i + 1)``, swap ``i`` and ``j``."""
+    for i in range(len(units) - 1, 0, -1):
+        j = rng.below(i + 1)
+        units[i], units[j] = units[j], units[i]
+    return units
+
+
+def fixed_order(units, layout_seed: int) -> list[float]:
+    """The ``fixed`` layout: one random order of ``units`` (scenario order),
+    the same for every trial of a point.
+
+    The order is a function of the units and ``layout_seed`` alone, never of a
+    trial's stream (so no trial's draws change): the Fisher-Yates shuffle of
+    :func:`lay_out`, driven by a SplitMix64 stream whose key is BLAKE2b of
+    ``layout_seed`` and the units' canonical text. The package's own generator,
+    rather than NumPy's, so the order cannot change with a NumPy release.
+    """
+    import hashlib
+    import json
+
+    units = [float(u) for u in units]
+    h = hashlib.blake2b(digest_size=8, person=b"weaverbots-lay")
+    h.update(json.dumps([int(layout_seed), units], separators=(",", ":")).encode())
+    return _fisher_yates(units, TrialRandom(int.from_bytes(h.digest(), "little")))
+
+
+def base_units(params: Params) -> list[float]:
+    """The state units as placed around the circle before any trial starts.
+
+    ``leaf`` and ``fixed`` give their order, ``given`` the scenario order;
+    ``shuffled`` starts from the scenario order, which each trial then permutes
+    (:func:`lay_out`). Both engines lay out a point through this function.
+    """
+    if params.layout == "leaf":
+        return leaf_layout(params.state_units)
+    if params.layout == "fixed":
+        return fixed_order(params.state_units, params.layout_seed)
+    return list(params.state_units)
+
+
 def lay_out(params: Params, rng: TrialRandom) -> np.ndarray:
     """The state units as placed around the circle for one trial.
 
     ``shuffled`` draws a Fisher-Yates permutation of the scenario order from the
     trial's stream, *before* anything else in the trial: for ``i`` from ``N-1``
-    down to 1, ``j = rng.below(i + 1)``, swap ``i`` and ``j``.
+    down to 1, ``j = rng.below(i + 1)``, swap ``i`` and ``j``. Every other
+    layout is :func:`base_units` and draws nothing.
     """
-    units = list(params.state_units)
-    if params.layout == "leaf":
-        units = leaf_layout(units)
-    elif params.layout == "shuffled":
-        for i in range(len(units) - 1, 0, -1):
-            j = rng.below(i + 1)
-            units[i], units[j] = units[j], units[i]
+    units = base_units(params)
+    if params.layout == "shuffled":
+        _fisher_yates(units, rng)
     return np.asarray(units, dtype=np.float64)
 
 

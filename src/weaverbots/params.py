@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from .errors import ParameterError
 
-LAYOUTS = ("leaf", "given", "shuffled")
+LAYOUTS = ("leaf", "given", "shuffled", "fixed")
 
 #: Parameters that are integers, with their smallest allowed value.
 _INT_MIN = {
@@ -28,6 +28,7 @@ _INT_MIN = {
     "b_time": 1,
     "release_interval": 0,
     "time_limit": 1,
+    "layout_seed": 0,
 }
 _BOOLS = ("reset_wait", "rvb_on_equal")
 _FLOATS = ("alpha", "ke_base")
@@ -36,7 +37,7 @@ _FLOATS = ("alpha", "ke_base")
 #: At its default such a parameter is left out of :meth:`Params.canonical_json`,
 #: so every point that existed before it keeps its seed and so the outcome of
 #: every trial. A parameter added later goes here, with its default.
-ADDED: tuple[str, ...] = ()
+ADDED: tuple[str, ...] = ("layout_seed",)
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,9 @@ class Params:
     state_units : tuple of float
         ``U_i``, one per object, in scenario order (sets ``N``). Larger is easier.
     layout : str
-        How the units are placed on the circle: ``leaf``, ``given`` or ``shuffled``.
+        How the units are placed on the circle: ``leaf``, ``given``,
+        ``shuffled`` (a fresh order per trial) or ``fixed`` (one random order
+        for every trial of the point, drawn from ``layout_seed``).
     robots : int
         Number of robots.
     rule : str
@@ -73,6 +76,10 @@ class Params:
     rvb_on_equal : bool
         Variant: ``rvb`` also explores around the best when all visible values
         are equal (``Rv = 1``).
+    layout_seed : int
+        Seed of the ``fixed`` layout's order (:func:`weaverbots.model.fixed_order`);
+        must stay 0 under any other layout, where it would change the point's
+        seed without changing its layout.
     """
 
     state_units: tuple[float, ...]
@@ -91,6 +98,7 @@ class Params:
     ke_base: float = 180.0
     reset_wait: bool = False
     rvb_on_equal: bool = False
+    layout_seed: int = 0
 
     def __post_init__(self) -> None:
         # Normalise types first (frozen: go through object.__setattr__), then check.
@@ -114,6 +122,9 @@ class Params:
                 raise ParameterError(name, value, f"allowed: {what}")
         if self.layout not in LAYOUTS:
             raise ParameterError("layout", self.layout, f"allowed: {', '.join(LAYOUTS)}")
+        if self.layout_seed and self.layout != "fixed":
+            raise ParameterError("layout_seed", self.layout_seed,
+                                 f"allowed: 0 unless layout is fixed (layout is {self.layout})")
         if not (0.0 < self.ke_base <= 180.0):
             raise ParameterError("ke_base", self.ke_base, "allowed: degrees in (0, 180]")
         if not (math.isfinite(self.alpha) and self.alpha >= 0.0):

@@ -64,7 +64,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ..errors import ParameterError, RuleError
-from ..model import TrialBatch, leaf_layout
+from ..model import TrialBatch, base_units
 from ..params import Params
 from ..rng import GOLDEN, MASK64, point_seed
 from ..rules import registry
@@ -269,10 +269,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
 
         return reference.run_trials(params, trials, seed, first)
 
-    units = list(params.state_units)
-    if params.layout == "leaf":
-        units = leaf_layout(units)
-    base = np.ascontiguousarray(units, dtype=np.float64)
+    base = np.ascontiguousarray(base_units(params), dtype=np.float64)
     pseed = np.uint64(_point_seed(params, seed))
     batch = TrialBatch.empty(trials, first)
     at, unit, time = batch.finished_at, batch.finished_unit, batch.time

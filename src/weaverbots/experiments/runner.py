@@ -99,8 +99,14 @@ def params_dict(identity: str) -> dict[str, Any]:
     """Every parameter by MODEL.md name, in dataclass order, from a point's canonical JSON.
 
     The same as ``Params.to_dict()``, without ``dataclasses.asdict``'s deep copy.
+    A parameter of :data:`weaverbots.params.ADDED` is absent from the text at
+    its default (MODEL.md section 10) and gets its default back here.
     """
     loaded = json.loads(identity)
+    if len(loaded) < len(param_names()):
+        from ..params import defaults
+
+        loaded = {**defaults(), **loaded}
     return {name: loaded[name] for name in param_names()}
 
 
