@@ -37,3 +37,21 @@ class ScenarioError(WeaverbotsError):
 
 class RuleError(WeaverbotsError):
     """A decision rule that is unknown or misbehaves."""
+
+
+class UserCodeError(RuleError):
+    """The user's own code (a plugin file, a rule) raised, exited or misbehaved.
+
+    The message names the rule (if any), the file and line, and the exception,
+    in one line; the original exception is kept as ``__cause__`` for
+    ``weaverbots --debug``.
+    """
+
+
+class Terminated(KeyboardInterrupt):
+    """The process was asked to stop (SIGTERM): handled exactly like Ctrl-C.
+
+    Raised by the command line's SIGTERM handler, so that every ``except
+    KeyboardInterrupt`` on the way (a sweep keeping its finished points and
+    marking its run interrupted) runs as for Ctrl-C.
+    """

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_write_text
+from ._io import write_text
 from .engines.reference import Trace
 from .errors import WeaverbotsError
 from .model import STATE_LETTERS, TrialResult
@@ -60,35 +60,191 @@ def trace_to_dict(trace: Trace) -> dict:
 
 
 def write_trace(trace: Trace, path: str | Path) -> Path:
-    """Write ``trace`` as JSON, atomically."""
-    return atomic_write_text(path, json.dumps(trace_to_dict(trace), separators=(",", ":")), field="trace")
+    """Write ``trace`` as JSON (atomically for a file; ``-``, a pipe or a device in place)."""
+    return write_text(path, json.dumps(trace_to_dict(trace), separators=(",", ":")), field="trace")
+
+
+class TraceFileError(WeaverbotsError):
+    """A file that is not a valid trace; the message names the first problem."""
+
+
+def _bad(path, where: str, problem: str) -> TraceFileError:
+    return TraceFileError(f"trace: {str(path)!r} is not a valid trace file: {where} {problem}; "
+                          "allowed: a file written by `weaverbots simulate --trace`")
+
+
+def _no_constants(name: str):
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
+def _int(path, where: str, v, low: int | None = None, high: int | None = None, none_ok: bool = False):
+    if v is None and none_ok:
+        return v
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise _bad(path, where, f"is {_show(v)}, not an integer")
+    if (low is not None and v < low) or (high is not None and v > high):
+        span = f"{low}..{high}" if high is not None else f">= {low}"
+        raise _bad(path, where, f"is {v}, outside {span}")
+    return v
+
+
+def _show(v) -> str:
+    text = json.dumps(v) if not isinstance(v, float) else repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _table(path, d: dict, key: str, rows: int, width: int, kind: str, low=None, high=None) -> np.ndarray:
+    """``d[key]`` as a (rows, width) array of ints or finite floats, or the first problem."""
+    table = d[key]
+    if not isinstance(table, list):
+        raise _bad(path, f"{key!r}", f"is {_show(table)}, not a list of rows")
+    if len(table) != rows:
+        raise _bad(path, f"{key!r}", f"has {len(table)} rows, but 'steps' is {rows}")
+    for t, row in enumerate(table):
+        if not isinstance(row, list) or len(row) != width:
+            got = f"{len(row)} entries" if isinstance(row, list) else _show(row)
+            raise _bad(path, f"{key!r} row {t}", f"has {got}, not {width}")
+        for i, v in enumerate(row):
+            ok = (isinstance(v, int) if kind == "int" else isinstance(v, (int, float))) and not isinstance(v, bool)
+            if not ok:
+                raise _bad(path, f"{key!r} row {t} entry {i}", f"is {_show(v)}, not {'an integer' if kind == 'int' else 'a number'}")
+            if (low is not None and v < low) or (high is not None and v > high):
+                raise _bad(path, f"{key!r} row {t} entry {i}", f"is {v}, outside {low}..{high if high is not None else ''}")
+    dtype = np.int32 if kind == "int" else np.float64
+    if kind == "int" and rows and width:
+        for bound in (low, high):
+            if bound is not None and not (-2**31 <= bound < 2**31):
+                break
+        else:
+            return np.asarray(table, dtype=np.int64).astype(dtype).reshape(rows, width)
+        arr = np.asarray(table, dtype=np.int64)
+        if arr.size and (arr.max() >= 2**31 or arr.min() < -2**31):
+            raise _bad(path, f"{key!r}", "holds a number beyond 32 bits")
+        return arr.astype(dtype).reshape(rows, width)
+    return np.asarray(table, dtype=dtype).reshape(rows, width)
+
+
+#: The keys every trace has.
+REQUIRED = ("format", "version", "params", "seed", "trial", "state_units", "result", "steps", "robots",
+            "objects", "state", "timer", "target", "occupancy", "value", "decisions")
 
 
 def read_trace(path: str | Path) -> Trace:
-    """Read a trace file back into a :class:`Trace`."""
+    """Read a trace file back into a :class:`Trace`, checking it against the format.
+
+    Raises
+    ------
+    TraceFileError
+        For a file that cannot be read, is not JSON, or is not a trace: the
+        message names the first problem (a missing key, a size that does not
+        match, an unknown state letter, a NaN...).
+    """
+    from ._io import protect
+    from .errors import ParameterError
+    from .limits import check_memory
+
+    p = Path(path)
     try:
-        d = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as exc:
-        raise WeaverbotsError(f"trace: cannot read {str(path)!r}: {exc}") from None
+        size = p.stat().st_size if p.is_file() else 0
+        # json holds each number as a Python object: ~20 times the text.
+        check_memory("trace", str(path), size * 20, 20, "bytes of trace file")
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TraceFileError(f"trace: cannot read {str(path)!r}: {getattr(exc, 'strerror', None) or exc}; "
+                             "allowed: a file written by `weaverbots simulate --trace`") from None
+    protect(p)
+    try:
+        d = json.loads(text, parse_constant=_no_constants)
+    except (ValueError, RecursionError) as exc:
+        raise TraceFileError(f"trace: {str(path)!r} is not JSON ({' '.join(str(exc).split())[:120]}); "
+                             "allowed: a file written by `weaverbots simulate --trace`") from None
+    if not isinstance(d, dict):
+        raise _bad(path, "the file", f"holds {type(d).__name__ if d is not None else 'null'}, not a JSON object")
     if d.get("format") != FORMAT:
-        raise WeaverbotsError(f"trace: {str(path)!r} is not a weaverbots trace file")
+        raise _bad(path, "'format'", f"is {_show(d.get('format'))}, not {FORMAT!r}")
+    missing = [k for k in REQUIRED if k not in d]
+    if missing:
+        raise _bad(path, f"the key {missing[0]!r}", "is missing")
+    if d["version"] != VERSION or isinstance(d["version"], bool):
+        raise _bad(path, "'version'", f"is {_show(d['version'])}; this weaverbots reads version {VERSION}")
+    if not isinstance(d["params"], dict):
+        raise _bad(path, "'params'", f"is {_show(d['params'])}, not an object")
+    try:
+        params = Params.from_mapping(d["params"])
+    except ParameterError as exc:
+        raise _bad(path, "'params'", f"are not valid ({exc})") from None
+    R = _int(path, "'robots'", d["robots"], 1)
+    N = _int(path, "'objects'", d["objects"], 1)
+    T = _int(path, "'steps'", d["steps"], 0, params.time_limit)
+    if R != params.robots:
+        raise _bad(path, "'robots'", f"is {R}, but its params have robots={params.robots}")
+    if N != params.n_objects:
+        raise _bad(path, "'objects'", f"is {N}, but its params have {params.n_objects} state units")
+    seed = _int(path, "'seed'", d["seed"], 0, none_ok=True)
+    trial = _int(path, "'trial'", d["trial"], 0)
+    units_list = d["state_units"]
+    if not isinstance(units_list, list) or len(units_list) != N:
+        raise _bad(path, "'state_units'", f"is {_show(units_list)}, not a list of {N} numbers")
+    if sorted(map(_sortable, units_list)) != sorted(map(_sortable, params.state_units)):
+        raise _bad(path, "'state_units'", "are not its params' state units in some order")
+    units = np.asarray(units_list, dtype=np.float64)
+    states = d["state"]
+    if not isinstance(states, list) or len(states) != T:
+        got = f"has {len(states)} rows" if isinstance(states, list) else f"is {_show(states)}"
+        raise _bad(path, "'state'", f"{got}, but 'steps' is {T}")
     letters = {c: i for i, c in enumerate(STATE_LETTERS)}
-    params = Params.from_mapping(d["params"])
+    codes = []
+    for t, row in enumerate(states):
+        if not isinstance(row, str) or len(row) != R:
+            raise _bad(path, f"'state' row {t}", f"is {_show(row)}, not a string of {R} letters")
+        try:
+            codes.append([letters[c] for c in row])
+        except KeyError as exc:
+            raise _bad(path, f"'state' row {t}", f"has the letter {exc.args[0]!r}; allowed: {', '.join(STATE_LETTERS)}") from None
+    timer = _table(path, d, "timer", T, R, "int", 0, params.time_limit)
+    target = _table(path, d, "target", T, R, "int", -1, N - 1)
+    occupancy = _table(path, d, "occupancy", T, N, "int", 0, R)
+    value = _table(path, d, "value", T, N, "float", 0)
     r = d["result"]
-    units = np.asarray(d["state_units"], dtype=np.float64)
-    result = TrialResult(r["success"], r["time"], -1 if r["finished_at"] is None else r["finished_at"],
-                         tuple(units.tolist()))
-    R, N = d["robots"], d["objects"]
+    if r is None:
+        result = None
+    else:
+        if not isinstance(r, dict):
+            raise _bad(path, "'result'", f"is {_show(r)}, not an object or null")
+        for key in ("success", "time", "finished_at"):
+            if key not in r:
+                raise _bad(path, f"'result' key {key!r}", "is missing")
+        if not isinstance(r["success"], bool):
+            raise _bad(path, "'result' 'success'", f"is {_show(r['success'])}, not true or false")
+        time = _int(path, "'result' 'time'", r["time"], 0, params.time_limit, none_ok=True)
+        at = _int(path, "'result' 'finished_at'", r["finished_at"], 0, N - 1, none_ok=True)
+        result = TrialResult(r["success"], time, -1 if at is None else at, tuple(units.tolist()))
+    decisions = d["decisions"]
+    if not isinstance(decisions, list):
+        raise _bad(path, "'decisions'", f"is {_show(decisions)}, not a list")
+    for k, dec in enumerate(decisions):
+        if not (isinstance(dec, list) and len(dec) == 3):
+            raise _bad(path, f"'decisions' entry {k}", f"is {_show(dec)}, not [step, robot, object]")
+        _int(path, f"'decisions' entry {k} step", dec[0], 0, max(T - 1, 0))
+        _int(path, f"'decisions' entry {k} robot", dec[1], 0, R - 1)
+        _int(path, f"'decisions' entry {k} object", dec[2], 0, N - 1)
     return Trace(
         params=params,
         state_units=units,
-        state=np.asarray([[letters[c] for c in row] for row in d["state"]], dtype=np.uint8).reshape(-1, R),
-        timer=np.asarray(d["timer"], dtype=np.int32).reshape(-1, R),
-        target=np.asarray(d["target"], dtype=np.int32).reshape(-1, R),
-        occupancy=np.asarray(d["occupancy"], dtype=np.int32).reshape(-1, N),
-        value=np.asarray(d["value"], dtype=np.float64).reshape(-1, N),
-        decisions=[tuple(x) for x in d["decisions"]],
+        state=np.asarray(codes, dtype=np.uint8).reshape(T, R),
+        timer=timer,
+        target=target,
+        occupancy=occupancy,
+        value=value,
+        decisions=[tuple(x) for x in decisions],
         result=result,
-        seed=d.get("seed"),
-        trial=d.get("trial", 0),
+        seed=seed,
+        trial=trial,
     )
+
+
+def _sortable(u) -> float:
+    try:
+        return float(u)
+    except (TypeError, ValueError):
+        return float("nan")

@@ -6,8 +6,14 @@ Every user mistake becomes one ``error:`` line on stderr and exit status 2.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import importlib
+import os
+import signal
 import sys
+import threading
+import traceback
 
 import typer
 
@@ -16,7 +22,8 @@ try:  # typer >= 0.26 carries its own copy of click
 except ImportError:  # pragma: no cover - older typer on real click
     from click import exceptions as _cx
 
-from ..errors import WeaverbotsError
+from ..errors import Terminated, WeaverbotsError
+from . import _common
 from ._common import app, err_console  # noqa: F401
 
 #: Modules that add commands to ``app``, imported in this order.
@@ -35,32 +42,115 @@ def _load_commands() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns (and exits with) the status."""
-    _load_commands()
+    """Entry point of the console script; returns (and exits with) the status.
+
+    Exit status: 0 done; 2 a user's mistake (one ``error:`` line on stderr,
+    naming the field, the value and what is allowed); 130 interrupted by
+    Ctrl-C and 143 by SIGTERM (both handled alike: finished work is kept and
+    one line says so); 1 an internal error (a bug: one line, and the traceback
+    with ``--debug``). See ``docs/errors.md``.
+    """
     args = sys.argv[1:] if argv is None else list(argv)
+    _common.state.debug = _debug_requested(args)
+    previous = _install_sigterm()
     try:
-        rv = app(args=args, prog_name="weaverbots", standalone_mode=False)
-        code = rv if isinstance(rv, int) else 0
-    except _cx.NoArgsIsHelpError as exc:  # bare `weaverbots`
-        print(exc.ctx.get_help())
-        code = 0
-    except _cx.UsageError as exc:
-        _error(exc.format_message())
-        code = 2
-    except WeaverbotsError as exc:
-        _error(str(exc))
-        code = 2
-    except (KeyboardInterrupt, typer.Abort):
-        _error("interrupted")
-        code = 130
-    except typer.Exit as exc:
-        code = exc.exit_code
+        code = _run(args)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     if argv is None:
         sys.exit(code)
     return code
 
 
-def _error(message: str) -> None:
+def _debug_requested(args: list[str]) -> bool:
+    # --debug is a root option; it is looked for here as well so that an error
+    # while the command line itself is parsed can show its traceback too.
+    return "--debug" in args or os.environ.get("WEAVERBOTS_DEBUG", "") not in ("", "0")
+
+
+def _install_sigterm():
+    """Turn SIGTERM into :class:`~weaverbots.errors.Terminated` (the Ctrl-C path)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def on_sigterm(signum, frame):
+        raise Terminated()
+
+    try:
+        return signal.signal(signal.SIGTERM, on_sigterm)
+    except (ValueError, OSError):  # pragma: no cover - not the main thread
+        return None
+
+
+def _run(args: list[str]) -> int:
+    try:
+        _load_commands()
+        # The click command is driven here, not through ``app()``: typer's own
+        # main turns Ctrl-C into a bare exit 130 and a broken pipe into exit 1
+        # before this function could say what happened.
+        command = typer.main.get_command(app)
+        with command.make_context("weaverbots", args) as ctx:
+            rv = command.invoke(ctx)
+        return rv if isinstance(rv, int) else 0
+    except _cx.NoArgsIsHelpError as exc:  # bare `weaverbots`
+        print(exc.ctx.get_help())
+        return 0
+    except _cx.UsageError as exc:
+        _error(exc.format_message(), exc)
+        return 2
+    except WeaverbotsError as exc:
+        _error(str(exc), exc)
+        return 2
+    except Terminated as exc:
+        _error(_interrupted("terminated by SIGTERM", exc), exc)
+        return 143
+    except (KeyboardInterrupt, typer.Abort) as exc:
+        _error(_interrupted("interrupted", exc), exc)
+        return 130
+    except typer.Exit as exc:
+        return exc.exit_code
+    except BrokenPipeError:
+        # The reader of our standard output went away (`| head`): stop quietly, as
+        # shell tools do; further writes to the dead pipe must not raise again.
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except OSError as exc:
+        _error(_os_error(exc), exc)
+        return 2
+    except MemoryError as exc:
+        _error("memory: this command needs more memory than this machine can give; nothing was written; "
+               "allowed: fewer robots, trials or points per command", exc)
+        return 2
+    except Exception as exc:
+        import sqlite3
+
+        if isinstance(exc, sqlite3.DatabaseError):
+            _error(f"store: {' '.join(str(exc).split())} (sqlite3 {type(exc).__name__}); rerun with --debug "
+                   "for the details", exc)
+            return 2
+        _error(f"internal error ({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); this is a bug in "
+               "weaverbots: please report it with the output of the same command with --debug", exc)
+        return 1
+
+
+def _interrupted(what: str, exc: BaseException) -> str:
+    notes = getattr(exc, "__notes__", None) or []
+    return "; ".join([what, *notes])
+
+
+def _os_error(exc: OSError) -> str:
+    where = f"{exc.filename!r}: " if getattr(exc, "filename", None) else ""
+    if exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
+        return (f"disk: {where}the disk is full ({os.strerror(exc.errno)}); "
+                "allowed: free some space, or write elsewhere")
+    return f"file: {where}{exc.strerror or exc}"
+
+
+def _error(message: str, exc: BaseException | None = None) -> None:
+    if exc is not None and _common.state.debug:
+        traceback.print_exception(exc)
     # One line: the message's own line breaks would split it.
     text = " ".join(str(message).split())
     if text.startswith("error:"):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,15 @@ console = Console(markup=False, highlight=False)
 err_console = Console(stderr=True, markup=False, highlight=False)
 
 
+class _State:
+    """Settings of this invocation that every command shares."""
+
+    debug: bool = False
+
+
+state = _State()
+
+
 @app.callback()
 def _root(
     plugin: list[Path] = typer.Option(
@@ -33,11 +43,25 @@ def _root(
         help="Import a Python file before running (to register your own decision rules; "
              "its rules also run on worker processes and Dask workers). Repeatable.",
     ),
+    debug: bool = typer.Option(
+        False, "--debug",
+        help="On an error, also print the full traceback (of a plugin's own code too) before the error line.",
+    ),
 ) -> None:
     from ..rules.plugins import load_plugin
 
+    state.debug = state.debug or debug
     for path in plugin:
         load_plugin(path)
+
+
+def protect_inputs(*paths) -> None:
+    """Mark the files a command reads (scenario files...) so that no output replaces them."""
+    from .._io import protect
+
+    for p in paths:
+        if p is not None and str(p) != "-" and Path(str(p)).is_file():
+            protect(p)
 
 
 def split_top_level(text: str, sep: str = ",") -> list[str]:
@@ -115,12 +139,25 @@ def fmt_units(units) -> str:
     return "[" + ", ".join(f"{u:g}" for u in units) + "]"
 
 
-def int_option(field: str, text: str, minimum: int = 0) -> int:
-    """An integer command-line value, with our error line (names the value)."""
-    try:
-        value = int(str(text).strip())
-    except ValueError:
-        raise ParameterError(field, text, f"allowed: an integer >= {minimum}") from None
+_ASCII_INT = re.compile(r"[+-]?[0-9]+")
+
+
+def int_option(field: str, text: str, minimum: int = 0, maximum: int | None = None) -> int:
+    """An integer command-line value, with our error line (names the value).
+
+    Only ASCII digits count (Python's ``int`` would take full-width and other
+    scripts' digits, which nobody types on purpose). The value is also held to
+    the limits of :mod:`weaverbots.limits` (64-bit; ``trials`` and ``robots``
+    within memory) and to ``maximum`` if given.
+    """
+    from ..limits import check_field, check_int
+
+    raw = str(text).strip(" \t")
+    if not _ASCII_INT.fullmatch(raw):
+        raise ParameterError(field, text, f"allowed: an integer >= {minimum}, in ASCII digits")
+    value = int(raw)
     if value < minimum:
         raise ParameterError(field, value, f"allowed: an integer >= {minimum}")
-    return value
+    if maximum is not None:
+        check_int(field, value, maximum)
+    return check_field(field, value)

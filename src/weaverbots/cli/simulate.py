@@ -11,14 +11,25 @@ from .. import __version__
 from ..engines import DEFAULT_ENGINE, check_engine, run_trials
 from ..engines.reference import trace_trial
 from ..scenarios import load_scenario
-from ._common import app, console, fmt_units, int_option, parse_sets, to_json
+from ._common import app, console, fmt_units, int_option, parse_sets, protect_inputs, to_json
 
 
 def resolve_params(scenario: str, rule: str, robots: int, sets: list[str]):
-    """The scenario's parameters with --rule, --robots and --set applied."""
+    """The scenario's parameters with --rule, --robots and --set applied.
+
+    ``--set rule=...`` or ``--set robots=...`` is an error: the option of the
+    same name says it, and silently preferring one of two values would hide
+    a mistake.
+    """
+    from ..errors import ParameterError
+
+    protect_inputs(scenario)
     scen = load_scenario(scenario)
     changes = parse_sets(sets)
-    # The explicit options win over a --set of the same name.
+    for name in ("rule", "robots"):
+        if name in changes:
+            raise ParameterError(name, changes[name], f"set with --{name}, not with --set {name}=...; "
+                                 f"allowed: --{name} alone")
     changes["rule"] = rule
     changes["robots"] = robots
     return scen, scen.params(**changes)
@@ -32,25 +43,29 @@ def simulate_cmd(
     seed: str = typer.Option("0", "--seed", help="Root seed (>= 0)."),
     trial: str = typer.Option("0", "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE", help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
-    trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE", help="Write the step-by-step trace as JSON."),
+    trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE",
+                                         help="Write the step-by-step trace as JSON (- for standard output)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
     engine: str = typer.Option(DEFAULT_ENGINE, "--engine", help="fast or reference."),
 ) -> None:
     """Run one trial and print its outcome: success, time consumption, where it finished."""
-    from ..errors import ParameterError
-    from .._io import check_writable
+    from .._io import check_output, is_stdout
+    from ..limits import MAX_TRIAL, check_robots
     from ..tracefile import write_trace
 
     check_engine(engine)
     seed = int_option("seed", seed, 0)
-    trial = int_option("trial", trial, 0)
+    trial = int_option("trial", trial, 0, MAX_TRIAL)
     robots = int_option("robots", robots, 1)
     scen, params = resolve_params(scenario, rule, robots, set_)
     if trace is not None:
-        check_writable(trace, "trace")  # before the run, so a bad path costs nothing
+        check_output(trace, "trace")  # before the run, so a bad path costs nothing
+        check_robots(params.robots, "robots", steps=params.time_limit)
         tr = trace_trial(params, seed, trial)
         result = tr.result
         write_trace(tr, trace)
+        if is_stdout(trace):
+            return  # the trace is this command's output
         used_engine = "reference"  # the trace is recorded by the reference engine
     else:
         batch = run_trials(params, 1, seed, first=trial, engine=engine)

@@ -7,7 +7,10 @@ from typing import Optional
 
 import typer
 
-from ._common import app, console
+from ._common import app, console, int_option
+
+#: Most frames an animation may have (each is an image held while it is encoded).
+MAX_FRAMES = 5_000
 
 
 @app.command("view")
@@ -18,29 +21,30 @@ def view_cmd(
     scenario: Optional[str] = typer.Option(None, "--scenario", metavar="NAME_OR_FILE",
                                            help="Built-in scenario or a .toml file."),
     rule: Optional[str] = typer.Option(None, "--rule", help="random, local, exploring, rvb, or a registered rule."),
-    robots: Optional[int] = typer.Option(None, "--robots", help="Number of robots."),
-    seed: int = typer.Option(0, "--seed", help="Root seed (>= 0)."),
-    trial: int = typer.Option(0, "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
+    robots: Optional[str] = typer.Option(None, "--robots", help="Number of robots."),
+    seed: str = typer.Option("0", "--seed", help="Root seed (>= 0)."),
+    trial: str = typer.Option("0", "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
                                    help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
     trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE.json",
                                          help="Render a trace written by `simulate --trace` instead of running a trial."),
-    max_frames: Optional[int] = typer.Option(None, "--max-frames",
+    max_frames: Optional[str] = typer.Option(None, "--max-frames",
                                              help="Animations: at most this many frames (default 240 gif, 900 mp4); "
                                                   "longer trials are subsampled evenly."),
-    fps: Optional[int] = typer.Option(None, "--fps", help="Animations: frames per second (default 12 gif, 30 mp4)."),
+    fps: Optional[str] = typer.Option(None, "--fps", help="Animations: frames per second (default 12 gif, 30 mp4)."),
 ) -> None:
     """Render one trial as a behaviour chart (png/svg/pdf, as the paper's Fig. 9) or an animation (html/gif/mp4)."""
     from ..engines.reference import trace_trial
-    from ..errors import ParameterError, WeaverbotsError
+    from ..errors import WeaverbotsError
+    from ..limits import MAX_TRIAL, check_robots
     from ..plotting import check_view_path, render_view
 
     # Everything that can be wrong is checked before the (possibly long) run.
     check_view_path(out)
-    if max_frames is not None and max_frames < 1:
-        raise ParameterError("max-frames", max_frames, "allowed: an integer >= 1")
-    if fps is not None and fps < 1:
-        raise ParameterError("fps", fps, "allowed: an integer >= 1")
+    if max_frames is not None:
+        max_frames = int_option("max-frames", max_frames, 1, MAX_FRAMES)
+    if fps is not None:
+        fps = int_option("fps", fps, 1, 1000)
     if trace is not None:
         given = [name for name, v in (("--scenario", scenario), ("--rule", rule), ("--robots", robots),
                                       ("--set", set_ or None)) if v is not None]
@@ -56,13 +60,13 @@ def view_cmd(
             if v is None:
                 raise WeaverbotsError(f"{field}: missing; allowed: --{field} VALUE, "
                                       "or --trace FILE.json instead of --scenario/--rule/--robots")
-        if seed < 0:
-            raise ParameterError("seed", seed, "allowed: an integer >= 0")
-        if trial < 0:
-            raise ParameterError("trial", trial, "allowed: an integer >= 0")
+        seed = int_option("seed", seed, 0)
+        trial = int_option("trial", trial, 0, MAX_TRIAL)
+        robots = int_option("robots", robots, 1)
         from .simulate import resolve_params
 
         scen, params = resolve_params(scenario, rule, robots, set_)
+        check_robots(params.robots, "robots", steps=params.time_limit)  # the trace is held whole to draw it
         tr = trace_trial(params, seed, trial)
         name = scen.name
     render_view(tr, out, name, max_frames=max_frames, fps=fps)

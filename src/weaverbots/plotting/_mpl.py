@@ -8,9 +8,6 @@ registry, no GUI backend, nothing changed for the caller's own plots.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import tempfile
 from pathlib import Path
 
 from ..errors import WeaverbotsError
@@ -32,25 +29,14 @@ def figure(figsize, **kwargs):
     return fig
 
 
-@contextlib.contextmanager
 def output_file(path: str | Path):
     """Yield a temporary path beside ``path`` (same suffix); on success move it into place.
 
     Writers that insist on a file name (animation writers, ffmpeg) write to the
     temporary file; a failure or an interrupt removes it, so ``path`` is either
-    the complete new file or untouched.
+    the complete new file or untouched. It is :func:`weaverbots._io.output_file`,
+    where every output is written (pipes, devices and ``-`` in place).
     """
-    p = Path(path)
-    folder = p.parent if str(p.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.stem}.", suffix=p.suffix, dir=folder)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    from .._io import output_file as _output_file
+
+    return _output_file(path, "out")

@@ -11,12 +11,13 @@ the same rules.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import sys
 import types
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import WeaverbotsError
+from ..errors import UserCodeError, WeaverbotsError
 
 
 @dataclass(frozen=True)
@@ -55,15 +56,134 @@ def _module_name(path: Path, source: str) -> str:
     return f"weaverbots_plugin_{stem}_{digest}"
 
 
-def execute(module: str, path: str, source: str) -> None:
-    """Run a plugin's source as module ``module``, once per process."""
-    if module in sys.modules:
+def _where(exc: BaseException, path: str, fallback: int | None = None) -> str:
+    """``FILE, line N``: the deepest frame of the traceback in the user's file."""
+    line = fallback
+    tb = exc.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename == path:
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    if line is None and isinstance(exc, SyntaxError) and exc.filename == path:
+        line = exc.lineno
+    name = Path(path).name
+    return f"{name}, line {line}" if line is not None else name
+
+
+def _exc_text(exc: BaseException) -> str:
+    if isinstance(exc, SystemExit):
+        return f"called sys.exit({exc.code!r})"
+    text = " ".join(str(exc).split())[:200]
+    return f"raised {type(exc).__name__}" + (f": {text}" if text else "")
+
+
+class UserRule:
+    """A plugin's rule, called so that its failures name the rule, the file and the line.
+
+    The engines call a rule as ``choose(values, rng, params)``; an exception
+    (or ``sys.exit``) inside the user's code becomes one
+    :class:`~weaverbots.errors.UserCodeError`, in this process as in a worker
+    process or on a Dask worker (it pickles), with the original kept as its
+    cause for ``--debug``.
+    """
+
+    def __init__(self, name: str, choose, path: str):
+        self.name = name
+        self.choose = choose
+        self.path = path
+        self.__doc__ = getattr(choose, "__doc__", None)
+        code = getattr(choose, "__code__", None) or getattr(getattr(choose, "__call__", None), "__code__", None)
+        self.line = code.co_firstlineno if code is not None and code.co_filename == path else None
+
+    def __call__(self, values, rng, params):
+        try:
+            return self.choose(values, rng, params)
+        except WeaverbotsError:
+            raise
+        except (Exception, SystemExit) as exc:
+            raise UserCodeError(f"rule {self.name!r} ({_where(exc, self.path, self.line)}) {_exc_text(exc)}; "
+                                "allowed: a rule choose(values, rng, params) that returns an object index "
+                                "(weaverbots --debug shows the traceback)") from exc
+
+
+def _check_signature(rule, path: str) -> None:
+    """A rule that cannot be called as ``choose(values, rng, params)`` is an error at load time."""
+    fn = rule.choose
+    if rule.kernel is not None:
+        return  # a compiled rule: its kernel's signature is checked when it compiles
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):  # a builtin or C callable: nothing to check
         return
+    try:
+        sig.bind(None, None, None)
+    except TypeError:
+        code = getattr(fn, "__code__", None)
+        where = f"{Path(path).name}, line {code.co_firstlineno}" if code is not None else Path(path).name
+        raise UserCodeError(f"rule {rule.name!r} ({where}) has the signature {getattr(fn, '__name__', 'choose')}"
+                            f"{sig}; allowed: choose(values, rng, params)") from None
+
+
+def _wrap(rule, path: str):
+    """Register ``rule`` again with its choose wrapped in :class:`UserRule`."""
+    from . import registry
+
+    _check_signature(rule, path)
+    choose = rule.choose
+    if rule.kernel is not None and choose is rule.kernel:
+        try:  # the reference engine's twin of a bare kernel
+            from .compiled import kernel_choose
+        except ImportError:  # pragma: no cover - the twin's older home
+            from ..engines.fast import kernel_choose
+
+        choose = kernel_choose(rule.kernel)
+    return registry.register(rule.name, UserRule(rule.name, choose, path), kernel=rule.kernel,
+                             description=rule.description, builtin=False, replace=True)
+
+
+def execute(module: str, path: str, source: str) -> tuple:
+    """Run a plugin's source as module ``module``, once per process.
+
+    Returns the rules it registered (new, or replacing others), each wrapped
+    so that its errors name it (:class:`UserRule`). An error of the file's
+    own code, ``sys.exit`` included, is one :class:`~weaverbots.errors.UserCodeError`
+    naming the file and line.
+    """
+    from . import registry
+
+    if module in sys.modules:
+        return ()
     mod = types.ModuleType(module)
     mod.__file__ = path
     sys.modules[module] = mod
+    before = {r.name: r for r in registry}
     try:
         exec(compile(source, path, "exec"), mod.__dict__)
+    except BaseException as exc:
+        del sys.modules[module]
+        for r in list(registry):  # what it registered before failing goes too
+            if before.get(r.name) is not r:
+                if r.name in before:
+                    old = before[r.name]
+                    registry.register(old.name, old.choose, kernel=old.kernel, description=old.description,
+                                      builtin=old.builtin, replace=True)
+                else:
+                    registry.unregister(r.name)
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        if isinstance(exc, SyntaxError):
+            raise UserCodeError(f"plugin: {str(path)!r} is not valid Python (line {exc.lineno}: {exc.msg}); "
+                                "allowed: a Python file") from exc
+        if isinstance(exc, WeaverbotsError):
+            if not isinstance(exc, UserCodeError):
+                raise UserCodeError(f"plugin: {str(path)!r} ({_where(exc, path)}): {exc}") from exc
+            raise
+        what = (f"called sys.exit({exc.code!r})" if isinstance(exc, SystemExit) else
+                f"{type(exc).__name__}: {' '.join(str(exc).split())[:160]}")
+        raise UserCodeError(f"plugin: {str(path)!r} failed while being imported ({what}) at {_where(exc, path)}; "
+                            "allowed: a file that imports cleanly (weaverbots --debug shows the traceback)") from exc
+    try:
+        return tuple(_wrap(r, path) for r in list(registry) if before.get(r.name) is not r)
     except BaseException:
         del sys.modules[module]
         raise
@@ -74,8 +194,15 @@ def load_plugin(path: str | Path) -> Plugin:
 
     The rules it registers can then run in worker processes and on Dask
     workers too. Loading the same file again does nothing.
+
+    Raises
+    ------
+    weaverbots.errors.UserCodeError
+        When the file is not valid Python, raises or calls ``sys.exit`` while
+        it is imported, or registers a rule that cannot be called as
+        ``choose(values, rng, params)``: one line naming the file and line.
     """
-    from . import registry
+    from .._io import protect
 
     p = Path(path)
     if not p.is_file():
@@ -84,6 +211,7 @@ def load_plugin(path: str | Path) -> Plugin:
         source = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise WeaverbotsError(f"plugin: {str(p)!r} cannot be read ({exc}); allowed: a Python file") from None
+    protect(p)
     module = _module_name(p, source)
     for plugin in list(loaded):
         if plugin.module == module:
@@ -92,17 +220,7 @@ def load_plugin(path: str | Path) -> Plugin:
             # Some of its rules were unregistered or replaced since: load it afresh.
             loaded.remove(plugin)
             sys.modules.pop(module, None)
-    before = {r.name: r for r in registry}
-    try:
-        execute(module, str(p), source)
-    except SyntaxError as exc:
-        raise WeaverbotsError(f"plugin: {str(p)!r} is not valid Python (line {exc.lineno}: {exc.msg})") from None
-    except WeaverbotsError:
-        raise  # e.g. a rule name that is not allowed: its own message says it
-    except Exception as exc:
-        raise WeaverbotsError(f"plugin: {str(p)!r} failed while being imported ({type(exc).__name__}: "
-                              f"{' '.join(str(exc).split())[:160]}); allowed: a file that imports cleanly") from None
-    mine = tuple(r for r in registry if before.get(r.name) is not r)  # new, or replaced by this file
+    mine = execute(module, str(p), source)
     plugin = Plugin(module, str(p), source, mine)
     loaded.append(plugin)
     return plugin
