@@ -150,11 +150,6 @@ class Params:
         """``N``, the number of objects."""
         return len(self.state_units)
 
-    @property
-    def best_unit(self) -> float:
-        """``Umax``, the state unit of the best object(s)."""
-        return max(self.state_units)
-
     # -- conversion -----------------------------------------------------------
 
     def replace(self, **changes: Any) -> "Params":
@@ -297,7 +292,10 @@ def _coerce_float(name: str, value: Any) -> float:
         raise ParameterError(name, value, "allowed: a number") from None
     if math.isnan(f):
         raise ParameterError(name, value, "allowed: a number")
-    return f
+    # -0.0 + 0.0 is 0.0: Params(alpha=-0.0) == Params(alpha=0.0) (and hash alike),
+    # so they must have one canonical JSON too, or a point's stored key, its
+    # seed and a cache keyed by Params could disagree.
+    return f + 0.0
 
 
 def _coerce_bool(name: str, value: Any) -> bool:
