@@ -25,10 +25,6 @@ class State(enum.IntEnum):
     W = 3  #: work at the object and wait for help; give up after w_time
     B = 4  #: move backward to the centre
 
-    @property
-    def letter(self) -> str:
-        return "-SFWB"[self.value]
-
 
 #: One letter per state code, as written in traces.
 STATE_LETTERS = "-SFWB"
@@ -116,14 +112,6 @@ class Robot:
     timer: int = 0
     #: the chosen object, from the decision until back in S; -1 when none
     target: int = -1
-
-    def duration(self, params: Params) -> int:
-        return {
-            State.S: params.s_time,
-            State.F: params.f_time,
-            State.W: params.w_time,
-            State.B: params.b_time,
-        }[self.state]
 
     def enter(self, state: State) -> None:
         self.state = state
