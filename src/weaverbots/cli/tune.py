@@ -1,0 +1,134 @@
+"""``weaverbots tune`` and ``weaverbots conjecture``: Bayesian optimisation on the sweep engine.
+
+A thin layer over :func:`weaverbots.tuning.tune` and
+:func:`weaverbots.tuning.conjecture.run_conjecture`. Examples::
+
+    weaverbots tune --scenario s3 --rule rvb --robots 12 --space alpha=0.25..3 \
+        --space ke_base=10..180 --budget 40 --out tune-s3
+    weaverbots tune ... --objective rate --objective restricted-time    # a Pareto front
+    weaverbots conjecture --out conjecture --quick
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ._common import app, console, int_option, parse_sets, to_json
+
+
+def _fmt(v, spec=".3f") -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _table(res):
+    from rich.table import Table
+
+    objs = res.spec["objectives"]
+    names = [d["name"] for d in res.spec["space"]]
+    table = Table(title=f"Top candidates on {res.confirm_trials} fresh trials each (root seed {res.confirm_seed})")
+    for c in ["trial", *names, *(f"{o} (tuning)" for o in objs), *(f"{o} confirmed [95% CI]" for o in objs),
+              "p (Holm)", "verdict"]:
+        table.add_column(c, justify="right")
+    for r in res.confirmed.to_dict(orient="records"):
+        verdict = "best" if r["best"] else ("not distinguishable" if r["indistinguishable"] else "worse")
+        table.add_row(str(r["number"]), *(_value(r[n]) for n in names),
+                      *(_fmt(r[f"{o}_tuned"], ".3f" if o == "rate" else ".1f") for o in objs),
+                      *(f"{_fmt(r[o], '.3f' if o == 'rate' else '.1f')} "
+                        f"[{_fmt(r[o + '_low'], '.3f' if o == 'rate' else '.1f')}, "
+                        f"{_fmt(r[o + '_high'], '.3f' if o == 'rate' else '.1f')}]" for o in objs),
+                      _fmt(r["p_holm"], ".3g"), verdict)
+    return table
+
+
+def _summary(res) -> list[str]:
+    objs = res.spec["objectives"]
+    names = [d["name"] for d in res.spec["space"]]
+    lines = []
+    if res.best:
+        b = res.best
+        o = objs[0]
+        f = ".3f" if o == "rate" else ".1f"
+        others = int(res.confirmed.indistinguishable.sum()) - 1
+        test = "Fisher's exact test" if o == "rate" else "a z-test on the means"
+        lines.append(f"best: {', '.join(f'{n}={_value(b[n])}' for n in names)}: {o} {_fmt(b[o], f)} "
+                     f"[{_fmt(b[o + '_low'], f)}, {_fmt(b[o + '_high'], f)}] on fresh trials; "
+                     f"{others} of the other {len(res.confirmed) - 1} candidates not distinguishable from it "
+                     f"({test}, Holm-adjusted p >= 0.05)")
+    for o, imp in res.importances.items():
+        lines.append(f"importance for {o} (PED-ANOVA): " + ", ".join(f"{k} {v:.2f}" for k, v in imp.items()))
+    failed = int((res.trials["state"] != "complete").sum())
+    lines.append(f"{len(res.trials)} evaluations of {res.spec['trials']} trials ({res.computed_now} recorded now"
+                 + (f", {failed} without a value" if failed else "") + ")")
+    return lines
+
+
+@app.command("tune")
+def tune_cmd(
+    scenario: str = typer.Option(..., "--scenario", metavar="NAME_OR_FILE", help="Built-in scenario or a .toml file."),
+    rule: str = typer.Option(..., "--rule", metavar="RULE", help="Decision rule."),
+    robots: list[str] = typer.Option(..., "--robots", metavar="SPEC",
+                                     help="Robot count(s); with several, a candidate scores its mean over them."),
+    space: list[str] = typer.Option(..., "--space", metavar="NAME=LO..HI[:log|:int] | NAME=A,B",
+                                    help="A tuned parameter: a range, or a choice for a parameter that is not a number. Repeatable."),
+    set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE", help="A fixed parameter. Repeatable."),
+    objective: list[str] = typer.Option(["rate"], "--objective", metavar="rate|time|restricted-time",
+                                        help="What to optimise; two or more give a Pareto front. Repeatable."),
+    budget: str = typer.Option("40", "--budget", metavar="N", help="Evaluations (a rerun with more continues)."),
+    trials: str = typer.Option("500", "--trials", metavar="N", help="Trials per evaluation."),
+    seed: str = typer.Option("0", "--seed", metavar="N", help="Root seed."),
+    out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
+                                       help="Study folder: record, results stores, tables, figures; a rerun continues."),
+    workers: Optional[str] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                            help="Run the evaluations on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
+    engine: Optional[str] = typer.Option(None, "--engine", metavar="fast|reference", help="Engine (default fast)."),
+    batch: str = typer.Option("8", "--batch", metavar="N", help="Evaluations asked and run together (part of the study)."),
+    confirm_top: str = typer.Option("5", "--confirm-top", metavar="N", help="Candidates re-evaluated on fresh trials."),
+    confirm_trials: Optional[str] = typer.Option(None, "--confirm-trials", metavar="N",
+                                                 help="Trials per re-evaluation (default 4 x --trials)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+) -> None:
+    """Find the best parameters for a goal by Bayesian optimisation (Optuna TPE) on the sweep engine."""
+    from ..engines import check_engine
+    from ..tuning import tune
+
+    if engine is not None:
+        check_engine(engine)
+    budget_n = int_option("budget", budget, 1)
+    trials_n = int_option("trials", trials, 1)
+    seed_n = int_option("seed", seed, 0)
+    workers_n = None if workers is None else int_option("workers", workers, 1)
+    batch_n = int_option("batch", batch, 1)
+    top_n = int_option("confirm-top", confirm_top, 1)
+    ctrials = None if confirm_trials is None else int_option("confirm-trials", confirm_trials, 1)
+    fixed = parse_sets(set_)
+    command = shlex.join(["weaverbots", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
+    res = tune(scenario, rule, ",".join(robots), space, sets=fixed, objectives=objective, budget=budget_n,
+               trials=trials_n, seed=seed_n, out=out, workers=workers_n, scheduler=scheduler, engine=engine,
+               batch=batch_n, confirm_top=top_n, confirm_trials=ctrials, command=command)
+    if json_out:
+        sys.stdout.write(to_json(res.to_json()) + "\n")
+        return
+    from rich.console import Console
+
+    wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
+    wide.print(_table(res))
+    for line in _summary(res):
+        wide.print(line)
+    if out is not None:
+        wide.print(f"written to {out}: trials.csv, confirmed.csv, result.json, "
+                      f"{len(res.figures)} figure files (PNG and SVG)")
