@@ -33,6 +33,7 @@ _COMMAND_MODULES = (
     "sweep",
     "reproduce",
     "view",
+    "tune",
 )
 
 
