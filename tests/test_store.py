@@ -151,7 +151,8 @@ def test_something_else_in_out_is_an_error(tmp_path):
     junk.mkdir()
     (junk / STORE_FILE).write_bytes(b"not a database, just bytes" * 100)
     before = _fingerprint(junk)
-    with pytest.raises(StoreError, match="not a weaverbots results store"):
+    with pytest.raises(StoreError, match="is damaged or not a results store .file is not a database.; "
+                                         "nothing was changed; .*move the file aside"):
         sweep(GRID, trials=TRIALS, out=junk)
     assert _fingerprint(junk) == before
     other = tmp_path / "other"
@@ -300,7 +301,7 @@ def test_ctrl_c_keeps_finished_points_and_marks_the_run_interrupted(tmp_path):
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130
-    assert "sweep interrupted: the points finished so far are stored in" in stderr
+    assert "the points finished so far are stored in" in stderr
     assert stdout == ""
     with open_store(out) as st:
         run = st.runs()[-1]
@@ -353,8 +354,8 @@ def test_a_new_store_is_made_beside_the_computation_and_its_failure_is_an_error(
 
     monkeypatch.setattr(storage, "open_store", cannot)
     with pytest.raises(StoreError, match="No space left on device"):
-        sweep(GRID, trials=TRIALS, out=tmp_path / "new", workers=2)
-    assert list((tmp_path / "new").iterdir()) == []  # the folder was made; no store, nothing half-made
+        sweep(GRID, trials=TRIALS, out=tmp_path / "new" / "deeper", workers=2)
+    assert list(tmp_path.iterdir()) == []  # the folders made for it are gone again: nothing half-made
 
 
 def _new_keeper(tmp_path, monkeypatch, grid):
@@ -362,13 +363,13 @@ def _new_keeper(tmp_path, monkeypatch, grid):
     (opened, group commits an hour apart): to feed it those points by hand."""
     import functools
 
-    from weaverbots.experiments import runner
+    from weaverbots.experiments import keeper as keeper_module
 
     sweep(grid, trials=TRIALS, out=tmp_path / "a", workers=1)
     with open_store(tmp_path / "a") as st:
         records = sorted(st.get_many(st.keys()).values(), key=lambda r: r["params_json"])
-    monkeypatch.setattr(runner, "COMMIT_INTERVAL", 3600.0)
-    keeper = runner._StoreKeeper(
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 3600.0)
+    keeper = keeper_module.StoreKeeper(
         functools.partial(open_store, tmp_path / "b", 0, TRIALS, create=True, version="test"),
         dict(command=["test"], grid=None, engine="fast", version="test", points_total=len(records),
              points_reused=0),
@@ -473,13 +474,13 @@ def test_a_read_only_store_is_refused_before_any_work(tmp_path):
 
 
 def test_a_store_created_meanwhile_for_another_run_is_refused_untouched(tmp_path, monkeypatch):
-    import weaverbots.storage as storage
+    from weaverbots.storage import store as store_module
 
     out = tmp_path / "run"
     sweep({**GRID, "robots": "4"}, trials=TRIALS, seed=0, out=out, workers=1)
     before = _fingerprint(out)
     # As if this process had checked the folder just before another one made its store there.
-    monkeypatch.setattr(storage, "check_compatible", lambda *args: None)
+    monkeypatch.setattr(store_module, "check_compatible", lambda *args: None)
     with pytest.raises(StoreError, match="holds the store of another run"):
         open_store(out, 1, TRIALS, create=True)
     assert _fingerprint(out) == before

@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import hashlib
-import os
 from dataclasses import dataclass
 from typing import Any, Iterator, Sequence
 
+from ..checks import check_chunk_trials, default_workers  # noqa: F401 (default_workers: its old home)
 from ..errors import WeaverbotsError
 from ..model import TrialBatch
 from ..params import Params
@@ -65,8 +65,7 @@ class Chunk:
 
 def split_trials(trials: int, chunk_trials: int = CHUNK_TRIALS) -> list[tuple[int, int]]:
     """``(first, n)`` pieces of ``0 .. trials - 1``, each at most ``chunk_trials`` long, as equal as can be."""
-    if chunk_trials < 1:
-        raise WeaverbotsError(f"chunk_trials: {chunk_trials!r} is not allowed; allowed: a positive integer")
+    check_chunk_trials(chunk_trials)
     pieces = -(-trials // chunk_trials)
     base, extra = divmod(trials, pieces)
     out, first = [], 0
@@ -125,14 +124,6 @@ def run_task(specs: Sequence[tuple[Params, int, int, int]], engine: str) -> list
 
 def _specs(task: Sequence[Chunk]) -> list[tuple[Params, int, int, int]]:
     return [(c.params, c.trials, c.seed, c.first) for c in task]
-
-
-def default_workers() -> int:
-    """All cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not on Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[str] = ()) -> str:
@@ -214,8 +205,66 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+#: Address schemes a sweep can use; ``tls`` needs the certificates of Dask's config.
+SCHEMES = ("tcp", "tls")
+_ADDRESS_ALLOWED = "allowed: an address such as tcp://HOST:PORT (or tls://HOST:PORT), e.g. tcp://127.0.0.1:8786"
+
+
+def check_address(address: Any) -> tuple[str, str, int]:
+    """``(scheme, host, port)`` of a scheduler address, or a :class:`SchedulerError` at once.
+
+    Checked without Dask and without the network: the scheme, a host, and a
+    port of ASCII digits in 1..65535 (IPv6 hosts in brackets: ``tcp://[::1]:8786``).
+    """
+    if not isinstance(address, str) or "://" not in address:
+        raise SchedulerError(f"scheduler: {address!r} is not allowed; {_ADDRESS_ALLOWED}")
+    scheme, rest = address.split("://", 1)
+    if scheme not in SCHEMES:
+        raise SchedulerError(f"scheduler: {address!r} has the scheme {scheme!r}, which is not allowed; "
+                             f"{_ADDRESS_ALLOWED}")
+    rest = rest.rstrip("/")
+    host, sep, port_text = rest.rpartition(":")
+    if not sep or not host or not port_text:
+        raise SchedulerError(f"scheduler: {address!r} needs a host and a port; {_ADDRESS_ALLOWED}")
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    if not host or any(c.isspace() or c in "/[]@?#" for c in host) or not host.isascii():
+        raise SchedulerError(f"scheduler: {address!r} has the host {host!r}, which is not allowed; {_ADDRESS_ALLOWED}")
+    if not (port_text.isascii() and port_text.isdigit() and 1 <= int(port_text) <= 65535):
+        raise SchedulerError(f"scheduler: {address!r} has the port {port_text!r}, which is not allowed; "
+                             f"allowed: a port in 1..65535, e.g. tcp://127.0.0.1:8786")
+    return scheme, host, int(port_text)
+
+
+#: Loggers whose lines would repeat, as tracebacks, a failure this package reports in one line.
+_DASK_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def quiet_dask() -> None:
+    """Silence Dask's own log lines: the failure they would describe is reported by us."""
+    import logging
+
+    for name in _DASK_LOGGERS:
+        logging.getLogger(name).disabled = True
+        for child in list(logging.root.manager.loggerDict):
+            if child.startswith(name + "."):
+                logging.getLogger(child).disabled = True
+
+
+def _unreachable(address: str, timeout: float, reason: str) -> SchedulerError:
+    quiet_dask()
+    return SchedulerError(f"scheduler: {address!r} is unreachable within {timeout:g} s ({reason[:160]}); "
+                          "allowed: the address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786")
+
+
 def connect(address: str, timeout: float = CONNECT_TIMEOUT):
     """A ``distributed.Client`` on the scheduler at ``address``, or a :class:`SchedulerError` fast.
+
+    A malformed address fails at once (:func:`check_address`); an unreachable
+    one within ``timeout`` seconds in all: the port is tried with a plain TCP
+    connection first (quick to refuse, bounded when nothing answers), then
+    the client gets what is left of the time. Dask's own log lines about the
+    failure are silenced; the error says it in one line.
 
     Parameters
     ----------
@@ -224,19 +273,41 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
     timeout : float
         Seconds to wait before giving up.
     """
+    import socket
+    import time
+
+    scheme, host, port = check_address(address)
     try:
         import distributed
     except ImportError:  # pragma: no cover - dask is a dependency
         raise SchedulerError("scheduler: the dask distributed package is missing; "
                              "install it with `pip install 'dask[distributed]'`") from None
-    if not isinstance(address, str) or "://" not in address or not address.split("://", 1)[1]:
-        raise SchedulerError(f"scheduler: {address!r} is not allowed; allowed: an address such as tcp://HOST:PORT")
+    security = None
+    if scheme == "tls":
+        import dask
+
+        cfg = dask.config.get("distributed.comm.tls", default={}) or {}
+        client_cfg = cfg.get("client", {}) or {}
+        if not (cfg.get("ca-file") and client_cfg.get("cert")):
+            raise SchedulerError(f"scheduler: {address!r} is a TLS address, but Dask's configuration has no TLS "
+                                 "certificates (distributed.comm.tls.ca-file and .client.cert); allowed: tcp://HOST:PORT, "
+                                 "or tls:// with those set")
+    start = time.monotonic()
     try:
-        return distributed.Client(address, timeout=timeout, set_as_default=False)
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except socket.gaierror as exc:
+        raise _unreachable(address, timeout, f"unknown host {host!r}: {exc.strerror or exc}") from None
+    except TimeoutError:
+        raise _unreachable(address, timeout, "no answer") from None
+    except OSError as exc:
+        raise _unreachable(address, timeout, exc.strerror or str(exc)) from None
+    left = max(0.5, timeout - (time.monotonic() - start))
+    try:
+        return distributed.Client(address, timeout=left, set_as_default=False, security=security)
     except (OSError, TimeoutError, ValueError) as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise SchedulerError(f"scheduler: {address!r} is unreachable within {timeout:g} s ({reason[:160]}); "
-                             "allowed: the address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786") from None
+        raise _unreachable(address, timeout, reason) from None
 
 
 def worker_version() -> str:
@@ -257,11 +328,13 @@ def check_cluster(client) -> None:
     try:
         client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
     except (TimeoutError, OSError):
+        quiet_dask()
         raise SchedulerError(f"scheduler: {client.scheduler.address!r} has no workers after "
                              f"{CONNECT_TIMEOUT:g} s; allowed: a cluster with at least one worker") from None
     try:
         versions = client.run(worker_version)
     except Exception as exc:  # whatever the workers raise: no usable weaverbots there
+        quiet_dask()
         raise SchedulerError(f"scheduler: the workers cannot run weaverbots ({type(exc).__name__}: "
                              f"{' '.join(str(exc).split())[:160]}); allowed: workers with weaverbots "
                              f"{__version__} installed") from None
