@@ -146,9 +146,12 @@ def importances(tuner: Tuner) -> dict[str, dict[str, float]]:
         for i, o in enumerate(tuner.spec.objectives):
             try:
                 # Read-only over the record; a fixed evaluator, so the same trials give the same numbers.
+                # PED-ANOVA looks at the trials of low target values: a maximised
+                # objective is negated so that its best trials are the ones studied.
+                sign = -o.sign()
                 imp = optuna.importance.get_param_importances(
                     tuner.study, evaluator=optuna.importance.PedAnovaImportanceEvaluator(),
-                    target=(lambda t, i=i: t.values[i]) if len(tuner.spec.objectives) > 1 else None)
+                    target=lambda t, i=i, sign=sign: sign * t.values[i])
             except (ValueError, RuntimeError):  # e.g. every evaluation gave the same value
                 continue
             out[o.name] = {k: float(v) for k, v in imp.items()}

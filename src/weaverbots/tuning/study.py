@@ -208,6 +208,8 @@ def quiet_optuna():
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            # Said whenever a target is given; ours is signed on purpose (run.importances).
+            warnings.filterwarnings("ignore", message="PedAnovaImportanceEvaluator computes")
             yield
     finally:
         logger.setLevel(level)

@@ -1,0 +1,203 @@
+"""weaverbots tune: the search space, objectives, resuming after kill -9, Dask, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from weaverbots.cli import main
+from weaverbots.experiments import expand_grid, run_sweep
+from weaverbots.measures import wilson_interval
+from weaverbots.tuning import parse_space, tune
+from weaverbots.tuning.confirm import compare
+from weaverbots.tuning.objectives import Estimate, restricted_moments
+
+SPACE = ["alpha=0.25..3", "ke_base=10..180"]
+
+
+# -- pieces -------------------------------------------------------------------
+
+
+def test_space_forms():
+    a, k, w, lay = parse_space(["alpha=0.25..3:log", "ke_base=10..180", "w_time=50..300",
+                                "layout=leaf,shuffled"])
+    assert (a.kind, a.low, a.high, a.log) == ("float", 0.25, 3.0, True)
+    assert (k.kind, k.log) == ("float", False)
+    assert (w.kind, w.low, w.high) == ("int", 50, 300)  # an integer parameter stays whole
+    assert (lay.kind, lay.choices) == ("categorical", ("leaf", "shuffled"))
+    assert parse_space(["alpha=1..2:int"])[0].kind == "int"
+
+
+def test_restricted_moments_equal_the_direct_computation():
+    rng = np.random.default_rng(3)
+    times = rng.integers(50, 600, size=37).astype(float)
+    limit, n = 600, 50  # 37 successes, 13 failures counted at the limit
+    mean, var = restricted_moments(37, n, times.mean(), times.std(ddof=1), limit)
+    direct = np.concatenate([times, np.full(n - 37, limit)])
+    assert mean == pytest.approx(direct.mean(), rel=1e-12)
+    assert var == pytest.approx(direct.var(ddof=1), rel=1e-9)
+
+
+def test_compare_rates_with_fishers_exact_test():
+    def est(s, n):
+        return Estimate(s / n, math.nan, *wilson_interval(s, n), s, n)
+
+    from weaverbots.tuning.objectives import OBJECTIVES
+
+    rate = OBJECTIVES["rate"]
+    assert compare(rate, est(1000, 1000), est(1000, 1000)) == 1.0
+    assert compare(rate, est(990, 1000), est(985, 1000)) > 0.05  # within noise
+    assert compare(rate, est(990, 1000), est(900, 1000)) < 1e-10
+
+
+# -- studies --------------------------------------------------------------------
+
+
+def _key(res):
+    """Every evaluation and every confirmed candidate, NaN as None (NaN != NaN)."""
+    def plain(df):
+        return [{k: None if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
+                for r in df.to_dict(orient="records")]
+
+    return plain(res.trials), plain(res.confirmed)
+
+
+def test_tune_finds_the_dense_grids_best_within_its_interval():
+    # A small case of the issue's must-show: one dimension, 16 evaluations,
+    # against a grid of every 10 degrees; seeds fixed, so this is deterministic.
+    res = tune("s3", "rvb", 8, ["ke_base=10..180"], budget=16, trials=200, seed=4, confirm_top=3,
+               confirm_trials=400, workers=1)
+    grid = run_sweep(expand_grid("s3", "rvb", 8, {"ke_base": list(range(10, 181, 10))}), 400, 4, workers=1)
+    best = grid.loc[grid.completion_rate.idxmax()]
+    assert res.best["rate"] >= best.ci_low, (res.best, best.to_dict())
+    assert len(res.trials) == 16 and (res.trials.state == "complete").all()
+
+
+def test_answer_does_not_depend_on_workers():
+    kw = dict(budget=10, trials=60, seed=2, batch=4, confirm_top=2, confirm_trials=60)
+    one = tune("s1", "rvb", 6, SPACE, workers=1, **kw)
+    two = tune("s1", "rvb", 6, SPACE, workers=2, **kw)
+    assert _key(one) == _key(two)
+
+
+def test_pareto_study_writes_its_front_and_a_rerun_reuses_everything(tmp_path):
+    out = tmp_path / "pareto"
+    kw = dict(objectives=["rate", "restricted-time"], budget=10, trials=60, seed=1, batch=5, confirm_top=4,
+              confirm_trials=60, out=out, workers=1)
+    res = tune("s2", "rvb", 8, SPACE, **kw)
+    t = res.confirmed
+    assert t.pareto.any()
+    for _, a in t[t.pareto].iterrows():  # no confirmed front member is dominated by another candidate
+        assert not ((t.rate >= a.rate) & (t["restricted-time"] <= a["restricted-time"])
+                    & ((t.rate > a.rate) | (t["restricted-time"] < a["restricted-time"]))).any()
+    for name in ("history", "slices", "slice2d", "pareto"):
+        assert (out / f"{name}.png").stat().st_size > 0 and (out / f"{name}.svg").stat().st_size > 0
+    again = tune("s2", "rvb", 8, SPACE, figures=False, **kw)
+    assert again.computed_now == 0 and _key(again) == _key(res)
+    saved = json.loads((out / "result.json").read_text())
+    assert saved["evaluations"] == 10 and saved["spec"]["objectives"] == ["rate", "restricted-time"]
+
+
+def _count(db, state: str) -> int:
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=0.1)
+        try:
+            return con.execute("SELECT count(*) FROM trials WHERE state = ?", (state,)).fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.Error:  # not created yet, or locked for a moment
+        return 0
+
+
+def test_kill_9_then_rerun_ends_as_an_uninterrupted_run(tmp_path):
+    # The slow reference engine, so that the study is still running when it
+    # is killed, triggered by its own record: after the first batch is in it.
+    out = tmp_path / "killed"
+    args = ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "6", "--space", SPACE[0], "--space",
+            SPACE[1], "--budget", "12", "--batch", "4", "--trials", "20", "--seed", "5", "--confirm-top", "2",
+            "--confirm-trials", "20", "--workers", "1", "--json"]
+    proc = subprocess.Popen([sys.executable, "-c", "from weaverbots.cli import main; main()", *args,
+                             "--engine", "reference", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    db = out / "study.sqlite3"
+    deadline = time.monotonic() + 60
+    while _count(db, "COMPLETE") < 4:
+        assert proc.poll() is None, proc.stderr.read().decode()
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert 4 <= _count(db, "COMPLETE") < 12  # killed midway
+    assert main(args + ["--engine", "reference", "--out", str(out)]) == 0
+    assert main(args + ["--out", str(tmp_path / "whole")]) == 0  # fast engine: identical outcomes
+    killed = json.loads((out / "result.json").read_text())
+    whole = json.loads((tmp_path / "whole" / "result.json").read_text())
+    assert killed["best"] == whole["best"] and killed["confirmed"] == whole["confirmed"]
+    assert (out / "trials.csv").read_text() == (tmp_path / "whole" / "trials.csv").read_text()
+
+
+def test_tune_on_dask_equals_local():
+    distributed = pytest.importorskip("distributed")
+    kw = dict(budget=8, trials=40, seed=3, batch=4, confirm_top=2, confirm_trials=40)
+    local = tune("s3", "rvb", 8, SPACE, workers=1, **kw)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address="127.0.0.1:0", silence_logs=40) as cluster:
+        remote = tune("s3", "rvb", 8, SPACE, scheduler=cluster.scheduler_address, **kw)
+    assert _key(remote) == _key(local)
+
+
+# -- bad input ------------------------------------------------------------------
+
+
+BASE = ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "6", "--trials", "20"]
+
+
+@pytest.mark.parametrize("extra, field", [
+    (["--space", "speed=1..2"], "speed"),                         # unknown parameter
+    (["--space", "alpha=2..1"], "alpha"),                         # empty range
+    (["--space", "alpha=1..1"], "alpha"),
+    (["--space", "alpha=0.5,1,2"], "alpha"),                      # a list for a numeric field
+    (["--space", "layout=leaf..shuffled"], "layout"),             # a range for a name
+    (["--space", "ke_base=10..200"], "ke_base"),                  # beyond the model's (0, 180]
+    (["--space", "alpha=0..3:log"], "alpha"),
+    (["--space", "alpha=1..3:cubic"], "alpha"),
+    (["--space", "alpha=1..3", "--budget", "0"], "budget"),
+    (["--space", "alpha=1..3", "--objective", "speed"], "objective"),
+    (["--space", "alpha=1..3", "--set", "alpha=2"], "alpha"),      # fixed and tuned
+    (["--space", "alpha=1..3", "--space", "alpha=1..2"], "alpha"),
+    (["--space", "robots=3..9"], "robots"),
+])
+def test_bad_input_is_one_error_line_and_nothing_written(tmp_path, capsys, extra, field):
+    out = tmp_path / "never"
+    assert main(BASE + extra + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"error: {field}")
+    assert not out.exists()
+
+
+def test_refuses_a_foreign_folder_and_a_study_of_other_settings(tmp_path, capsys):
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    assert main(BASE + ["--space", "alpha=1..3", "--out", str(foreign)]) == 2
+    assert capsys.readouterr().err.startswith("error: out:")
+    assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
+    out = tmp_path / "study"
+    small = ["--space", "alpha=1..3", "--budget", "4", "--batch", "4", "--confirm-top", "1", "--confirm-trials",
+             "20", "--workers", "1", "--json"]
+    assert main(BASE + small + ["--out", str(out)]) == 0
+    capsys.readouterr()
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert main(BASE[:-1] + ["40"] + small + ["--out", str(out)]) == 2  # other trials per evaluation
+    assert "other settings (trials)" in capsys.readouterr().err
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
