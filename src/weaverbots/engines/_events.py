@@ -115,306 +115,331 @@ def _nth_bit(m, j):
     return np.int64(trailing_zeros(m))
 
 
-def _run_events(rule, kernel, base_units, shuffled, pseed, first, count,
-                robots, n0, capacity, s_time, f_time, w_time, b_time,
-                release_interval, time_limit, alpha, ke_base, reset_wait,
-                rvb_on_equal, out_time, out_at, out_unit, out_draws, err):
-    """Run trials ``first .. first + count - 1`` of a point, event by event.
+@njit(**_KW)
+def _heading(q, b, ke, line_a, line_b, n):
+    """``floor(b + theta N / 360 + 1/2) + N`` for ``theta = Ke (2 q 2**-53 - 1)`` (eq. 5).
 
-    Takes and returns exactly what :func:`weaverbots.engines._kernels._run_chunk`
-    does (see there for the parameters), for at most 64 robots and 64 objects;
-    beyond that it returns ``STATUS_UNSUPPORTED`` without running.
+    The reference's operations (:func:`weaverbots.rules.builtin.nearest_object`
+    before its modulo), through the line ``y = q A + (b + B)``, ``A = 2 Ke N /
+    360 * 2**-53``, ``B = 1/2 + N - Ke N / 360`` (the line's coefficients per
+    snapshot): ``y`` is within ``1e-12`` of the exact value, and so are the
+    reference's own rounded steps, so where ``y`` is farther than ``1e-9``
+    from an integer both floors agree; nearer, the reference's operations
+    decide. ``|theta| <= 180`` keeps the result in ``[0, 3N)``.
     """
-    n = base_units.size
-    if robots > MAX_ROBOTS or n > MAX_OBJECTS or n < 1:
-        return STATUS_UNSUPPORTED
-    zero = np.uint64(0)
-    one = np.uint64(1)
-    big = np.iinfo(np.int64).max
-    ring = _RING - 1
-    units = base_units.copy()
-    umax = base_units.max()
-    occ = np.zeros(n, np.int64)          # N_i
-    val = np.zeros(n, np.float64)        # V_i = U_i N_i, kept as N changes
-    waiting = np.zeros(n, np.uint64)     # robots in W at each object (reset_wait)
-    values = np.empty(n, np.float64)     # the snapshot handed to a user kernel
-    tgt = np.zeros(MAX_ROBOTS, np.int64)  # each robot's chosen object
-    rng = np.empty(1, np.uint64)         # the stream, for a user kernel
-    d_t = np.empty(_RING, np.int64)      # decision queue: steps, robots
-    d_m = np.empty(_RING, np.uint64)
-    a_t = np.empty(_RING, np.int64)      # arrival queue
-    a_m = np.empty(_RING, np.uint64)
-    g_t = np.empty(_RING, np.int64)      # give-up queue
-    g_m = np.empty(_RING, np.uint64)
-    wrap = np.empty(3 * n, np.int64)     # wrap[k] = (k - n) mod n
-    for k in range(3 * n):
-        wrap[k] = k % n
-    # first decision of each robot (release + s_time - 1); never past the limit
-    rel = np.empty(robots + 1, np.int64)
-    for r in range(robots):
-        if release_interval > 0 and r > (time_limit - 1) // release_interval:
-            rel[r] = big
-        else:
-            rel[r] = r * release_interval + s_time - 1
-    rel[robots] = big
-    # back in S and scanning: b_time + s_time, shortened past the limit (no overflow)
-    bs = min(b_time, time_limit + 1 - s_time) + s_time
-    full = ~zero if n == 64 else (one << np.uint64(n)) - one
-    nf = np.float64(n)
-    spacing = nf / 360.0  # objects per degree
-    best = zero
-    for i in range(n):
-        if units[i] == umax:
-            best |= one << np.uint64(i)
-    count_draws = out_draws.size > 0
-    summarised = rule != RULE_RANDOM and rule != RULE_USER
-    capped = capacity > 0
+    y = q * line_a + (b + line_b)
+    g = np.int64(y)  # y > 0: truncation is the floor
+    frac = y - g
+    if frac < _EPS or frac > 1.0 - _EPS:
+        theta = ke * (2.0 * (q * _TWO_M53) - 1.0)
+        g = math.floor(b + theta * n / 360.0 + 0.5) + n
+    return g
 
-    for k in range(count):
-        key = np.uint64(pseed) ^ _mix64(
-            np.uint64(first + k) * np.uint64(0xD1B54A32D192ED03) + np.uint64(_GOLDEN))
-        s = _mix64(key)  # trial_key: the stream's starting state
-        key = s
-        if shuffled:  # Fisher-Yates, before anything else (weaverbots.model)
-            for i in range(n):
-                units[i] = base_units[i]
-            for i in range(n - 1, 0, -1):
-                s, j = _below(s, i + 1)
-                tmp = units[i]
-                units[i] = units[j]
-                units[j] = tmp
-            best = zero
-            for i in range(n):
-                if units[i] == umax:
-                    best |= one << np.uint64(i)
+
+def _specialised(RULE):
+    """:func:`_run_events` for one rule code: the rule is a constant of the compiled code.
+
+    One compiled function per rule, so that the generated code holds only that
+    rule's decision (fewer branches and live values in the hot loop); Numba's
+    cache keeps each apart by the closure's contents.
+    """
+
+    def _run_events(rule, kernel, base_units, shuffled, pseed, first, count,
+                    robots, n0, capacity, s_time, f_time, w_time, b_time,
+                    release_interval, time_limit, alpha, ke_base, reset_wait,
+                    rvb_on_equal, out_time, out_at, out_unit, out_draws, err):
+        """Run trials ``first .. first + count - 1`` of a point, event by event.
+
+        Takes and returns exactly what :func:`weaverbots.engines._kernels._run_chunk`
+        does (see there for the parameters), for at most 64 robots and 64 objects;
+        beyond that it returns ``STATUS_UNSUPPORTED`` without running.
+        """
+        n = base_units.size
+        if robots > MAX_ROBOTS or n > MAX_OBJECTS or n < 1:
+            return STATUS_UNSUPPORTED
+        zero = np.uint64(0)
+        one = np.uint64(1)
+        big = np.iinfo(np.int64).max
+        ring = _RING - 1
+        units = base_units.copy()
+        umax = base_units.max()
+        occ = np.zeros(n, np.int64)          # N_i
+        val = np.zeros(n, np.float64)        # V_i = U_i N_i, kept as N changes
+        waiting = np.zeros(n, np.uint64)     # robots in W at each object (reset_wait)
+        values = np.empty(n, np.float64)     # the snapshot handed to a user kernel
+        tgt = np.zeros(MAX_ROBOTS, np.int64)  # each robot's chosen object
+        rng = np.empty(1, np.uint64)         # the stream, for a user kernel
+        d_t = np.empty(_RING, np.int64)      # decision queue: steps, robots
+        d_m = np.empty(_RING, np.uint64)
+        a_t = np.empty(_RING, np.int64)      # arrival queue
+        a_m = np.empty(_RING, np.uint64)
+        g_t = np.empty(_RING, np.int64)      # give-up queue
+        g_m = np.empty(_RING, np.uint64)
+        wrap = np.empty(3 * n, np.int64)     # wrap[k] = (k - n) mod n
+        for k in range(3 * n):
+            wrap[k] = k % n
+        # first decision of each robot (release + s_time - 1); never past the limit
+        rel = np.empty(robots + 1, np.int64)
+        for r in range(robots):
+            if release_interval > 0 and r > (time_limit - 1) // release_interval:
+                rel[r] = big
+            else:
+                rel[r] = r * release_interval + s_time - 1
+        rel[robots] = big
+        # back in S and scanning: b_time + s_time, shortened past the limit (no overflow)
+        bs = min(b_time, time_limit + 1 - s_time) + s_time
+        full = ~zero if n == 64 else (one << np.uint64(n)) - one
+        nf = np.float64(n)
+        spacing = nf / 360.0  # objects per degree
+        best = zero
         for i in range(n):
-            occ[i] = 0
-            val[i] = 0.0
-            waiting[i] = zero
-        lifted = zero
-        dirty = True
-        n_lifted = 0
-        n_ties = 0
-        ties = zero
-        vmax = 0.0
-        vmin = 0.0
-        ke = -1.0
-        line_a = 0.0
-        line_b = 0.0
-        dh = dt = ah = at = gh = gt = 0
-        nrel = 0
-        res_t = -1
-        res_at = -1
+            if units[i] == umax:
+                best |= one << np.uint64(i)
+        count_draws = out_draws.size > 0
+        summarised = RULE != RULE_RANDOM and RULE != RULE_USER
+        capped = capacity > 0
 
-        while True:
-            dstep = rel[nrel]
-            if dh != dt and d_t[dh & ring] < dstep:
-                dstep = d_t[dh & ring]
-            astep = a_t[ah & ring] if ah != at else big
-            while gh != gt and g_m[gh & ring] == zero:  # emptied by resets
-                gh += 1
-            gstep = g_t[gh & ring] if gh != gt else big
-            t = min(dstep, min(astep, gstep))
-            if t >= time_limit:
-                break
+        for k in range(count):
+            key = np.uint64(pseed) ^ _mix64(
+                np.uint64(first + k) * np.uint64(0xD1B54A32D192ED03) + np.uint64(_GOLDEN))
+            s = _mix64(key)  # trial_key: the stream's starting state
+            key = s
+            if shuffled:  # Fisher-Yates, before anything else (weaverbots.model)
+                for i in range(n):
+                    units[i] = base_units[i]
+                for i in range(n - 1, 0, -1):
+                    s, j = _below(s, i + 1)
+                    tmp = units[i]
+                    units[i] = units[j]
+                    units[j] = tmp
+                best = zero
+                for i in range(n):
+                    if units[i] == umax:
+                        best |= one << np.uint64(i)
+            for i in range(n):
+                occ[i] = 0
+                val[i] = 0.0
+                waiting[i] = zero
+            lifted = zero
+            dirty = True
+            n_lifted = 0
+            n_ties = 0
+            ties = zero
+            vmax = 0.0
+            vmin = 0.0
+            ke = -1.0
+            line_a = 0.0
+            line_b = 0.0
+            dh = dt = ah = at = gh = gt = 0
+            nrel = 0
+            res_t = -1
+            res_at = -1
 
-            if dstep == t:  # decisions, on the snapshot of the step's start
-                m = zero
-                if dh != dt and d_t[dh & ring] == t:
-                    m = d_m[dh & ring]
-                    dh += 1
-                while rel[nrel] == t:
-                    m |= one << np.uint64(nrel)
-                    nrel += 1
-                a_t[at & ring] = t + f_time
-                a_m[at & ring] = m
-                at += 1
-                if summarised and dirty:
-                    vmax = 0.0
-                    vmin = np.inf
-                    ties = zero
-                    n_lifted = 0
-                    x = lifted
-                    while x != zero:
-                        i = np.int64(trailing_zeros(x))
-                        x &= x - one
-                        v = val[i]
-                        n_lifted += 1
-                        if v > vmax:
-                            vmax = v
-                            ties = zero
-                            n_ties = 0
-                        if v == vmax:
-                            ties |= one << np.uint64(i)
-                            n_ties += 1
-                        if v < vmin:
-                            vmin = v
-                    dirty = False
-                    ke = -1.0  # eq. 4 not yet evaluated on this snapshot
-                while m != zero:
-                    r = np.int64(trailing_zeros(m))
-                    m &= m - one
-                    if rule == RULE_RVB:
-                        if (n_lifted >= 2 and vmax > vmin) or (rvb_on_equal and n_lifted >= 2):
-                            s, j = _below(s, n_ties)
-                            b = _nth_bit(ties, j)
-                            if ke < 0.0:
-                                rv = vmax / vmin  # eq. 3
-                                # eq. 4; pow(rv, 1) is rv exactly, so skip the call
-                                ke = ke_base / (rv if alpha == 1.0 else rv**alpha)
-                                line_a = 2.0 * ke * spacing * _TWO_M53
-                                line_b = 0.5 + nf - ke * spacing
-                            s, q = _top53(s)
-                            y = q * line_a + (b + line_b)
-                            g = np.int64(y)
-                            frac = y - g
-                            if frac < _EPS or frac > 1.0 - _EPS:  # near a half-way heading
-                                theta = ke * (2.0 * (q * _TWO_M53) - 1.0)  # eq. 5
-                                g = math.floor(b + theta * nf / 360.0 + 0.5) + n
-                            g = wrap[g]
-                        elif n_lifted == n:  # random unlifted, none unlifted
-                            s, g = _below(s, n)
-                        else:  # the j-th unlifted object: step over the lifted ones
-                            s, g = _below(s, n - n_lifted)
-                            x = lifted
-                            while x != zero:
-                                if np.int64(trailing_zeros(x)) > g:
-                                    break
-                                g += 1
-                                x &= x - one
-                    elif rule == RULE_RANDOM:
-                        s, g = _below(s, n)
-                    elif rule == RULE_LOCAL:
-                        if n_lifted > 0:
-                            s, j = _below(s, n_ties)
-                            g = _nth_bit(ties, j)
-                        else:
-                            s, g = _below(s, n)
-                    elif rule == RULE_EXPLORING:
-                        if n_lifted >= 2 and vmax > vmin:
-                            s, j = _below(s, n_ties)
-                            g = _nth_bit(ties, j)
-                        elif n_lifted == n:
-                            s, g = _below(s, n)
-                        else:
-                            s, g = _below(s, n - n_lifted)
-                            x = lifted
-                            while x != zero:
-                                if np.int64(trailing_zeros(x)) > g:
-                                    break
-                                g += 1
-                                x &= x - one
-                    else:  # RULE_USER, on a fresh copy of the snapshot
-                        for i in range(n):
-                            values[i] = val[i]
-                        rng[0] = s
-                        g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
-                        s = rng[0]
-                        if g < 0 or g >= n:
-                            err[0] = first + k
-                            err[1] = g
-                            return STATUS_BAD_TARGET
-                    tgt[r] = g
-
-            if astep == t or gstep == t:  # arrivals and give-ups, robots in order
-                am = zero
-                gm = zero
-                if astep == t:
-                    am = a_m[ah & ring]
-                    ah += 1
-                if gstep == t:
-                    gm = g_m[gh & ring]
+            while True:
+                dstep = rel[nrel]
+                if dh != dt and d_t[dh & ring] < dstep:
+                    dstep = d_t[dh & ring]
+                astep = a_t[ah & ring] if ah != at else big
+                while gh != gt and g_m[gh & ring] == zero:  # emptied by resets
                     gh += 1
-                back = gm
-                joined_r = zero
-                joined_o = zero
-                if capped and am != zero and gm != zero:
-                    # interleaved: a lower-indexed give-up frees room for an arrival
-                    x = am | gm
-                    while x != zero:
-                        r = np.int64(trailing_zeros(x))
-                        x &= x - one
-                        bit = one << np.uint64(r)
-                        g = tgt[r]
-                        if gm & bit:
+                gstep = g_t[gh & ring] if gh != gt else big
+                t = min(dstep, min(astep, gstep))
+                if t >= time_limit:
+                    break
+
+                if dstep == t:  # decisions, on the snapshot of the step's start
+                    m = zero
+                    if dh != dt and d_t[dh & ring] == t:
+                        m = d_m[dh & ring]
+                        dh += 1
+                    while rel[nrel] == t:
+                        m |= one << np.uint64(nrel)
+                        nrel += 1
+                    a_t[at & ring] = t + f_time
+                    a_m[at & ring] = m
+                    at += 1
+                    if summarised and dirty:
+                        vmax = 0.0
+                        vmin = np.inf
+                        ties = zero
+                        n_lifted = 0
+                        x = lifted
+                        while x != zero:
+                            i = np.int64(trailing_zeros(x))
+                            x &= x - one
+                            v = val[i]
+                            n_lifted += 1
+                            if v > vmax:
+                                vmax = v
+                                ties = zero
+                                n_ties = 0
+                            if v == vmax:
+                                ties |= one << np.uint64(i)
+                                n_ties += 1
+                            if v < vmin:
+                                vmin = v
+                        dirty = False
+                        ke = -1.0  # eq. 4 not yet evaluated on this snapshot
+                    while m != zero:
+                        r = np.int64(trailing_zeros(m))
+                        m &= m - one
+                        if RULE == RULE_RVB:
+                            if (n_lifted >= 2 and vmax > vmin) or (rvb_on_equal and n_lifted >= 2):
+                                s, j = _below(s, n_ties)
+                                b = _nth_bit(ties, j)
+                                if ke < 0.0:
+                                    rv = vmax / vmin  # eq. 3
+                                    # eq. 4; pow(rv, 1) is rv exactly, so skip the call
+                                    ke = ke_base / (rv if alpha == 1.0 else rv**alpha)
+                                    line_a = 2.0 * ke * spacing * _TWO_M53
+                                    line_b = 0.5 + nf - ke * spacing
+                                s, q = _top53(s)
+                                g = wrap[_heading(q, b, ke, line_a, line_b, n)]
+                            elif n_lifted == n:  # random unlifted, none unlifted
+                                s, g = _below(s, n)
+                            else:  # the j-th unlifted object: step over the lifted ones
+                                s, g = _below(s, n - n_lifted)
+                                x = lifted
+                                while x != zero:
+                                    if np.int64(trailing_zeros(x)) > g:
+                                        break
+                                    g += 1
+                                    x &= x - one
+                        elif RULE == RULE_RANDOM:
+                            s, g = _below(s, n)
+                        elif RULE == RULE_LOCAL:
+                            if n_lifted > 0:
+                                s, j = _below(s, n_ties)
+                                g = _nth_bit(ties, j)
+                            else:
+                                s, g = _below(s, n)
+                        elif RULE == RULE_EXPLORING:
+                            if n_lifted >= 2 and vmax > vmin:
+                                s, j = _below(s, n_ties)
+                                g = _nth_bit(ties, j)
+                            elif n_lifted == n:
+                                s, g = _below(s, n)
+                            else:
+                                s, g = _below(s, n - n_lifted)
+                                x = lifted
+                                while x != zero:
+                                    if np.int64(trailing_zeros(x)) > g:
+                                        break
+                                    g += 1
+                                    x &= x - one
+                        else:  # RULE_USER, on a fresh copy of the snapshot
+                            for i in range(n):
+                                values[i] = val[i]
+                            rng[0] = s
+                            g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
+                            s = rng[0]
+                            if g < 0 or g >= n:
+                                err[0] = first + k
+                                err[1] = g
+                                return STATUS_BAD_TARGET
+                        tgt[r] = g
+
+                if astep == t or gstep == t:  # arrivals and give-ups, robots in order
+                    am = zero
+                    gm = zero
+                    if astep == t:
+                        am = a_m[ah & ring]
+                        ah += 1
+                    if gstep == t:
+                        gm = g_m[gh & ring]
+                        gh += 1
+                    back = gm
+                    joined_r = zero
+                    joined_o = zero
+                    if capped and am != zero and gm != zero:
+                        # interleaved: a lower-indexed give-up frees room for an arrival
+                        x = am | gm
+                        while x != zero:
+                            r = np.int64(trailing_zeros(x))
+                            x &= x - one
+                            bit = one << np.uint64(r)
+                            g = tgt[r]
+                            if gm & bit:
+                                occ[g] -= 1
+                                val[g] = units[g] * occ[g]
+                                if occ[g] == 0:
+                                    lifted &= ~(one << np.uint64(g))
+                                waiting[g] &= ~bit
+                            elif occ[g] >= capacity:
+                                back |= bit
+                            else:
+                                occ[g] += 1
+                                val[g] = units[g] * occ[g]
+                                lifted |= one << np.uint64(g)
+                                joined_r |= bit
+                                joined_o |= one << np.uint64(g)
+                                waiting[g] |= bit
+                    else:
+                        x = gm
+                        while x != zero:
+                            r = np.int64(trailing_zeros(x))
+                            x &= x - one
+                            g = tgt[r]
                             occ[g] -= 1
                             val[g] = units[g] * occ[g]
                             if occ[g] == 0:
                                 lifted &= ~(one << np.uint64(g))
-                            waiting[g] &= ~bit
-                        elif occ[g] >= capacity:
-                            back |= bit
-                        else:
-                            occ[g] += 1
-                            val[g] = units[g] * occ[g]
-                            lifted |= one << np.uint64(g)
-                            joined_r |= bit
-                            joined_o |= one << np.uint64(g)
-                            waiting[g] |= bit
-                else:
-                    x = gm
-                    while x != zero:
-                        r = np.int64(trailing_zeros(x))
-                        x &= x - one
-                        g = tgt[r]
-                        occ[g] -= 1
-                        val[g] = units[g] * occ[g]
-                        if occ[g] == 0:
-                            lifted &= ~(one << np.uint64(g))
-                        waiting[g] &= ~(one << np.uint64(r))
-                    x = am
-                    while x != zero:
-                        r = np.int64(trailing_zeros(x))
-                        x &= x - one
-                        bit = one << np.uint64(r)
-                        g = tgt[r]
-                        if capped and occ[g] >= capacity:
-                            back |= bit
-                        else:
-                            occ[g] += 1
-                            val[g] = units[g] * occ[g]
-                            lifted |= one << np.uint64(g)
-                            joined_r |= bit
-                            joined_o |= one << np.uint64(g)
-                            waiting[g] |= bit
-                if (gm | joined_r) != zero:
-                    dirty = True  # N changed
-                if back != zero:
-                    d_t[dt & ring] = t + bs
-                    d_m[dt & ring] = back
-                    dt += 1
-                if joined_r != zero:
-                    w = joined_r
-                    if reset_wait:  # waiters at a joined object restart their wait
-                        x = joined_o
+                            waiting[g] &= ~(one << np.uint64(r))
+                        x = am
                         while x != zero:
-                            w |= waiting[np.int64(trailing_zeros(x))]
+                            r = np.int64(trailing_zeros(x))
                             x &= x - one
-                        moved = w & ~joined_r
-                        if moved != zero:
-                            for e in range(gh, gt):
-                                g_m[e & ring] &= ~moved
-                    g_t[gt & ring] = t + w_time
-                    g_m[gt & ring] = w
-                    gt += 1
-                    # completion: only newly possible at a best object joined now
-                    x = joined_o & best
-                    while x != zero:
-                        g = np.int64(trailing_zeros(x))
-                        x &= x - one
-                        if occ[g] >= n0:
-                            res_t = t + 1
-                            res_at = g
+                            bit = one << np.uint64(r)
+                            g = tgt[r]
+                            if capped and occ[g] >= capacity:
+                                back |= bit
+                            else:
+                                occ[g] += 1
+                                val[g] = units[g] * occ[g]
+                                lifted |= one << np.uint64(g)
+                                joined_r |= bit
+                                joined_o |= one << np.uint64(g)
+                                waiting[g] |= bit
+                    if (gm | joined_r) != zero:
+                        dirty = True  # N changed
+                    if back != zero:
+                        d_t[dt & ring] = t + bs
+                        d_m[dt & ring] = back
+                        dt += 1
+                    if joined_r != zero:
+                        w = joined_r
+                        if reset_wait:  # waiters at a joined object restart their wait
+                            x = joined_o
+                            while x != zero:
+                                w |= waiting[np.int64(trailing_zeros(x))]
+                                x &= x - one
+                            moved = w & ~joined_r
+                            if moved != zero:
+                                for e in range(gh, gt):
+                                    g_m[e & ring] &= ~moved
+                        g_t[gt & ring] = t + w_time
+                        g_m[gt & ring] = w
+                        gt += 1
+                        # completion: only newly possible at a best object joined now
+                        x = joined_o & best
+                        while x != zero:
+                            g = np.int64(trailing_zeros(x))
+                            x &= x - one
+                            if occ[g] >= n0:
+                                res_t = t + 1
+                                res_at = g
+                                break
+                        if res_t >= 0:
                             break
-                    if res_t >= 0:
-                        break
 
-        out_time[k] = res_t
-        out_at[k] = res_at
-        out_unit[k] = units[res_at] if res_at >= 0 else np.nan
-        if count_draws:  # every draw adds GOLDEN to the state
-            out_draws[k] = (s - key) * np.uint64(_GOLDEN_INV)
-    return STATUS_OK
+            out_time[k] = res_t
+            out_at[k] = res_at
+            out_unit[k] = units[res_at] if res_at >= 0 else np.nan
+            if count_draws:  # every draw adds GOLDEN to the state
+                out_draws[k] = (s - key) * np.uint64(_GOLDEN_INV)
+        return STATUS_OK
+
+    return _run_events
 
 
 #: Signature of a user rule's kernel (as in :mod:`._kernels`).
@@ -448,18 +473,22 @@ def supports(robots: int, n_objects: int) -> bool:
     return robots <= MAX_ROBOTS and 1 <= n_objects <= MAX_OBJECTS
 
 
-def events_kernel():
-    """The compiled :func:`_run_events`' entry point, built (or loaded from cache) on first call.
+def events_kernel(rule: int):
+    """The compiled kernel for rule code ``rule``: its entry point, built (or loaded from cache) on first call.
 
     Called directly, without the dispatcher's per-call type matching, so its
     arguments must have exactly the types of ``_EVENTS_SIGNATURE`` (those of
     :func:`weaverbots.engines._kernels.chunk_kernel`'s entry point).
     """
-    if not _compiled and _numba_config.DISABLE_JIT:
-        _compiled["run"] = _run_events
-    if not _compiled:
+    run = _compiled.get(rule)
+    if run is None:
         with _lock:
-            if not _compiled:
-                disp = njit(_EVENTS_SIGNATURE, **_KW)(_run_events)
-                _compiled["run"] = disp.overloads[disp.signatures[0]].entry_point
-    return _compiled["run"]
+            run = _compiled.get(rule)
+            if run is None:
+                if _numba_config.DISABLE_JIT:
+                    run = _specialised(rule)
+                else:
+                    disp = njit(_EVENTS_SIGNATURE, **_KW)(_specialised(rule))
+                    run = disp.overloads[disp.signatures[0]].entry_point
+                _compiled[rule] = run
+    return run

@@ -1,0 +1,169 @@
+"""The engine at the practical limit (issue 15): the fast engine against an event-driven C anchor.
+
+A script, not a test. It compiles ``bench/anchor/limit.c`` (``gcc -O3
+-march=native``, into a temporary directory), checks that the anchor's
+outcomes are the engine's (successes, summed time and object, and a
+fingerprint of every trial's outcome, on the same seeds), then runs the two
+side by side on one core: interleaved rounds, anchor then engine on the same
+seed in each round, and prints the medians of the rates and of each round's
+own ratio (load from other work that comes and goes cancels within a round).
+
+Workloads: ``s3``/``rvb``/12 robots at the defaults (the issue's), the other
+three rules on the same point, then the general path the anchor cannot run
+(100 robots; 1,000 objects) and both cores.
+
+Usage::
+
+    python bench/bench_limit.py [--trials 200000] [--rounds 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import weaverbots as wb
+from weaverbots.model import base_units
+from weaverbots.rng import point_seed
+
+ANCHOR = pathlib.Path(__file__).with_name("anchor") / "limit.c"
+RULE_CODES = {"random": 0, "local": 1, "exploring": 2, "rvb": 3}
+
+
+def build_anchor(workdir: str) -> str:
+    """Compile the anchor into ``workdir``; return the program's path."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        sys.exit("error: gcc not found; the anchor is a C program (install gcc)")
+    exe = os.path.join(workdir, "limit")
+    # -ffp-contract=off: no fused multiply-adds, so the floating point is the
+    # reference's operation for operation (gcc contracts by default with -march)
+    subprocess.run([gcc, "-O3", "-march=native", "-ffp-contract=off", "-o", exe, str(ANCHOR), "-lm"],
+                   check=True)
+    return exe
+
+
+def anchor_args(p: wb.Params, seed: int, first: int, count: int) -> list[str]:
+    """The anchor's command line for trials ``first .. first + count - 1`` of a point.
+
+    Durations, release interval and capacity shortened as the fast engine
+    does (values past what can matter within the time limit).
+    """
+    limit = p.time_limit
+    lasts = [min(getattr(p, name), limit + 1) for name in ("s_time", "f_time", "w_time", "b_time")]
+    units = ",".join(repr(float(u)) for u in base_units(p))
+    values = [RULE_CODES[p.rule], units, int(p.layout == "shuffled"),
+              point_seed(seed, p.canonical_json()), first, count,
+              p.robots, min(p.n0, p.robots + 1), min(p.capacity, p.robots), *lasts,
+              min(p.release_interval, limit), limit, repr(float(p.alpha)), repr(float(p.ke_base)),
+              int(p.reset_wait), int(p.rvb_on_equal)]
+    return [str(v) for v in values]
+
+
+def run_anchor(exe: str, p: wb.Params, seed: int, count: int):
+    """``(summary, trials/s)``: the anchor's own timing of its trial loop (no process start)."""
+    out = subprocess.run([exe, *anchor_args(p, seed, 0, count)], capture_output=True, text=True,
+                         check=True).stdout.split()
+    return tuple(int(v) for v in out[:5]), count / float(out[5])
+
+
+def summary(batch: wb.TrialBatch) -> tuple[int, ...]:
+    """What the anchor prints: trials, successes, summed time and object, fingerprint."""
+    ok = batch.success
+    k = np.arange(1, len(batch) + 1, dtype=np.uint64)
+    t = (batch.time + 2).astype(np.uint64)
+    a = (batch.finished_at + 2).astype(np.uint64)
+    with np.errstate(over="ignore"):
+        fingerprint = int((k * t * a).sum(dtype=np.uint64))
+    return (len(batch), int(ok.sum()), int(batch.time[ok].sum()), int(batch.finished_at[ok].sum()),
+            fingerprint)
+
+
+def run_engine(p: wb.Params, seed: int, count: int, workers: int = 1):
+    t0 = time.perf_counter()
+    batch = wb.run_trials(p, count, seed, engine="fast", workers=workers)
+    return batch, count / (time.perf_counter() - t0)
+
+
+def side_by_side(exe: str, p: wb.Params, trials: int, rounds: int):
+    """Interleaved rounds of anchor and engine on seeds 1..rounds; checks outcomes agree."""
+    anchor, engine, ratio = [], [], []
+    for seed in range(1, rounds + 1):
+        expected, a_rate = run_anchor(exe, p, seed, trials)
+        batch, e_rate = run_engine(p, seed, trials)
+        if summary(batch) != expected:
+            sys.exit(f"error: the anchor's outcomes differ from the engine's on {p.rule}, seed {seed}: "
+                     f"{expected} against {summary(batch)}")
+        anchor.append(a_rate)
+        engine.append(e_rate)
+        ratio.append(e_rate / a_rate)
+    m = statistics.median
+    return m(anchor), m(engine), m(ratio), min(ratio), max(ratio), batch
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--trials", type=int, default=200_000, help="trials per run (issue's workload)")
+    ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds per figure (medians printed)")
+    args = ap.parse_args()
+    if args.trials < 1 or args.rounds < 1:
+        sys.exit("error: --trials and --rounds must be positive")
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(f"machine: {platform.processor() or platform.machine()}, {cores} cores available; "
+          f"load average at start {os.getloadavg()[0]:.2f}")
+    base = wb.load_scenario("s3").params(rule="rvb", robots=12)
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = build_anchor(tmp)
+        run_engine(base, 0, 2000)  # compile or load the kernels from the cache
+        print(f"\none core, {args.trials:,} trials per run, median of {args.rounds} interleaved rounds; "
+              "outcomes of anchor and engine checked identical in every run")
+        print(f"{'workload':<34}{'anchor/s':>12}{'engine/s':>12}{'engine/anchor':>15}{'(min-max)':>14}"
+              f"{'rate':>7}{'mean time':>11}")
+        rows = [("s3, rvb, 12 robots (the issue's)", base, args.trials, args.rounds)]
+        for rule in ("random", "local", "exploring"):
+            rows.append((f"s3, {rule}, 12 robots", base.replace(rule=rule), args.trials // 2,
+                         max(3, args.rounds // 2)))
+        for name, p, trials, rounds in rows:
+            run_engine(p, 0, 2000)
+            a, e, r, lo, hi, batch = side_by_side(exe, p, trials, rounds)
+            ok = batch.success
+            mean = f"{batch.time[ok].mean():.1f}" if ok.any() else "-"
+            print(f"{name:<34}{a:>12,.0f}{e:>12,.0f}{r:>15.3f}{f'({lo:.2f}-{hi:.2f})':>14}"
+                  f"{ok.mean():>7.3f}{mean:>11}")
+
+    print("\nthe general path (beyond 64 robots or objects; no anchor), one core, median of 3 runs")
+    units = [float(u) for u in np.resize([1.0, 3.0, 5.0, 8.0, 12.0, 15.0], 999)] + [18.0]
+    general = [("s3, rvb, 100 robots", base.replace(robots=100), max(1, args.trials // 10)),
+               ("1,000 objects, rvb, 12 robots", base.replace(state_units=units),
+                max(1, args.trials // 20))]
+    for name, p, trials in general:
+        run_engine(p, 0, 200)
+        rates = [run_engine(p, seed, trials)[1] for seed in (1, 2, 3)]
+        print(f"{name:<34}{statistics.median(rates):>12,.0f} trials/s")
+
+    print("\nboth cores (threads), the issue's workload, median of 3 runs")
+    run_engine(base, 0, 20_000, workers=2)
+    one = [run_engine(base, s, args.trials)[1] for s in (1, 2, 3)]
+    two = [run_engine(base, s, args.trials, workers=2)[1] for s in (1, 2, 3)]
+    print(f"1 core {statistics.median(one):,.0f} trials/s, 2 cores {statistics.median(two):,.0f} "
+          f"trials/s: {statistics.median(two) / statistics.median(one):.2f}x")
+
+    print("\nrules with memory (a rule that sets its own waits): not measured; no such rule exists "
+          "yet (another issue adds them)")
+    print(f"load average at the end: {os.getloadavg()[0]:.2f} (2 cores; other work skews the rates, "
+          "less so the ratios)")
+
+
+if __name__ == "__main__":
+    main()
