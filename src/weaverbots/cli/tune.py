@@ -132,3 +132,36 @@ def tune_cmd(
     if out is not None:
         wide.print(f"written to {out}: trials.csv, confirmed.csv, result.json, "
                       f"{len(res.figures)} figure files (PNG and SVG)")
+
+
+@app.command("conjecture")
+def conjecture_cmd(
+    out: Path = typer.Option(Path("conjecture"), "--out", metavar="DIR",
+                             help="Folder for the record, stores, optima.csv/json, figures and report.md."),
+    quick: bool = typer.Option(False, "--quick", help="A small plan: a first look or a test, not a result."),
+    seed: str = typer.Option("0", "--seed", metavar="N", help="Root seed."),
+    workers: Optional[str] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                            help="Run the evaluations on a Dask cluster."),
+    engine: Optional[str] = typer.Option(None, "--engine", metavar="fast|reference", help="Engine (default fast)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the optima and the tests as JSON."),
+) -> None:
+    """The paper's conjecture: rvb's best alpha and KeBase per environment, and KeBase against the ratio."""
+    from ..engines import check_engine
+    from ..tuning.conjecture import ConjecturePlan, run_conjecture
+
+    if engine is not None:
+        check_engine(engine)
+    seed_n = int_option("seed", seed, 0)
+    workers_n = None if workers is None else int_option("workers", workers, 1)
+    plan = ConjecturePlan.quick() if quick else ConjecturePlan()
+    res = run_conjecture(out, plan, seed=seed_n, workers=workers_n, scheduler=scheduler, engine=engine)
+    if json_out:
+        sys.stdout.write(to_json({"optima": res.optima.to_dict(orient="records"), "tests": res.tests}) + "\n")
+        return
+    from ..tuning.conjecture import describe
+
+    for t in res.tests:
+        console.print(f"layout {t['layout']}: the claim {t['verdict']}. {describe(t)}")
+    console.print(f"{len(res.optima)} environments ({res.computed_now} evaluations computed now); "
+                  f"report: {out / 'report.md'}; optima: {out / 'optima.csv'} and {out / 'optima.json'}")

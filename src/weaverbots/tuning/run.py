@@ -29,7 +29,7 @@ OUTPUT_FILES = ("trials.csv", "confirmed.csv", "result.json",
                   for e in ("png", "svg")))
 
 
-def check_out(out: str | Path, field: str = "out") -> Path:
+def check_out(out: str | Path, field: str = "out", outputs: Sequence[str] = OUTPUT_FILES) -> Path:
     """Refuse, before anything is written, a folder that is not (or not yet) a study's.
 
     Allowed: a path that does not exist, an empty folder, or a folder holding
@@ -46,7 +46,7 @@ def check_out(out: str | Path, field: str = "out") -> Path:
         rec = p / STUDY_FILE
         if STUDY_FILE in entries and (rec.is_symlink() or not rec.is_file()):
             raise OutputError(f"{field}: {str(rec)!r} is not a regular file")
-        for name in OUTPUT_FILES:
+        for name in outputs:
             q = p / name
             if (q.exists() or q.is_symlink()) and (q.is_symlink() or not q.is_file()):
                 raise OutputError(f"{field}: {str(q)!r} is not a regular file; allowed: a regular file to replace")
