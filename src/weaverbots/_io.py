@@ -81,8 +81,12 @@ def protect(path: str | os.PathLike) -> None:
 
 
 def is_stdout(path: str | os.PathLike | None) -> bool:
-    """True for the target ``-`` (standard output)."""
-    return path is not None and str(path) == STDOUT
+    """True for ``-`` and for a path that is this process's standard output (``/dev/stdout``...)."""
+    if path is None:
+        return False
+    if str(path) == STDOUT:
+        return True
+    return _std_fd(str(path)) == 1
 
 
 def _refuse(field: str, shown: str, why: str, allowed: str = "a new file name, or a file it may replace") -> OutputError:
@@ -202,7 +206,7 @@ def _write_all(fd: int, data: bytes) -> None:
 
 def _failure(target: Target, exc: OSError) -> OutputError:
     kept = "standard output" if target.kind == "stdout" else (
-        "the file there before is unchanged" if target.kind == "file" else "it was written in part")
+        "the file there before is unchanged" if target.kind == "file" else "what it received may be incomplete")
     if exc.errno in _FULL:
         return OutputError(f"{target.field}: cannot write {target.shown!r}: the disk is full "
                            f"({os.strerror(exc.errno)}); {kept}; allowed: free some space, or write elsewhere")
@@ -294,6 +298,8 @@ def _in_place(target: Target, fill) -> None:
     try:
         fill(fd)
     except OSError as exc:
+        if exc.errno == errno.EPIPE and fd == 1:
+            raise  # `| head`: the command line stops quietly, as shell tools do
         raise _failure(target, exc) from None
     finally:
         if close:

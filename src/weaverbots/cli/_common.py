@@ -55,6 +55,42 @@ def _root(
         load_plugin(path)
 
 
+def check_outputs(csv, parquet, json_out: bool, store=None) -> None:
+    """Check a command's table outputs before any work (see :func:`weaverbots._io.check_output`).
+
+    Refused besides: a file inside the results store folder ``store`` that the
+    store uses (even before the store exists), and two outputs that would both
+    go to standard output.
+    """
+    from .._io import OutputError, check_output, is_stdout
+
+    to_stdout = [f"--{name}" for name, p in (("csv", csv), ("parquet", parquet)) if is_stdout(p)]
+    if json_out:
+        to_stdout.append("--json")
+    if len(to_stdout) > 1:
+        raise OutputError(f"{to_stdout[0]}: '-' cannot share standard output with {', '.join(to_stdout[1:])}; "
+                          "allowed: one output on standard output, the others to files")
+    seen = {}
+    for path, field in ((csv, "csv"), (parquet, "parquet")):
+        if path is None:
+            continue
+        if store is not None and not is_stdout(path):
+            import os
+
+            from .._io import _STORE_NAMES
+
+            inside = os.path.realpath(Path(path).parent) == os.path.realpath(store)
+            if inside and Path(path).name in _STORE_NAMES:
+                raise OutputError(f"{field}: {str(path)!r} is a file of the results store {str(store)!r}, "
+                                  "which an output never replaces; nothing was written; allowed: a file "
+                                  "outside the store's own names (results.sqlite*, manifest.json)")
+        target = check_output(path, field)
+        if target.kind == "file" and target.path in seen:
+            raise OutputError(f"{field}: {str(path)!r} is also the --{seen[target.path]} file; "
+                              "allowed: two different files")
+        seen[target.path] = field
+
+
 def protect_inputs(*paths) -> None:
     """Mark the files a command reads (scenario files...) so that no output replaces them."""
     from .._io import protect

@@ -28,7 +28,9 @@ from typing import Optional
 import typer
 
 from ..errors import ParameterError, WeaverbotsError
-from ._common import app, console, err_console, fmt_units, parse_set_lists, to_json
+from .._io import is_stdout
+from ._common import (app, check_outputs, console, err_console, fmt_units, int_option, parse_set_lists,
+                      protect_inputs, to_json)
 
 
 def _split_names(values: list[str], field: str) -> list[str]:
@@ -139,40 +141,42 @@ def sweep_cmd(
                                    "repeatable or comma-separated."),
     robots: list[str] = typer.Option(..., "--robots", metavar="SPEC",
                                      help="Robot counts: 3..20, 4,8,12, 3..20:2, 3..6,10. Repeatable."),
-    trials: int = typer.Option(500, "--trials", metavar="N", help="Trials per point."),
-    seed: int = typer.Option(0, "--seed", metavar="N", help="Root seed (>= 0)."),
+    trials: str = typer.Option("500", "--trials", metavar="N", help="Trials per point."),
+    seed: str = typer.Option("0", "--seed", metavar="N", help="Root seed (>= 0)."),
     set_: list[str] = typer.Option([], "--set", metavar="NAME=V1,V2,...",
                                    help="Sweep a parameter over values; a list keeps its brackets: "
                                    "state_units=[1,2],[1,4] is two values. Repeatable."),
     out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
                                        help="Results store folder: reuse points already there, store each new one."),
-    workers: Optional[int] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
+    workers: Optional[str] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                             help="Run on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
     engine: Optional[str] = typer.Option(None, "--engine", metavar="fast|reference", help="Engine (default: the package's default, fast)."),
-    csv: Optional[Path] = typer.Option(None, "--csv", metavar="FILE", help="Also write the points as CSV."),
+    csv: Optional[Path] = typer.Option(None, "--csv", metavar="FILE", help="Also write the points as CSV (- for standard output)."),
     parquet: Optional[Path] = typer.Option(None, "--parquet", metavar="FILE", help="Also write the points as Parquet."),
-    chunk_trials: int = typer.Option(5000, "--chunk-trials", metavar="N", help="Largest number of trials in one task."),
+    chunk_trials: str = typer.Option("5000", "--chunk-trials", metavar="N", help="Largest number of trials in one task."),
     json_out: bool = typer.Option(False, "--json", help="Print a JSON list, one object per point."),
 ) -> None:
     """Sweep a grid (scenarios x rules x robots x each --set list) and report every point."""
-    from .._io import check_writable
     from ..engines import DEFAULT_ENGINE, check_engine
     from ..experiments import Grid, run_sweep
-    from ..experiments.runner import check_seed, check_trials, check_workers
 
     engine = check_engine(DEFAULT_ENGINE if engine is None else engine)
-    check_trials(trials)
-    check_seed(seed)
+    trials = int_option("trials", trials, 1)
+    seed = int_option("seed", seed, 0)
+    chunk_trials = int_option("chunk-trials", chunk_trials, 1)
     if workers is not None:
-        check_workers(workers)
+        workers = int_option("workers", workers, 1, 4096)
+    if scheduler is not None:
+        from ..experiments.execution import check_address
+
+        check_address(scheduler)
+    protect_inputs(*scenario)
+    check_outputs(csv, parquet, json_out, store=out)
     rules = _split_names(rule, "rule")
     sets = parse_set_lists(set_)
     grid = Grid.make(scenario, rules, ",".join(robots), sets)
     points = grid.points()
-    for path, field in ((csv, "csv"), (parquet, "parquet")):
-        if path is not None:
-            check_writable(path, field)
     command = _command_line(scenario, rule, robots, trials, seed, set_, out, workers, scheduler, engine)
 
     try:
@@ -184,10 +188,10 @@ def sweep_cmd(
         else:
             df = run_sweep(points, trials, seed, store=out, workers=workers, scheduler=scheduler,
                            engine=engine, chunk_trials=chunk_trials, command=command, grid=grid.to_dict())
-    except KeyboardInterrupt:
-        if out is not None:
-            err_console.print(f"sweep interrupted: the points finished so far are stored in {out}; "
-                              "rerun the same command to compute the rest")
+    except KeyboardInterrupt as exc:
+        # said in the one line the command line prints for an interrupt
+        exc.add_note(f"the points finished so far are stored in {str(out)!r}; rerun the same command to "
+                     "compute the rest" if out is not None else "nothing was stored (no --out)")
         raise
 
     if csv is not None or parquet is not None:
@@ -197,6 +201,9 @@ def sweep_cmd(
     reused = int(df["reused"].sum())
     note = (f"{len(df)} points: computed {len(df) - reused}, reused {reused} from {out}"
             if out is not None else f"{len(df)} points computed")
+    if is_stdout(csv) or is_stdout(parquet):
+        err_console.print(note)  # standard output holds the table written there
+        return
     if json_out:
         sys.stdout.write(to_json(_json_rows(df)) + "\n")
         if out is not None:
@@ -217,19 +224,16 @@ def sweep_cmd(
 @app.command("export")
 def export_cmd(
     folder: Path = typer.Argument(..., metavar="DIR", help="A results store folder (sweep --out)."),
-    csv: Optional[Path] = typer.Option(None, "--csv", metavar="FILE", help="Write every stored point as CSV."),
+    csv: Optional[Path] = typer.Option(None, "--csv", metavar="FILE", help="Write every stored point as CSV (- for standard output)."),
     parquet: Optional[Path] = typer.Option(None, "--parquet", metavar="FILE", help="Write every stored point as Parquet."),
     json_out: bool = typer.Option(False, "--json", help="Print the store's manifest as JSON."),
 ) -> None:
     """Export a results store's points to CSV and/or Parquet, or print its manifest."""
-    from .._io import check_writable
     from ..storage import export_table, open_store
 
     if csv is None and parquet is None and not json_out:
         raise WeaverbotsError("export: nothing to do; allowed: --csv FILE, --parquet FILE and/or --json")
-    for path, field in ((csv, "csv"), (parquet, "parquet")):
-        if path is not None:
-            check_writable(path, field)
+    check_outputs(csv, parquet, json_out, store=folder)
     with open_store(folder, readonly=True) as store:
         df = store.to_dataframe()
         manifest = store.manifest()
@@ -238,4 +242,6 @@ def export_cmd(
         sys.stdout.write(to_json(manifest) + "\n")
         return
     for path in written:
-        console.print(f"wrote {len(df)} points to {path}")
+        if not is_stdout(path):
+            (err_console if is_stdout(csv) or is_stdout(parquet) else console).print(
+                f"wrote {len(df)} points to {path}")

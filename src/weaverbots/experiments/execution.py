@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import hashlib
+import sys
 from dataclasses import dataclass
 from typing import Any, Iterator, Sequence
 
@@ -249,6 +250,17 @@ def quiet_dask() -> None:
         for child in list(logging.root.manager.loggerDict):
             if child.startswith(name + "."):
                 logging.getLogger(child).disabled = True
+    # A client that failed half-way complains again when it is collected
+    # ("Exception ignored in Client.__del__"): that too is said already.
+    previous = sys.unraisablehook
+
+    def hook(unraisable):
+        if type(getattr(unraisable, "object", None)).__module__.startswith("distributed") or \
+                getattr(getattr(unraisable, "object", None), "__module__", "").startswith("distributed"):
+            return
+        previous(unraisable)
+
+    sys.unraisablehook = hook
 
 
 def _unreachable(address: str, timeout: float, reason: str) -> SchedulerError:
@@ -294,8 +306,21 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
                                  "or tls:// with those set")
     start = time.monotonic()
     try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            if scheme == "tcp":
+                # A scheduler sends its handshake at once; something else that
+                # accepts connections (a proxy, another server) would leave the
+                # client waiting far beyond the time promised.
+                sock.settimeout(max(0.1, timeout - (time.monotonic() - start)))
+                try:
+                    hello = sock.recv(256)
+                except TimeoutError:
+                    raise _unreachable(address, timeout, "something accepts connections there, but no Dask "
+                                       "scheduler answers") from None
+                if b"compression" not in hello and b"python" not in hello:
+                    raise _unreachable(address, timeout, "what answers there is not a Dask scheduler")
+    except SchedulerError:
+        raise
     except socket.gaierror as exc:
         raise _unreachable(address, timeout, f"unknown host {host!r}: {exc.strerror or exc}") from None
     except TimeoutError:
@@ -305,7 +330,7 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
     left = max(0.5, timeout - (time.monotonic() - start))
     try:
         return distributed.Client(address, timeout=left, set_as_default=False, security=security)
-    except (OSError, TimeoutError, ValueError) as exc:
+    except (Exception, MemoryError) as exc:  # whatever the client meets, the scheduler is not usable
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise _unreachable(address, timeout, reason) from None
 
@@ -404,7 +429,9 @@ def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[
         for fut, batch in distributed.as_completed(futures, loop=client.loop, with_results=True,
                                                    raise_errors=False):
             if fut.status == "error":
-                raise batch  # the task's own error, e.g. a rule that misbehaves
+                # The task's own error, e.g. a rule that misbehaves (as_completed
+                # yields the error's (type, value, traceback) here, not the error).
+                raise fut.exception()
             if fut.status != "finished":
                 raise SchedulerError(
                     f"scheduler: task {fut.key!r} was {fut.status}: the cluster went away mid-sweep; "

@@ -18,11 +18,13 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
 from ..errors import ParameterError
+from ..limits import check_points, check_robots
 from ..params import Params, names
 from ..scenarios import Scenario, load_scenario
 
-_RANGE = re.compile(r"^\s*(-?\d+)\s*\.\.\s*(-?\d+)\s*(?::\s*(-?\d+)\s*)?$")
-_INT = re.compile(r"^\s*-?\d+\s*$")
+# [0-9], not \d: other scripts' digits (full-width ３) are not numbers here.
+_RANGE = re.compile(r"^\s*(-?[0-9]+)\s*\.\.\s*(-?[0-9]+)\s*(?::\s*(-?[0-9]+)\s*)?$")
+_INT = re.compile(r"^\s*-?[0-9]+\s*$")
 _ROBOTS_ALLOWED = ("allowed: positive integers and inclusive ranges, "
                    "e.g. 3..20, 4,8,12, 3..20:2 or 3..6,10")
 
@@ -86,7 +88,10 @@ def parse_robots(spec: str | int | Iterable[int]) -> list[int]:
         return _check_counts(items, items)
     if not spec.strip():
         raise ParameterError("robots", spec, "the grid would be empty; " + _ROBOTS_ALLOWED)
-    out: list[int] = []
+    # Ranges are sized before they are expanded: 1..1000000000 must be refused,
+    # not built (weaverbots.limits).
+    pieces: list[range | int] = []
+    total = 0
     for part in spec.split(","):
         m = _RANGE.match(part)
         if m:
@@ -97,18 +102,41 @@ def parse_robots(spec: str | int | Iterable[int]) -> list[int]:
             if a > b:
                 raise ParameterError("robots", part.strip(), "a range must not run backwards (start <= end); "
                                      + _ROBOTS_ALLOWED)
-            out.extend(range(a, b + 1, step))
+            r = range(a, b + 1, step)
+            pieces.append(r)
+            total += len(r)
         elif _INT.match(part):
-            out.append(int(part))
+            pieces.append(int(part))
+            total += 1
         else:
             raise ParameterError("robots", part.strip(), _ROBOTS_ALLOWED)
-    return _check_counts(out, spec)
+        check_points(total, "robots", spec.strip())
+    out: list[int] = []
+    for piece in pieces:
+        _check_range(piece if isinstance(piece, range) else range(piece, piece + 1), spec)
+        if isinstance(piece, range):
+            out.extend(piece)
+        else:
+            out.append(piece)
+    return out
+
+
+def _check_range(r: range, spec: Any) -> None:
+    """The smallest and largest count of ``r``: at least 1 robot, within the machine's limits."""
+    if not r:
+        return
+    low, high = min(r[0], r[-1]), max(r[0], r[-1])
+    if low < 1:
+        raise ParameterError("robots", spec, f"{low} robots is not a swarm; " + _ROBOTS_ALLOWED)
+    check_robots(high, "robots")
 
 
 def _check_counts(counts: list[int], spec: Any) -> list[int]:
+    check_points(len(counts), "robots", spec)
     for n in counts:
         if n < 1:
             raise ParameterError("robots", spec, f"{n} robots is not a swarm; " + _ROBOTS_ALLOWED)
+        check_robots(n, "robots")
     return list(counts)
 
 
@@ -171,6 +199,10 @@ class Grid:
         parameters, e.g. ``--robots 3,3``) is dropped: a point is computed and
         reported once.
         """
+        size = len(self.scenarios) * len(self.rules) * len(self.robots)
+        for _, vals in self.sets:
+            size *= len(vals)
+        check_points(size, "grid", f"{size} points")  # before any is built
         loaded = [_load(s) for s in self.scenarios]
         set_names = [n for n, _ in self.sets]
         seen: set[tuple[str, str]] = set()
