@@ -238,6 +238,10 @@ def parse_value(name: str, text: str) -> Any:
 
 
 def _parse_number(name: str, text: str) -> float | int:
+    # int() and float() also take other scripts' digits (full-width "３"),
+    # which nobody types on purpose: a number here is ASCII.
+    if not text.isascii():
+        raise ParameterError(name, text, "allowed: a number, in ASCII digits")
     try:
         return int(text)
     except ValueError:
