@@ -31,13 +31,13 @@ _INT_MIN = {
     "layout_seed": 0,
 }
 _BOOLS = ("reset_wait", "rvb_on_equal")
-_FLOATS = ("alpha", "ke_base")
+_FLOATS = ("alpha", "ke_base", "tune_step", "fail_growth", "wait_base", "wait_gamma")
 
 #: Parameters added after the seed material was frozen (MODEL.md section 10).
 #: At its default such a parameter is left out of :meth:`Params.canonical_json`,
 #: so every point that existed before it keeps its seed and so the outcome of
 #: every trial. A parameter added later goes here, with its default.
-ADDED: tuple[str, ...] = ("layout_seed",)
+ADDED: tuple[str, ...] = ("layout_seed", "tune_step", "fail_growth", "wait_base", "wait_gamma")
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,10 @@ class Params:
         Seed of the ``fixed`` layout's order (:func:`weaverbots.model.fixed_order`);
         must stay 0 under any other layout, where it would change the point's
         seed without changing its layout.
+    tune_step, fail_growth, wait_base, wait_gamma : float
+        Parameters of the adaptive rules beyond the paper
+        (:mod:`weaverbots.rules.adaptive`, ``docs/adaptive.md``); the paper's
+        rules ignore them.
     """
 
     state_units: tuple[float, ...]
@@ -99,6 +103,10 @@ class Params:
     reset_wait: bool = False
     rvb_on_equal: bool = False
     layout_seed: int = 0
+    tune_step: float = 0.25
+    fail_growth: float = 0.5
+    wait_base: float = 0.5
+    wait_gamma: float = 1.0
 
     def __post_init__(self) -> None:
         # Normalise types first (frozen: go through object.__setattr__), then check.
@@ -129,6 +137,11 @@ class Params:
             raise ParameterError("ke_base", self.ke_base, "allowed: degrees in (0, 180]")
         if not (math.isfinite(self.alpha) and self.alpha >= 0.0):
             raise ParameterError("alpha", self.alpha, "allowed: a finite number >= 0")
+        for name in ("tune_step", "fail_growth", "wait_gamma"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ParameterError(name, getattr(self, name), "allowed: a finite number >= 0")
+        if not (math.isfinite(self.wait_base) and self.wait_base > 0.0):
+            raise ParameterError("wait_base", self.wait_base, "allowed: a finite number > 0")
         if 1 <= self.capacity < self.n0:
             raise ParameterError(
                 "capacity",

@@ -22,6 +22,12 @@ Step schema (MODEL.md section 4), for ``t = 0, 1, ..., time_limit - 1``:
 4. Completion: if a best object (``U_i == max U``) holds ``N_i >= n0``, the trial
    succeeds with time consumption ``t + 1``.
 
+A rule with memory (:mod:`weaverbots.rules.memory`) also hears its robot's
+events where they happen in step 2 (``choose`` at S -> F, ``join`` or
+``full`` at the end of F, ``give_up`` at W -> B) and, after step 3, in robot
+order, ``others_join`` for each waiting robot whose object others joined in
+this step; its wait is the one ``join`` set (``docs/design.md``, "Memory").
+
 Draw order of a trial's random stream (the compiled engine follows it exactly):
 first the ``shuffled`` layout's permutation (:func:`weaverbots.model.lay_out`),
 then the decisions, in step order and robot index order within a step, each
@@ -39,6 +45,7 @@ from ..model import Robot, State, TrialBatch, TrialResult, lay_out
 from ..params import Params
 from ..rng import TrialRandom, point_seed, trial_key
 from ..rules import registry
+from ..rules.memory import TrialMemory, memory_of
 
 
 @dataclass
@@ -66,6 +73,9 @@ class Trace:
     decisions : list of (t, robot, target)
         Every choice made.
     result : TrialResult
+    memory : list of list of dict, or None
+        For a rule with memory: per step, each robot's memory as the rule
+        shows it (:meth:`~weaverbots.rules.memory.MemoryRule.display`).
     """
 
     params: Params
@@ -79,6 +89,7 @@ class Trace:
     result: TrialResult | None = None
     seed: int | None = None
     trial: int = 0
+    memory: list | None = None
 
     @property
     def steps(self) -> int:
@@ -91,6 +102,7 @@ class _Recorder:
     def __init__(self) -> None:
         self.rows: list[tuple] = []
         self.decisions: list[tuple[int, int, int]] = []
+        self.memory: list | None = None
 
     def record(self, robots: list[Robot], occupancy: np.ndarray, units: np.ndarray) -> None:
         self.rows.append((
@@ -115,6 +127,7 @@ class _Recorder:
             value=np.asarray(cols[4], dtype=np.float64).reshape(shape(N)),
             decisions=self.decisions,
             result=result,
+            memory=self.memory,
         )
 
 
@@ -135,6 +148,8 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
     robots = [Robot(r, r * params.release_interval) for r in range(params.robots)]
     durations = {State.S: params.s_time, State.F: params.f_time,
                  State.W: params.w_time, State.B: params.b_time}
+    memory_rule = memory_of(registry.get(params.rule))
+    mem = None if memory_rule is None else TrialMemory(memory_rule, params, n)
 
     for t in range(params.time_limit):
         values = units * occupancy  # eq. 2, the snapshot of this step
@@ -147,11 +162,14 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
                     continue
                 robot.enter(State.S)  # released: in S from this step on
             robot.timer += 1
-            if robot.timer < durations[robot.state]:
+            lasts = durations[robot.state]
+            if mem is not None and robot.state is State.W:
+                lasts = mem.wait[robot.index]  # the wait its rule set
+            if robot.timer < lasts:
                 continue
 
             if robot.state is State.S:  # Choose
-                target = choose(values, rng, params)
+                target = choose(values, rng, params) if mem is None else mem.choose(robot.index, values, rng, t)
                 if not (isinstance(target, (int, np.integer)) and 0 <= target < n):
                     raise RuleError(
                         f"rule {params.rule!r} returned {target!r}; a rule must return an object index in 0..{n - 1}"
@@ -163,11 +181,17 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
             elif robot.state is State.F:  # arrive
                 if params.capacity and occupancy[robot.target] >= params.capacity:
                     robot.enter(State.B)  # full: turn back
+                    if mem is not None:
+                        mem.full(robot.index, t)
                 else:
                     occupancy[robot.target] += 1
                     joined[robot.target] = True
                     robot.enter(State.W)
+                    if mem is not None:
+                        mem.join(robot.index, robot.target, occupancy[robot.target], t)
             elif robot.state is State.W:  # Give up
+                if mem is not None:  # it senses its object with itself still there
+                    mem.give_up(robot.index, occupancy[robot.target], t)
                 occupancy[robot.target] -= 1
                 robot.enter(State.B)
             else:  # B: back at the centre
@@ -179,8 +203,14 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
                 if robot.state is State.W and joined[robot.target]:
                     robot.timer = 0
 
+        if mem is not None and joined.any():
+            mem.step_end(robots, occupancy, t)
+
         if recorder is not None:
             recorder.record(robots, occupancy, units)
+            if mem is not None:
+                recorder.memory = recorder.memory or []
+                recorder.memory.append(mem.shown())
 
         done = np.flatnonzero(best & (occupancy >= params.n0))
         if done.size:

@@ -140,3 +140,4 @@ def register_rule(name: str, choose: ChooseFn | None = None, *, kernel: Any = No
 
 
 from . import builtin as _builtin  # noqa: E402,F401  (registers the paper's rules)
+from . import adaptive as _adaptive  # noqa: E402,F401  (registers the rules beyond the paper)

@@ -1,0 +1,167 @@
+"""Rules beyond the paper: robots that adapt from their own experience (``docs/adaptive.md``).
+
+The paper closes with two directions: robots that "automatically adjust these
+parameters to suit their environment", and rules that "incorporate the time
+dimension into the exploration activity". Each rule here is ``exploring`` or
+``rvb`` (:mod:`weaverbots.rules.builtin`, drawing exactly as they do) plus one
+or more of three features, each using only what the robot itself senses:
+
+* **self-tuning** (``tune_step``): each robot scales its own Ke by ``k``,
+  widening (``k *= 1 + tune_step``) after a wait that ended alone and
+  narrowing (``k /= 1 + tune_step``) when others joined it while it waited;
+  ``Ke = min(180, k KeBase / Rv**alpha)``, ``k`` kept in ``[1/16, 16]``.
+* **failure-driven exploration** (``fail_growth``): ``f``, the robot's run of
+  waits that ended alone since it last had company, widens Ke:
+  ``Ke = min(180, (1 + fail_growth f) KeBase / Rv**alpha)``.
+* **value-dependent wait** (``wait_base``, ``wait_gamma``): a robot waits
+  longer at an object that stood out in its scan. With ``s = V_g / Vmin`` the
+  stand-out of its target ``g`` over the lifted objects (1 when ``g`` was
+  unlifted), its wait is ``round(w_time wait_base s**wait_gamma)``, at least 1.
+
+Memory (five numbers per robot): ``k``, ``f``, ``s``, whether others joined it
+in the current wait, and the Ke of its last decision (-1 when it went to a
+random unlifted object), which the trial views show.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .builtin import (best_object, exploration_angle, exploration_coefficient, nearest_object,
+                      random_unlifted, relative_value, sees_a_better_object)
+from .memory import KernelMemoryRule, MemoryRule, memory_rule
+
+#: Bounds of the self-tuned Ke scale ``k``.
+K_MIN, K_MAX = 1.0 / 16.0, 16.0
+#: Memory slots.
+K, FAILS, STANDOUT, COMPANY, LAST_KE = range(5)
+#: The parameters the adaptive rules read (and the compiled kernel, in this order).
+FIELDS = ("alpha", "ke_base", "rvb_on_equal", "w_time", "time_limit",
+          "tune_step", "fail_growth", "wait_base", "wait_gamma")
+
+
+def standout(values: np.ndarray, g: int) -> float:
+    """``V_g / Vmin`` over the lifted objects; 1 when ``g`` is not lifted."""
+    if values[g] <= 0.0:
+        return 1.0
+    return float(values[g] / values[values > 0.0].min())
+
+
+def wait_for(s: float, params) -> int:
+    """The value-dependent wait: ``round(w_time wait_base s**wait_gamma)``, in ``1 .. time_limit + 1``.
+
+    A wait past the time limit never ends within the trial, so it is cut there
+    (which also keeps it an exact integer).
+    """
+    x = params.w_time * params.wait_base * s**params.wait_gamma
+    if x >= params.time_limit + 1:
+        return params.time_limit + 1
+    return max(1, math.floor(x + 0.5))
+
+
+class Adaptive(MemoryRule):
+    """``exploring`` or ``rvb`` with any of self-tuning, failure-driven exploration and value-dependent wait.
+
+    Parameters
+    ----------
+    rvb : bool
+        Explore around the best object (``rvb``); else go to it (``exploring``).
+    selftune, failures, wait : bool
+        The features of the module docstring.
+    """
+
+    size = 5
+
+    def __init__(self, rvb: bool, selftune: bool = False, failures: bool = False, wait: bool = False):
+        self.rvb, self.selftune, self.failures, self.wait = rvb, selftune, failures, wait
+
+    def flags(self) -> tuple[float, ...]:
+        """The rule's features as the compiled kernel reads them (its first four numbers)."""
+        return tuple(float(f) for f in (self.rvb, self.selftune, self.failures, self.wait))
+
+    def start(self, memory, params):
+        memory[K] = 1.0
+        memory[LAST_KE] = -1.0
+
+    def scale(self, memory, params) -> float:
+        """The robot's factor on Ke (1 for plain rvb)."""
+        x = 1.0
+        if self.selftune:
+            x *= memory[K]
+        if self.failures:
+            x *= 1.0 + params.fail_growth * memory[FAILS]
+        return x
+
+    def choose(self, values, rng, params, memory, t):
+        if self.rvb:
+            lifted = np.count_nonzero(values > 0.0)
+            if sees_a_better_object(values) or (params.rvb_on_equal and lifted >= 2):
+                b = best_object(values, rng)
+                ke = exploration_coefficient(relative_value(values), params.alpha, params.ke_base)
+                ke = min(180.0, ke * self.scale(memory, params))
+                g = nearest_object(b, exploration_angle(ke, rng.random()), values.size)
+                memory[LAST_KE] = ke
+            else:
+                g = random_unlifted(values, rng)
+                memory[LAST_KE] = -1.0
+        elif sees_a_better_object(values):
+            g = best_object(values, rng)
+        else:
+            g = random_unlifted(values, rng)
+        memory[STANDOUT] = standout(values, g)
+        return g
+
+    def join(self, memory, occupancy, t, params):
+        memory[COMPANY] = 1.0 if occupancy > 1 else 0.0
+        if occupancy > 1:
+            memory[FAILS] = 0.0
+        return wait_for(memory[STANDOUT], params) if self.wait else None
+
+    def others_join(self, memory, occupancy, t, params):
+        if memory[COMPANY] == 0.0 and self.selftune:
+            memory[K] = max(K_MIN, memory[K] / (1.0 + params.tune_step))
+        memory[COMPANY] = 1.0
+        memory[FAILS] = 0.0
+
+    def give_up(self, memory, occupancy, t, params):
+        if occupancy == 1 and memory[COMPANY] == 0.0:  # a wait that ended alone
+            memory[FAILS] += 1.0
+            if self.selftune:
+                memory[K] = min(K_MAX, memory[K] * (1.0 + params.tune_step))
+
+    def compiled(self, params):
+        from ..engines._memory import adaptive_kernel
+
+        return adaptive_kernel(), np.array(self.flags() + tuple(float(getattr(params, f)) for f in FIELDS))
+
+    def display(self, memory, params):
+        shown = {"Ke": float(memory[LAST_KE])}
+        if self.selftune:
+            shown["k"] = float(memory[K])
+        if self.failures:
+            shown["fails"] = float(memory[FAILS])
+        if self.wait:
+            shown["standout"] = float(memory[STANDOUT])
+        return shown
+
+
+#: The built-in adaptive rules: name -> (rule, one line).
+ADAPTIVE = {
+    "exploring-wait": (Adaptive(rvb=False, wait=True),
+                       "exploring, waiting longer at an object that stood out in the scan"),
+    "rvb-wait": (Adaptive(rvb=True, wait=True),
+                 "rvb, waiting longer at an object that stood out in the scan"),
+    "rvb-failures": (Adaptive(rvb=True, failures=True),
+                     "rvb whose Ke widens with the robot's run of waits that ended alone"),
+    "rvb-selftune": (Adaptive(rvb=True, selftune=True),
+                     "rvb whose robots tune their own Ke scale from their waits"),
+    "rvb-adaptive": (Adaptive(rvb=True, selftune=True, wait=True),
+                     "self-tuning rvb with the value-dependent wait"),
+}
+
+for _name, (_rule, _line) in ADAPTIVE.items():
+    memory_rule(_name, _rule, description=_line)
+
+__all__ = ["Adaptive", "ADAPTIVE", "KernelMemoryRule", "standout", "wait_for"]
