@@ -302,8 +302,10 @@ class Tuner:
                 out.append(Candidate(n, values, self.spec.points(values)))
         return out
 
-    def tell(self, cand: Candidate, rows: Sequence[Mapping[str, Any]]) -> None:
-        """Record a candidate's evaluation (its points' result rows), in one transaction."""
+    def tell(self, cand: Candidate, rows: Sequence[Mapping[str, Any]], extra: Mapping[str, Any] | None = None) -> None:
+        """Record a candidate's evaluation (its points' result rows), in one transaction.
+
+        ``extra`` is kept with the trial (JSON-ready user attributes)."""
         import optuna
         from optuna.trial import TrialState, create_trial
 
@@ -314,8 +316,9 @@ class Tuner:
         attrs = {"points": len(rows)}
         for o, e in zip(self.spec.objectives, ests):
             attrs[f"{o.name}_se"] = None if math.isnan(e.se) else e.se
-        attrs["successes"] = sum(int(r["successes"]) for r in rows)
-        attrs["trials"] = sum(int(r["trials"]) for r in rows)
+        attrs["successes"] = sum(int(r.get("successes", 0)) for r in rows)
+        attrs["trials"] = sum(int(r.get("trials", 0)) for r in rows)
+        attrs.update(extra or {})
         values = [e.value for e in ests]
         ok = all(math.isfinite(v) for v in values)
         with quiet_optuna():

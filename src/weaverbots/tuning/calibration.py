@@ -1,0 +1,290 @@
+"""Calibration of the reconstruction: the settings under which the most of the paper's claims hold.
+
+MODEL.md reconstructs many settings the paper leaves unstated; the
+reproduction's provenance table (:func:`weaverbots.reproduce.provenance.sources`)
+marks which. This search tunes those of them that are model parameters, each
+within a plausible range (:data:`PLAUSIBLE`), plus the model's named variants,
+for the most claims holding under the paper's own reading of the layout:
+objects in random order (the ``fixed`` layout: one random order per point,
+``layout_seed`` 1..``orders``).
+
+* Score of a candidate: :func:`weaverbots.reproduce.claim_score` (claims that
+  hold, plus half of each that partly holds) of the reproduction's
+  statistical verdicts (:func:`weaverbots.reproduce.evaluate_claims`, its
+  coarse plan), averaged over the ``orders`` random orders.
+* Search: Optuna TPE, asked and recorded as in :mod:`.study` (batches, a
+  sampler seeded per trial, a SQLite record), so a killed run resumes with
+  the same answer. Evaluations are not points of a results store (the
+  verdicts need the whole study's points per candidate); a rerun recomputes
+  only the evaluations that were not recorded.
+* Guard against overfitting: the top ``confirm_top`` candidates and MODEL.md's
+  defaults are scored again on a fresh root seed
+  (:func:`~weaverbots.tuning.study.confirm_seed`) and a fresh set of random
+  orders (``layout_seed`` ``orders + 1`` .. ``2 * orders``), with
+  ``confirm_trials`` trials per point. The best is the candidate with the
+  highest confirmed score.
+
+The report says which claims the best makes hold that the defaults do not
+(on the confirmation), which claims no evaluated setting made hold in any
+order, and how far the best lies from MODEL.md's defaults.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from ..errors import ParameterError
+from ..params import defaults
+from .objectives import Estimate, Objective
+from .run import check_out, json_text
+from .space import Dimension, parse_space
+from .study import STUDY_FILE, Candidate, Tuner, confirm_seed, open_storage
+
+#: Plausible ranges of the reconstructed settings: around MODEL.md's default,
+#: wide enough to change the dynamics, never past what the paper's words
+#: exclude (KeBase in (0, 180]; 3 robots finish a task, so capacity >= 3).
+PLAUSIBLE = {
+    "capacity": "capacity=3..6",
+    "s_time": "s_time=1..4",
+    "f_time": "f_time=1..6",
+    "w_time": "w_time=60..300",
+    "b_time": "b_time=1..6",
+    "release_interval": "release_interval=0..20",
+    "time_limit": "time_limit=400..1000",
+    "alpha": "alpha=0.5..2",
+    "ke_base": "ke_base=20..180",
+    "reset_wait": "reset_wait=false,true",
+    "rvb_on_equal": "rvb_on_equal=false,true",
+}
+OUTPUTS = ("calibration.json", "calibration.md", "candidates.csv")
+
+
+def reconstructed_parameters() -> list[str]:
+    """The model parameters the provenance table marks as reconstructed (not stated), in its order."""
+    from ..params import names
+    from ..reproduce.provenance import sources
+
+    out: list[str] = []
+    for s in sources():
+        if s.stated:
+            continue
+        for part in s.name.split(","):
+            name = part.split("(")[0].strip()
+            if name in names() and name not in out:
+                out.append(name)
+    return out
+
+
+def space() -> tuple[Dimension, ...]:
+    """The calibration's search space: each reconstructed parameter with a plausible range."""
+    return parse_space([PLAUSIBLE[n] for n in reconstructed_parameters() if n in PLAUSIBLE])
+
+
+def _claims_estimate(rows) -> Estimate:
+    scores = [float(r["score"]) for r in rows]
+    n = len(scores)
+    mean = sum(scores) / n
+    sd = math.sqrt(sum((s - mean) ** 2 for s in scores) / (n - 1)) if n > 1 else math.nan
+    se = sd / math.sqrt(n) if n > 1 else math.nan
+    return Estimate(mean, se, mean - 1.96 * se if n > 1 else math.nan, mean + 1.96 * se if n > 1 else math.nan,
+                    0, n)
+
+
+CLAIMS_OBJECTIVE = Objective("claims", "maximize", "claims holding (partly: 1/2)", _claims_estimate)
+
+
+@dataclass(frozen=True)
+class CalibrationSpec:
+    """A calibration study (the interface :class:`~weaverbots.tuning.study.Tuner` needs)."""
+
+    space: tuple[Dimension, ...]
+    trials: int
+    seed: int
+    orders: int
+    batch: int = 4
+    objectives: tuple[Objective, ...] = (CLAIMS_OBJECTIVE,)
+
+    def distributions(self) -> dict:
+        return {d.name: d.distribution() for d in self.space}
+
+    def points(self, values):  # a candidate is its overrides; the reproduction builds the points
+        return [dict(values)]
+
+    def record(self) -> dict[str, Any]:
+        return {"scheme": 1, "kind": "calibration", "space": [d.to_dict() for d in self.space],
+                "objectives": ["claims"], "trials": self.trials, "seed": self.seed, "orders": self.orders,
+                "batch": self.batch}
+
+
+def score(overrides: dict[str, Any], seed: int, trials: int, layout_seeds: Sequence[int], *,
+          workers: int | None = None, engine: str | None = None,
+          evaluate: Callable | None = None) -> list[dict[str, Any]]:
+    """The claims' verdicts of one candidate in each random order: ``[{"score", "verdicts"}]``.
+
+    ``evaluate`` is the scoring hook, ``(overrides, seed, trials, layout_seed) -> verdicts``;
+    by default the reproduction's :func:`~weaverbots.reproduce.evaluate_claims`.
+    """
+    from ..reproduce import claim_score, evaluate_claims
+
+    out = []
+    for ls in layout_seeds:
+        if evaluate is None:
+            verdicts = evaluate_claims(overrides, seed=seed, trials=trials, layout="fixed", layout_seed=ls,
+                                       quick=True, workers=workers, engine=engine)
+        else:
+            verdicts = evaluate(overrides, seed, trials, ls)
+        out.append({"score": claim_score(verdicts), "layout_seed": ls,
+                    "verdicts": {v.claim: v.verdict for v in verdicts}})
+    return out
+
+
+@dataclass
+class CalibrationResult:
+    """What the calibration found (see :func:`calibrate`)."""
+
+    candidates: Any  #: DataFrame: the confirmed candidates and the defaults
+    best: dict
+    gained: list  #: claims holding (in every fresh order) under the best but not the defaults
+    never: list  #: claims that held under no evaluated setting in any order
+    distance: dict
+    budget: int
+    spec: dict
+    json: dict = field(default_factory=dict)
+
+
+def calibrate(out: str | Path | None, budget: int = 40, *, trials: int = 100, seed: int = 0, orders: int = 2,
+              confirm_top: int = 3, confirm_trials: int = 300, workers: int | None = None,
+              engine: str | None = None, evaluate: Callable | None = None) -> CalibrationResult:
+    """Search the reconstructed settings for the most claims holding under random orders.
+
+    Parameters
+    ----------
+    out : path, optional
+        Folder of the record (``calibration.sqlite3`` there is the study's
+        record), ``calibration.json``, ``calibration.md`` and ``candidates.csv``.
+    budget : int
+        Candidates evaluated.
+    trials, seed, orders : int
+        Trials per point of each evaluation, root seed, random orders per candidate.
+    confirm_top, confirm_trials : int
+        Candidates confirmed on a fresh seed and fresh orders, and their trials per point.
+    evaluate : callable, optional
+        The scoring hook (see :func:`score`).
+    """
+    import pandas as pd
+
+    from ..experiments.runner import check_seed, check_trials
+
+    for name, v in (("budget", budget), ("orders", orders), ("confirm_top", confirm_top),
+                    ("confirm_trials", confirm_trials)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ParameterError(name, v, "allowed: a positive integer")
+    spec = CalibrationSpec(space(), check_trials(trials), check_seed(seed), orders)
+    folder = None
+    if out is not None:
+        folder = check_out(out, outputs=OUTPUTS)
+        if (folder / STUDY_FILE).is_file():
+            Tuner(spec, open_storage(folder), "calibration")
+        folder.mkdir(parents=True, exist_ok=True)
+    tuner = Tuner(spec, open_storage(folder), "calibration")
+    tune_orders = list(range(1, orders + 1))
+    while True:
+        batch = tuner.next_batch(budget)
+        if not batch:
+            break
+        for cand in batch:
+            rows = score(cand.values, seed, trials, tune_orders, workers=workers, engine=engine, evaluate=evaluate)
+            tuner.tell(cand, rows, extra={"verdicts": [r["verdicts"] for r in rows]})
+
+    done = [t for t in tuner.recorded() if t.values is not None]
+    never_set = None
+    for t in done:
+        held = {c for vs in t.user_attrs.get("verdicts", []) for c, v in vs.items() if v == "holds"}
+        all_claims = {c for vs in t.user_attrs.get("verdicts", []) for c in vs}
+        never_set = (all_claims if never_set is None else never_set) - held
+    from .confirm import select
+
+    picks = select(tuner, confirm_top)
+    dflt = defaults()
+    base = {d.name: dflt[d.name] for d in spec.space}
+    fresh_seed = confirm_seed(seed)
+    fresh_orders = list(range(orders + 1, 2 * orders + 1))
+    recs = []
+    for label, values, number in [("defaults", base, None)] + [(f"trial {c['number']}", c["values"], c["number"])
+                                                               for c in picks]:
+        rows = score(values, fresh_seed, confirm_trials, fresh_orders, workers=workers, engine=engine,
+                     evaluate=evaluate)
+        est = _claims_estimate(rows)
+        tuned = next((t.values[0] for t in done if t.number == number), math.nan)
+        holds_all = sorted(c for c in rows[0]["verdicts"] if all(r["verdicts"][c] == "holds" for r in rows))
+        recs.append({"candidate": label, "number": number, **values, "score_tuned": tuned, "score": est.value,
+                     "scores": [r["score"] for r in rows], "holds": holds_all,
+                     "verdicts": [r["verdicts"] for r in rows]})
+    table = pd.DataFrame(recs)
+    cands = table[table.candidate != "defaults"]
+    best = (cands.sort_values(["score", "number"], ascending=[False, True]).iloc[0].to_dict()
+            if len(cands) else {})
+    d = table.iloc[0].to_dict()
+    gained = sorted(set(best.get("holds", [])) - set(d["holds"])) if best else []
+    lost = sorted(set(d["holds"]) - set(best.get("holds", []))) if best else []
+    distance = {}
+    for dim in spec.space:
+        v, b = best.get(dim.name), base[dim.name]
+        if dim.kind == "categorical":
+            distance[dim.name] = {"default": b, "best": v, "changed": v != b}
+        else:
+            distance[dim.name] = {"default": b, "best": v, "changed": v != b,
+                                  "share_of_range": abs(float(v) - float(b)) / (dim.high - dim.low)}
+    res = CalibrationResult(table, best, gained, sorted(never_set or []), distance, budget, spec.record())
+    res.json = {"spec": spec.record(), "budget": budget, "confirm": {"seed": fresh_seed, "orders": fresh_orders,
+                                                                     "trials": confirm_trials},
+                "best": best, "defaults": d, "gained": gained, "lost": lost, "never": res.never,
+                "distance": distance, "candidates": table.to_dict(orient="records")}
+    if folder is not None:
+        from .._io import atomic_write_text
+
+        atomic_write_text(folder / "candidates.csv", table.drop(columns=["verdicts"]).to_csv(index=False))
+        atomic_write_text(folder / "calibration.json", json_text(res.json) + "\n")
+        atomic_write_text(folder / "calibration.md", report(res))
+    return res
+
+
+def summary(res: CalibrationResult) -> str:
+    """The finding in a sentence or two, computed from the numbers."""
+    if not res.best:
+        return "No candidate was evaluated."
+    d = res.json["defaults"]
+    changed = [n for n, v in res.distance.items() if v["changed"]]
+    conf = res.json["confirm"]
+    s = (f"Under random orders, the best reconstruction found ({res.budget} candidates searched) scores "
+         f"{res.best['score']:.1f} claims on a fresh seed and {len(conf['orders'])} fresh orders "
+         f"({conf['trials']} trials per point), against {d['score']:.1f} for MODEL.md's defaults; it changes "
+         f"{len(changed)} of {len(res.distance)} settings ({', '.join(f'{n}={_v(res.best[n])}' for n in changed) or 'none'}). ")
+    s += (f"Claims it makes hold in every fresh order that the defaults do not: {', '.join(res.gained)}. "
+          if res.gained else "It makes no claim hold in every fresh order that the defaults do not. ")
+    s += (f"Claims that held under no evaluated setting in any order: {', '.join(res.never)}."
+          if res.never else "Every claim held under some evaluated setting in some order.")
+    return s
+
+
+def _v(x):
+    return str(x).lower() if isinstance(x, bool) else f"{x:.3g}" if isinstance(x, float) else str(x)
+
+
+def report(res: CalibrationResult) -> str:
+    """``calibration.md``."""
+    lines = ["# Calibration of the reconstruction under random orders", "", summary(res), "",
+             "| candidate | " + " | ".join(d["name"] for d in res.spec["space"]) + " | score (search) | score (fresh) |",
+             "|---|" + "---|" * (len(res.spec["space"]) + 2)]
+    for r in res.candidates.to_dict(orient="records"):
+        lines.append(f"| {r['candidate']} | " + " | ".join(_v(r[d['name']]) for d in res.spec["space"])
+                     + f" | {'-' if r['number'] is None or (isinstance(r['number'], float) and math.isnan(r['number'])) else _v(r['score_tuned'])}"
+                     f" | {r['score']:.2f} ({', '.join(f'{s:g}' for s in r['scores'])}) |")
+    lines += ["", "Distance from MODEL.md's defaults (numeric: share of the searched range):", ""]
+    for n, v in res.distance.items():
+        extra = f", {v['share_of_range']:.2f} of the range" if "share_of_range" in v else ""
+        lines.append(f"- `{n}`: default {_v(v['default'])}, best {_v(v['best'])}{extra}")
+    return "\n".join(lines) + "\n"
