@@ -14,6 +14,7 @@ import signal
 import sys
 import threading
 import traceback
+import warnings
 
 import typer
 
@@ -55,10 +56,17 @@ def main(argv: list[str] | None = None) -> int:
     _common.state.debug = _debug_requested(args)
     previous = _install_sigterm()
     try:
-        code = _run(args)
+        # Warnings (e.g. a plain Python rule falling back to the reference
+        # engine) are held back and printed, one line each, once the command
+        # has succeeded: after an error, the one error line is all there is.
+        with warnings.catch_warnings(record=True) as caught:
+            code = _run(args)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+    if code == 0:
+        for w in caught:
+            sys.stderr.write(f"warning: {' '.join(str(w.message).split())}\n")
     if argv is None:
         sys.exit(code)
     return code
