@@ -68,6 +68,7 @@ from ..model import TrialBatch, base_units
 from ..params import Params
 from ..rng import GOLDEN, MASK64, point_seed
 from ..rules import registry
+from ..rules.memory import memory_of
 from . import _kernels, default_workers
 from ._kernels import KERNEL_SIGNATURE, below, mix64, next_double, next_u64, trial_key
 
@@ -258,6 +259,15 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
                              f"allowed in the fast engine: at most {_MAX_STEP}")
     workers = default_workers() if workers is None else _check_count("workers", workers, 1)
     rule = registry.get(params.rule)
+    memory = memory_of(rule)
+    if memory is not None:  # rules with memory have a kernel of their own (engines._memory)
+        from . import _memory
+
+        if out_draws is not None and (out_draws.dtype != np.uint64 or out_draws.shape != (trials,)):
+            raise ValueError(f"out_draws must be a uint64 array of shape ({trials},)")
+        batch = _memory.run_trials(params, memory, trials, seed, first, out_draws)
+        if batch is not None:
+            return batch
     if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
         code, kernel = _kernels.BUILTIN_RULE_CODES[rule.name], None
     elif rule.kernel is not None:
