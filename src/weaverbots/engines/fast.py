@@ -263,9 +263,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     if memory is not None:  # rules with memory have a kernel of their own (engines._memory)
         from . import _memory
 
-        if out_draws is not None and (out_draws.dtype != np.uint64 or out_draws.shape != (trials,)):
-            raise ValueError(f"out_draws must be a uint64 array of shape ({trials},)")
-        batch = _memory.run_trials(params, memory, trials, seed, first, out_draws)
+        batch = _memory.run_trials(params, memory, trials, seed, first)
         if batch is not None:
             return batch
     if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
