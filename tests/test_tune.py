@@ -123,7 +123,7 @@ def test_kill_9_then_rerun_ends_as_an_uninterrupted_run(tmp_path):
     # is killed, triggered by its own record: after the first batch is in it.
     out = tmp_path / "killed"
     args = ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "6", "--space", SPACE[0], "--space",
-            SPACE[1], "--budget", "12", "--batch", "4", "--trials", "20", "--seed", "5", "--confirm-top", "2",
+            SPACE[1], "--budget", "8", "--batch", "4", "--trials", "20", "--seed", "5", "--confirm-top", "2",
             "--confirm-trials", "20", "--workers", "1", "--json"]
     proc = subprocess.Popen([sys.executable, "-c", "from weaverbots.cli import main; main()", *args,
                              "--engine", "reference", "--out", str(out)],
@@ -137,7 +137,7 @@ def test_kill_9_then_rerun_ends_as_an_uninterrupted_run(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert proc.returncode == -signal.SIGKILL
-    assert 4 <= _count(db, "COMPLETE") < 12  # killed midway
+    assert 4 <= _count(db, "COMPLETE") < 8  # killed midway
     assert main(args + ["--engine", "reference", "--out", str(out)]) == 0
     assert main(args + ["--out", str(tmp_path / "whole")]) == 0  # fast engine: identical outcomes
     killed = json.loads((out / "result.json").read_text())
@@ -201,3 +201,82 @@ def test_refuses_a_foreign_folder_and_a_study_of_other_settings(tmp_path, capsys
     assert main(BASE[:-1] + ["40"] + small + ["--out", str(out)]) == 2  # other trials per evaluation
     assert "other settings (trials)" in capsys.readouterr().err
     assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+
+
+# -- generated scenarios, the conjecture, calibration ----------------------------
+
+
+def test_generated_scenarios_are_deterministic_and_within_their_ranges():
+    from weaverbots.scenarios.generate import generate_scenario, generate_scenarios, ratio_of
+
+    scens = generate_scenarios(6, seed=1)
+    assert [s.overrides for s in scens] == [s.overrides for s in generate_scenarios(6, seed=1)]
+    ratios = [ratio_of(s.overrides["state_units"]) for s in scens]
+    edges = np.geomspace(2, 50, 7)
+    assert all(lo <= r <= hi for r, lo, hi in zip(ratios, edges[:-1], edges[1:] + 0.01))  # one per slice
+    for s in scens + [generate_scenario(k) for k in range(20)]:
+        u = s.overrides["state_units"]
+        assert 3 <= len(set(u)) <= 10 and 10 <= len(u) <= 30 and min(u) == 1.0
+        assert u.count(max(u)) == 1 and 2 <= max(u) <= 50
+        s.params(rule="rvb", robots=8)  # a valid scenario
+    g = generate_scenario(7, levels=4, ratio=12.5, objects=20)
+    assert len(set(g.overrides["state_units"])) == 4 and max(g.overrides["state_units"]) == 12.5
+    from weaverbots.errors import ParameterError
+
+    for bad in ({"levels": 11}, {"ratio": 1.5}, {"objects": 9}, {"levels": 2.5}):
+        with pytest.raises(ParameterError):
+            generate_scenario(0, **bad)
+
+
+def test_proportionality_verdicts_on_constructed_optima():
+    import pandas as pd
+
+    from weaverbots.tuning.conjecture import fit
+
+    # Log-normal scatter of 0.3 around each law; fixed seed, so each verdict
+    # is the one its law should give (the 95% intervals cover as expected here).
+    rng = np.random.default_rng(1)
+    ratio = np.geomspace(2, 50, 16)
+    noise = np.exp(rng.normal(0, 0.3, ratio.size))
+    cases = {"holds": 3.0 * ratio * noise, "partly holds": 40 * ratio ** 0.4 * noise,
+             "does not hold": 60 * noise, "inconclusive": 60 * np.exp(rng.normal(0, 6, ratio.size))}
+    for verdict, ke in cases.items():
+        t = fit(pd.DataFrame({"layout": "x", "ratio": ratio, "ke_base": ke}), "x")
+        assert t["verdict"] == verdict, (verdict, t)
+
+
+def test_conjecture_study_writes_optima_report_and_figure(tmp_path):
+    from weaverbots.tuning.conjecture import ConjecturePlan, run_conjecture
+
+    plan = ConjecturePlan(scenarios=("s1", "s3"), generated=1, robots=(8,), orders=2, budget=4, batch=4,
+                          trials=30, confirm_top=2, confirm_trials=30)
+    res = run_conjecture(tmp_path / "cj", plan, seed=1, workers=1)
+    assert len(res.optima) == 6 and set(res.optima.layout) == {"leaf", "random"}
+    assert ((res.optima.ke_low <= res.optima.ke_base) & (res.optima.ke_base <= res.optima.ke_high)).all()
+    saved = json.loads((tmp_path / "cj" / "optima.json").read_text())
+    assert [r["ke_base"] for r in saved["optima"]] == list(res.optima.ke_base)
+    text = (tmp_path / "cj" / "report.md").read_text()
+    for t in res.tests:
+        assert f"## Layout {t['layout']}: the claim {t['verdict']}" in text
+    assert (tmp_path / "cj" / "ke_vs_ratio.svg").stat().st_size > 0
+
+
+def test_calibration_search_and_confirmation_with_a_scoring_hook(tmp_path):
+    # A constructed scoring hook with a known answer: claim "wait" holds when
+    # w_time >= 200, "reset" when reset_wait is on, "never" never.
+    from weaverbots.reproduce.claims import Verdict
+    from weaverbots.tuning.calibration import calibrate
+
+    def hook(overrides, seed, trials, layout_seed):
+        return [Verdict("wait", "holds" if overrides["w_time"] >= 200 else "does not hold", ""),
+                Verdict("reset", "holds" if overrides["reset_wait"] else "partly holds", ""),
+                Verdict("never", "does not hold", "")]
+
+    res = calibrate(tmp_path / "cal", budget=16, trials=10, orders=1, confirm_top=2, confirm_trials=10,
+                    evaluate=hook)
+    assert res.never == ["never"]
+    assert res.json["defaults"]["score"] == 0.5  # w_time 150, reset_wait off
+    assert res.best["score"] == 2.0 and set(res.gained) == {"wait", "reset"}
+    assert res.distance["w_time"]["changed"] and res.best["w_time"] >= 200
+    assert "wait, reset" in (tmp_path / "cal" / "calibration.md").read_text() or \
+        "reset, wait" in (tmp_path / "cal" / "calibration.md").read_text()

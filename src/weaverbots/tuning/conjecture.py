@@ -210,7 +210,7 @@ def describe(t: dict[str, Any]) -> str:
     if t["verdict"] == "not testable":
         return f"With {t['n']} environments the dependence cannot be tested."
     trend = ("rose" if t["slope_low"] > 0 else "fell" if t["slope_high"] < 0
-             else "showed no trend distinguishable from none")
+             else "did not change detectably")
     s = (f"Over {t['n']} environments the optimal KeBase {trend} with the ratio: log-log slope "
          f"{t['slope']:.2f} [{t['slope_low']:.2f}, {t['slope_high']:.2f}] (OLS, HC3, 95%), "
          f"Spearman's rho {t['rho']:.2f} (p = {t['rho_p']:.2g}). ")
