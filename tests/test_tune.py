@@ -264,16 +264,15 @@ def test_conjecture_study_writes_optima_report_and_figure(tmp_path):
 def test_calibration_search_and_confirmation_with_a_scoring_hook(tmp_path):
     # A constructed scoring hook with a known answer: claim "wait" holds when
     # w_time >= 200, "reset" when reset_wait is on, "never" never.
-    from weaverbots.reproduce.claims import Verdict
     from weaverbots.tuning.calibration import calibrate
 
     def hook(overrides, seed, trials, layout_seed):
-        return [Verdict("wait", "holds" if overrides["w_time"] >= 200 else "does not hold", ""),
-                Verdict("reset", "holds" if overrides["reset_wait"] else "partly holds", ""),
-                Verdict("never", "does not hold", "")]
+        v = {"wait": "holds" if overrides["w_time"] >= 200 else "does not hold",
+             "reset": "holds" if overrides["reset_wait"] else "partly holds", "never": "does not hold"}
+        return sum({"holds": 1, "partly holds": 0.5}.get(x, 0) for x in v.values()), v
 
-    res = calibrate(tmp_path / "cal", budget=16, trials=10, orders=1, confirm_top=2, confirm_trials=10,
-                    evaluate=hook)
+    res = calibrate(tmp_path / "cal", hook, ["capacity", "w_time", "alpha", "reset_wait"], budget=16, trials=10,
+                    orders=1, confirm_top=2, confirm_trials=10)
     assert res.never == ["never"]
     assert res.json["defaults"]["score"] == 0.5  # w_time 150, reset_wait off
     assert res.best["score"] == 2.0 and set(res.gained) == {"wait", "reset"}

@@ -165,3 +165,36 @@ def conjecture_cmd(
         console.print(f"layout {t['layout']}: the claim {t['verdict']}. {describe(t)}")
     console.print(f"{len(res.optima)} environments ({res.computed_now} evaluations computed now); "
                   f"report: {out / 'report.md'}; optima: {out / 'optima.csv'} and {out / 'optima.json'}")
+
+
+def claims_hook(workers: int | None = None, engine: str | None = None):
+    """The calibration's scoring hook, built from the reproduction (the command line may import both).
+
+    ``(overrides, seed, trials, layout_seed) -> (claim_score, {claim: verdict})``:
+    the reproduction's verdicts on its coarse plan under one fixed random order.
+    """
+    from ..reproduce import claim_score, evaluate_claims
+
+    def hook(overrides, seed, trials, layout_seed):
+        verdicts = evaluate_claims(overrides, seed=seed, trials=trials, layout="fixed", layout_seed=layout_seed,
+                                   quick=True, workers=workers, engine=engine)
+        return claim_score(verdicts), {v.claim: v.verdict for v in verdicts}
+
+    return hook
+
+
+def run_calibration(out: Path, budget: int, seed: int = 0, workers: int | None = None,
+                    engine: str | None = None, json_out: bool = False) -> None:
+    """``weaverbots reproduce --calibrate``: the calibration into ``out`` and its finding printed."""
+    from ..reproduce.provenance import sources
+    from ..tuning.calibration import calibrate, reconstructed_parameters, summary
+
+    res = calibrate(out, claims_hook(workers, engine), reconstructed_parameters(sources()), budget, seed=seed)
+    if json_out:
+        sys.stdout.write(to_json(res.json) + "\n")
+        return
+    from rich.console import Console
+
+    wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
+    wide.print(summary(res))
+    wide.print(f"report: {out / 'calibration.md'}; candidates: {out / 'candidates.csv'}")

@@ -8,10 +8,16 @@ for the most claims holding under the paper's own reading of the layout:
 objects in random order (the ``fixed`` layout: one random order per point,
 ``layout_seed`` 1..``orders``).
 
-* Score of a candidate: :func:`weaverbots.reproduce.claim_score` (claims that
-  hold, plus half of each that partly holds) of the reproduction's
-  statistical verdicts (:func:`weaverbots.reproduce.evaluate_claims`, its
-  coarse plan), averaged over the ``orders`` random orders.
+* Score of a candidate: the reproduction's score of its statistical
+  verdicts (:func:`weaverbots.reproduce.claim_score`: claims that hold, plus
+  half of each that partly holds, from
+  :func:`weaverbots.reproduce.evaluate_claims` on its coarse plan), averaged
+  over the ``orders`` random orders. The reproduction and tuning are sibling
+  layers that do not import each other, so the scoring comes in as a hook,
+  ``evaluate(overrides, seed, trials, layout_seed) -> (score, {claim: verdict})``,
+  which the command line builds from the reproduction
+  (:func:`weaverbots.cli.tune.claims_hook`), as it passes the provenance
+  table's reconstructed parameters.
 * Search: Optuna TPE, asked and recorded as in :mod:`.study` (batches, a
   sampler seeded per trial, a SQLite record), so a killed run resumes with
   the same answer. Evaluations are not points of a results store (the
@@ -62,13 +68,17 @@ PLAUSIBLE = {
 OUTPUTS = ("calibration.json", "calibration.md", "candidates.csv")
 
 
-def reconstructed_parameters() -> list[str]:
-    """The model parameters the provenance table marks as reconstructed (not stated), in its order."""
+def reconstructed_parameters(sources: Sequence[Any]) -> list[str]:
+    """The model parameters a provenance table marks as reconstructed, in its order.
+
+    ``sources`` are rows with ``name`` (one or more names, ``"s_time, f_time"``,
+    maybe with a remark in parentheses) and ``stated`` (False: reconstructed),
+    as :func:`weaverbots.reproduce.provenance.sources` gives them.
+    """
     from ..params import names
-    from ..reproduce.provenance import sources
 
     out: list[str] = []
-    for s in sources():
+    for s in sources:
         if s.stated:
             continue
         for part in s.name.split(","):
@@ -78,9 +88,9 @@ def reconstructed_parameters() -> list[str]:
     return out
 
 
-def space() -> tuple[Dimension, ...]:
-    """The calibration's search space: each reconstructed parameter with a plausible range."""
-    return parse_space([PLAUSIBLE[n] for n in reconstructed_parameters() if n in PLAUSIBLE])
+def space(parameters: Sequence[str]) -> tuple[Dimension, ...]:
+    """The calibration's search space: each of ``parameters`` that has a plausible range."""
+    return parse_space([PLAUSIBLE[n] for n in parameters if n in PLAUSIBLE])
 
 
 def _claims_estimate(rows) -> Estimate:
@@ -119,25 +129,13 @@ class CalibrationSpec:
                 "batch": self.batch}
 
 
-def score(overrides: dict[str, Any], seed: int, trials: int, layout_seeds: Sequence[int], *,
-          workers: int | None = None, engine: str | None = None,
-          evaluate: Callable | None = None) -> list[dict[str, Any]]:
-    """The claims' verdicts of one candidate in each random order: ``[{"score", "verdicts"}]``.
-
-    ``evaluate`` is the scoring hook, ``(overrides, seed, trials, layout_seed) -> verdicts``;
-    by default the reproduction's :func:`~weaverbots.reproduce.evaluate_claims`.
-    """
-    from ..reproduce import claim_score, evaluate_claims
-
+def score(evaluate: Callable, overrides: dict[str, Any], seed: int, trials: int,
+          layout_seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """One candidate scored in each random order: ``[{"score", "layout_seed", "verdicts"}]``."""
     out = []
     for ls in layout_seeds:
-        if evaluate is None:
-            verdicts = evaluate_claims(overrides, seed=seed, trials=trials, layout="fixed", layout_seed=ls,
-                                       quick=True, workers=workers, engine=engine)
-        else:
-            verdicts = evaluate(overrides, seed, trials, ls)
-        out.append({"score": claim_score(verdicts), "layout_seed": ls,
-                    "verdicts": {v.claim: v.verdict for v in verdicts}})
+        value, verdicts = evaluate(dict(overrides), seed, trials, ls)
+        out.append({"score": float(value), "layout_seed": ls, "verdicts": dict(verdicts)})
     return out
 
 
@@ -155,9 +153,9 @@ class CalibrationResult:
     json: dict = field(default_factory=dict)
 
 
-def calibrate(out: str | Path | None, budget: int = 40, *, trials: int = 100, seed: int = 0, orders: int = 2,
-              confirm_top: int = 3, confirm_trials: int = 300, workers: int | None = None,
-              engine: str | None = None, evaluate: Callable | None = None) -> CalibrationResult:
+def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[str], budget: int = 40, *,
+              trials: int = 100, seed: int = 0, orders: int = 2, confirm_top: int = 3,
+              confirm_trials: int = 300) -> CalibrationResult:
     """Search the reconstructed settings for the most claims holding under random orders.
 
     Parameters
@@ -171,8 +169,10 @@ def calibrate(out: str | Path | None, budget: int = 40, *, trials: int = 100, se
         Trials per point of each evaluation, root seed, random orders per candidate.
     confirm_top, confirm_trials : int
         Candidates confirmed on a fresh seed and fresh orders, and their trials per point.
-    evaluate : callable, optional
-        The scoring hook (see :func:`score`).
+    evaluate : callable
+        The scoring hook, ``(overrides, seed, trials, layout_seed) -> (score, {claim: verdict})``.
+    parameters : list of str
+        The reconstructed parameters to search (those with a range in :data:`PLAUSIBLE`).
     """
     import pandas as pd
 
@@ -182,7 +182,7 @@ def calibrate(out: str | Path | None, budget: int = 40, *, trials: int = 100, se
                     ("confirm_trials", confirm_trials)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ParameterError(name, v, "allowed: a positive integer")
-    spec = CalibrationSpec(space(), check_trials(trials), check_seed(seed), orders)
+    spec = CalibrationSpec(space(parameters), check_trials(trials), check_seed(seed), orders)
     folder = None
     if out is not None:
         folder = check_out(out, outputs=OUTPUTS)
@@ -196,7 +196,7 @@ def calibrate(out: str | Path | None, budget: int = 40, *, trials: int = 100, se
         if not batch:
             break
         for cand in batch:
-            rows = score(cand.values, seed, trials, tune_orders, workers=workers, engine=engine, evaluate=evaluate)
+            rows = score(evaluate, cand.values, seed, trials, tune_orders)
             tuner.tell(cand, rows, extra={"verdicts": [r["verdicts"] for r in rows]})
 
     done = [t for t in tuner.recorded() if t.values is not None]
@@ -215,8 +215,7 @@ def calibrate(out: str | Path | None, budget: int = 40, *, trials: int = 100, se
     recs = []
     for label, values, number in [("defaults", base, None)] + [(f"trial {c['number']}", c["values"], c["number"])
                                                                for c in picks]:
-        rows = score(values, fresh_seed, confirm_trials, fresh_orders, workers=workers, engine=engine,
-                     evaluate=evaluate)
+        rows = score(evaluate, values, fresh_seed, confirm_trials, fresh_orders)
         est = _claims_estimate(rows)
         tuned = next((t.values[0] for t in done if t.number == number), math.nan)
         holds_all = sorted(c for c in rows[0]["verdicts"] if all(r["verdicts"][c] == "holds" for r in rows))
