@@ -468,6 +468,32 @@ _lock = threading.Lock()
 _compiled: dict = {}
 
 
+def _no_user_rule(values, state, alpha, ke_base, rvb_on_equal):
+    """Passed as the user kernel when a built-in rule runs (never called)."""
+    return np.int64(-1)
+
+
+def placeholder():
+    """:func:`_no_user_rule` as a C callback: the ``kernel`` argument for built-in rules.
+
+    Built here rather than taken from :mod:`._kernels`, so that running this
+    kernel does not compile (or load) the general one.
+    """
+    run = _compiled.get("placeholder")
+    if run is None:
+        with _lock:
+            run = _compiled.get("placeholder")
+            if run is None:
+                if _numba_config.DISABLE_JIT:
+                    run = _no_user_rule
+                else:
+                    from numba import cfunc
+
+                    run = cfunc(KERNEL_SIGNATURE, nopython=True, cache=True)(_no_user_rule)
+                _compiled["placeholder"] = run
+    return run
+
+
 def supports(robots: int, n_objects: int) -> bool:
     """Whether :func:`events_kernel` runs a point of this size."""
     return robots <= MAX_ROBOTS and 1 <= n_objects <= MAX_OBJECTS

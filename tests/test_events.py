@@ -1,0 +1,265 @@
+"""The event-driven kernel (engines/_events.py) is the reference engine's twin.
+
+For up to 64 robots and 64 objects the fast engine runs ``_events``; every
+comparison below runs it and the reference engine on the same points and
+seeds and asserts each trial's success, time consumption, object and unit
+finished at and number of draws are equal.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+import numpy as np
+import pytest
+from numba import njit
+
+import weaverbots as wb
+from weaverbots.engines import _events, _kernels, fast, reference
+from weaverbots.rules import builtin
+
+_LEVELS = [1.0, 2.0, 3.0, 4.0, 8.0, 0.5, 1.5, 0.1, 0.3, 18.0]
+
+
+@pytest.fixture
+def events_only(monkeypatch):
+    """Every fast-engine call in the test runs ``_events`` (and fails if it cannot)."""
+    calls = []
+
+    def kernel():
+        calls.append(1)
+        return _Events(), _events.placeholder()
+
+    class _Events:
+        def __call__(self, rule, *args):
+            status = _events.events_kernel(rule)(rule, *args)
+            assert status != _events.STATUS_UNSUPPORTED
+            return status
+
+    original = _events.events_kernel
+    used = []
+
+    def spy(rule):
+        used.append(rule)
+        return original(rule)
+
+    monkeypatch.setattr(_kernels, "chunk_kernel", kernel)
+    monkeypatch.setattr(_events, "events_kernel", spy)
+    yield used
+
+
+def _twin(p: wb.Params, trials: int, seed: int, first: int = 0) -> wb.TrialBatch:
+    """Run both engines; assert every outcome and every trial's draws agree."""
+    draws = np.zeros(trials, dtype=np.uint64)
+    got = fast.run_trials(p, trials, seed, first, out_draws=draws)
+    for k in range(trials):
+        res = reference.run_trial(p, seed, first + k)
+        what = (p, seed, first + k)
+        assert bool(got.success[k]) == res.success, what
+        assert got.time[k] == (res.time if res.success else -1), what
+        assert got.finished_at[k] == res.finished_at, what
+        assert (got.finished_unit[k] == res.finished_unit if res.success
+                else np.isnan(got.finished_unit[k])), what
+        assert int(draws[k]) == res.draws, what
+    return got
+
+
+def _config(i: int):
+    """A random point within the kernel's limits, biased toward finishing."""
+    r = random.Random(15_000 + i)
+    n_obj = r.choice([1, 3, 8, 15, 15, 15, 24, 40, 64, 64])
+    if r.random() < 0.08:
+        units = [r.choice(_LEVELS)] * n_obj  # all best: ties everywhere
+    else:
+        levels = r.sample(_LEVELS, r.randint(2, 5))
+        units = [r.choice(levels) for _ in range(n_obj)]
+    robots = r.choice([1, 2, r.randint(3, 20), r.randint(6, 20), r.randint(6, 20), r.randint(20, 64), 64])
+    n0 = min(robots, r.choice([1, 2, 3, 3, 4, 5]))
+    p = wb.Params(
+        state_units=units,
+        rule=r.choice(["random", "local", "exploring", "rvb", "rvb"]),
+        robots=robots,
+        layout=r.choice(["leaf", "given", "shuffled"]),
+        n0=n0,
+        capacity=r.choice([0, n0, n0, n0 + 1, n0 + r.randint(2, 6)]),
+        s_time=r.randint(1, 4),
+        f_time=r.randint(1, 4),
+        w_time=r.choice([2, r.randint(1, 30), r.randint(30, 200), r.randint(100, 200)]),
+        b_time=r.randint(1, 4),
+        release_interval=r.choice([0, 1, r.randint(0, 12)]),
+        time_limit=r.choice([r.randint(1, 40), r.randint(100, 400), r.randint(200, 600),
+                             r.randint(300, 600)]),
+        alpha=r.choice([0.0, 0.5, 1.0, 1.0, 2.0, r.uniform(0, 3)]),
+        ke_base=r.choice([180.0, 180.0, 45.0, 1e-3, r.uniform(0.1, 180)]),
+        reset_wait=r.random() < 0.35,
+        rvb_on_equal=r.random() < 0.35,
+    )
+    return p, r.randint(0, 2**32), r.choice([0, r.randint(1, 10**6)])
+
+
+@pytest.mark.parametrize("batch", range(8))
+def test_identical_outcomes_and_draws_on_random_points(batch, events_only):
+    configs = [_config(batch * 20 + j) for j in range(20)]
+    successes = trials = 0
+    for p, seed, first in configs:
+        assert _events.supports(p.robots, p.n_objects)
+        got = _twin(p, 4, seed, first)
+        successes += int(got.success.sum())
+        trials += len(got)
+    # the comparisons mean something only if many trials get to the end
+    assert successes >= trials / 3, (successes, trials)
+    assert len(events_only) == len(configs)
+
+
+def test_random_points_cover_the_model():
+    configs = [_config(i)[0] for i in range(160)]
+    assert {p.rule for p in configs} == {"random", "local", "exploring", "rvb"}
+    assert {p.layout for p in configs} == {"leaf", "given", "shuffled"}
+    assert {p.reset_wait for p in configs} == {True, False}
+    assert {p.rvb_on_equal for p in configs} == {True, False}
+    assert {p.robots for p in configs} >= {1, 64} and max(p.n_objects for p in configs) == 64
+    assert any(p.capacity == 0 for p in configs) and any(p.capacity == p.n0 for p in configs)
+    assert any(p.release_interval == 0 for p in configs)
+
+
+@pytest.mark.parametrize("rule", ["random", "local", "exploring", "rvb"])
+def test_the_paper_scenarios(rule, events_only):
+    for name in ("s1", "s2", "s3", "s4"):
+        _twin(wb.load_scenario(name).params(rule=rule, robots=12), 3, 4)
+
+
+@pytest.mark.parametrize("changes", [
+    # a give-up and an arrival at one full object in one step: robot order decides
+    {"robots": 6, "n0": 2, "capacity": 2, "s_time": 1, "f_time": 1, "b_time": 1, "w_time": 3,
+     "release_interval": 0, "state_units": [1.0, 1.0, 2.0], "time_limit": 200},
+    {"robots": 64, "release_interval": 0, "capacity": 3, "w_time": 4},   # one group of 64
+    {"robots": 64, "state_units": [float(1 + i % 7) for i in range(64)]},  # 64 objects
+    {"robots": 40, "reset_wait": True, "w_time": 30, "release_interval": 1},  # many moves
+    {"robots": 5, "w_time": 10**9, "time_limit": 3000},  # a wait past the limit
+    {"robots": 8, "release_interval": 10**9},  # only robot 0 is ever released
+    {"robots": 12, "s_time": 10**12, "b_time": 10**18},  # one decision each at most
+    {"robots": 3, "n0": 4, "capacity": 0},  # n0 > robots: can never finish
+    {"robots": 10, "state_units": [5.0], "n0": 3},  # one object
+])
+def test_edges_of_the_event_queues(changes, events_only):
+    for layout in ("leaf", "shuffled"):
+        p = wb.load_scenario("s3").params(**{"rule": "rvb", "robots": 12, "layout": layout, **changes})
+        _twin(p, 3, 8, first=2**62 - 5 if "w_time" in changes else 0)
+
+
+def test_many_trials_agree_with_the_general_kernel(monkeypatch):
+    """Thousands of trials of the issue's workload, where the reference would take minutes:
+    the general kernel (itself twin-tested in test_fast_engine.py) is the twin here."""
+    p = wb.load_scenario("s3").params(rule="rvb", robots=12, reset_wait=True, layout="shuffled")
+    draws = [np.zeros(4000, np.uint64) for _ in range(2)]
+    with monkeypatch.context() as m:  # the general kernel, whatever the size
+        m.setattr(_events, "supports", lambda robots, n_objects: False)
+        general = fast.run_trials(p, 4000, 3, out_draws=draws[0])
+    with monkeypatch.context() as m:  # the event kernel
+        m.setattr(_kernels, "chunk_kernel",
+                  lambda: (_events.events_kernel(_kernels.RULE_RVB), _events.placeholder()))
+        events = fast.run_trials(p, 4000, 3, out_draws=draws[1])
+    assert events.equals(general) and np.array_equal(draws[0], draws[1])
+    assert 0.2 < events.success.mean() < 0.9
+
+
+# -- rvb's heading -------------------------------------------------------------------
+
+
+def _reference_heading(q: int, b: int, ke: float, n: int) -> int:
+    """The reference's target for the draw whose top 53 bits are ``q``."""
+    u = q * (1.0 / 9007199254740992.0)
+    return builtin.nearest_object(b, builtin.exploration_angle(ke, u), n)
+
+
+def _reference_floor(q: int, b: int, ke: float, n: int) -> int:
+    """``nearest_object``'s heading before its modulo (monotone in ``q``)."""
+    theta = builtin.exploration_angle(ke, q * (1.0 / 9007199254740992.0))
+    return math.floor(b + theta * n / 360.0 + 0.5)
+
+
+def test_rvb_heading_is_the_reference_s_even_at_half_way():
+    """The line and its exact fallback give ``nearest_object`` at every draw tried: random ones
+    and those next to each half-way heading (found by bisection on the reference's own
+    arithmetic), where the line alone is sometimes off by one."""
+    r = random.Random(7)
+    line_alone_wrong = 0
+    for _ in range(150):
+        n = r.choice([2, 3, 7, 15, 16, 40, 63, 64])
+        b = r.randrange(n)
+        ke = r.choice([180.0, 90.0, r.uniform(0.01, 180.0), 180.0 / r.uniform(1, 30)])
+        spacing = n / 360.0
+        line_a = 2.0 * ke * spacing * (1.0 / 9007199254740992.0)
+        line_b = 0.5 + n - ke * spacing
+        qs = [r.randrange(2**53) for _ in range(5)] + [0, 2**53 - 1]
+        lo_m, hi_m = _reference_floor(0, b, ke, n), _reference_floor(2**53 - 1, b, ke, n)
+        for m in range(lo_m + 1, hi_m + 1):  # the first draw whose heading reaches m
+            lo, hi = 0, 2**53 - 1
+            while lo < hi:
+                mid = (lo + hi) // 2
+                lo, hi = (mid + 1, hi) if _reference_floor(mid, b, ke, n) < m else (lo, mid)
+            qs += [c for c in range(lo - 2, lo + 3) if 0 <= c < 2**53]
+        for q in qs:
+            got = _events._heading(float(q), b, ke, line_a, line_b, n)
+            assert 0 <= got < 3 * n
+            assert got - n == _reference_floor(q, b, ke, n), (q, b, ke, n)
+            assert got % n == _reference_heading(q, b, ke, n), (q, b, ke, n)
+            line_alone_wrong += int(q * line_a + (b + line_b)) - n != _reference_floor(q, b, ke, n)
+    assert line_alone_wrong > 0  # so the draws tried do reach the fallback's cases
+
+
+# -- user rules and the limits ---------------------------------------------------------
+
+
+@njit
+def _pick_by_values(values, state, alpha, ke_base, rvb_on_equal):
+    """A random lifted object half the time, else any object (two draws)."""
+    lifted = 0
+    for v in values:
+        if v > 0.0:
+            lifted += 1
+    if lifted == 0 or fast.next_double(state) < 0.5:
+        return fast.below(state, values.size)
+    j = fast.below(state, lifted)
+    for i in range(values.size):
+        if values[i] > 0.0:
+            if j == 0:
+                return i
+            j -= 1
+    return -1
+
+
+@njit
+def _too_far(values, state, alpha, ke_base, rvb_on_equal):
+    return values.size + 2
+
+
+def test_compiled_user_rules_run_in_the_event_kernel(events_only):
+    fast.kernel_rule("test-events-pick", _pick_by_values, replace=True)
+    try:
+        for changes in ({}, {"layout": "shuffled", "reset_wait": True}, {"robots": 64, "capacity": 0}):
+            p = wb.load_scenario("s3").params(**{"rule": "test-events-pick", "robots": 12, **changes})
+            _twin(p, 4, 2)
+        assert set(events_only) == {_kernels.RULE_USER}
+    finally:
+        wb.rules.unregister("test-events-pick")
+
+
+def test_a_user_rule_out_of_range_is_an_error(events_only):
+    fast.kernel_rule("test-events-far", _too_far, replace=True)
+    try:
+        with pytest.raises(wb.RuleError, match="returned 17 in trial 0"):
+            fast.run_trials(wb.load_scenario("s3").params(rule="test-events-far", robots=3), 2)
+    finally:
+        wb.rules.unregister("test-events-far")
+
+
+def test_the_kernel_refuses_points_beyond_its_limits():
+    assert _events.supports(64, 64) and not _events.supports(65, 10) and not _events.supports(10, 65)
+    run = _events.events_kernel(_kernels.RULE_RANDOM)
+    out = np.zeros(1, np.int64)
+    status = run(_kernels.RULE_RANDOM, _events.placeholder(), np.ones(65), False, np.uint64(1), 0, 1,
+                 10, 3, 3, 2, 3, 150, 3, 10, 600, 1.0, 180.0, False, False, out, out.copy(),
+                 np.zeros(1), np.empty(0, np.uint64), np.zeros(2, np.int64))
+    assert status == _events.STATUS_UNSUPPORTED
