@@ -1,179 +1,118 @@
-"""The paper reproduction: the quick study end to end, and the verdict logic on
-made-up results whose answer is known."""
+"""The reproduction end to end: outputs, a rerun from the store, what-if runs,
+the report following the numbers, and bad input to its options."""
 
 from __future__ import annotations
 
 import json
+import os
 
-import numpy as np
-import pandas as pd
 import pytest
 
 from weaverbots.cli import main
+from weaverbots.reproduce import CLAIMS, claim_score, evaluate_claims, reproduce
 from weaverbots.reproduce import claims as C
-from weaverbots.reproduce.report import FIGURES
-from weaverbots.reproduce.study import StudyPlan, fixed_random_order, study_points
+from weaverbots.reproduce.report import FIGURES, output_names
+from weaverbots.reproduce.study import Grid, StudyPlan, contexts, study_points
+
+#: A plan small enough for a test: every context kind, few points.
+TINY = StudyPlan(full=Grid((6, 12, 18), (0.25, 1.0, 3.0), (30.0, 180.0)),
+                 coarse=Grid((6, 12, 18), (0.25, 1.0, 3.0), (30.0, 180.0)), orders=2, seeds=2,
+                 perturbations=(("capacity", 0), ("alpha", 1.5)), alt_sensitivity_robots=None)
 
 
-# -- verdict logic on synthetic tables -------------------------------------------
-
-ROBOTS = list(range(3, 21))
-
-
-def rows(scenario, rule, rates, times=None, stds=None, layout="leaf", alpha=1.0, ke_base=180.0, robots=ROBOTS):
-    out = []
-    for i, r in enumerate(robots):
-        rate = rates(r) if callable(rates) else rates[i]
-        out.append(dict(scenario=scenario, rule=rule, robots=r, layout_label=layout, alpha=alpha,
-                        ke_base=ke_base, completion_rate=rate, ci_low=max(0, rate - .04),
-                        ci_high=min(1, rate + .04), trials=500, successes=int(rate * 500),
-                        time_mean=(times(r) if callable(times) else 200.0) if times is not None else 200.0,
-                        time_std=(stds(r) if callable(stds) else stds) if stds is not None else 100.0))
-    return out
+def test_study_contexts_cover_every_reading_perturbation_and_seed():
+    plan = StudyPlan()
+    keys = [c.key for c in contexts(plan)]
+    assert keys[:2] == ["leaf", "shuffled"] and len(keys) == len(set(keys))
+    assert sum(k.startswith("fixed:") for k in keys) == 32 >= 32
+    assert sum(k.startswith("seed:") for k in keys) + 1 == 3
+    sp = study_points(plan)
+    fixed = {e.params.layout_seed for e in sp.entries if e.params.layout == "fixed"}
+    assert fixed == set(range(32))
+    # alpha and ke_base perturbations move only Figs. 10-13's curves
+    alpha15 = [e for e in sp.entries if e.context == "set:alpha=1.5"]
+    assert {e.params.alpha for e in alpha15 if e.part == "curve" and e.params.rule == "rvb"} == {1.5}
+    assert {e.params.alpha for e in alpha15 if e.part == "alpha"} == set(plan.coarse.alphas)
 
 
-def ramp(top, at):
-    """Rate rising linearly from 0 at 3 robots to ``top`` at ``at`` robots, flat after."""
-    return lambda r: top * min(1.0, (r - 3) / (at - 3))
-
-
-def paper_like():
-    """A table shaped as the paper describes it: every claim should hold."""
-    data = []
-    data += rows("leaf2", "exploring", ramp(0.99, 8))
-    data += rows("leaf2", "local", ramp(0.5, 8))
-    data += rows("leaf2", "random", ramp(0.3, 15))
-    for s, ex_top, rv_at in (("s1", 0.85, 12), ("s2", 0.7, 10), ("s3", 0.55, 10)):
-        data += rows(s, "exploring", ramp(ex_top, 17), times=lambda r: 250.0, stds=140.0)
-        data += rows(s, "rvb", ramp(0.98, rv_at), times=lambda r: 220.0, stds=90.0)
-    data += rows("s4", "exploring", ramp(0.7, 14), times=lambda r: 120.0, stds=80.0)
-    data += rows("s4", "rvb", ramp(0.97, 16), times=lambda r: 170.0, stds=90.0)
-    # Fig. 14: advantage peaks at alpha 1 (1.5 in s4)
-    for s in ("s1", "s2", "s3", "s4"):
-        peak = 1.5 if s == "s4" else 1.0
-        base = [d for d in data if d["scenario"] == s and d["rule"] == "exploring" and d["robots"] == 12][0]
-        for a in (0.25, 0.5, 1.0, 1.5, 2.0, 3.0):
-            rate = min(1.0, base["completion_rate"] + 0.3 - 0.25 * abs(np.log2(a / peak)))
-            data += rows(s, "rvb", [rate], alpha=a, robots=[12])
-        # Fig. 15: best KeBase 180 in s3, 90 in s1/s2, 60 in s4
-        best = {"s1": 90, "s2": 90, "s3": 180, "s4": 60}[s]
-        for k in (10.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0):
-            rate = 0.95 - 0.004 * abs(k - best)
-            data += rows(s, "rvb", [rate], ke_base=k, robots=[12])
-    # layout: advantage only under leaf
-    for s in ("s1", "s2", "s3", "s4"):
-        for lay in ("shuffled", "fixed-random"):
-            data += rows(s, "exploring", ramp(0.6, 15), layout=lay)
-            data += rows(s, "rvb", ramp(0.6, 15), layout=lay)
-    df = pd.DataFrame(data)
-    # rows with default alpha/ke_base at 12 robots appear several times: keep the curve's
-    return df.drop_duplicates(["scenario", "rule", "robots", "layout_label", "alpha", "ke_base"])
-
-
-def by_claim(df):
-    return {v.claim: v for v in C.all_verdicts(df, 12)}
-
-
-def test_every_claim_holds_on_paper_like_results():
-    got = by_claim(paper_like())
-    bad = {k: (v.verdict, v.measured) for k, v in got.items() if v.verdict != C.HOLDS}
-    assert bad == {}
-
-
-def test_claims_fail_when_rvb_is_no_better():
-    df = paper_like()
-    for s in ("s1", "s2", "s3"):
-        ex = df[(df.scenario == s) & (df.rule == "exploring") & (df.layout_label == "leaf")
-                & (df.alpha == 1.0) & (df.ke_base == 180.0)].set_index("robots")
-        m = (df.scenario == s) & (df.rule == "rvb") & (df.alpha == 1.0) & (df.ke_base == 180.0) & (df.layout_label == "leaf")
-        df.loc[m, "completion_rate"] = ex.loc[df.loc[m, "robots"], "completion_rate"].to_numpy() * 0.9
-    got = by_claim(df)
-    assert got["rvb-near-highest"].verdict == C.FAILS
-    assert got["fig4"].verdict == C.HOLDS  # untouched
-
-
-def test_exploring_falls_partly_when_thresholds_missed():
-    df = paper_like()
-    m = (df.scenario == "s3") & (df.rule == "exploring")
-    df.loc[m, "completion_rate"] = df.loc[m, "completion_rate"] * (0.7 / 0.55)  # best 0.70, not < 0.6
-    v = C.exploring_falls(df)
-    assert v.verdict == C.PARTLY and "s3 0.70" in v.measured
-
-
-def test_fig4_fails_when_exploring_is_poor():
-    df = paper_like()
-    m = (df.scenario == "leaf2") & (df.rule == "exploring")
-    df.loc[m, "completion_rate"] = 0.2
-    assert C.fig4(df).verdict == C.FAILS
-
-
-def test_robots_to_reach_plateau():
-    c = pd.DataFrame({"robots": [3, 4, 5, 6, 7], "completion_rate": [0.1, 0.9, 0.5, 0.93, 0.95]})
-    assert C.robots_to_reach(c) == 6  # 0.9 at 4 dips after, so the plateau starts at 6
-
-
-def test_alpha_optimum_detects_wrong_peak():
-    df = paper_like()
-    at12 = (df.rule == "rvb") & (df.robots == 12) & (df.ke_base == 180.0)
-    df.loc[at12, "completion_rate"] = 0.5
-    df.loc[at12 & (df.alpha == 3.0), "completion_rate"] = 1.0  # now alpha 3 is best everywhere
-    v = C.alpha_optimum(df, 12)
-    assert v.verdict == C.FAILS
-
-
-def test_layout_claim_fails_when_advantage_everywhere():
-    df = paper_like()
-    m = (df.rule == "rvb") & (df.layout_label != "leaf")
-    df.loc[m, "completion_rate"] = 1.0
-    assert C.layout_dependence(df).verdict == C.FAILS
-
-
-# -- the study -----------------------------------------------------------------
-
-
-def test_study_points_are_unique_and_cover_the_figures():
-    pts = study_points(StudyPlan())
-    keys = [(p.params.canonical_json(), p.layout_label) for p in pts]
-    assert len(keys) == len(set(keys))
-    leaf2 = [p for p in pts if p.scenario == "leaf2"]
-    assert {p.params.rule for p in leaf2} == {"random", "local", "exploring"}
-    assert sorted({p.params.robots for p in leaf2}) == list(range(3, 21))
-    alphas = {p.params.alpha for p in pts if p.params.rule == "rvb" and p.params.robots == 12}
-    assert {0.25, 1.0, 3.0} <= alphas
-
-
-def test_fixed_random_order_is_a_fixed_permutation():
-    a, b = fixed_random_order("s3"), fixed_random_order("s3")
-    assert a == b and sorted(a) == sorted([1, 1, 3, 3, 5, 5, 8, 8, 8, 12, 12, 12, 15, 15, 18])
-
-
-def test_quick_reproduction_end_to_end(tmp_path, capsys):
+def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
     out = tmp_path / "rep"
-    code = main(["reproduce", "--out", str(out), "--quick", "--trials", "16", "--json"])
-    got = json.loads(capsys.readouterr().out)
-    assert code == 0
-    for stem, _ in FIGURES.values():
-        for ext in ("png", "svg"):
-            f = out / f"{stem}.{ext}"
-            assert f.is_file() and f.stat().st_size > 5000, f
+    res = reproduce(out, trials=30, seed=0, plan=TINY)
+    for name in output_names():
+        assert (out / name).is_file() and (out / name).stat().st_size > 100, name
     report = (out / "report.md").read_text()
+    first = report.index("## Claims x readings")
+    assert first < report.index("## The claims, one by one") < report.index("## Provenance")
+    for c in CLAIMS:
+        assert c.id in report and c.words[:40] in report
     page = (out / "report.html").read_text()
-    verdicts = got["verdicts"]
-    assert len(verdicts) == 14
-    for v in verdicts:
-        assert v["statement"] in report and v["verdict"] in C.__dict__.values()
-    assert page.count("data:image/png;base64,") == len(FIGURES)
-    assert "http://" not in page and "https://" not in page
-    assert got["computed"] == got["points"] and got["reused"] == 0
-    # a rerun reuses every point from the store
-    code = main(["reproduce", "--out", str(out), "--quick", "--trials", "16", "--json"])
-    again = json.loads(capsys.readouterr().out)
-    assert code == 0 and again["reused"] == again["points"] and again["computed"] == 0
-    assert [v["measured"] for v in again["verdicts"]] == [v["measured"] for v in verdicts]
+    assert page.count("data:image/png;base64,") == len(FIGURES) and "https://" not in page
+    data = json.loads((out / "claims.json").read_text())
+    assert [c["id"] for c in data["claims"]] == [c.id for c in CLAIMS]
+    one = data["claims"][0]
+    assert set(one["readings"]) == {"leaf", "shuffled"} and len(one["fixed_orders"]["orders"]) == 2
+    assert one["readings"]["leaf"]["verdict"] in C.VERDICTS and one["test"]
+    assert set(one["seeds"]) == {"0", "1"}
+    csv = (out / "points.csv").read_text().splitlines()
+    assert len(csv) == len(res.points) + 1 and "layout_seed" in csv[0]
+    # a rerun takes every point from the stores and draws nothing again
+    mtime = os.stat(out / "fig12_s3.png").st_mtime_ns
+    again = reproduce(out, trials=30, seed=0, plan=TINY)
+    assert again.computed == 0 and again.reused == len(again.points)
+    assert os.stat(out / "fig12_s3.png").st_mtime_ns == mtime
+    assert [v.summary for v in again.verdicts["leaf"]] == [v.summary for v in res.verdicts["leaf"]]
 
 
-def test_reproduce_bad_input(tmp_path, capsys):
-    code = main(["reproduce", "--out", str(tmp_path / "x"), "--trials", "0"])
+def test_what_if_alpha_zero_breaks_the_rvb_claims():
+    # alpha = 0: Ke = KeBase = 180 always, so rvb explores the whole circle and
+    # is no better than exploring; its claims must not hold, the report must say so.
+    base = {v.claim: v for v in evaluate_claims(seed=1, trials=300)}
+    zero = {v.claim: v for v in evaluate_claims({"alpha": 0}, seed=1, trials=300)}
+    for claim in ("rvb-improves", "rvb-near-highest"):
+        assert base[claim].verdict == C.HOLDS, base[claim].summary
+        assert zero[claim].verdict == C.FAILS, zero[claim].summary
+        assert zero[claim].summary != base[claim].summary
+    assert claim_score(list(zero.values())) < claim_score(list(base.values()))
+
+
+def test_cli_what_if_header_and_json(tmp_path, capsys, monkeypatch):
+    import weaverbots.reproduce as R
+
+    monkeypatch.setattr(R.StudyPlan, "quick", classmethod(lambda cls: TINY))
+    # the figures are the end-to-end test's; here only the header and the JSON matter
+    monkeypatch.setattr("weaverbots.reproduce.report.draw_figures", lambda result, plan: {})
+    out = tmp_path / "w"
+    code = main(["reproduce", "--out", str(out), "--quick", "--trials", "20", "--seed", "3",
+                 "--set", "capacity=0", "--set", "w_time=120", "--json"])
+    got = json.loads(capsys.readouterr().out)
+    assert code == 0 and got["overrides"] == {"capacity": 0, "w_time": 120} and got["seed"] == 3
+    report = (out / "report.md").read_text()
+    assert "capacity=0, w_time=120" in report and "--set capacity=0 --set w_time=120" in report
+    assert {c["claim"] for c in got["claims"]} == {c.id for c in CLAIMS}
+
+
+@pytest.mark.parametrize("args,field", [
+    (["--set", "robots=3"], "robots"),
+    (["--set", "layout=shuffled"], "layout"),
+    (["--set", "capacity=1"], "capacity"),
+    (["--set", "nonsense=1"], "nonsense"),
+    (["--set", "w_time"], "--set"),
+    (["--seed", "-1"], "seed"),
+    (["--trials", "0"], "trials"),
+])
+def test_bad_input_one_error_line_exit_2_nothing_written(tmp_path, capsys, args, field):
+    out = tmp_path / "x"
+    code = main(["reproduce", "--out", str(out), "--quick", *args])
     err = capsys.readouterr().err
-    assert code == 2 and err.startswith("error: trials") and "0" in err
-    assert not (tmp_path / "x").exists()
+    assert code == 2 and err.startswith(f"error: {field}") and err.count("\n") == 1, err
+    assert not out.exists()
+
+
+def test_a_non_regular_output_is_refused_before_any_work(tmp_path, capsys):
+    out = tmp_path / "y"
+    out.mkdir()
+    os.mkfifo(out / "report.md")
+    code = main(["reproduce", "--out", str(out), "--quick"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error: out") and "report.md" in err
+    assert sorted(p.name for p in out.iterdir()) == ["report.md"]

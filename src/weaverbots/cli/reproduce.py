@@ -9,16 +9,20 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from ._common import app, console, int_option, to_json
+from ._common import app, console, int_option, parse_sets, to_json
 
 
 @app.command("reproduce")
 def reproduce_cmd(
     out: Path = typer.Option(Path("reproduction"), "--out", metavar="DIR",
-                             help="Folder for figures, report.md, report.html and the results store."),
+                             help="Folder for figures, report.md, report.html, claims.json, points.csv and the "
+                                  "results stores."),
     trials: Optional[str] = typer.Option(None, "--trials",
                                          help="Trials per point (default 500, as the paper; 40 with --quick)."),
-    seed: str = typer.Option("0", "--seed", help="Root seed."),
+    seed: str = typer.Option("0", "--seed", help="Root seed (the stability study also runs the next two)."),
+    set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
+                                   help="What-if: apply a parameter to every point, e.g. --set capacity=0. "
+                                        "Repeatable."),
     workers: Optional[str] = typer.Option(None, "--workers", help="Local threads (default: all cores)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                             help="Run on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
@@ -27,39 +31,50 @@ def reproduce_cmd(
                                help="A small plan and 40 trials per point: a first look or a test (seconds)."),
     json_out: bool = typer.Option(False, "--json", help="Print the verdicts as JSON."),
 ) -> None:
-    """Run the paper's whole study: its figures and a claim-by-claim report, in one command.
+    """Run the paper's whole study: every claim judged under every reading of the layout.
 
-    Figures 4 and 10-15, the layout and variant studies, report.md and report.html.
+    Leaf, shuffled and an ensemble of fixed random orders; each reconstructed
+    parameter moved; three root seeds. Writes report.md, report.html,
+    claims.json, points.csv and the figures.
     """
     from ..engines import check_engine
     from ..reproduce import reproduce
+    from ..reproduce.study import check_overrides
     from .sweep import _Bar, _show_progress
 
     trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "500"), 1)
     seed_n = int_option("seed", seed, 0)
     workers_n = None if workers is None else int_option("workers", workers, 1)
+    overrides = check_overrides(parse_sets(set_))  # all bad input refused before anything is written
     if engine is not None:
         check_engine(engine)
     bar = _Bar() if _show_progress(json_out) else None
     with bar if bar is not None else contextlib.nullcontext():
-        res = reproduce(out, trials_n, seed_n, quick=quick, workers=workers_n, scheduler=scheduler,
-                        engine=engine, progress=bar)
+        res = reproduce(out, trials_n, seed_n, quick=quick, overrides=overrides, workers=workers_n,
+                        scheduler=scheduler, engine=engine, progress=bar)
+    leaf = {v.claim: v for v in res.verdicts["leaf"]}
     if json_out:
         console.print_json(to_json({
-            "out": str(res.out), "wall_time": res.wall_time, "points": len(res.results),
+            "out": str(res.out), "wall_time": res.wall_time, "points": len(res.points),
             "computed": res.computed, "reused": res.reused, "trials": trials_n, "seed": seed_n,
-            "verdicts": [{"claim": v.claim, "figure": v.figure, "statement": v.statement,
-                          "measured": v.measured, "verdict": v.verdict, "explanation": v.explanation}
-                         for v in res.verdicts],
+            "overrides": overrides,
+            "claims": [{"claim": a.claim, "leaf": a.readings.get("leaf"), "shuffled": a.readings.get("shuffled"),
+                        "fixed_orders": a.ensemble_verdict, "fraction_holds": a.fraction_holds,
+                        "stable": a.stable, "summary": leaf[a.claim].summary} for a in res.across],
             "figures": {k: [str(p) for p in v] for k, v in res.figures.items()},
         }))
         return
-    table = Table(title="The paper's claims, checked", show_lines=True)
-    for col in ("figure", "claim", "verdict"):
+    orders = sum(c.kind == "ensemble" for c in res.contexts)
+    table = Table(title="The paper's claims under every reading" + (
+        f" (what-if: {', '.join(f'{k}={v}' for k, v in overrides.items())})" if overrides else ""))
+    for col in ("claim", "leaf", "shuffled", f"{orders} fixed orders", "seeds"):
         table.add_column(col, overflow="fold")
-    for v in res.verdicts:
-        table.add_row(v.figure, v.statement, f"{v.verdict}: {v.explanation}")
+    for a in res.across:
+        table.add_row(a.claim, a.readings.get("leaf", ""), a.readings.get("shuffled", ""),
+                      f"{a.ensemble_verdict} ({a.fraction_holds:.0%} hold)" if a.ensemble else "",
+                      "stable" if a.stable else "unstable")
     console.print(table)
-    console.print(f"{len(res.results)} points ({res.computed} computed, {res.reused} reused from the store), "
-                  f"{int(res.results.trials.sum()):,} trials, wall time {res.wall_time:.1f} s")
-    console.print(f"report: {res.out / 'report.md'} and {res.out / 'report.html'}; figures in {res.out}")
+    console.print(f"{len(res.points)} points ({res.computed} computed, {res.reused} reused from the stores), "
+                  f"{int(res.points.trials.sum()):,} trials, wall time {res.wall_time:.1f} s")
+    console.print(f"report: {res.out / 'report.md'} and {res.out / 'report.html'}; claims.json, points.csv "
+                  f"and figures in {res.out}")

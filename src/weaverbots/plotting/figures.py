@@ -1,17 +1,23 @@
-"""The paper's figures (Figs. 4, 10-15) and the layout study, drawn from study results.
+"""The paper's figures (Figs. 4, 10-15) and the reproduction's own: rvb's
+advantage across the fixed random orders, and the claims heatmaps.
 
-Each function takes the study's results table (see
-:mod:`weaverbots.reproduce.claims`) and returns a matplotlib ``Figure``;
-:func:`save` writes it as PNG and SVG. Only this package imports matplotlib.
+Each function takes the rows of one context of the study (see
+:mod:`weaverbots.reproduce.study`; a DataFrame with ``part, scenario, rule,
+robots, alpha, ke_base, successes, trials, time_mean, time_std, time_limit``)
+and returns a :class:`matplotlib.figure.Figure` built without pyplot: no
+global figure registry, no change to the caller's ``rcParams`` (every size is
+passed to the artist that uses it). :func:`save` writes PNG and SVG.
 """
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 
-from .style import FONT, TAB10
+from ._mpl import figure
+from .style import FONT, GRID_COLOR, TAB10
 
 RULE_STYLE = {
     "random": dict(color="#7f7f7f", marker="s", label="absolutely random"),
@@ -19,22 +25,9 @@ RULE_STYLE = {
     "exploring": dict(color="#1f77b4", marker="o", label="exploring rule"),
     "rvb": dict(color="#d62728", marker="D", label="relative-value-based (rvb)"),
 }
-LAYOUT_STYLE = {"leaf": "-", "shuffled": "--", "fixed-random": ":"}
 SCENARIO_COLOR = {"s1": TAB10[0], "s2": TAB10[2], "s3": TAB10[3], "s4": TAB10[4]}
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({
-        "font.size": FONT["label"], "axes.titlesize": FONT["title"], "axes.labelsize": FONT["label"],
-        "xtick.labelsize": FONT["tick"], "ytick.labelsize": FONT["tick"], "legend.fontsize": FONT["legend"],
-        "svg.hashsalt": "weaverbots", "svg.fonttype": "none",
-    })
-    return plt
+VERDICT_COLOR = {"holds": "#4daf4a", "partly holds": "#f0c419", "does not hold": "#e41a1c", "not tested": "#bbbbbb"}
+VERDICT_SHORT = {"holds": "H", "partly holds": "P", "does not hold": "N", "not tested": "-"}
 
 
 def _units_text(units) -> str:
@@ -49,154 +42,200 @@ def params_line(p: dict, trials: int) -> str:
             f"release every {p['release_interval']}, time limit {p['time_limit']}, {trials} trials/point")
 
 
-def _curve(df, scenario, rule, layout="leaf", alpha=1.0, ke_base=180.0, variant="default"):
-    from ..reproduce.claims import curve
-
-    return curve(df, scenario, rule, layout, alpha, ke_base, variant)
+def _layout_text(p: dict) -> str:
+    return f"layout {p['layout']}" + (f" (layout_seed {p['layout_seed']})" if p["layout"] == "fixed" else "")
 
 
-def _rate_panel(ax, c, style, label=None, ls="-"):
-    ax.plot(c.robots, c.completion_rate, ls=ls, marker=style["marker"], ms=3.5, color=style["color"],
-            label=label or style["label"])
-    ax.fill_between(c.robots, c.ci_low, c.ci_high, color=style["color"], alpha=0.15, lw=0)
+def _sel(df, part, scenario, rule, sort="robots"):
+    c = df[(df.part == part) & (df.scenario == scenario) & (df.rule == rule)]
+    return c.sort_values(sort).drop_duplicates(sort)
 
 
-def _finish(ax, ylabel, ylim=None):
-    ax.set_ylabel(ylabel)
-    ax.grid(True, color="#dddddd", lw=0.6)
+def _wilson(c):
+    from statsmodels.stats.proportion import proportion_confint
+
+    return proportion_confint(c.successes.to_numpy(), c.trials.to_numpy(), alpha=0.05, method="wilson")
+
+
+def _style(ax, ylabel, xlabel=None, ylim=None):
+    ax.set_ylabel(ylabel, fontsize=FONT["label"])
+    if xlabel:
+        ax.set_xlabel(xlabel, fontsize=FONT["label"])
+    ax.tick_params(labelsize=FONT["tick"])
+    ax.grid(True, color=GRID_COLOR, lw=0.6)
     if ylim:
         ax.set_ylim(*ylim)
 
 
-def _params_of(df, scenario):
+def _rate_panel(ax, c, st, label=None):
+    lo, hi = _wilson(c)
+    ax.plot(c.robots, c.successes / c.trials, marker=st["marker"], ms=3.5, color=st["color"],
+            label=label or st["label"])
+    ax.fill_between(c.robots, lo, hi, color=st["color"], alpha=0.15, lw=0)
+
+
+def _first_params(df, scenario):
     row = df[df.scenario == scenario].iloc[0]
     return dict(row.params), int(row.trials)
 
 
 def fig4(df):
     """Fig. 4: leaf2, random vs local vs exploring, completion rate against robots."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    fig = figure((6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
     for rule in ("random", "local", "exploring"):
-        _rate_panel(ax, _curve(df, "leaf2", rule), RULE_STYLE[rule])
-    p, trials = _params_of(df, "leaf2")
-    ax.set_title("Fig. 4: the exploring rule, 14 hard edges and 1 soft edge (leaf2)\n"
-                 + params_line(p, trials), fontsize=FONT["annotation"] + 1)
-    ax.set_xlabel("number of robots")
-    _finish(ax, "completion rate (95% Wilson interval)", (-0.02, 1.02))
-    ax.legend(loc="lower right")
+        _rate_panel(ax, _sel(df, "curve", "leaf2", rule), RULE_STYLE[rule])
+    p, trials = _first_params(df, "leaf2")
+    ax.set_title("Fig. 4: the exploring rule, 14 hard edges and 1 soft edge (leaf2)\n" + params_line(p, trials)
+                 + f", {_layout_text(p)}", fontsize=FONT["annotation"] + 1)
+    _style(ax, "completion rate (95% Wilson interval)", "number of robots", (-0.02, 1.02))
+    ax.legend(loc="lower right", fontsize=FONT["legend"])
     return fig
 
 
 def fig_scenario(df, scenario, title):
-    """Figs. 10-13: time consumption (top) and completion rate (bottom), exploring vs rvb."""
-    plt = _plt()
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.6, 7.0), sharex=True, constrained_layout=True)
+    """Figs. 10-13: time (top: successes-only mean +- sd, and the restricted mean
+    with failures at the time limit) and completion rate (bottom), exploring vs rvb."""
+    from ..reproduce.stats import rmst
+
+    fig = figure((6.6, 7.4), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True)
     for shift, rule in ((-0.12, "exploring"), (0.12, "rvb")):
-        c = _curve(df, scenario, rule)
+        c = _sel(df, "curve", scenario, rule)
         st = RULE_STYLE[rule]
-        ok = c.successes > 0
+        ok = c.successes.to_numpy() > 0
         # shifted a little sideways so the two rules' error bars do not hide each other
-        top.errorbar(c.robots[ok] + shift, c.time_mean[ok], yerr=c.time_std[ok].fillna(0), color=st["color"],
-                     marker=st["marker"], ms=3.5, capsize=2, lw=1.2, label=st["label"])
+        top.errorbar(c.robots[ok] + shift, c.time_mean[ok], yerr=c.time_std[ok].astype(float).fillna(0),
+                     color=st["color"], marker=st["marker"], ms=3.5, capsize=2, lw=1.2,
+                     label=f"{rule}: mean +- sd over successes (the paper's)")
+        m, se = rmst(c.successes, c.trials, c.time_mean, c.time_std, c.time_limit)
+        top.plot(c.robots, m, ls="--", color=st["color"], lw=1.0,
+                 label=f"{rule}: restricted mean, failures at the time limit")
         _rate_panel(bottom, c, st)
-    p, trials = _params_of(df, scenario)
-    p["alpha"], p["ke_base"] = 1.0, 180.0
+    p, trials = _first_params(df[df.part == "curve"], scenario)
     top.set_title(f"{title}\n{params_line(p, trials)}\nrvb: alpha={p['alpha']:g}, KeBase={p['ke_base']:g} deg; "
-                  "layout leaf", fontsize=FONT["annotation"] + 1)
-    _finish(top, "time consumption, steps (mean +- sd, successes)")
-    _finish(bottom, "completion rate (95% Wilson interval)", (-0.02, 1.02))
-    bottom.set_xlabel("number of robots")
-    top.legend(loc="upper right")
-    bottom.legend(loc="lower right")
+                  f"{_layout_text(p)}", fontsize=FONT["annotation"] + 1)
+    _style(top, "time consumption, steps")
+    _style(bottom, "completion rate (95% Wilson interval)", "number of robots", (-0.02, 1.02))
+    top.legend(loc="upper right", fontsize=FONT["legend"] - 1)
+    bottom.legend(loc="lower right", fontsize=FONT["legend"])
     return fig
 
 
-def fig14(df, robots):
-    """Fig. 14: rvb's completion rate minus exploring's against alpha, per scenario."""
-    from ..reproduce.claims import alpha_advantage
+def fig14(df):
+    """Fig. 14: rvb's completion rate minus exploring's against alpha, per scenario
+    (95% Newcomb intervals)."""
+    from ..reproduce.stats import diff_ci
 
-    plt = _plt()
-    adv = alpha_advantage(df, robots)
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
-    for s, g in adv.groupby("scenario"):
-        ax.errorbar(g.alpha, g.advantage, yerr=1.96 * g.se, marker="o", ms=3.5, capsize=2,
-                    color=SCENARIO_COLOR.get(s), label=s)
+    fig = figure((6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    robots = None
+    for s in ("s1", "s2", "s3", "s4"):
+        rv, ex = _sel(df, "alpha", s, "rvb", "alpha"), _sel(df, "alpha", s, "exploring")
+        if not len(rv) or not len(ex):
+            continue
+        e = ex.iloc[0]
+        robots = int(e.robots)
+        d, lo, hi = diff_ci(rv.successes, rv.trials, np.full(len(rv), e.successes), np.full(len(rv), e.trials))
+        ax.errorbar(rv.alpha, d, yerr=[d - lo, hi - d], marker="o", ms=3.5, capsize=2,
+                    color=SCENARIO_COLOR[s], label=s)
     ax.axhline(0, color="#555555", lw=0.8)
-    ax.set_xlabel("exponent alpha of eq. 4")
-    _finish(ax, "completion rate, rvb minus exploring (+-1.96 se)")
-    ax.set_title(f"Fig. 14: impact of alpha on rvb's advantage ({robots} robots, KeBase=180 deg, layout leaf)",
-                 fontsize=FONT["annotation"] + 1)
-    ax.legend(title="scenario")
+    _style(ax, "completion rate, rvb minus exploring (95% CI)", "exponent alpha of eq. 4")
+    p, _ = _first_params(df, "s1")
+    ax.set_title(f"Fig. 14: impact of alpha on rvb's advantage ({robots} robots, KeBase=180 deg, "
+                 f"{_layout_text(p)})", fontsize=FONT["annotation"] + 1)
+    ax.legend(title="scenario", fontsize=FONT["legend"], title_fontsize=FONT["legend"])
     return fig
 
 
-def fig15(df, robots):
+def fig15(df):
     """Fig. 15: rvb's completion rate against KeBase, per scenario."""
-    from ..reproduce.claims import ke_curve
-
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
-    for s, g in ke_curve(df, robots).groupby("scenario"):
-        col = SCENARIO_COLOR.get(s)
-        ax.plot(g.ke_base, g.completion_rate, marker="o", ms=3.5, color=col, label=s)
-        ax.fill_between(g.ke_base, g.ci_low, g.ci_high, color=col, alpha=0.12, lw=0)
-    ax.set_xlabel("KeBase of eq. 4, degrees")
-    _finish(ax, "rvb completion rate (95% Wilson interval)", (-0.02, 1.02))
-    ax.set_title(f"Fig. 15: impact of KeBase on rvb ({robots} robots, alpha=1, layout leaf)",
+    fig = figure((6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    robots = None
+    for s in ("s1", "s2", "s3", "s4"):
+        g = _sel(df, "ke", s, "rvb", "ke_base")
+        if not len(g):
+            continue
+        robots = int(g.robots.iloc[0])
+        lo, hi = _wilson(g)
+        ax.plot(g.ke_base, g.successes / g.trials, marker="o", ms=3.5, color=SCENARIO_COLOR[s], label=s)
+        ax.fill_between(g.ke_base, lo, hi, color=SCENARIO_COLOR[s], alpha=0.12, lw=0)
+    _style(ax, "rvb completion rate (95% Wilson interval)", "KeBase of eq. 4, degrees", (-0.02, 1.02))
+    p, _ = _first_params(df, "s1")
+    ax.set_title(f"Fig. 15: impact of KeBase on rvb ({robots} robots, alpha=1, {_layout_text(p)})",
                  fontsize=FONT["annotation"] + 1)
-    ax.legend(title="scenario", loc="lower right")
+    ax.legend(title="scenario", loc="lower right", fontsize=FONT["legend"], title_fontsize=FONT["legend"])
     return fig
 
 
-def _four_scenarios(df, styles: dict, curve_kw: str, title: str):
-    """Four panels (s1-s4): exploring and rvb, one line style per value of
-    ``curve_kw`` (``layout`` or ``variant``) as given by ``styles``."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.8), sharex=True, sharey=True, constrained_layout=True)
-    for ax, s in zip(axes.flat, ("s1", "s2", "s3", "s4")):
-        for value, ls in styles.items():
-            for rule in ("exploring", "rvb"):
-                c = _curve(df, s, rule, **{curve_kw: value})
-                if len(c):
-                    ax.plot(c.robots, c.completion_rate, ls=ls, marker=RULE_STYLE[rule]["marker"], ms=3,
-                            color=RULE_STYLE[rule]["color"], label=f"{rule}, {value}")
-        ax.set_title(s)
-        _finish(ax, "completion rate" if ax in axes[:, 0] else "", (-0.02, 1.02))
-    for ax in axes[1]:
-        ax.set_xlabel("number of robots")
-    axes[0, 0].legend(loc="lower right", fontsize=FONT["legend"] - 1)
-    fig.suptitle(title, fontsize=FONT["annotation"] + 1)
+def fig_orders(adv, robots):
+    """rvb's advantage (rate minus exploring's, averaged over ``robots``) under
+    each fixed random order, per scenario, with leaf and shuffled marked.
+
+    ``adv``: rows ``context, scenario, advantage`` (see
+    :func:`weaverbots.reproduce.readings.rvb_advantage`)."""
+    fig = figure((6.8, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    scen = sorted(adv.scenario.unique())
+    rng = np.random.default_rng(0)  # horizontal jitter only, so points do not overlap
+    n_orders = 0
+    for i, s in enumerate(scen):
+        g = adv[adv.scenario == s]
+        fixed = g[g.context.str.startswith("fixed:")].advantage.to_numpy()
+        n_orders = max(n_orders, fixed.size)
+        ax.scatter(i + rng.uniform(-0.18, 0.18, fixed.size), fixed, s=12, color=SCENARIO_COLOR.get(s, "#333"),
+                   alpha=0.7, label="one fixed random order" if i == 0 else None)
+        if fixed.size:
+            ax.plot([i - 0.25, i + 0.25], [np.median(fixed)] * 2, color="#333333", lw=1.5,
+                    label="median over orders" if i == 0 else None)
+        for ctx, mk, lab in (("leaf/coarse", "*", "leaf"), ("shuffled", "x", "shuffled per trial")):
+            v = g[g.context == ctx].advantage.to_numpy()
+            if v.size:
+                ax.scatter([i + 0.32], v[:1], marker=mk, s=60, color="#000000", label=lab if i == 0 else None)
+    ax.axhline(0, color="#555555", lw=0.8)
+    ax.set_xticks(range(len(scen)), scen)
+    _style(ax, "rvb rate minus exploring's, mean over robot counts")
+    ax.set_title(f"rvb's advantage across {n_orders} fixed random orders per scenario "
+                 f"(robots {', '.join(str(r) for r in robots)})", fontsize=FONT["annotation"] + 1)
+    ax.legend(fontsize=FONT["legend"] - 1, loc="best")
     return fig
 
 
-def fig_layout(df):
-    """The layout study: exploring and rvb under leaf, shuffled and one fixed random order."""
-    return _four_scenarios(df, LAYOUT_STYLE, "layout",
-                           "Layout study: rvb vs exploring when easiness is (leaf) or is not (shuffled per "
-                           "trial, one fixed random order) spatially correlated")
+def fig_heatmap(rows: list[str], cols: list[str], verdicts: list[list[str]], title: str, highlight: int | None = None):
+    """A claims x columns grid of verdicts (colour and letter: H holds, P partly,
+    N does not hold, - not tested); ``highlight`` outlines one column (the baseline)."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch, Rectangle
 
-
-VARIANT_STYLE = {"default": "-", "reset_wait": "--", "rvb_on_equal": ":"}
-
-
-def fig_variants(df):
-    """The variant study: exploring and rvb with reset_wait or rvb_on_equal switched on."""
-    return _four_scenarios(df, VARIANT_STYLE, "variant",
-                           "Variant study (layout leaf): reset_wait and rvb_on_equal switched on one at a time")
+    order = list(VERDICT_COLOR)
+    codes = np.array([[order.index(v) for v in r] for r in verdicts], float)
+    fig = figure((max(6.0, 0.42 * len(cols) + 3.2), 0.3 * len(rows) + 2.4), layout="constrained")
+    ax = fig.add_subplot()
+    ax.imshow(codes, cmap=ListedColormap([VERDICT_COLOR[v] for v in order]), vmin=-0.5, vmax=len(order) - 0.5,
+              aspect="auto")
+    if codes.size <= 400:  # letters too, for readers who cannot tell the colours apart (a big grid: colours only)
+        for i, r in enumerate(verdicts):
+            for j, v in enumerate(r):
+                ax.text(j, i, VERDICT_SHORT[v], ha="center", va="center", fontsize=FONT["tick"] - 1,
+                        color="#222222")
+    if highlight is not None:
+        ax.add_patch(Rectangle((highlight - 0.5, -0.5), 1, len(rows), fill=False, lw=1.8, ec="#000000"))
+    ax.set_xticks(range(len(cols)), cols, rotation=60, ha="right", fontsize=FONT["tick"] - 1)
+    ax.set_yticks(range(len(rows)), rows, fontsize=FONT["tick"])
+    ax.set_title(title, fontsize=FONT["annotation"] + 1)
+    fig.legend(handles=[Patch(color=VERDICT_COLOR[v], label=v) for v in order], loc="outside lower center",
+               ncols=4, fontsize=FONT["legend"], frameon=False)
+    return fig
 
 
 def save(fig, out_dir: Path, stem: str) -> list[Path]:
-    """Write ``stem.png`` (150 dpi) and ``stem.svg``; returns the paths."""
-    import matplotlib.pyplot as plt
-
+    """Write ``stem.png`` (150 dpi) and ``stem.svg`` (each atomically); returns the paths."""
     from .._io import atomic_write_bytes
-    import io
 
     paths = []
-    for ext, kw in (("png", {"dpi": 150}), ("svg", {})):
+    for ext, kw in (("png", {"dpi": 150}), ("svg", {"metadata": {"Date": None}})):
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, **kw)
         paths.append(atomic_write_bytes(Path(out_dir) / f"{stem}.{ext}", buf.getvalue()))
-    plt.close(fig)
     return paths

@@ -1,20 +1,29 @@
-"""Reproduce the paper: run its study, draw its figures, check its claims.
+"""Reproduce the paper: run its study, draw its figures, judge its claims.
 
-``weaverbots reproduce --out DIR`` (or :func:`reproduce`) runs every point of
-:mod:`~weaverbots.reproduce.study` through the results store in ``DIR/store``
-(a rerun is instant, an interrupted run resumes), draws Figs. 4, 10-15 and the
-layout study into ``DIR``, and writes ``report.md`` and ``report.html`` with a
-verdict for every claim of MODEL.md section 8 (:mod:`~weaverbots.reproduce.claims`).
+``weaverbots reproduce --out DIR`` (or :func:`reproduce`) runs every context of
+:mod:`~weaverbots.reproduce.study` (the readings ``leaf``, ``shuffled`` and an
+ensemble of fixed random orders; a perturbation of each reconstructed
+parameter; other root seeds) through the results stores in ``DIR``, judges
+every claim of :data:`~weaverbots.reproduce.claims.CLAIMS` in every context
+with the tests of :mod:`~weaverbots.reproduce.stats`, and writes
+``report.md``, ``report.html``, ``claims.json``, ``points.csv`` and the figures.
+
+:func:`evaluate_claims` judges the claims at one parameter set (what a tuner
+needs to score a candidate reconstruction).
 """
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
-from .study import StudyPlan, StudyPoint, study_points
+from .claims import CLAIMS, HOLDS, Verdict
+from .study import Context, StudyPlan, study_points
+
+__all__ = ["reproduce", "evaluate_claims", "claim_score", "StudyResult", "StudyPlan", "CLAIMS"]
 
 
 @dataclass
@@ -22,68 +31,171 @@ class StudyResult:
     """What a reproduction run produced."""
 
     out: Path
-    results: object  #: pandas DataFrame, one row per point, with ``layout_label``
-    verdicts: list
-    findings: list = field(default_factory=list)
-    figures: dict = field(default_factory=dict)  #: figure id -> list of paths
+    points: object  #: pandas DataFrame, one row per point run (all seeds)
+    long: object  #: DataFrame, one row per (context, part, point)
+    contexts: list
+    verdicts: dict  #: context key -> list of Verdict, in the order of CLAIMS
+    across: list  #: list of readings.ClaimAcross
+    overrides: dict = field(default_factory=dict)
+    figures: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)  #: stage -> seconds
     wall_time: float = 0.0
     computed: int = 0
     reused: int = 0
 
 
-def run_study_points(points: list[StudyPoint], trials: int, seed: int, store: Path | None,
-                     workers: int | None = None, scheduler: str | None = None,
-                     engine: str | None = None, progress: Callable | None = None):
-    """Run the study's points through the sweep machinery; add the layout labels."""
-    from ..experiments.grid import Point
-    from ..experiments.runner import run_sweep
+#: Columns the claims read, kept in the long table.
+_LONG_COLS = ("scenario", "rule", "robots", "alpha", "ke_base", "capacity", "w_time", "time_limit", "layout",
+              "layout_seed", "successes", "trials", "completion_rate", "ci_low", "ci_high", "time_mean",
+              "time_std", "seed", "params")
 
-    df = run_sweep([Point(p.scenario, p.params) for p in points], trials, seed, store=store,
-                   workers=workers, scheduler=scheduler, engine=engine, progress=progress,
-                   command=["reproduce"])
-    # run_sweep returns one row per point, in the order given.
-    df["layout_label"] = [p.layout_label for p in points]
-    df["variant_label"] = [p.variant_label for p in points]
-    return df
+
+def _store_for(out: Path, offset: int) -> Path:
+    return out / "store" if offset == 0 else out / f"store-seed+{offset}"
+
+
+def run_entries(entries_by_seed: dict, trials: int, seed: int, out: Path | None, workers=None, scheduler=None,
+                engine=None, progress=None):
+    """Run every entry's point once per root seed; return (points, long table)."""
+    import pandas as pd
+
+    from ..experiments import Point, run_sweep
+
+    frames, longs = [], []
+    for offset, entries in sorted(entries_by_seed.items()):
+        index: dict[str, int] = {}
+        pts = []
+        idx = []
+        for e in entries:
+            ident = e.params.canonical_json()
+            if ident not in index:
+                index[ident] = len(pts)
+                pts.append(Point(e.scenario, e.params))
+            idx.append(index[ident])
+        df = run_sweep(pts, trials, seed + offset, store=None if out is None else _store_for(out, offset),
+                       workers=workers, scheduler=scheduler, engine=engine, progress=progress,
+                       command=["reproduce"])
+        frames.append(df)
+        long = df.iloc[idx][list(_LONG_COLS)].reset_index(drop=True)
+        long.insert(0, "part", [e.part for e in entries])
+        long.insert(0, "context", [e.context for e in entries])
+        longs.append(long)
+    return pd.concat(frames, ignore_index=True), pd.concat(longs, ignore_index=True)
+
+
+def evaluate_contexts(long) -> dict[str, list[Verdict]]:
+    """Every claim's verdict in every context of a long table."""
+    from .claims import by_context, evaluate
+
+    return {key: evaluate(t) for key, t in by_context(long).items()}
 
 
 def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool = False,
-              workers: int | None = None, scheduler: str | None = None, engine: str | None = None,
-              progress: Callable | None = None) -> StudyResult:
-    """Run the whole study and write figures and the report into ``out``.
+              overrides: dict[str, Any] | None = None, workers: int | None = None, scheduler: str | None = None,
+              engine: str | None = None, progress: Callable | None = None, plan: StudyPlan | None = None,
+              draw: bool = True) -> StudyResult:
+    """Run the whole study and write figures, report, ``claims.json`` and ``points.csv`` into ``out``.
 
     Parameters
     ----------
     out : path
-        Folder for the figures, ``report.md``, ``report.html`` and the store.
+        Folder for the outputs and the results stores (``store`` for the root
+        seed, ``store-seed+K`` for the stability seeds).
     trials : int
         Trials per point (the paper: 500).
     seed : int
         Root seed.
     quick : bool
-        A small plan (fewer robot counts and parameter values) for tests.
+        A small plan (fewer robot counts, orders and perturbations) for tests.
+    overrides : dict, optional
+        What-if: parameters applied to every point (``--set name=value``).
     workers, scheduler, engine, progress
-        As for :func:`weaverbots.experiments.runner.run_sweep`.
+        As for :func:`weaverbots.experiments.run_sweep`.
+    plan : StudyPlan, optional
+        Overrides the plan ``quick`` picks.
+    draw : bool
+        Draw the figures (the report needs them; False for a numbers-only run).
     """
     from .._io import OutputError
-    from . import report
-    from .claims import all_verdicts, findings
+    from ..experiments.runner import check_seed, check_trials
+    from . import readings, report
+    from .study import check_overrides
 
     t0 = time.perf_counter()
+    trials, seed = check_trials(trials), check_seed(seed)
+    overrides = check_overrides(overrides or {})
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"out: {str(out)!r} is not a folder; allowed: a folder, or a path where one can be made")
+    for name in report.output_names():
+        p = out / name
+        if p.is_symlink() or (p.exists() and not p.is_file()):
+            # never write through a link or into a FIFO or device left in the folder
+            raise OutputError(f"out: {str(p)!r} exists and is not a regular file; allowed: a folder whose "
+                              f"{name} is a regular file or absent")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"out: {str(out)!r} cannot be created: {exc.strerror}") from None
-    plan = StudyPlan.quick() if quick else StudyPlan()
-    points = study_points(plan)
-    df = run_study_points(points, trials, seed, out / "store", workers, scheduler, engine, progress)
-    t_sim = time.perf_counter() - t0
-    verdicts = all_verdicts(df, plan.sensitivity_robots)
-    figures = report.draw_figures(df, out, plan)
-    result = StudyResult(out, df, verdicts, findings(df, plan.alt_sensitivity_robots), figures, computed=int((~df.reused).sum()),
-                         reused=int(df.reused.sum()))
+    plan = plan or (StudyPlan.quick() if quick else StudyPlan())
+    sp = study_points(plan, overrides)
+    timings = {}
+    points, long = run_entries(sp.by_seed(), trials, seed, out, workers, scheduler, engine, progress)
+    timings["simulation"] = time.perf_counter() - t0
+    t = time.perf_counter()
+    verdicts = evaluate_contexts(long)
+    acr = readings.across(verdicts, sp.contexts, seed)
+    timings["claims"] = time.perf_counter() - t
+    result = StudyResult(out, points, long, sp.contexts, verdicts, acr, overrides, timings=timings,
+                         computed=int((~points.reused).sum()), reused=int(points.reused.sum()))
+    t = time.perf_counter()
+    if draw:
+        result.figures = report.draw_figures(result, plan)
+    timings["figures"] = time.perf_counter() - t
+    t = time.perf_counter()
     result.wall_time = time.perf_counter() - t0
-    report.write_reports(result, plan, trials=trials, seed=seed, quick=quick, sim_time=t_sim)
+    report.write_outputs(result, plan, trials=trials, seed=seed, quick=quick)
+    timings["report"] = time.perf_counter() - t
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+def evaluate_claims(overrides: dict[str, Any] | None = None, seed: int = 0, trials: int = 500, *,
+                    layout: str = "leaf", layout_seed: int = 0, quick: bool = True, workers: int | None = None,
+                    engine: str | None = None) -> list[Verdict]:
+    """The verdict of every claim at one parameter set, computed now (no store).
+
+    Parameters
+    ----------
+    overrides : dict, optional
+        Parameters applied to every point (as ``reproduce --set``), e.g. a
+        candidate reconstruction ``{"w_time": 120, "capacity": 4}``.
+    seed, trials : int
+        Root seed and trials per point.
+    layout, layout_seed : str, int
+        The reading: ``leaf``, ``shuffled`` or ``fixed`` (with its order's seed).
+    quick : bool
+        The coarse grid of :meth:`StudyPlan.quick` (True) or the full grid.
+
+    Returns
+    -------
+    list of Verdict
+        In the order of :data:`~weaverbots.reproduce.claims.CLAIMS`; each has
+        ``verdict`` (holds / partly holds / does not hold / not tested),
+        ``summary`` and ``numbers`` (the estimates with their intervals).
+        :func:`claim_score` turns it into a number.
+    """
+    from .study import check_overrides, context_entries
+
+    overrides = check_overrides(overrides or {})
+    plan = StudyPlan.quick() if quick else StudyPlan()
+    ctx = Context("candidate", "reading", layout, layout_seed=layout_seed, grid="full")
+    _, long = run_entries({0: context_entries(ctx, plan, overrides)}, trials, seed, None, workers, None, engine)
+    return evaluate_contexts(long)["candidate"]
+
+
+def claim_score(verdicts: list[Verdict], partly: float = 0.5) -> float:
+    """Claims that hold, plus ``partly`` for each that partly holds."""
+    from .claims import PARTLY
+
+    return sum(1.0 if v.verdict == HOLDS else partly if v.verdict == PARTLY else 0.0 for v in verdicts)

@@ -1,10 +1,18 @@
-"""The paper's claims (MODEL.md section 8), each checked against measured numbers.
+"""The paper's claims, in one table, each with the statistical check that judges it.
 
-Each check is a function of the study's results table (one row per point with
-``scenario, rule, robots, layout_label, alpha, ke_base, completion_rate,
-ci_low, ci_high, time_mean, time_std, successes, trials``) and returns a
-:class:`Verdict`. The thresholds that turn numbers into words are written
-here, once, so a reader can disagree with them precisely.
+:data:`CLAIMS` lists every claim checked: its id, figure, the paper's words and
+the line of the seed text they come from, the quantity measured, the test,
+and the thresholds (named constants below, each with its reason). Each check
+takes the results of one *context* (one reading of the layout, one root seed,
+one set of parameters; see :class:`Tables`) and returns a :class:`Verdict`:
+holds, partly holds, does not hold, or not tested (the rows it needs are
+missing). Every sentence of a verdict is built from its numbers.
+
+The verdict logic is the same for every claim made of several parts (one per
+scenario, say): each part comes out *supported* (its test significant in the
+claimed direction, after Holm's correction across all the claim's tests),
+*contradicted* (significant the other way) or *inconclusive*; all parts
+supported is "holds", some is "partly holds", none is "does not hold".
 """
 
 from __future__ import annotations
@@ -16,458 +24,735 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from .study import PAPER_SCENARIOS
+from . import stats as S
 
-HOLDS, PARTLY, FAILS = "holds", "partly holds", "does not hold"
+HOLDS, PARTLY, FAILS, UNTESTED = "holds", "partly holds", "does not hold", "not tested"
+VERDICTS = (HOLDS, PARTLY, FAILS, UNTESTED)
+SUPPORTED, CONTRADICTED, INCONCLUSIVE = "supported", "contradicted", "inconclusive"
 
-#: A completion rate at least this high is "near-perfect" / "near the highest".
+#: "near-perfect" / "almost the highest rate": a best point whose 95% Wilson
+#: interval reaches this rate (the paper's "near-perfect value of 100%").
 NEAR_PERFECT = 0.95
-#: A curve has "reached" its highest rate at the fewest robots from which it
-#: stays within this much of its own best.
+#: The paper's thresholds for exploring's best rate (line 747).
+ABOVE, BELOW = 0.80, 0.60
+#: A curve "reaches its highest rate" at the fewest robots from which it stays
+#: within this much of its own best: 0.05 is about the half-width of a 95%
+#: interval at 500 trials and rate 0.8, so smaller steps are noise.
 PLATEAU_TOLERANCE = 0.05
-#: Two optima are "about" the same when within this much completion rate.
-OPTIMUM_TOLERANCE = 0.03
+#: "strongly reduces" (Fig. 14): the rate at the smallest alpha is at least
+#: this much below the rate at alpha = 1 (a tenth of the whole scale).
+STRONG_DROP = 0.10
+#: The paper's optimum alpha (line 830) and "about 16 robots" in s4 (line 799).
+ALPHA_OPT = {"s1": 1.0, "s2": 1.0, "s3": 1.0, "s4": 1.5}
+S4_ROBOTS, S4_ROBOTS_SLACK = 16, 2
+#: "small sized groups" in s4 (line 777): at most this many robots.
+SMALL_GROUP = 10
+THREE = ("s1", "s2", "s3")
+FOUR = ("s1", "s2", "s3", "s4")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper and how it is checked."""
+
+    id: str
+    figure: str
+    words: str  #: the paper's words
+    line: int  #: line of the seed text the words start on
+    quantity: str  #: what is measured
+    test: str  #: the statistical test and how it becomes a verdict
+    thresholds: dict  #: name -> (value, reason)
+    check: Callable = None
 
 
 @dataclass
 class Verdict:
-    """One claim, what was measured, and the verdict."""
+    """One claim in one context: the verdict, its numbers and its sentence."""
 
-    claim: str  #: short id, e.g. "fig4"
-    figure: str  #: the paper's figure(s)
-    statement: str  #: the paper's claim, in MODEL.md's words
-    measured: str  #: the figures measured here, in words
-    verdict: str  #: holds, partly holds, does not hold
-    explanation: str
-    evidence: dict = field(default_factory=dict)
+    claim: str
+    verdict: str
+    summary: str  #: one sentence, built from ``numbers``
+    parts: dict = field(default_factory=dict)  #: part (e.g. scenario) -> supported / contradicted / inconclusive
+    numbers: dict = field(default_factory=dict)  #: JSON-ready numbers with their intervals
 
-
-# -- selecting curves ----------------------------------------------------------
-
-
-def _variant_is(df: pd.DataFrame, variant: str = "default"):
-    """Rows of the given variant; a table without the column holds only ``default``."""
-    if "variant_label" in df:
-        return df.variant_label == variant
-    return np.full(len(df), variant == "default")
+    @property
+    def info(self) -> Claim:
+        return CLAIM_BY_ID[self.claim]
 
 
-def curve(df: pd.DataFrame, scenario: str, rule: str, layout: str = "leaf",
-          alpha: float = 1.0, ke_base: float = 180.0, variant: str = "default") -> pd.DataFrame:
-    """The rows of one curve against robots, sorted by robots, defaults elsewhere."""
-    var = _variant_is(df, variant)
-    sel = df[(df.scenario == scenario) & (df.rule == rule) & (df.layout_label == layout)
-             & np.isclose(df.alpha, alpha) & np.isclose(df.ke_base, ke_base) & var]
-    return sel.sort_values("robots").drop_duplicates("robots")
+# -- the tables of one context -------------------------------------------------
 
 
-def best_rate(c: pd.DataFrame) -> float:
-    return float(c.completion_rate.max()) if len(c) else math.nan
+#: The columns a check reads.
+COLUMNS = ("robots", "alpha", "ke_base", "successes", "trials", "time_mean", "time_std", "time_limit")
 
 
-def robots_to_reach(c: pd.DataFrame, tol: float = PLATEAU_TOLERANCE) -> int | None:
-    """Fewest robots from which the rate stays within ``tol`` of the curve's best."""
-    if not len(c):
-        return None
-    best = c.completion_rate.max()
-    ok = (c.completion_rate >= best - tol).to_numpy()
-    robots = c.robots.to_numpy()
-    for i in range(len(ok)):
-        if ok[i:].all():
-            return int(robots[i])
-    return int(robots[-1])
+class Curve:
+    """A few points' columns as NumPy arrays: ``c.robots``, ``c.successes``, ...
+
+    Checks run thousands of times per study, so they work on arrays, not on
+    pandas objects (whose per-call overhead would dominate). ``c[mask]``
+    selects points, ``c.iloc[i]`` is one point with its values as attributes."""
+
+    def __init__(self, cols: dict):
+        self.__dict__["_c"] = cols
+
+    def __getattr__(self, name):
+        try:
+            return self._c[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __len__(self) -> int:
+        return len(next(iter(self._c.values()))) if self._c else 0
+
+    def __getitem__(self, mask) -> "Curve":
+        return Curve({k: v[mask] for k, v in self._c.items()})
+
+    @property
+    def iloc(self):
+        c = self._c
+
+        class _Row:
+            def __getitem__(self, i):
+                from types import SimpleNamespace
+
+                return SimpleNamespace(**{k: v[i] for k, v in c.items()})
+
+        return _Row()
+
+    def by(self, col: str) -> "Curve":
+        """Sorted by ``col``, the first point of each value kept."""
+        if not len(self):
+            return self
+        x = self._c[col]
+        order = np.argsort(x, kind="stable")
+        _, first = np.unique(x[order], return_index=True)
+        return self[order[first]]
 
 
-def _paired(a: pd.DataFrame, b: pd.DataFrame, col: str, min_successes: int = 10):
-    m = a.merge(b, on="robots", suffixes=("_a", "_b"))
-    m = m[(m.successes_a >= min_successes) & (m.successes_b >= min_successes)]
-    return m[f"{col}_a"].to_numpy(float), m[f"{col}_b"].to_numpy(float), m.robots.to_numpy()
+EMPTY = Curve({k: np.zeros(0) for k in COLUMNS})
 
 
-def _grade(n_ok: int, n: int) -> str:
-    return HOLDS if n and n_ok == n else PARTLY if n_ok else FAILS
+class Tables:
+    """The rows of one context, by the part of the study they serve.
+
+    Built from a table with one row per point and a ``part`` column: ``curve``
+    (Figs. 4 and 10-13: rate against robots), ``alpha`` (Fig. 14: rvb against
+    alpha and the exploring baseline, at one robot count) or ``ke`` (Fig. 15:
+    rvb against KeBase), and the sweep's columns ``scenario, rule`` and
+    :data:`COLUMNS`.
+    """
+
+    def __init__(self, groups: dict):
+        self._groups = groups  # (part, scenario, rule) -> Curve
+        self._cache: dict = {}
+
+    @classmethod
+    def from_frame(cls, df: pd.DataFrame) -> "Tables":
+        return by_context(df.assign(context="-")).get("-", cls({}))
+
+    def rows(self, part: str, scenario: str, rule: str) -> Curve:
+        return self._groups.get((part, scenario, rule), EMPTY)
+
+    def _sorted(self, part, scenario, rule, col) -> Curve:
+        key = (part, scenario, rule, col)
+        if key not in self._cache:
+            self._cache[key] = self.rows(part, scenario, rule).by(col)
+        return self._cache[key]
+
+    def curve(self, scenario: str, rule: str) -> Curve:
+        return self._sorted("curve", scenario, rule, "robots")
+
+    def alpha(self, scenario: str) -> tuple[Curve, Curve]:
+        return self._sorted("alpha", scenario, "rvb", "alpha"), self.rows("alpha", scenario, "exploring")
+
+    def ke(self, scenario: str) -> Curve:
+        return self._sorted("ke", scenario, "rvb", "ke_base")
 
 
-def _fmt(x) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "n/a"
-    return f"{x:.2f}" if isinstance(x, float) else str(x)
+def by_context(long: pd.DataFrame) -> dict[str, Tables]:
+    """One :class:`Tables` per ``context`` of a long table (one grouping pass)."""
+    cols = {k: long[k].to_numpy(dtype=float) for k in COLUMNS}
+    groups: dict = {}
+    for (ctx, part, scen, rule), idx in long.groupby(["context", "part", "scenario", "rule"], sort=False).indices.items():
+        groups.setdefault(ctx, {})[(part, scen, rule)] = Curve({k: v[idx] for k, v in cols.items()})
+    return {ctx: Tables(g) for ctx, g in groups.items()}
 
 
-# -- the claims ----------------------------------------------------------------
+def _grade(parts: dict) -> str:
+    if not parts:
+        return UNTESTED
+    n_ok = sum(v == SUPPORTED for v in parts.values())
+    return HOLDS if n_ok == len(parts) else PARTLY if n_ok else FAILS
 
 
-def fig4(df: pd.DataFrame) -> Verdict:
-    ex, lo, ra = (curve(df, "leaf2", r) for r in ("exploring", "local", "random"))
-    b = {k: best_rate(c) for k, c in (("exploring", ex), ("local", lo), ("random", ra))}
-    m = ex.merge(lo, on="robots", suffixes=("", "_local")).merge(ra, on="robots", suffixes=("", "_random"))
-    wins = int(((m.completion_rate >= m.completion_rate_local) & (m.completion_rate >= m.completion_rate_random)).sum())
-    near = b["exploring"] >= NEAR_PERFECT
-    beats = len(m) > 0 and wins >= 0.75 * len(m) and b["exploring"] > max(b["local"], b["random"])
-    verdict = HOLDS if near and beats else PARTLY if near or beats else FAILS
-    return Verdict(
-        "fig4", "Fig. 4",
-        "In leaf2, exploring reaches a near-perfect completion rate and beats local and random.",
-        f"best rates: exploring {_fmt(b['exploring'])}, local {_fmt(b['local'])}, random {_fmt(b['random'])}; "
-        f"exploring at least as good as both at {wins} of {len(m)} robot counts",
-        verdict,
-        ("exploring is near-perfect and ahead" if verdict == HOLDS else
-         f"near-perfect (>= {NEAR_PERFECT}): {'yes' if near else 'no'}; ahead at >= 75% of robot counts: {'yes' if beats else 'no'}"),
-        {"best": b, "wins": wins, "points": len(m)},
-    )
+def _parts_text(parts: dict) -> str:
+    groups = {}
+    for k, v in parts.items():
+        groups.setdefault(v, []).append(k)
+    return "; ".join(f"{v} in {', '.join(ks)}" for v, ks in groups.items())
 
 
-def exploring_falls(df: pd.DataFrame) -> Verdict:
-    b = {s: best_rate(curve(df, s, "exploring")) for s in ("s1", "s2", "s3")}
-    above, below = b["s1"] > 0.8, b["s3"] < 0.6
-    falls = b["s1"] > b["s3"]
-    verdict = HOLDS if above and below else PARTLY if falls else FAILS
-    return Verdict(
-        "exploring-falls", "Figs. 10-12",
-        "exploring's best completion rate falls from above 80% (3 levels, s1) to below 60% (7 levels, s3).",
-        f"exploring's best rate: s1 {_fmt(b['s1'])}, s2 {_fmt(b['s2'])}, s3 {_fmt(b['s3'])}",
-        verdict,
-        ("falls across both thresholds" if verdict == HOLDS else
-         f"it falls ({_fmt(b['s1'])} -> {_fmt(b['s3'])}) but s1 above 0.8: {'yes' if above else 'no'}, "
-         f"s3 below 0.6: {'yes' if below else 'no'}" if falls else "it does not fall from s1 to s3"),
-        {"best": b},
-    )
+def _untested(claim: str, why: str) -> Verdict:
+    return Verdict(claim, UNTESTED, f"not tested: {why}")
 
 
-def rvb_near_highest(df: pd.DataFrame) -> Verdict:
-    b = {s: best_rate(curve(df, s, "rvb")) for s in ("s1", "s2", "s3")}
-    n_ok = sum(v >= NEAR_PERFECT for v in b.values())
-    return Verdict(
-        "rvb-near-highest", "Figs. 10-12",
-        "rvb stays near the highest completion rate in all three scenarios.",
-        f"rvb's best rate: s1 {_fmt(b['s1'])}, s2 {_fmt(b['s2'])}, s3 {_fmt(b['s3'])}",
-        _grade(n_ok, 3),
-        f"{n_ok} of 3 scenarios reach at least {NEAR_PERFECT}",
-        {"best": b},
-    )
+def _r(x, d=3):
+    return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(float(x), d)
 
 
-def rvb_fewer_robots(df: pd.DataFrame) -> Verdict:
-    reach = {s: (robots_to_reach(curve(df, s, "rvb")), robots_to_reach(curve(df, s, "exploring")))
-             for s in ("s1", "s2", "s3")}
-    n_ok = sum(r is not None and e is not None and r < e for r, e in reach.values())
-    return Verdict(
-        "rvb-fewer-robots", "Figs. 10-12",
-        "rvb reaches its highest rate with fewer robots than exploring "
-        "(paper: rvb 12, 10, 10 robots; exploring 15-18).",
-        "robots to reach the plateau (rvb vs exploring): "
-        + ", ".join(f"{s} {r} vs {e}" for s, (r, e) in reach.items()),
-        _grade(n_ok, 3),
-        f"fewer in {n_ok} of 3 scenarios (plateau: the fewest robots from which the rate stays "
-        f"within {PLATEAU_TOLERANCE} of the curve's best)",
-        {"reach": reach},
-    )
+def _direction(p_yes: float, p_no: float) -> str:
+    return SUPPORTED if p_yes < S.ALPHA else CONTRADICTED if p_no < S.ALPHA else INCONCLUSIVE
 
 
-def rvb_smaller_spread(df: pd.DataFrame) -> Verdict:
-    res = {}
-    for s in ("s1", "s2", "s3"):
-        a, b, _ = _paired(curve(df, s, "rvb"), curve(df, s, "exploring"), "time_std")
-        res[s] = (float(np.mean(a)) if a.size else math.nan, float(np.mean(b)) if b.size else math.nan)
-    n_ok = sum(r < e for r, e in res.values())
-    return Verdict(
-        "rvb-smaller-spread", "Figs. 10-12",
-        "rvb's results have a smaller spread than exploring's.",
-        "mean standard deviation of time consumption (rvb vs exploring): "
-        + ", ".join(f"{s} {_fmt(r)} vs {_fmt(e)}" for s, (r, e) in res.items()),
-        _grade(n_ok, 3),
-        f"smaller in {n_ok} of 3 scenarios (averaged over robot counts where both have >= 10 successes; "
-        "the paper's 'standard' is read as the standard deviation of time consumption)",
-        {"time_std": res},
-    )
+def _majority(yes: np.ndarray, no: np.ndarray) -> str:
+    """A part made of one test per robot count: supported when significant in
+    the claimed direction at more counts than against it (and at one at
+    least), contradicted when the reverse, else inconclusive."""
+    n_yes, n_no = int(np.sum(yes)), int(np.sum(no))
+    return SUPPORTED if n_yes > n_no else CONTRADICTED if n_no > n_yes else INCONCLUSIVE
 
 
-def rvb_less_time(df: pd.DataFrame) -> Verdict:
-    res = {}
-    for s in ("s1", "s2", "s3"):
-        rv = curve(df, s, "rvb")
-        start = robots_to_reach(rv) or 0
-        a, b, _ = _paired(rv[rv.robots >= start], curve(df, s, "exploring"), "time_mean")
-        res[s] = (float(np.mean(a)) if a.size else math.nan, float(np.mean(b)) if b.size else math.nan, start)
-    n_ok = sum(r < e for r, e, _ in res.values())
-    return Verdict(
-        "rvb-less-time", "Figs. 10-12",
-        "rvb slightly reduces the time to complete, especially with enough robots for its highest rate.",
-        "mean time consumption from rvb's plateau on (rvb vs exploring): "
-        + ", ".join(f"{s} (>= {st} robots) {_fmt(r)} vs {_fmt(e)}" for s, (r, e, st) in res.items()),
-        _grade(n_ok, 3),
-        f"less time in {n_ok} of 3 scenarios",
-        {"time_mean": res},
-    )
+def _pair(a: Curve, b: Curve) -> Curve:
+    """The robot counts both curves have, each column twice (``_a``, ``_b``)."""
+    common, ia, ib = np.intersect1d(a.robots, b.robots, return_indices=True)
+    cols = {"robots": common}
+    cols.update({f"{k}_a": v[ia] for k, v in a._c.items()})
+    cols.update({f"{k}_b": v[ib] for k, v in b._c.items()})
+    return Curve(cols)
 
 
-def s4_rate(df: pd.DataFrame) -> Verdict:
-    rv, ex = curve(df, "s4", "rvb"), curve(df, "s4", "exploring")
-    m = rv.merge(ex, on="robots", suffixes=("_r", "_e"))
-    diff = float((m.completion_rate_r - m.completion_rate_e).mean()) if len(m) else math.nan
-    better = best_rate(rv) > best_rate(ex) and diff > 0
-    return Verdict(
-        "s4-rate", "Fig. 13",
-        "With many best objects (s4), rvb still improves the completion rate.",
-        f"best rate rvb {_fmt(best_rate(rv))} vs exploring {_fmt(best_rate(ex))}; "
-        f"mean difference over robot counts {diff:+.3f}",
-        HOLDS if better else PARTLY if best_rate(rv) >= best_rate(ex) or diff > 0 else FAILS,
-        "rvb ahead on the best rate and on average" if better else "rvb not clearly ahead",
-        {"mean_diff": diff},
-    )
+def _rate_comparison(tables: Tables, pairs: list[tuple[str, str, str, str]], claim: str,
+                     label: Callable[[tuple], str]) -> Verdict:
+    """``a`` has a higher completion rate than ``b``, robot count by robot count.
+
+    One score test per count and direction; Holm across every test of the
+    claim. A part is supported when ``a`` is significantly higher at more
+    counts than it is significantly lower (:func:`_majority`)."""
+    merged = []
+    for key in pairs:
+        sa, ra, sb, rb = key
+        m = _pair(tables.curve(sa, ra), tables.curve(sb, rb))
+        if len(m):
+            merged.append((key, m))
+    if not merged:
+        return _untested(claim, "no robot count has both curves")
+    p_up = np.concatenate([S.p_larger(m.successes_a, m.trials_a, m.successes_b, m.trials_b) for _, m in merged])
+    p_dn = np.concatenate([S.p_larger(m.successes_b, m.trials_b, m.successes_a, m.trials_a) for _, m in merged])
+    adj_up, adj_dn = S.holm(p_up), S.holm(p_dn)
+    parts, numbers, i = {}, {}, 0
+    for key, m in merged:
+        n = len(m)
+        up, dn = adj_up[i:i + n] < S.ALPHA, adj_dn[i:i + n] < S.ALPHA
+        i += n
+        d, lo, hi = S.diff_ci(m.successes_a, m.trials_a, m.successes_b, m.trials_b)
+        j = int(np.argmax(d))
+        parts[label(key)] = _majority(up, dn)
+        numbers[label(key)] = {
+            "robots": m.robots.astype(int).tolist(), "diff": np.round(d, 4).tolist(),
+            "low": np.round(lo, 4).tolist(), "high": np.round(hi, 4).tolist(),
+            "higher_at": m.robots[up].astype(int).tolist(), "lower_at": m.robots[dn].astype(int).tolist(),
+            "largest": {"robots": int(m.robots[j]), "diff": _r(d[j]), "low": _r(lo[j]), "high": _r(hi[j])},
+        }
+    verdict = _grade(parts)
+    summary = "; ".join(
+        f"{k}: higher at {len(v['higher_at'])}, lower at {len(v['lower_at'])} of {len(v['robots'])} robot counts, "
+        f"largest difference {S.fmt_ci(v['largest']['diff'], v['largest']['low'], v['largest']['high'])} "
+        f"at {v['largest']['robots']}" for k, v in numbers.items())
+    return Verdict(claim, verdict, summary, parts, numbers)
 
 
-def s4_more_time(df: pd.DataFrame) -> Verdict:
-    a, b, robots = _paired(curve(df, "s4", "rvb"), curve(df, "s4", "exploring"), "time_mean")
-    more = int((a > b).sum())
-    small = robots <= 10
-    more_small = int((a[small] > b[small]).sum())
-    # "longer time on average ..., especially with small sized groups": slower on
-    # average over robot counts, and at (nearly) every small-group count.
-    on_average = bool(a.size) and a.mean() > b.mean()
-    especially_small = small.any() and more_small >= 0.75 * small.sum()
-    verdict = HOLDS if on_average and especially_small else PARTLY if on_average or more_small else FAILS
-    return Verdict(
-        "s4-more-time", "Fig. 13",
-        "In s4 rvb needs more time on average, especially with small groups.",
-        f"rvb slower at {more} of {a.size} robot counts ({more_small} of {int(small.sum())} with <= 10 robots); "
-        f"mean {_fmt(float(a.mean()) if a.size else math.nan)} vs {_fmt(float(b.mean()) if b.size else math.nan)} steps",
-        verdict,
-        "slower on average, and with (nearly) every small group" if verdict == HOLDS else
-        f"slower on average: {'yes' if on_average else 'no'}; with >= 75% of small groups: "
-        f"{'yes' if especially_small else 'no'}",
-        {"slower": more, "points": int(a.size)},
-    )
+# -- the checks ----------------------------------------------------------------
 
 
-def s4_more_robots(df: pd.DataFrame) -> Verdict:
-    reach = {s: robots_to_reach(curve(df, s, "rvb")) for s in PAPER_SCENARIOS}
-    others = [reach[s] for s in ("s1", "s2", "s3") if reach[s] is not None]
-    r4 = reach["s4"]
-    verdict = FAILS
-    if r4 is not None and others:
-        verdict = HOLDS if r4 >= 14 and r4 > max(others) else PARTLY if r4 > min(others) else FAILS
-    return Verdict(
-        "s4-more-robots", "Fig. 13",
-        "In s4 rvb needs more robots (about 16) for a stable high rate.",
-        "robots for rvb's plateau: " + ", ".join(f"{s} {_fmt(v)}" for s, v in reach.items()),
-        verdict,
-        "s4 needs the most robots, about 16" if verdict == HOLDS else
-        f"s4 needs {_fmt(r4)} robots; the paper says about 16 and more than s1-s3",
-        {"reach": reach},
-    )
+def _best_point(c: Curve):
+    i = int(np.argmax(c.successes / c.trials))
+    row = c.iloc[i]
+    lo, hi = _wilson(row.successes, row.trials)
+    return row, float(row.successes / row.trials), lo, hi
 
 
+def _wilson(k, n):
+    from statsmodels.stats.proportion import proportion_confint
+
+    lo, hi = proportion_confint(k, n, alpha=S.ALPHA, method="wilson")
+    return float(lo), float(hi)
 
 
-def alpha_advantage(df: pd.DataFrame, robots: int) -> pd.DataFrame:
-    """Fig. 14's data: rvb's rate minus exploring's against alpha, per scenario."""
-    rows = []
-    for s in PAPER_SCENARIOS:
-        base = (df.scenario == s) & (df.layout_label == "leaf") & (df.robots == robots) & _variant_is(df)
-        ex = df[base & (df.rule == "exploring") & np.isclose(df.alpha, 1.0) & np.isclose(df.ke_base, 180.0)]
-        rv = df[base & (df.rule == "rvb") & np.isclose(df.ke_base, 180.0)]
-        if not len(ex):
+def check_fig4_rate(t: Tables) -> Verdict:
+    ex = t.curve("leaf2", "exploring")
+    if not len(ex) or not len(t.curve("leaf2", "local")) or not len(t.curve("leaf2", "random")):
+        return _untested("fig4-rate", "leaf2 curves missing")
+    _, best, lo, hi = _best_point(ex)
+    near = SUPPORTED if hi >= NEAR_PERFECT else CONTRADICTED
+    cmp = _rate_comparison(t, [("leaf2", "exploring", "leaf2", "local"), ("leaf2", "exploring", "leaf2", "random")],
+                           "fig4-rate", lambda k: f"vs {k[3]}")
+    parts = {"near-perfect": near, **cmp.parts}
+    summary = (f"exploring's best rate {best:.3f} [{lo:.3f}, {hi:.3f}] "
+               f"({'reaches' if near == SUPPORTED else 'does not reach'} {NEAR_PERFECT}); " + cmp.summary)
+    return Verdict("fig4-rate", _grade(parts), summary, parts,
+                   {"best": {"rate": _r(best), "low": _r(lo), "high": _r(hi)}, **cmp.numbers})
+
+
+def _needed(c: Curve):
+    return S.robots_needed(c.successes, c.trials, c.robots, PLATEAU_TOLERANCE)
+
+
+def _fewer(claim: str, pairs: list[tuple[str, str, str, str]], t: Tables, label) -> Verdict:
+    """``a`` reaches its highest rate with fewer robots than ``b``: bootstrap
+    probability that ``a`` needs fewer, supported when at least 1 - ALPHA."""
+    parts, numbers = {}, {}
+    for key in pairs:
+        ca, cb = t.curve(key[0], key[1]), t.curve(key[2], key[3])
+        if len(ca) < 2 or len(cb) < 2:
             continue
-        e = ex.iloc[0]
-        for _, r in rv.sort_values("alpha").iterrows():
-            se = math.sqrt(r.completion_rate * (1 - r.completion_rate) / r.trials
-                           + e.completion_rate * (1 - e.completion_rate) / e.trials)
-            rows.append({"scenario": s, "alpha": r.alpha, "advantage": r.completion_rate - e.completion_rate,
-                         "se": se, "rvb_rate": r.completion_rate, "exploring_rate": e.completion_rate})
-    return pd.DataFrame(rows)
+        ea, la, ha, sa = _needed(ca)
+        eb, lb, hb, sb = _needed(cb)
+        p_fewer, p_more = float(np.mean(sa < sb)), float(np.mean(sa > sb))
+        parts[label(key)] = (SUPPORTED if p_fewer >= 1 - S.ALPHA else
+                             CONTRADICTED if p_more >= 1 - S.ALPHA else INCONCLUSIVE)
+        numbers[label(key)] = {"a": [ea, la, ha], "b": [eb, lb, hb], "p_fewer": _r(p_fewer), "p_more": _r(p_more)}
+    if not parts:
+        return _untested(claim, "curves missing")
+    summary = "; ".join(f"{k}: {v['a'][0]} [{v['a'][1]}, {v['a'][2]}] vs {v['b'][0]} [{v['b'][1]}, {v['b'][2]}] "
+                        f"robots (fewer in {v['p_fewer']:.0%} of bootstrap draws)" for k, v in numbers.items())
+    return Verdict(claim, _grade(parts), summary, parts, numbers)
 
 
-def _optimum(xs: np.ndarray, ys: np.ndarray, tol: float = OPTIMUM_TOLERANCE):
-    """The argmax and the set of x whose y is within ``tol`` of the max."""
-    i = int(np.argmax(ys))
-    return float(xs[i]), [float(x) for x, y in zip(xs, ys) if y >= ys[i] - tol]
+def check_fig4_robots(t: Tables) -> Verdict:
+    return _fewer("fig4-robots", [("leaf2", "exploring", "leaf2", "local"), ("leaf2", "exploring", "leaf2", "random")],
+                  t, lambda k: f"exploring vs {k[3]}")
 
 
-def alpha_small_hurts(df: pd.DataFrame, robots: int) -> Verdict:
-    adv = alpha_advantage(df, robots)
-    res = {}
-    for s, g in adv.groupby("scenario"):
-        lo = g[g.alpha < 1.0]
-        one = g[np.isclose(g.alpha, 1.0)]
-        if len(lo) and len(one):
-            res[s] = (float(lo.advantage.min()), float(one.advantage.iloc[0]))
-    strong = {s: a1 - lo >= 0.1 for s, (lo, a1) in res.items()}
-    n_ok = sum(strong.values())
-    return Verdict(
-        "alpha-small", "Fig. 14",
-        "alpha < 1 strongly reduces rvb's advantage over exploring.",
-        f"advantage at {robots} robots, lowest alpha < 1 vs alpha = 1: "
-        + ", ".join(f"{s} {lo:+.2f} vs {a1:+.2f}" for s, (lo, a1) in res.items()),
-        _grade(n_ok, len(res)),
-        f"reduced by at least 0.10 in {n_ok} of {len(res)} scenarios",
-        {"advantage": res},
-    )
+def check_rvb_improves(t: Tables) -> Verdict:
+    return _rate_comparison(t, [(s, "rvb", s, "exploring") for s in THREE], "rvb-improves", lambda k: k[0])
 
 
-def alpha_optimum(df: pd.DataFrame, robots: int) -> Verdict:
-    adv = alpha_advantage(df, robots)
-    res, ok = {}, {}
-    for s, g in adv.groupby("scenario"):
-        best, near = _optimum(g.alpha.to_numpy(), g.advantage.to_numpy())
-        res[s] = (best, near)
-        want = 1.5 if s == "s4" else 1.0
-        ok[s] = any(abs(x - want) < 1e-9 for x in near)
-    n_ok = sum(ok.values())
-    return Verdict(
-        "alpha-optimum", "Fig. 14",
-        "The optimum alpha is about 1 (about 1.5 in s4).",
-        f"best alpha at {robots} robots (alphas within {OPTIMUM_TOLERANCE} of the best): "
-        + ", ".join(f"{s} {b:g} ({', '.join(f'{x:g}' for x in n)})" for s, (b, n) in res.items()),
-        _grade(n_ok, len(res)),
-        f"the paper's optimum is among the near-best alphas in {n_ok} of {len(res)} scenarios",
-        {"optimum": res},
-    )
+def check_exploring_falls(t: Tables) -> Verdict:
+    c1, c3 = t.curve("s1", "exploring"), t.curve("s3", "exploring")
+    if not len(c1) or not len(c3):
+        return _untested("exploring-falls", "s1 or s3 exploring curve missing")
+    r1, b1, lo1, hi1 = _best_point(c1)
+    r3, b3, lo3, hi3 = _best_point(c3)
+    parts = {
+        f"s1 above {ABOVE}": SUPPORTED if lo1 > ABOVE else CONTRADICTED if hi1 < ABOVE else INCONCLUSIVE,
+        f"s3 below {BELOW}": SUPPORTED if hi3 < BELOW else CONTRADICTED if lo3 > BELOW else INCONCLUSIVE,
+    }
+    d, lo, hi = (float(x[0]) for x in S.diff_ci([r1.successes], [r1.trials], [r3.successes], [r3.trials]))
+    parts["falls from s1 to s3"] = SUPPORTED if lo > 0 else CONTRADICTED if hi < 0 else INCONCLUSIVE
+    summary = (f"exploring's best rate s1 {b1:.3f} [{lo1:.3f}, {hi1:.3f}], s3 {b3:.3f} [{lo3:.3f}, {hi3:.3f}]; "
+               f"fall {S.fmt_ci(d, lo, hi)}")
+    return Verdict("exploring-falls", _grade(parts), summary, parts,
+                   {"s1": [_r(b1), _r(lo1), _r(hi1)], "s3": [_r(b3), _r(lo3), _r(hi3)], "fall": [_r(d), _r(lo), _r(hi)]})
 
 
-def ke_curve(df: pd.DataFrame, robots: int) -> pd.DataFrame:
-    """Fig. 15's data: rvb's rate against KeBase, per scenario."""
-    sel = df[(df.rule == "rvb") & (df.layout_label == "leaf") & (df.robots == robots)
-             & np.isclose(df.alpha, 1.0) & df.scenario.isin(PAPER_SCENARIOS) & _variant_is(df)]
-    return sel.sort_values(["scenario", "ke_base"])
+def check_rvb_near_highest(t: Tables) -> Verdict:
+    parts, numbers = {}, {}
+    for s in THREE:
+        c = t.curve(s, "rvb")
+        if not len(c):
+            continue
+        _, b, lo, hi = _best_point(c)
+        parts[s] = SUPPORTED if hi >= NEAR_PERFECT else CONTRADICTED
+        numbers[s] = [_r(b), _r(lo), _r(hi)]
+    if not parts:
+        return _untested("rvb-near-highest", "rvb curves missing")
+    summary = "rvb's best rate " + ", ".join(f"{s} {v[0]:.3f} [{v[1]:.3f}, {v[2]:.3f}]" for s, v in numbers.items())
+    return Verdict("rvb-near-highest", _grade(parts), summary + f" (near-perfect: interval reaches {NEAR_PERFECT})",
+                   parts, numbers)
 
 
-def _ke_optima(df: pd.DataFrame, robots: int) -> dict:
+def check_rvb_fewer_robots(t: Tables) -> Verdict:
+    return _fewer("rvb-fewer-robots", [(s, "rvb", s, "exploring") for s in THREE], t, lambda k: k[0])
+
+
+def _time_tests(m: Curve):
+    """RMST and successes-only mean of ``a`` and ``b`` at each merged robot count."""
+    ma, sa = S.rmst(m.successes_a, m.trials_a, m.time_mean_a, m.time_std_a, m.time_limit_a)
+    mb, sb = S.rmst(m.successes_b, m.trials_b, m.time_mean_b, m.time_std_b, m.time_limit_b)
+    return ma, sa, mb, sb
+
+
+def check_rvb_smaller_spread(t: Tables) -> Verdict:
+    tests, keys = [], []
+    for s in THREE:
+        m = _pair(t.curve(s, "rvb"), t.curve(s, "exploring"))
+        m = m[(m.successes_a >= 10) & (m.successes_b >= 10)]
+        if len(m):
+            keys.append((s, m))
+    if not keys:
+        return _untested("rvb-smaller-spread", "no robot count with >= 10 successes for both rules")
+    p_sm = np.concatenate([S.p_var_smaller(m.time_std_a, m.successes_a, m.time_std_b, m.successes_b) for _, m in keys])
+    p_lg = np.concatenate([S.p_var_smaller(m.time_std_b, m.successes_b, m.time_std_a, m.successes_a) for _, m in keys])
+    a_sm, a_lg = S.holm(p_sm), S.holm(p_lg)
+    parts, numbers, i = {}, {}, 0
+    for s, m in keys:
+        n = len(m)
+        sm, lg = a_sm[i:i + n] < S.ALPHA, a_lg[i:i + n] < S.ALPHA
+        i += n
+        parts[s] = _majority(sm, lg)
+        numbers[s] = {"robots": m.robots.astype(int).tolist(), "sd_rvb": np.round(m.time_std_a, 1).tolist(),
+                      "sd_exploring": np.round(m.time_std_b, 1).tolist(), "smaller_at": int(sm.sum()),
+                      "larger_at": int(lg.sum()), "mean_sd": [_r(np.nanmean(m.time_std_a), 1), _r(np.nanmean(m.time_std_b), 1)]}
+    summary = "; ".join(f"{s}: sd of time (successes) rvb {v['mean_sd'][0]} vs exploring {v['mean_sd'][1]} on average, "
+                        f"smaller at {v['smaller_at']}, larger at {v['larger_at']} of {len(v['robots'])} counts"
+                        for s, v in numbers.items())
+    return Verdict("rvb-smaller-spread", _grade(parts), summary, parts, numbers)
+
+
+def check_rvb_less_time(t: Tables) -> Verdict:
+    keys = []
+    for s in THREE:
+        rv, ex = t.curve(s, "rvb"), t.curve(s, "exploring")
+        if len(rv) < 2 or not len(ex):
+            continue
+        start = _needed(rv)[0]
+        m = _pair(rv[rv.robots >= start], ex)
+        if len(m):
+            keys.append((s, start, m))
+    if not keys:
+        return _untested("rvb-less-time", "curves missing")
+    res = [(_time_tests(m)) for _, _, m in keys]
+    p_less = np.concatenate([S.p_mean_smaller(ma, sa, mb, sb) for ma, sa, mb, sb in res])
+    p_more = np.concatenate([S.p_mean_smaller(mb, sb, ma, sa) for ma, sa, mb, sb in res])
+    a_less, a_more = S.holm(p_less), S.holm(p_more)
+    parts, numbers, i = {}, {}, 0
+    for (s, start, m), (ma, sa, mb, sb) in zip(keys, res):
+        n = len(m)
+        less, more = a_less[i:i + n] < S.ALPHA, a_more[i:i + n] < S.ALPHA
+        i += n
+        w = S.p_welch_smaller(m.time_mean_a, m.time_std_a, m.successes_a, m.time_mean_b, m.time_std_b, m.successes_b)
+        parts[s] = _majority(less, more)
+        numbers[s] = {"from_robots": int(start), "robots": m.robots.astype(int).tolist(),
+                      "rmst_rvb": np.round(ma, 1).tolist(), "rmst_exploring": np.round(mb, 1).tolist(),
+                      "mean_rvb": np.round(m.time_mean_a, 1).tolist(), "mean_exploring": np.round(m.time_mean_b, 1).tolist(),
+                      "less_at": int(less.sum()), "more_at": int(more.sum()),
+                      "successes_only_less_at": int((S.holm(w) < S.ALPHA).sum())}
+    summary = "; ".join(
+        f"{s} (from {v['from_robots']} robots): restricted mean time rvb {np.mean(v['rmst_rvb']):.0f} vs exploring "
+        f"{np.mean(v['rmst_exploring']):.0f} steps, less at {v['less_at']}, more at {v['more_at']} of "
+        f"{len(v['robots'])} counts (successes only: {np.nanmean(v['mean_rvb']):.0f} vs {np.nanmean(v['mean_exploring']):.0f}, "
+        f"less at {v['successes_only_less_at']})" for s, v in numbers.items())
+    return Verdict("rvb-less-time", _grade(parts), summary, parts, numbers)
+
+
+def check_s4_rate(t: Tables) -> Verdict:
+    return _rate_comparison(t, [("s4", "rvb", "s4", "exploring")], "s4-rate", lambda k: "s4")
+
+
+def check_s4_more_time(t: Tables) -> Verdict:
+    m = _pair(t.curve("s4", "rvb"), t.curve("s4", "exploring"))
+    if not len(m):
+        return _untested("s4-more-time", "s4 curves missing")
+    ma, sa, mb, sb = _time_tests(m)
+    d, se = ma - mb, np.sqrt(sa ** 2 + sb ** 2)
+    small = m.robots <= SMALL_GROUP
+    parts, numbers = {}, {}
+
+    def mean_diff(sel):
+        k = int(sel.sum())
+        return (float(d[sel].mean()), float(math.sqrt((se[sel] ** 2).sum()) / k)) if k else (math.nan, math.nan)
+
+    avg, avg_se = mean_diff(np.ones_like(small))
+    parts["on average"] = _direction(S.p_mean_smaller(0, 0, avg, avg_se)[0], S.p_mean_smaller(avg, avg_se, 0, 0)[0])
+    numbers["average"] = [_r(avg, 1), _r(avg - S.Z * avg_se, 1), _r(avg + S.Z * avg_se, 1)]
+    if small.any() and (~small).any():
+        ds, ses = mean_diff(small)
+        dl, sel_ = mean_diff(~small)
+        e, e_se = ds - dl, math.sqrt(ses ** 2 + sel_ ** 2)
+        parts["especially small groups"] = _direction(S.p_mean_smaller(0, 0, e, e_se)[0], S.p_mean_smaller(e, e_se, 0, 0)[0])
+        numbers["small_minus_large"] = [_r(e, 1), _r(e - S.Z * e_se, 1), _r(e + S.Z * e_se, 1)]
+    numbers["successes_only_average"] = _r(float(np.nanmean(m.time_mean_a - m.time_mean_b)), 1)
+    summary = (f"restricted mean time, rvb minus exploring, averaged over {len(m)} counts: "
+               f"{S.fmt_ci(*numbers['average'], digits=1)} steps")
+    if "small_minus_large" in numbers:
+        summary += (f"; at <= {SMALL_GROUP} robots minus above: {S.fmt_ci(*numbers['small_minus_large'], digits=1)}")
+    summary += f"; successes only: {numbers['successes_only_average']:+.1f} steps on average"
+    return Verdict("s4-more-time", _grade(parts), summary, parts, numbers)
+
+
+def check_s4_more_robots(t: Tables) -> Verdict:
+    c4 = t.curve("s4", "rvb")
+    if len(c4) < 2:
+        return _untested("s4-more-robots", "s4 rvb curve missing")
+    e4, l4, h4, s4 = _needed(c4)
+    parts, numbers = {}, {"s4": [e4, l4, h4]}
+    for s in THREE:
+        c = t.curve(s, "rvb")
+        if len(c) < 2:
+            continue
+        e, lo, hi, sm = _needed(c)
+        numbers[s] = [e, lo, hi]
+        p_more, p_fewer = float(np.mean(s4 > sm)), float(np.mean(s4 < sm))
+        parts[f"more than {s}"] = (SUPPORTED if p_more >= 1 - S.ALPHA else
+                                   CONTRADICTED if p_fewer >= 1 - S.ALPHA else INCONCLUSIVE)
+    about = l4 - S4_ROBOTS_SLACK <= S4_ROBOTS <= h4 + S4_ROBOTS_SLACK
+    parts[f"about {S4_ROBOTS}"] = SUPPORTED if about else CONTRADICTED
+    summary = "robots rvb needs for its highest rate: " + ", ".join(
+        f"{s} {v[0]} [{v[1]}, {v[2]}]" for s, v in numbers.items())
+    return Verdict("s4-more-robots", _grade(parts), summary, parts, numbers)
+
+
+def _alpha_at(rv: Curve, a: float):
+    sel = rv[np.isclose(rv.alpha, a)]
+    return sel.iloc[0] if len(sel) else None
+
+
+def check_alpha_small(t: Tables) -> Verdict:
+    pieces = []
+    for s in FOUR:
+        rv, _ = t.alpha(s)
+        one, low = _alpha_at(rv, 1.0), rv[rv.alpha < 1.0]
+        if one is not None and len(low):
+            pieces.append((s, one, low.iloc[0]))
+    if not pieces:
+        return _untested("alpha-small", "Fig. 14 rows missing")
+    p = S.p_larger([o.successes for _, o, _ in pieces], [o.trials for _, o, _ in pieces],
+                   [lo.successes for _, _, lo in pieces], [lo.trials for _, _, lo in pieces])
+    adj = S.holm(p)
+    parts, numbers = {}, {}
+    for (s, one, low), pa in zip(pieces, adj):
+        d, lo, hi = (float(x[0]) for x in S.diff_ci([one.successes], [one.trials], [low.successes], [low.trials]))
+        parts[s] = SUPPORTED if pa < S.ALPHA and d >= STRONG_DROP else CONTRADICTED if hi < STRONG_DROP else INCONCLUSIVE
+        numbers[s] = {"alpha": float(low.alpha), "drop": [_r(d), _r(lo), _r(hi)], "p_holm": _r(pa, 4)}
+    summary = "rate at alpha 1 minus at the smallest alpha: " + ", ".join(
+        f"{s} (alpha {v['alpha']:g}) {S.fmt_ci(*v['drop'])}" for s, v in numbers.items())
+    return Verdict("alpha-small", _grade(parts), summary + f" (strong: >= {STRONG_DROP} and significant)", parts, numbers)
+
+
+def check_alpha_large(t: Tables) -> Verdict:
+    pieces = []
+    for s in FOUR:
+        rv, _ = t.alpha(s)
+        opt, top = _alpha_at(rv, ALPHA_OPT[s]), rv[rv.alpha > ALPHA_OPT[s]]
+        if opt is not None and len(top):
+            pieces.append((s, opt, top.iloc[-1]))
+    if not pieces:
+        return _untested("alpha-large", "Fig. 14 rows missing")
+    p = S.p_larger([o.successes for _, o, _ in pieces], [o.trials for _, o, _ in pieces],
+                   [x.successes for _, _, x in pieces], [x.trials for _, _, x in pieces])
+    p_rev = S.p_larger([x.successes for _, _, x in pieces], [x.trials for _, _, x in pieces],
+                       [o.successes for _, o, _ in pieces], [o.trials for _, o, _ in pieces])
+    adj, adj_rev = S.holm(p), S.holm(p_rev)
+    parts, numbers = {}, {}
+    for (s, opt, top), pa, pr in zip(pieces, adj, adj_rev):
+        d, lo, hi = (float(x[0]) for x in S.diff_ci([opt.successes], [opt.trials], [top.successes], [top.trials]))
+        parts[s] = _direction(pa, pr)
+        numbers[s] = {"alpha": [float(opt.alpha), float(top.alpha)], "drop": [_r(d), _r(lo), _r(hi)]}
+    summary = "rate at the paper's optimum alpha minus at the largest: " + ", ".join(
+        f"{s} ({v['alpha'][0]:g} vs {v['alpha'][1]:g}) {S.fmt_ci(*v['drop'])}" for s, v in numbers.items())
+    return Verdict("alpha-large", _grade(parts), summary, parts, numbers)
+
+
+def _near_set(g: Curve, col: str) -> list[float]:
+    keep = S.near_best(g.successes, g.trials)
+    return [float(x) for x in getattr(g, col)[keep]]
+
+
+def check_alpha_optimum(t: Tables) -> Verdict:
+    parts, numbers = {}, {}
+    for s in FOUR:
+        rv, _ = t.alpha(s)
+        if len(rv) < 2:
+            continue
+        near = _near_set(rv, "alpha")
+        best = float(rv.alpha[int(np.argmax(rv.successes / rv.trials))])
+        parts[s] = SUPPORTED if any(np.isclose(near, ALPHA_OPT[s])) else CONTRADICTED
+        numbers[s] = {"best": best, "near_best": near, "paper": ALPHA_OPT[s]}
+    if not parts:
+        return _untested("alpha-optimum", "Fig. 14 rows missing")
+    summary = "alphas not significantly worse than the best (Holm): " + "; ".join(
+        f"{s} {', '.join(f'{x:g}' for x in v['near_best'])} (paper {v['paper']:g})" for s, v in numbers.items())
+    return Verdict("alpha-optimum", _grade(parts), summary, parts, numbers)
+
+
+def _ke_sets(t: Tables, scenarios) -> dict:
     out = {}
-    for s, g in ke_curve(df, robots).groupby("scenario"):
-        best, near = _optimum(g.ke_base.to_numpy(), g.completion_rate.to_numpy())
-        out[s] = (best, float(np.mean(near)), near)
+    for s in scenarios:
+        g = t.ke(s)
+        if len(g) >= 2:
+            rates = g.successes / g.trials
+            out[s] = {"best": float(g.ke_base[int(np.argmax(rates))]), "near_best": _near_set(g, "ke_base"),
+                      "all": [float(x) for x in g.ke_base]}
     return out
 
 
-def ke_larger_s3(df: pd.DataFrame, robots: int) -> Verdict:
-    o = _ke_optima(df, robots)
-    if not all(s in o for s in ("s1", "s2", "s3")):
-        return Verdict("ke-s3", "Fig. 15", "", "missing data", FAILS, "missing data")
-    c = {s: o[s][1] for s in o}
-    n_ok = sum(c["s3"] > c[s] for s in ("s1", "s2"))
-    return Verdict(
-        "ke-s3", "Fig. 15",
-        "The best KeBase is larger for the 18:1 scenario (s3) than for the 8:1 ones (s1, s2).",
-        f"best KeBase at {robots} robots (centre of the near-best range): "
-        + ", ".join(f"{s} {o[s][0]:g} ({c[s]:.0f})" for s in o),
-        _grade(n_ok, 2),
-        f"s3's near-best range lies above {n_ok} of the 2 others' (centres compared)",
-        {"optimum": {s: (o[s][0], o[s][1]) for s in o}},
-    )
+def _compare_sets(a: dict, b: dict, larger: bool) -> str:
+    """``a``'s optimal KeBase range lies above (``larger``) or below ``b``'s."""
+    if larger:
+        if min(a["near_best"]) > max(b["near_best"]):
+            return SUPPORTED
+        if max(a["near_best"]) < min(b["near_best"]):
+            return CONTRADICTED
+    else:
+        if max(a["near_best"]) < min(b["near_best"]):
+            return SUPPORTED
+        if min(a["near_best"]) > max(b["near_best"]):
+            return CONTRADICTED
+    return INCONCLUSIVE
 
 
-def ke_smaller_s4(df: pd.DataFrame, robots: int) -> Verdict:
-    o = _ke_optima(df, robots)
-    if not all(s in o for s in ("s1", "s2", "s4")):
-        return Verdict("ke-s4", "Fig. 15", "", "missing data", FAILS, "missing data")
-    c = {s: o[s][1] for s in o}
-    n_ok = sum(c["s4"] < c[s] for s in ("s1", "s2"))
-    return Verdict(
-        "ke-s4", "Fig. 15",
-        "The best KeBase is a little smaller for s4 than for s1 and s2.",
-        "centre of the near-best KeBase range: " + ", ".join(f"{s} {c[s]:.0f}" for s in ("s1", "s2", "s4")),
-        _grade(n_ok, 2),
-        f"s4's is smaller than {n_ok} of the 2",
-        {"centre": c},
-    )
+def _sets_text(sets: dict) -> str:
+    return "; ".join(f"{s} best {v['best']:g}, range {min(v['near_best']):g}-{max(v['near_best']):g}"
+                     for s, v in sets.items())
 
 
-def layout_dependence(df: pd.DataFrame) -> Verdict:
-    res = {}
-    for s in PAPER_SCENARIOS:
-        res[s] = {}
-        for lay in ("leaf", "shuffled", "fixed-random"):
-            rv, ex = curve(df, s, "rvb", lay), curve(df, s, "exploring", lay)
-            m = rv.merge(ex, on="robots", suffixes=("_r", "_e"))
-            res[s][lay] = float((m.completion_rate_r - m.completion_rate_e).mean()) if len(m) else math.nan
-    leaf = [res[s]["leaf"] for s in res]
-    shuf = [res[s]["shuffled"] for s in res]
-    holds = np.nanmean(leaf) > 0.1 and np.nanmean(shuf) < np.nanmean(leaf) / 2
-    return Verdict(
-        "layout", "reconstruction finding (MODEL.md 8)",
-        "rvb's local exploration helps only where easiness is spatially correlated along the edge: "
-        "an advantage under the leaf layout, little or none when the order is shuffled.",
-        "mean advantage of rvb over exploring across robot counts (leaf / shuffled / fixed random order): "
-        + "; ".join(f"{s} {res[s]['leaf']:+.2f} / {res[s]['shuffled']:+.2f} / {res[s]['fixed-random']:+.2f}"
-                    for s in res),
-        HOLDS if holds else PARTLY if np.nanmean(shuf) < np.nanmean(leaf) else FAILS,
-        "the advantage depends on the layout" if holds else "the advantage does not shrink as expected",
-        {"advantage": res},
-    )
+def _ke_check(claim: str, t: Tables, subject: str, others: tuple, larger: bool) -> Verdict:
+    sets = _ke_sets(t, (subject, *others))
+    if subject not in sets or not any(o in sets for o in others):
+        return _untested(claim, "Fig. 15 rows missing")
+    parts = {f"vs {o}": _compare_sets(sets[subject], sets[o], larger) for o in others if o in sets}
+    return Verdict(claim, _grade(parts), "KeBase not significantly worse than the best (Holm): " + _sets_text(sets),
+                   parts, sets)
 
 
-def all_verdicts(df: pd.DataFrame, sensitivity_robots: int) -> list[Verdict]:
-    """Every claim of MODEL.md section 8, in the paper's order, plus the layout finding."""
-    return [
-        fig4(df), exploring_falls(df), rvb_near_highest(df), rvb_fewer_robots(df),
-        rvb_smaller_spread(df), rvb_less_time(df), s4_rate(df), s4_more_time(df),
-        s4_more_robots(df), alpha_small_hurts(df, sensitivity_robots),
-        alpha_optimum(df, sensitivity_robots), ke_larger_s3(df, sensitivity_robots),
-        ke_smaller_s4(df, sensitivity_robots), layout_dependence(df),
-    ]
+def check_ke_s3(t: Tables) -> Verdict:
+    return _ke_check("ke-s3", t, "s3", ("s1", "s2"), larger=True)
 
 
-@dataclass
-class Finding:
-    """Something measured beyond the paper's claims (no verdict: nothing was claimed)."""
-
-    title: str
-    measured: str
-    explanation: str
-    evidence: dict = field(default_factory=dict)
+def check_ke_s4(t: Tables) -> Verdict:
+    return _ke_check("ke-s4", t, "s4", ("s1", "s2"), larger=False)
 
 
-def _mean_rate(c: pd.DataFrame) -> float:
-    return float(c.completion_rate.mean()) if len(c) else math.nan
+def check_ke_s1_s2(t: Tables) -> Verdict:
+    sets = _ke_sets(t, ("s1", "s2"))
+    if len(sets) < 2:
+        return _untested("ke-s1-s2", "Fig. 15 rows missing")
+    a, b = (set(sets[s]["near_best"]) for s in ("s1", "s2"))
+    parts = {"similar (ranges overlap)": SUPPORTED if a & b else CONTRADICTED}
+    for s in ("s1", "s2"):
+        parts[f"{s} distinguished"] = SUPPORTED if len(sets[s]["near_best"]) < len(sets[s]["all"]) else CONTRADICTED
+    return Verdict("ke-s1-s2", _grade(parts), _sets_text(sets) + f"; shared near-best values: "
+                   + (", ".join(f"{x:g}" for x in sorted(a & b)) or "none"), parts, sets)
 
 
-def findings(df: pd.DataFrame, alt_robots: int | None = None) -> list[Finding]:
-    """The variant study, the paper's own reading of the layout, and (with
-    ``alt_robots``) Figs. 14-15's verdicts at another robot count."""
-    out = []
-    if alt_robots is not None and (df.robots == alt_robots).any():
-        checks = [alpha_small_hurts(df, alt_robots), alpha_optimum(df, alt_robots),
-                  ke_larger_s3(df, alt_robots), ke_smaller_s4(df, alt_robots)]
-        out.append(Finding(
-            f"Figs. 14-15 at {alt_robots} robots",
-            "; ".join(f"{v.statement} -> {v.verdict} ({v.measured})" for v in checks),
-            "The paper does not say at how many robots it measured Figs. 14-15; the same checks at "
-            f"{alt_robots} robots show how far the verdicts depend on that choice.",
-            {v.claim: v.verdict for v in checks},
-        ))
-    if "variant_label" in df and (df.variant_label != "default").any():
-        res = {}
-        for s in PAPER_SCENARIOS:
-            res[s] = {
-                "rvb": _mean_rate(curve(df, s, "rvb")),
-                "rvb reset_wait": _mean_rate(curve(df, s, "rvb", variant="reset_wait")),
-                "rvb rvb_on_equal": _mean_rate(curve(df, s, "rvb", variant="rvb_on_equal")),
-                "exploring": _mean_rate(curve(df, s, "exploring")),
-                "exploring reset_wait": _mean_rate(curve(df, s, "exploring", variant="reset_wait")),
-            }
-        out.append(Finding(
-            "The model's variants (MODEL.md sections 3 and 5)",
-            "mean completion rate over the robot counts of the variant study: "
-            + "; ".join(f"{s}: " + ", ".join(f"{k} {v:.2f}" for k, v in r.items()) for s, r in res.items()),
-            "reset_wait keeps robots at an object as long as others keep joining it; rvb_on_equal makes "
-            "rvb explore around the best even when all lifted values are equal (the reading of the "
-            "paper's Fig. 13 discussion, 'if all currently working robots are located at the best "
-            "objects, Rv = 1, the next robot will explore widely').",
-            {"mean_rate": res},
-        ))
-    res = {}
-    for s in PAPER_SCENARIOS:
-        rv, ex = curve(df, s, "rvb", "fixed-random"), curve(df, s, "exploring", "fixed-random")
-        res[s] = (best_rate(rv), best_rate(ex))
-    if any(not math.isnan(v[0]) for v in res.values()):
-        out.append(Finding(
-            "The paper's own layout: 'the orders ... were randomly chosen'",
-            "best completion rate with one fixed random order per scenario (rvb vs exploring): "
-            + ", ".join(f"{s} {_fmt(r)} vs {_fmt(e)}" for s, (r, e) in res.items()),
-            "Read literally, section 4.2 places the objects in a random order. Under that reading this "
-            "reconstruction does not reproduce rvb's advantage: it appears only when easiness rises "
-            "smoothly toward a single tip (the leaf layout, MODEL.md's default).",
-            {"best": res},
-        ))
-    return out
+def check_ke_ratio(t: Tables) -> Verdict:
+    sets = _ke_sets(t, FOUR)
+    if "s3" not in sets or len(sets) < 2:
+        return _untested("ke-ratio", "Fig. 15 rows missing")
+    parts = {f"s3 vs {o}": SUPPORTED if not set(sets["s3"]["near_best"]) & set(sets[o]["near_best"]) else CONTRADICTED
+             for o in ("s1", "s2", "s4") if o in sets}
+    return Verdict("ke-ratio", _grade(parts), "disjoint optimal ranges (18:1 vs 8:1): " + _sets_text(sets), parts, sets)
+
+
+# -- the one table -------------------------------------------------------------
+
+_RATE = "completion rate per robot count, rvb minus exploring, with a 95% Newcomb interval"
+_MAJ = "a part holds when significant in the claimed direction at more robot counts than against it"
+_PROP_TEST = ("one-sided score tests per robot count (statsmodels test_proportions_2indep), Holm across all the "
+              "claim's tests; " + _MAJ)
+
+CLAIMS: tuple[Claim, ...] = (
+    Claim("fig4-rate", "Fig. 4",
+          "the exploring rule ... improve the completion rate ... to a near-perfect value of 100% (Fig. 4). "
+          "In this graph, the completion rate ... is compared with that of the \"local rule\" and "
+          "\"absolutely random\" cases", 284,
+          "leaf2: exploring's best rate (Wilson interval); exploring minus local and minus random per robot count",
+          "near-perfect when the best point's 95% Wilson interval reaches NEAR_PERFECT; " + _PROP_TEST,
+          {"NEAR_PERFECT": (NEAR_PERFECT, "'near-perfect value of 100%': within sampling error of 95% or more")},
+          check_fig4_rate),
+    Claim("fig4-robots", "Fig. 4",
+          "Another advantage of that algorithm is that it reduces the minimum required number of robots, "
+          "which are enough to achieve the maximum completion rate", 290,
+          "leaf2: robots needed to reach each rule's highest rate (plateau), exploring vs local and random",
+          "parametric bootstrap (400 draws) of the robots needed; a part holds when exploring needs fewer in "
+          ">= 95% of draws",
+          {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "about the half-width of a 95% interval at 500 trials")},
+          check_fig4_robots),
+    Claim("rvb-improves", "Figs. 10-12",
+          "where there are significant improvement of completion rates achieved by robots employing the new "
+          "algorithm over the basic exploring rule", 741,
+          _RATE + ", s1-s3", _PROP_TEST, {"ALPHA": (S.ALPHA, "5% family-wise error per claim")},
+          check_rvb_improves),
+    Claim("exploring-falls", "Figs. 10-12",
+          "the maximum completion rate of the swarm using the exploring rule decreases from above 80% to below 60%",
+          746, "exploring's best rate in s1 and s3 (Wilson intervals) and the fall between them (Newcomb interval)",
+          "s1's interval above ABOVE, s3's below BELOW, the fall's interval above 0",
+          {"ABOVE": (ABOVE, "the paper's 80%"), "BELOW": (BELOW, "the paper's 60%")}, check_exploring_falls),
+    Claim("rvb-near-highest", "Figs. 10-12",
+          "the robots employing the relative-value-based algorithm still achieve almost the highest rate of "
+          "success in all cases", 748, "rvb's best rate in s1-s3 (Wilson interval)",
+          "each scenario holds when the best point's 95% Wilson interval reaches NEAR_PERFECT",
+          {"NEAR_PERFECT": (NEAR_PERFECT, "'almost the highest rate'")}, check_rvb_near_highest),
+    Claim("rvb-fewer-robots", "Figs. 10-12",
+          "the minimum number of robots which can achieve the maximum completion rate is reduced. While the "
+          "exploring rule often requires from 15 to 18 robots ..., the new algorithm only needs 12 robots in "
+          "the first case and just 10 robots in the next 2 cases", 751,
+          "robots needed to reach the highest rate, rvb vs exploring, s1-s3",
+          "parametric bootstrap (400 draws); a scenario holds when rvb needs fewer in >= 95% of draws",
+          {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "about the half-width of a 95% interval at 500 trials")},
+          check_rvb_fewer_robots),
+    Claim("rvb-smaller-spread", "Figs. 10-12",
+          "as the standard of the relative-value-based graphs is generally smaller than that of the exploring "
+          "rule ... the new rule produces a more stable performance", 756,
+          "standard deviation of time consumption over successes ('standard' read as that), per robot count "
+          "with >= 10 successes for both",
+          "one-sided F test of variances per count (SciPy; assumes roughly normal times), Holm across the claim; "
+          + _MAJ,
+          {"ALPHA": (S.ALPHA, "5% family-wise error per claim")}, check_rvb_smaller_spread),
+    Claim("rvb-less-time", "Figs. 10-12",
+          "the new rule also slightly reduces the time which the robot swarm needs to complete the tasks, "
+          "especially when the swarm has enough robots to reach the highest completion rate", 761,
+          "restricted mean time with failures at time_limit (successes-only mean beside it), from rvb's plateau on",
+          "one-sided z test of the restricted means per count, Holm across the claim; " + _MAJ,
+          {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "where 'enough robots' starts")}, check_rvb_less_time),
+    Claim("s4-rate", "Fig. 13",
+          "the relative-value algorithm is also able to improve the completion rate of the swarm in this case",
+          774, _RATE + ", s4", _PROP_TEST, {"ALPHA": (S.ALPHA, "5% family-wise error per claim")}, check_s4_rate),
+    Claim("s4-more-time", "Fig. 13",
+          "it requires the robots to spend longer time on average to finish the task, especially with small "
+          "sized groups of robots", 777,
+          "restricted mean time, rvb minus exploring, averaged over robot counts; and small groups minus large",
+          "z tests of the averaged differences (independent points); both parts must be significant",
+          {"SMALL_GROUP": (SMALL_GROUP, "'small sized groups': at most 10 robots")}, check_s4_more_time),
+    Claim("s4-more-robots", "Fig. 13",
+          "it needs quite a large number of robots to guarantee a stable high completion rate (from 16 robots)",
+          797, "robots rvb needs to reach its highest rate in s4, against s1-s3 and against 16",
+          "bootstrap: s4 needs more than each of s1-s3 in >= 95% of draws; 16 within its interval +- slack",
+          {"S4_ROBOTS": (S4_ROBOTS, "the paper's 16"), "S4_ROBOTS_SLACK": (S4_ROBOTS_SLACK, "one robot-grid step either side")},
+          check_s4_more_robots),
+    Claim("alpha-small", "Fig. 14",
+          "with small values (<1), alpha reduces strongly the completion rate of the robot swarm", 822,
+          "rvb's rate at alpha 1 minus at the smallest alpha, per scenario (Newcomb interval)",
+          "one-sided score test, Holm across scenarios, and a drop of at least STRONG_DROP",
+          {"STRONG_DROP": (STRONG_DROP, "'strongly': a tenth of the rate scale")}, check_alpha_small),
+    Claim("alpha-large", "Fig. 14",
+          "On the other hand, if alpha is large, the performance of the robots is also negatively affected", 828,
+          "rvb's rate at the paper's optimum alpha minus at the largest alpha, per scenario",
+          "one-sided score test, Holm across scenarios", {"ALPHA": (S.ALPHA, "5% family-wise error")},
+          check_alpha_large),
+    Claim("alpha-optimum", "Fig. 14",
+          "In the first 3 scenarios, alpha=1 is the optimal value and 1.5 for scenario 4", 829,
+          "the alphas whose rate is not significantly below the best one's",
+          "score test of each alpha against the best, Holm across alphas; holds when the paper's alpha is among them",
+          {"ALPHA_OPT": (ALPHA_OPT, "the paper's optima")}, check_alpha_optimum),
+    Claim("ke-s3", "Fig. 15",
+          "the optimal value of Kebase in the scenario 3 should be larger, relatively to other cases", 860,
+          "the KeBase values not significantly below the best one's (the optimal range), s3 vs s1 and s2",
+          "score tests against the best, Holm; a pair holds when s3's range lies wholly above the other's",
+          {"ALPHA": (S.ALPHA, "5% family-wise error per curve")}, check_ke_s3),
+    Claim("ke-s4", "Fig. 15",
+          "The optimal value of this coefficient in scenario 4 (with many \"best\" objects) is slightly shifted "
+          "to the left side", 866, "the optimal KeBase range, s4 vs s1 and s2",
+          "as ke-s3; a pair holds when s4's range lies wholly below the other's",
+          {"ALPHA": (S.ALPHA, "5% family-wise error per curve")}, check_ke_s4),
+    Claim("ke-s1-s2", "Fig. 15",
+          "In the first 2 scenarios, the optimal range of Kebase is similar and clearly distinguished", 865,
+          "the optimal KeBase ranges of s1 and s2",
+          "similar: the ranges share a value; distinguished: each range leaves out some KeBase tested",
+          {"ALPHA": (S.ALPHA, "5% family-wise error per curve")}, check_ke_s1_s2),
+    Claim("ke-ratio", "Fig. 15",
+          "the optimal value of KeBase should be proportionally depend on the ratio between state units of the "
+          "\"best\" and the \"hardest\" objects", 511,
+          "the optimal KeBase range of s3 (18:1) against those of s1, s2, s4 (8:1)",
+          "a pair holds when the two ranges share no value", {"ALPHA": (S.ALPHA, "5% family-wise error per curve")},
+          check_ke_ratio),
+)
+CLAIM_BY_ID = {c.id: c for c in CLAIMS}
+
+
+def evaluate(tables: "Tables | pd.DataFrame") -> list[Verdict]:
+    """Every claim's verdict on the rows of one context (see :class:`Tables`)."""
+    t = tables if isinstance(tables, Tables) else Tables.from_frame(tables)
+    return [c.check(t) for c in CLAIMS]

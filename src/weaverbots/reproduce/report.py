@@ -1,19 +1,32 @@
-"""The reproduction report: ``report.md`` and a standalone ``report.html``."""
+"""The reproduction's outputs: ``report.md``, a standalone ``report.html``,
+``claims.json``, ``points.csv`` and the figures.
+
+The report is built once as a list of blocks (headings, paragraphs, tables,
+figures) and rendered to Markdown and HTML from the same blocks, so the two
+always say the same. Every sentence is computed from the verdicts and numbers.
+"""
 
 from __future__ import annotations
 
 import base64
 import html
+import json
+import math
 import platform
 from datetime import datetime, timezone
 from pathlib import Path
 
 from .. import __version__
-from .._io import atomic_write_text
+from .._io import write_bytes, write_text
 from ..scenarios import load_scenario
+from .claims import CLAIM_BY_ID, CLAIMS, VERDICTS
+from .readings import ENSEMBLE_MAJORITY, advantage_sentence, matrix_sentences, rvb_advantage
 
 #: Figure id -> (file stem, caption).
 FIGURES = {
+    "readings": ("claims_by_reading", "Every claim under leaf, shuffled and each fixed random order"),
+    "orders": ("rvb_advantage_orders", "rvb's advantage under each fixed random order, leaf and shuffled"),
+    "sensitivity": ("sensitivity", "Verdicts as each reconstructed parameter moves, and at other root seeds"),
     "fig4": ("fig04_leaf2", "Fig. 4: leaf2 (14 hard, 1 soft), random vs local vs exploring"),
     "fig10": ("fig10_s1", "Fig. 10: scenario 1, 3 levels, 8:1"),
     "fig11": ("fig11_s2", "Fig. 11: scenario 2, 4 levels, 8:1"),
@@ -21,122 +34,340 @@ FIGURES = {
     "fig13": ("fig13_s4", "Fig. 13: scenario 4, many best objects"),
     "fig14": ("fig14_alpha", "Fig. 14: rvb's advantage against alpha"),
     "fig15": ("fig15_ke_base", "Fig. 15: rvb's completion rate against KeBase"),
-    "layout": ("layout_study", "Layout study: leaf, shuffled, one fixed random order"),
-    "variants": ("variant_study", "Variant study: reset_wait and rvb_on_equal"),
 }
-#: Which figure shows each claim's evidence.
-CLAIM_FIGURE = {
-    "fig4": "fig4", "exploring-falls": "fig12", "rvb-near-highest": "fig10", "rvb-fewer-robots": "fig11",
-    "rvb-smaller-spread": "fig10", "rvb-less-time": "fig10", "s4-rate": "fig13", "s4-more-time": "fig13",
-    "s4-more-robots": "fig13", "alpha-small": "fig14", "alpha-optimum": "fig14", "ke-s3": "fig15",
-    "ke-s4": "fig15", "layout": "layout",
-}
+OUTPUTS = ("report.md", "report.html", "claims.json", "points.csv", "figures.json")
 
 
-def draw_figures(df, out: Path, plan) -> dict:
+def output_names() -> list[str]:
+    """Every file a run writes into its folder (checked before the run)."""
+    return list(OUTPUTS) + [f"{stem}.{ext}" for stem, _ in FIGURES.values() for ext in ("png", "svg")]
+
+
+def _short(key: str) -> str:
+    return key.removeprefix("set:")
+
+
+def _key(*parts) -> str:
+    """A digest of a figure's inputs: the same inputs draw the same figure."""
+    import hashlib
+
+    h = hashlib.sha256(__version__.encode())
+    for p in parts:
+        h.update(b"\x00")
+        h.update(p.to_csv(index=False).encode() if hasattr(p, "to_csv") else repr(p).encode())
+    return h.hexdigest()
+
+
+_FIG_COLS = ["part", "scenario", "rule", "robots", "alpha", "ke_base", "successes", "trials", "time_mean",
+             "time_std", "time_limit"]
+
+
+def draw_figures(result, plan) -> dict:
+    """Draw every figure into ``result.out``; returns figure id -> paths.
+
+    A figure whose inputs are those it was last drawn from (``figures.json``
+    keeps a digest of each) and whose files are there is not drawn again:
+    drawing is most of a rerun's time."""
     from ..plotting import figures as F
 
-    made = {}
-    made["fig4"] = F.save(F.fig4(df), out, FIGURES["fig4"][0])
+    out, long = result.out, result.long
+    index_path = out / "figures.json"
+    try:
+        done = json.loads(index_path.read_text()) if index_path.is_file() else {}
+    except (OSError, ValueError):
+        done = {}
+    made, keys = {}, {}
+
+    def draw(fid, key, build):
+        stem = FIGURES[fid][0]
+        paths = [out / f"{stem}.{ext}" for ext in ("png", "svg")]
+        keys[stem] = key
+        if done.get(stem) == key and all(p.is_file() for p in paths):
+            made[fid] = paths
+        else:
+            fig = build()
+            made[fid] = F.save(fig, out, stem)
+
+    leaf = long[long.context == "leaf"]
+    ids = [c.id for c in CLAIMS]
+    cols = [k for k in result.verdicts if k in ("leaf", "shuffled") or k.startswith("fixed:")]
+    grid = [[result.verdicts[k][i].verdict for k in cols] for i in range(len(ids))]
+    draw("readings", _key("readings", ids, cols, grid), lambda: F.fig_heatmap(
+        ids, cols, grid, "Claims x readings: leaf and shuffled (full grid), each fixed random order (coarse grid)"))
+    adv = rvb_advantage(long, plan.coarse.robots)
+    draw("orders", _key("orders", adv, plan.coarse.robots), lambda: F.fig_orders(adv, plan.coarse.robots))
+    scols = [k for k in result.verdicts if k == "leaf/coarse" or k.startswith(("set:", "seed:"))]
+    sgrid = [[result.verdicts[k][i].verdict for k in scols] for i in range(len(ids))]
+    labels = ["defaults" if k == "leaf/coarse" else _short(k) for k in scols]
+    draw("sensitivity", _key("sensitivity", ids, labels, sgrid), lambda: F.fig_heatmap(
+        ids, labels, sgrid, "Sensitivity (leaf, coarse grid): each reconstructed parameter moved alone; "
+        "other root seeds", highlight=0))
+    data = leaf[_FIG_COLS]
+    params = json.dumps(leaf.params.iloc[0], sort_keys=True) if len(leaf) else ""
+    draw("fig4", _key("fig4", data[data.scenario == "leaf2"], params), lambda: F.fig4(leaf))
     for fid, s in (("fig10", "s1"), ("fig11", "s2"), ("fig12", "s3"), ("fig13", "s4")):
         title = f"{FIGURES[fid][1].split(':')[0]}: {load_scenario(s).title} ({s})"
-        made[fid] = F.save(F.fig_scenario(df, s, title), out, FIGURES[fid][0])
-    made["fig14"] = F.save(F.fig14(df, plan.sensitivity_robots), out, FIGURES["fig14"][0])
-    made["fig15"] = F.save(F.fig15(df, plan.sensitivity_robots), out, FIGURES["fig15"][0])
-    made["layout"] = F.save(F.fig_layout(df), out, FIGURES["layout"][0])
-    made["variants"] = F.save(F.fig_variants(df), out, FIGURES["variants"][0])
+        draw(fid, _key(fid, data[data.scenario == s], params, title),
+             lambda s=s, title=title: F.fig_scenario(leaf, s, title))
+    draw("fig14", _key("fig14", data[data.part == "alpha"], params), lambda: F.fig14(leaf))
+    draw("fig15", _key("fig15", data[data.part == "ke"], params), lambda: F.fig15(leaf))
+    write_text(index_path, json.dumps(keys, indent=1), "out")
     return made
 
 
-def _run_facts(result, plan, trials, seed, quick, sim_time) -> list[tuple[str, str]]:
-    df = result.results
-    engines = ", ".join(sorted(set(df.engine)))
+# -- blocks --------------------------------------------------------------------
+
+
+def _fmt_frac(x) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.0%}"
+
+
+def _ensemble_text(a) -> str:
+    counts = ", ".join(f"{n} {v}" for v, n in a.ensemble.items())
+    return f"**{a.ensemble_verdict}** ({_fmt_frac(a.fraction_holds)} hold; {counts})" if a.ensemble else "not run"
+
+
+def _overrides_text(overrides: dict) -> str:
+    if not overrides:
+        return "none (the defaults of MODEL.md)"
+    return ", ".join(f"{k}={json.dumps(v)}" for k, v in overrides.items())
+
+
+def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
+    acr = {a.claim: a for a in result.across}
+    leaf = {v.claim: v for v in result.verdicts.get("leaf", [])}
+    shuf = {v.claim: v for v in result.verdicts.get("shuffled", [])}
+    B: list[tuple] = [("h1", "weaverbots: reproduction of the paper's study")]
+    B.append(("p", "This report judges each claim of Phan & Russell's relative-value-based randomness paper "
+                   "against this implementation of MODEL.md, with intervals and tests, under every reading of "
+                   "the paper's layout, as each reconstructed parameter moves, and at several root seeds. The "
+                   "paper's equations and figures were lost from its text, so the model is a reconstruction; "
+                   "a claim that does not hold is reported as it came out."))
+    B.append(("p", f"**What-if overrides applied to every point:** {_overrides_text(result.overrides)}. "
+                   f"**Root seed:** {seed}. **Trials per point:** {trials}."))
+    if quick:
+        B.append(("p", "> Quick plan: few trials, robot counts and orders. A smoke test, not findings."))
+    B.append(("h2", "Claims x readings"))
+    B.append(("p", f"Each claim under `leaf` (the default layout), `shuffled` (a fresh order per trial) and an "
+                   f"ensemble of {plan.orders} fixed random orders per scenario (`layout=fixed`, `layout_seed` "
+                   f"0..{plan.orders - 1}; the paper's figures each came from one order). The ensemble's verdict "
+                   f"is the one more than {ENSEMBLE_MAJORITY:.0%} of its orders give, else partly holds. "
+                   "Sensitivity and seeds: leaf on the coarse grid."))
+    rows = []
+    for c in CLAIMS:
+        a = acr[c.id]
+        n_ch = len(a.changes())
+        rows.append([c.id, c.figure, f"**{a.readings.get('leaf', 'not run')}**",
+                     f"**{a.readings.get('shuffled', 'not run')}**", _ensemble_text(a),
+                     f"{n_ch} of {len(a.sensitivity)}" if a.sensitivity else "not run",
+                     ("stable" if a.stable else "**unstable**") + f" ({len(a.seeds)} seeds)"])
+    B.append(("table", ["claim", "figure", "leaf", "shuffled", f"{plan.orders} fixed orders",
+                        "perturbations that change it", "root seeds"], rows))
+    for s in matrix_sentences(result.across, plan.orders):
+        B.append(("p", s))
+    adv = rvb_advantage(result.long, plan.coarse.robots)
+    B.append(("p", advantage_sentence(adv) + f" (robot counts {', '.join(map(str, plan.coarse.robots))})."))
+    B.append(("fig", "readings"))
+    B.append(("fig", "orders"))
+
+    B.append(("h2", "The claims, one by one"))
+    for c in CLAIMS:
+        a = acr[c.id]
+        B.append(("h3", f"{c.id} ({c.figure})"))
+        B.append(("p", f"> \"{c.words}\" (seed text, line {c.line})"))
+        thr = "; ".join(f"`{k}` = {v[0]}: {v[1]}" for k, v in c.thresholds.items())
+        B.append(("p", f"**Measured:** {c.quantity}. **Test:** {c.test}. **Thresholds:** {thr}."))
+        if c.id in leaf:
+            B.append(("p", f"**leaf: {leaf[c.id].verdict}.** {leaf[c.id].summary}."))
+        if c.id in shuf:
+            B.append(("p", f"**shuffled: {shuf[c.id].verdict}.** {shuf[c.id].summary}."))
+        B.append(("p", f"**{plan.orders} fixed orders:** {_ensemble_text(a)}. **Sensitivity:** "
+                       f"{a.sensitivity_sentence()} **Seeds:** {a.stability_sentence()}"))
+
+    B.append(("h2", "Provenance: what the paper states and what is reconstructed"))
+    from .provenance import sources
+
+    rows = [[s.name, s.value, "stated" if s.stated else "reconstructed",
+             (f"\"{s.quote}\" (line {s.line})" if s.quote else "") if s.line or s.quote else "",
+             f"MODEL.md section {s.model}" if s.model else ""]
+            for s in sources(result.overrides, plan.full.sensitivity_robots)]
+    B.append(("table", ["setting", "value used", "source", "the paper", "reconstruction"], rows))
+
+    B.append(("h2", "Sensitivity to the reconstruction"))
+    B.append(("p", "Each reconstructed parameter moved alone to a plausible value around its default, all else "
+                   "at the defaults (leaf, coarse grid); `alpha` and `ke_base` are those of Figs. 10-13's curves."))
+    B.append(("fig", "sensitivity"))
+    rows = [[c.id, acr[c.id].sensitivity_sentence()] for c in CLAIMS]
+    B.append(("table", ["claim", "depends on"], rows))
+    dep = sorted({k.split("=")[0] for a in result.across for k in a.changes()})
+    if dep:
+        B.append(("p", "Verdicts move with: " + ", ".join(
+            f"`{n}` ({sum(any(k.split('=')[0] == n for k in a.changes()) for a in result.across)} claims)"
+            for n in dep) + "."))
+
+    B.append(("h2", "Stability across root seeds"))
+    seeds = sorted({s for a in result.across for s in a.seeds})
+    rows = [[c.id] + [acr[c.id].seeds.get(s, "") for s in seeds] + ["stable" if acr[c.id].stable else "**unstable**"]
+            for c in CLAIMS]
+    B.append(("table", ["claim"] + [f"seed {s}" for s in seeds] + [""], rows))
+    unstable = [a.claim for a in result.across if not a.stable]
+    B.append(("p", f"{len(unstable)} of {len(CLAIMS)} verdicts change with the root seed"
+                   + (": " + ", ".join(unstable) + "." if unstable else ".")))
+
+    alt = [k for k in result.verdicts if k.startswith("leaf@")]
+    if alt:
+        k = alt[0]
+        ids = [c.id for c in CLAIMS if c.figure in ("Fig. 14", "Fig. 15")]
+        alt_v = {v.claim: v for v in result.verdicts[k]}
+        diff = [i for i in ids if alt_v[i].verdict != leaf[i].verdict]
+        B.append(("h2", f"Figs. 14-15 at {k.split('@')[1]} robots"))
+        B.append(("p", f"The paper does not say at how many robots it measured Figs. 14-15. At {k.split('@')[1]} "
+                       f"robots instead of {plan.full.sensitivity_robots}, {len(diff)} of their {len(ids)} "
+                       "verdicts change" + (": " + ", ".join(f"{i} ({leaf[i].verdict} -> {alt_v[i].verdict})"
+                                                             for i in diff) if diff else "") + "."))
+
+    B.append(("h2", "The paper's figures (leaf)"))
+    for fid in ("fig4", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15"):
+        B.append(("fig", fid))
+    return B
+
+
+def _facts(result, plan, trials, seed, quick) -> list[tuple[str, str]]:
+    pts = result.points
+    t = result.timings
     return [
         ("weaverbots version", __version__),
-        ("engine", engines),
+        ("engine", ", ".join(sorted(set(pts.engine)))),
         ("trials per point", str(trials)),
-        ("points", f"{len(df)} ({result.computed} computed now, {result.reused} reused from the store)"),
-        ("trials in all", f"{int(df.trials.sum()):,}"),
-        ("root seed", str(seed)),
+        ("points", f"{len(pts)} ({result.computed} computed now, {result.reused} reused from the stores)"),
+        ("trials in all", f"{int(pts.trials.sum()):,}"),
+        ("root seeds", ", ".join(str(seed + k) for k in range(plan.seeds))),
         ("plan", "quick (a smoke test, not a result)" if quick else "full"),
-        ("robots", f"{plan.robots[0]}..{plan.robots[-1]} ({len(plan.robots)} counts)"),
-        ("alpha and KeBase studies at", f"{plan.sensitivity_robots} robots"),
-        ("alphas", ", ".join(f"{a:g}" for a in plan.alphas)),
-        ("KeBase values", ", ".join(f"{k:g}" for k in plan.ke_bases)),
-        ("defaults", "n0=3, capacity=3, S/F/W/B=2/3/150/3, release every 10, time limit 600, "
-                     "alpha=1, KeBase=180, layout leaf, reset_wait=false, rvb_on_equal=false"),
-        ("wall time", f"{result.wall_time:.1f} s (simulation {sim_time:.1f} s; plotting and report the rest)"),
+        ("full grid (leaf, shuffled)", f"robots {plan.full.robots[0]}..{plan.full.robots[-1]}; alphas "
+         f"{', '.join(f'{a:g}' for a in plan.full.alphas)}; KeBase {', '.join(f'{k:g}' for k in plan.full.ke_bases)}"),
+        ("coarse grid (orders, sensitivity, seeds)", f"robots {', '.join(map(str, plan.coarse.robots))}; alphas "
+         f"{', '.join(f'{a:g}' for a in plan.coarse.alphas)}; KeBase {', '.join(f'{k:g}' for k in plan.coarse.ke_bases)}"),
+        ("Figs. 14-15 at", f"{plan.full.sensitivity_robots} robots"),
+        ("what-if overrides", _overrides_text(result.overrides)),
+        ("wall time", f"{result.wall_time:.1f} s: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items())),
         ("machine", f"{platform.machine()}, Python {platform.python_version()}"),
         ("written", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")),
     ]
 
 
-INTRO = (
-    "This report regenerates the figures of Phan & Russell's relative-value-based randomness "
-    "paper from this implementation of MODEL.md and checks each of the paper's claims "
-    "(MODEL.md section 8) against the numbers measured here. The paper's equations and figures "
-    "were lost from its text, so the model is a reconstruction; where a claim does not hold, "
-    "that is reported as it came out, not tuned away."
-)
+def _command(result, trials, seed, quick) -> str:
+    sets = "".join(f" --set {k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in result.overrides.items())
+    return f"weaverbots reproduce --out DIR --trials {trials} --seed {seed}" + (" --quick" if quick else "") + sets
 
 
-def _summary(verdicts) -> str:
-    from collections import Counter
-
-    c = Counter(v.verdict for v in verdicts)
-    return ", ".join(f"{c[k]} {k}" for k in ("holds", "partly holds", "does not hold"))
+def _md_cell(x) -> str:
+    return str(x).replace("|", "\\|").replace("\n", " ")
 
 
-def write_reports(result, plan, *, trials, seed, quick, sim_time) -> None:
-    facts = _run_facts(result, plan, trials, seed, quick, sim_time)
-    out = result.out
-    md = ["# weaverbots: reproduction of the paper's study", "", INTRO, "",
-          f"**Verdicts:** {_summary(result.verdicts)}.", ""]
-    if quick:
-        md += ["> Quick plan: few trials and points. The verdicts below are a smoke test, not findings.", ""]
-    md += ["## Claims", "", "| # | figure | the paper says | measured here | verdict |", "|---|---|---|---|---|"]
-    for i, v in enumerate(result.verdicts, 1):
-        md.append(f"| {i} | {v.figure} | {v.statement} | {v.measured} | **{v.verdict}**: {v.explanation} |")
-    md += ["", "## Findings beyond the paper's claims", ""]
-    for f in result.findings:
-        md += [f"**{f.title}.** {f.measured}. {f.explanation}", ""]
-    md += ["## Figures", ""]
-    for fid, (stem, caption) in FIGURES.items():
-        md += [f"### {caption}", "", f"![{caption}]({stem}.png)", "", f"Vector: [{stem}.svg]({stem}.svg)", ""]
-    md += ["## The run", "", "| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in facts] + [""]
-    md += ["Reproduce with `weaverbots reproduce --out DIR" + (" --quick" if quick else "")
-           + f" --trials {trials}`; the results store in `DIR/store` makes a rerun instant.", ""]
-    atomic_write_text(out / "report.md", "\n".join(md))
+def render_md(blocks) -> str:
+    out = []
+    for b in blocks:
+        if b[0] in ("h1", "h2", "h3"):
+            out += ["#" * int(b[0][1]) + " " + b[1], ""]
+        elif b[0] == "p":
+            out += [b[1], ""]
+        elif b[0] == "table":
+            out.append("| " + " | ".join(map(_md_cell, b[1])) + " |")
+            out.append("|" + "---|" * len(b[1]))
+            out += ["| " + " | ".join(map(_md_cell, r)) + " |" for r in b[2]]
+            out.append("")
+        elif b[0] == "fig":
+            stem, cap = FIGURES[b[1]]
+            out += [f"![{cap}]({stem}.png)", "", f"*{cap}* (vector: [{stem}.svg]({stem}.svg))", ""]
+    return "\n".join(out)
 
-    e = html.escape
-    rows = "".join(
-        f"<tr class='{v.verdict.replace(' ', '-')}'><td>{i}</td><td>{e(v.figure)}</td><td>{e(v.statement)}</td>"
-        f"<td>{e(v.measured)}</td><td><b>{e(v.verdict)}</b>: {e(v.explanation)}</td></tr>"
-        for i, v in enumerate(result.verdicts, 1))
-    figs = ""
-    for fid, (stem, caption) in FIGURES.items():
-        data = base64.b64encode((out / f"{stem}.png").read_bytes()).decode()
-        figs += (f"<figure id='{fid}'><img alt='{e(caption)}' src='data:image/png;base64,{data}'>"
-                 f"<figcaption>{e(caption)}</figcaption></figure>")
-    finds = "".join(f"<p><b>{e(f.title)}.</b> {e(f.measured)}. {e(f.explanation)}</p>" for f in result.findings)
-    facts_html = "".join(f"<tr><th>{e(k)}</th><td>{e(v)}</td></tr>" for k, v in facts)
-    quick_html = "<p class='warn'>Quick plan: a smoke test, not findings.</p>" if quick else ""
-    page = f"""<!DOCTYPE html>
+
+def _inline(text: str) -> str:
+    """Markdown's ``**bold**`` and ```code``` in escaped HTML."""
+    import re
+
+    t = html.escape(text)
+    t = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", t)
+    return re.sub(r"`(.+?)`", r"<code>\1</code>", t)
+
+
+def render_html(blocks, out: Path) -> str:
+    body = []
+    for b in blocks:
+        if b[0] in ("h1", "h2", "h3"):
+            body.append(f"<{b[0]}>{_inline(b[1])}</{b[0]}>")
+        elif b[0] == "p":
+            t = b[1]
+            body.append(f"<blockquote>{_inline(t[2:])}</blockquote>" if t.startswith("> ") else f"<p>{_inline(t)}</p>")
+        elif b[0] == "table":
+            head = "".join(f"<th>{_inline(h)}</th>" for h in b[1])
+            rows = "".join("<tr>" + "".join(f"<td>{_inline(str(c))}</td>" for c in r) + "</tr>" for r in b[2])
+            body.append(f"<table><tr>{head}</tr>{rows}</table>")
+        elif b[0] == "fig":
+            stem, cap = FIGURES[b[1]]
+            data = base64.b64encode((out / f"{stem}.png").read_bytes()).decode()
+            body.append(f"<figure><img alt='{html.escape(cap)}' src='data:image/png;base64,{data}'>"
+                        f"<figcaption>{html.escape(cap)}</figcaption></figure>")
+    return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>weaverbots: reproduction report</title>
 <style>
-body{{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}}
-table{{border-collapse:collapse;width:100%;margin:1em 0}}td,th{{border:1px solid #ccc;padding:.35em .5em;vertical-align:top;text-align:left;font-size:.92em}}
-tr.holds td:last-child{{background:#e6f4e6}}tr.partly-holds td:last-child{{background:#fff4d6}}tr.does-not-hold td:last-child{{background:#fbe3e3}}
-figure{{margin:1.5em 0}}img{{max-width:100%;border:1px solid #eee}}figcaption{{font-size:.9em;color:#555}}.warn{{background:#fff4d6;padding:.5em}}
+body{{font-family:system-ui,sans-serif;max-width:1150px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}}
+table{{border-collapse:collapse;width:100%;margin:1em 0}}td,th{{border:1px solid #ccc;padding:.3em .45em;vertical-align:top;text-align:left;font-size:.9em}}
+blockquote{{color:#444;border-left:3px solid #ccc;margin:.5em 0;padding-left:.8em}}
+figure{{margin:1.5em 0}}img{{max-width:100%;border:1px solid #eee}}figcaption{{font-size:.9em;color:#555}}
 </style></head><body>
-<h1>weaverbots: reproduction of the paper's study</h1>
-<p>{e(INTRO)}</p>{quick_html}
-<p><b>Verdicts:</b> {e(_summary(result.verdicts))}.</p>
-<h2>Claims</h2>
-<table><tr><th>#</th><th>figure</th><th>the paper says</th><th>measured here</th><th>verdict</th></tr>{rows}</table>
-<h2>Findings beyond the paper's claims</h2>{finds}
-<h2>Figures</h2>{figs}
-<h2>The run</h2><table>{facts_html}</table>
+{chr(10).join(body)}
 </body></html>
 """
-    atomic_write_text(out / "report.html", page)
+
+
+def claims_json(result, plan, *, trials, seed, quick) -> dict:
+    """Every claim under every reading: verdict, numbers with intervals, the test."""
+    def vd(v):
+        return {"verdict": v.verdict, "summary": v.summary, "parts": v.parts, "numbers": v.numbers}
+
+    ctx = {c.key: c for c in result.contexts}
+    claims = []
+    for i, c in enumerate(CLAIMS):
+        a = result.across[i]
+        claims.append({
+            "id": c.id, "figure": c.figure, "words": c.words, "seed_line": c.line, "quantity": c.quantity,
+            "test": c.test, "thresholds": {k: {"value": v[0], "reason": v[1]} for k, v in c.thresholds.items()},
+            "readings": {k: vd(result.verdicts[k][i]) for k in result.verdicts if ctx[k].kind == "reading"},
+            "fixed_orders": {
+                "verdict": a.ensemble_verdict, "fraction_holds": None if math.isnan(a.fraction_holds) else a.fraction_holds,
+                "counts": a.ensemble,
+                "orders": [{"layout_seed": ctx[k].layout_seed, **vd(result.verdicts[k][i])}
+                           for k in result.verdicts if ctx[k].kind == "ensemble"]},
+            "sensitivity": {"defaults": a.baseline, **a.sensitivity},
+            "sensitivity_summary": a.sensitivity_sentence(),
+            "seeds": {str(s): v for s, v in a.seeds.items()}, "stable": a.stable,
+            "other": {k: vd(result.verdicts[k][i]) for k in result.verdicts if ctx[k].kind == "alt"},
+        })
+    return {"weaverbots": __version__, "trials": trials, "seed": seed, "quick": quick,
+            "overrides": result.overrides, "orders": plan.orders, "verdicts": list(VERDICTS), "claims": claims}
+
+
+def points_csv(points) -> str:
+    df = points.drop(columns=[c for c in ("params",) if c in points])
+    for col in df.columns:
+        if df[col].dtype == object:
+            df[col] = [json.dumps(x) if isinstance(x, (list, dict, tuple)) else x for x in df[col]]
+    return df.to_csv(index=False)
+
+
+def write_outputs(result, plan, *, trials, seed, quick) -> None:
+    """Write ``claims.json``, ``points.csv``, ``report.md`` and ``report.html``."""
+    from ..cli._common import to_json
+
+    out = result.out
+    write_text(out / "claims.json", to_json(claims_json(result, plan, trials=trials, seed=seed, quick=quick)), "out")
+    write_text(out / "points.csv", points_csv(result.points), "out")
+    blocks = build_blocks(result, plan, trials=trials, seed=seed, quick=quick)
+    blocks.append(("h2", "The run"))
+    blocks.append(("table", ["", ""], [[k, v] for k, v in _facts(result, plan, trials, seed, quick)]))
+    blocks.append(("p", f"Reproduce with `{_command(result, trials, seed, quick)}`; the results stores in `DIR` "
+                        "make a rerun fast."))
+    write_text(out / "report.md", render_md(blocks), "out")
+    if result.figures:
+        write_bytes(out / "report.html", render_html(blocks, out).encode("utf-8"), "out")

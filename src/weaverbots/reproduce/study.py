@@ -1,127 +1,218 @@
-"""The paper's Monte Carlo study as a list of points (MODEL.md sections 7-8).
+"""The paper's Monte Carlo study as contexts of points (MODEL.md sections 7-8).
 
-Every figure is a slice of one table of points, so a point that serves two
-figures (the ``leaf``-layout curves of Figs. 10-13 are also half of the layout
-study, and their 12-robot ``exploring`` points are Fig. 14's baseline) is run
-once. All points run through the results store, so a rerun is instant and an
-interrupted run resumes.
+A *context* is one full set of the points the claims need (Fig. 4's three
+curves, Figs. 10-13's exploring and rvb curves, Fig. 14's alpha sweep and
+Fig. 15's KeBase sweep) under one reading of the layout, one root seed and
+one set of parameters. The study is many contexts:
+
+* ``leaf`` and ``shuffled``: the headline readings, on the full grid
+  (robots 3..20, every alpha and KeBase);
+* ``fixed:K``: the paper's own reading, one fixed random order per scenario
+  (``layout="fixed"``, ``layout_seed=K``), an ensemble of ``orders`` of them;
+* ``leaf/coarse``: leaf on the coarse grid, the baseline the sensitivity and
+  stability contexts are compared with (a subset of ``leaf``'s points);
+* ``set:NAME=VALUE``: one reconstructed parameter moved (leaf, coarse grid);
+* ``seed:S``: leaf on the coarse grid at another root seed;
+* ``leaf@16``: Figs. 14-15 at 16 robots (the paper does not say how many).
+
+The ensemble, sensitivity and seed contexts use the coarse grid so that the
+whole study fits its time budget (see ``bench/bench_reproduce.py``). A point
+shared by several contexts is run once; every point goes through the
+results store, so a rerun is instant and an interrupted run resumes.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
-import numpy as np
-
+from ..errors import ParameterError
 from ..params import Params
 from ..scenarios import load_scenario
 
 PAPER_SCENARIOS = ("s1", "s2", "s3", "s4")
 ROBOTS = tuple(range(3, 21))
+COARSE_ROBOTS = tuple(range(4, 21, 2))
 #: Robots of the alpha and KeBase studies (Figs. 14-15); the paper does not say
-#: which it used. At 12 rvb has reached its plateau in s1-s3 (it needs about 10-12
-#: there, per section 4.2) but not in s4 (about 16), which the figures show.
+#: which it used. At 12 rvb has reached its plateau in s1-s3 (the paper: 10-12).
 SENSITIVITY_ROBOTS = 12
-#: The same two studies again at this many robots, to show whether their
-#: verdicts depend on the count the paper left unstated (a finding, not a claim).
 ALT_SENSITIVITY_ROBOTS = 16
 ALPHAS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
 KE_BASES = (10.0, 20.0, 30.0, 45.0, 60.0, 75.0, 90.0, 120.0, 150.0, 180.0)
-#: Layouts of the layout study. ``fixed-random`` is one random order per
-#: scenario, drawn once from :data:`FIXED_ORDER_SEED` and used with
-#: ``layout="given"``: the paper says "the orders that objects are distributed
-#: around the circular border ... were randomly chosen", which reads as one
-#: random order per scenario rather than a fresh one per trial.
-LAYOUTS = ("leaf", "shuffled", "fixed-random")
-FIXED_ORDER_SEED = 2011
+COARSE_ALPHAS = (0.25, 0.5, 1.0, 1.5, 2.0, 3.0)
+COARSE_KE_BASES = (10.0, 30.0, 60.0, 90.0, 120.0, 180.0)
+#: Fixed random orders per scenario in the ensemble (the issue asks for >= 32).
+ORDERS = 32
+#: Root seeds of the stability study: the run's seed and the next ones.
+SEEDS = 3
+#: Each reconstructed parameter (MODEL.md) at a few plausible values around its
+#: default. ``alpha`` and ``ke_base`` here are those of Figs. 10-13's curves
+#: (Figs. 14-15 sweep them anyway).
+PERTURBATIONS: tuple[tuple[str, Any], ...] = (
+    ("capacity", 0), ("capacity", 5),
+    ("w_time", 100), ("w_time", 200),
+    ("time_limit", 400), ("time_limit", 800),
+    ("release_interval", 5), ("release_interval", 20),
+    ("s_time", 1), ("s_time", 4),
+    ("f_time", 2), ("f_time", 5),
+    ("b_time", 2), ("b_time", 5),
+    ("alpha", 0.75), ("alpha", 1.5),
+    ("ke_base", 90.0), ("ke_base", 135.0),
+    ("reset_wait", True), ("rvb_on_equal", True),
+)
+#: Parameters the study itself sets point by point: not for ``--set``.
+STUDY_SETS = ("rule", "robots", "state_units", "layout", "layout_seed")
+CURVE_ONLY = ("alpha", "ke_base")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The robots, alphas and KeBase values of one context."""
+
+    robots: tuple[int, ...]
+    alphas: tuple[float, ...]
+    ke_bases: tuple[float, ...]
+    sensitivity_robots: int = SENSITIVITY_ROBOTS
 
 
 @dataclass(frozen=True)
 class StudyPlan:
-    """What to run: robot counts, alpha and KeBase grids, trials."""
+    """What to run: the grids, the ensemble size, the seeds and perturbations."""
 
-    robots: tuple[int, ...] = ROBOTS
-    alphas: tuple[float, ...] = ALPHAS
-    ke_bases: tuple[float, ...] = KE_BASES
-    sensitivity_robots: int = SENSITIVITY_ROBOTS
-    layout_robots: tuple[int, ...] = ROBOTS
+    full: Grid = Grid(ROBOTS, ALPHAS, KE_BASES)
+    coarse: Grid = Grid(COARSE_ROBOTS, COARSE_ALPHAS, COARSE_KE_BASES)
+    orders: int = ORDERS
+    seeds: int = SEEDS
+    perturbations: tuple = PERTURBATIONS
     alt_sensitivity_robots: int | None = ALT_SENSITIVITY_ROBOTS
 
     @classmethod
     def quick(cls) -> "StudyPlan":
         """A small plan for tests and a first look (seconds, not a result)."""
-        return cls(robots=(3, 6, 9, 12, 15, 18), alphas=(0.25, 1.0, 1.5, 3.0),
-                   ke_bases=(20.0, 90.0, 180.0), layout_robots=(6, 12, 18), alt_sensitivity_robots=None)
-
-
-def fixed_random_order(name: str) -> list[float]:
-    """The one random order of a scenario's units used by the ``fixed-random`` layout."""
-    units = list(load_scenario(name).overrides["state_units"])
-    # A numpy Generator with a fixed, documented seed: this order is data, not
-    # part of any trial's random stream.
-    salt = sum(ord(c) for c in name)
-    perm = np.random.default_rng([FIXED_ORDER_SEED, salt]).permutation(len(units))
-    return [float(units[i]) for i in perm]
-
-
-def _params(scenario: str, rule: str, robots: int, layout: str = "leaf", **kw) -> Params:
-    scen = load_scenario(scenario)
-    if layout == "fixed-random":
-        kw.update(layout="given", state_units=fixed_random_order(scenario))
-    else:
-        kw["layout"] = layout
-    return scen.params(rule=rule, robots=robots, **kw)
-
-
-#: The variant study: each MODEL.md variant switched on alone, for both rules
-#: (``rvb_on_equal`` only changes rvb). Not a claim of the paper: a finding.
-VARIANTS = ("reset_wait", "rvb_on_equal")
+        g = Grid((4, 8, 12, 16, 20), (0.25, 1.0, 1.5, 3.0), (20.0, 90.0, 180.0))
+        return cls(full=g, coarse=g, orders=8, seeds=3,
+                   perturbations=(("capacity", 0), ("w_time", 100), ("time_limit", 400), ("alpha", 1.5)),
+                   alt_sensitivity_robots=None)
 
 
 @dataclass(frozen=True)
-class StudyPoint:
-    """A point with the study's labels: its layout (``fixed-random`` is ``given``
-    to the model) and which variant is switched on (``default`` for none)."""
+class Context:
+    """One full set of the claims' points: a reading, a root seed, parameters."""
 
+    key: str  #: e.g. ``leaf``, ``fixed:7``, ``set:capacity=0``, ``seed:1``
+    kind: str  #: ``reading``, ``ensemble``, ``baseline``, ``sensitivity``, ``seed``, ``alt``
+    layout: str
+    layout_seed: int = 0
+    seed_offset: int = 0
+    change: tuple | None = None  #: (name, value) moved from its default
+    grid: str = "coarse"
+    sensitivity_robots: int = SENSITIVITY_ROBOTS
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One point of one context, with the part of the study it serves."""
+
+    context: str
+    part: str  #: ``curve``, ``alpha``, ``ke``
     scenario: str
     params: Params
-    layout_label: str = "leaf"
-    variant_label: str = "default"
 
 
-def study_points(plan: StudyPlan) -> list[StudyPoint]:
-    """Every point of the study, each once."""
-    pts: dict[tuple, StudyPoint] = {}
+def contexts(plan: StudyPlan) -> list[Context]:
+    """Every context of the study, the headline readings first."""
+    out = [Context("leaf", "reading", "leaf", grid="full"), Context("shuffled", "reading", "shuffled", grid="full")]
+    out += [Context(f"fixed:{k}", "ensemble", "fixed", layout_seed=k) for k in range(plan.orders)]
+    out.append(Context("leaf/coarse", "baseline", "leaf"))
+    out += [Context(f"set:{n}={_fmt(v)}", "sensitivity", "leaf", change=(n, v)) for n, v in plan.perturbations]
+    out += [Context(f"seed:+{k}", "seed", "leaf", seed_offset=k) for k in range(1, plan.seeds)]
+    if plan.alt_sensitivity_robots:
+        out.append(Context(f"leaf@{plan.alt_sensitivity_robots}", "alt", "leaf", grid="full",
+                           sensitivity_robots=plan.alt_sensitivity_robots))
+    return out
 
-    def add(scenario, rule, robots, layout="leaf", variant="default", **kw):
-        if variant != "default":
-            kw[variant] = True
-        p = _params(scenario, rule, robots, layout, **kw)
-        pts.setdefault((p.canonical_json(), layout), StudyPoint(scenario, p, layout, variant))
 
-    for rule in ("random", "local", "exploring"):  # Fig. 4
-        for r in plan.robots:
-            add("leaf2", rule, r)
-    for s in PAPER_SCENARIOS:  # Figs. 10-13
+def _fmt(v) -> str:
+    return str(v).lower() if isinstance(v, bool) else f"{v:g}"
+
+
+def check_overrides(overrides: dict[str, Any]) -> dict[str, Any]:
+    """The ``--set`` overrides of a what-if run, validated on every paper scenario.
+
+    Raises :class:`ParameterError` for a parameter the study sets itself or a
+    value no scenario accepts, before anything is run or written."""
+    for name in overrides:
+        if name in STUDY_SETS:
+            raise ParameterError(name, overrides[name],
+                                 f"set point by point by the study; allowed with --set: any parameter but "
+                                 f"{', '.join(STUDY_SETS)}")
+    for s in ("leaf2", *PAPER_SCENARIOS):
+        load_scenario(s).params(rule="rvb", robots=3, **overrides)
+    return dict(overrides)
+
+
+def context_entries(ctx: Context, plan: StudyPlan, overrides: dict[str, Any] | None = None) -> list[Entry]:
+    """The points of one context, each with its part."""
+    grid = plan.full if ctx.grid == "full" else plan.coarse
+    base = dict(overrides or {})
+    layout = dict(layout=ctx.layout)
+    if ctx.layout == "fixed":
+        layout["layout_seed"] = ctx.layout_seed
+    curve_kw, other_kw = dict(base), dict(base)
+    if ctx.change is not None:
+        name, value = ctx.change
+        curve_kw[name] = value
+        if name not in CURVE_ONLY:
+            other_kw[name] = value
+    scen = {s: load_scenario(s) for s in ("leaf2", *PAPER_SCENARIOS)}
+    out: list[Entry] = []
+
+    def add(part, s, rule, robots, **kw):
+        try:
+            p = scen[s].params(rule=rule, robots=robots, **layout, **kw)
+        except ParameterError:
+            # A perturbation a scenario cannot take (e.g. capacity below n0 set
+            # by an override): that context simply lacks the point; its claims
+            # say "not tested" where they need it.
+            return
+        out.append(Entry(ctx.key, part, s, p))
+
+    for rule in ("random", "local", "exploring"):
+        for r in grid.robots:
+            add("curve", "leaf2", rule, r, **curve_kw)
+    for s in PAPER_SCENARIOS:
         for rule in ("exploring", "rvb"):
-            for r in plan.robots:
-                add(s, rule, r)
-    counts = [plan.sensitivity_robots] + ([plan.alt_sensitivity_robots] if plan.alt_sensitivity_robots else [])
-    for s in PAPER_SCENARIOS:  # Fig. 14 (exploring at 12 robots is above)
-        for robots in counts:
-            add(s, "exploring", robots)
-            for a in plan.alphas:
-                add(s, "rvb", robots, alpha=a)
-            for k in plan.ke_bases:  # Fig. 15
-                add(s, "rvb", robots, ke_base=k)
-    for s in PAPER_SCENARIOS:  # the layout study
-        for layout in LAYOUTS:
-            for rule in ("exploring", "rvb"):
-                for r in plan.layout_robots:
-                    add(s, rule, r, layout)
-    for s in PAPER_SCENARIOS:  # the variant study
-        for variant in VARIANTS:
-            for rule in ("exploring", "rvb") if variant == "reset_wait" else ("rvb",):
-                for r in plan.layout_robots:
-                    add(s, rule, r, variant=variant)
-    return list(pts.values())
+            for r in grid.robots:
+                add("curve", s, rule, r, **curve_kw)
+    sr = ctx.sensitivity_robots
+    for s in PAPER_SCENARIOS:
+        add("alpha", s, "exploring", sr, **other_kw)
+        for a in grid.alphas:
+            add("alpha", s, "rvb", sr, **{**other_kw, "alpha": a})
+        for k in grid.ke_bases:
+            add("ke", s, "rvb", sr, **{**other_kw, "ke_base": k})
+    return out
+
+
+@dataclass
+class StudyPoints:
+    """Every entry of every context, and the unique points to run per root seed offset."""
+
+    contexts: list[Context]
+    entries: list[Entry] = field(default_factory=list)
+
+    def by_seed(self) -> dict[int, list[Entry]]:
+        seeds = {c.key: c.seed_offset for c in self.contexts}
+        out: dict[int, list[Entry]] = {}
+        for e in self.entries:
+            out.setdefault(seeds[e.context], []).append(e)
+        return out
+
+
+def study_points(plan: StudyPlan, overrides: dict[str, Any] | None = None) -> StudyPoints:
+    """Every context's entries (a point may appear in several contexts)."""
+    ctxs = contexts(plan)
+    sp = StudyPoints(ctxs)
+    for c in ctxs:
+        sp.entries += context_entries(c, plan, overrides)
+    return sp
