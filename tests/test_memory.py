@@ -149,11 +149,11 @@ def test_a_compiled_memory_rule_runs_alike_in_both_engines():
         b = fast.run_trials(p, 40, 3, out_draws=d_fast)
         assert a.equals(b)
         np.testing.assert_array_equal(d_ref, d_fast)
-        tr = wb.trace_trial(p, 3, 0)
-        assert tr.memory is not None and len(tr.memory) == tr.steps
-        assert set(tr.memory[-1][0]) == {"m0"}
+        traces = [wb.trace_trial(p.replace(robots=4), 3, i) for i in range(5)]
+        assert all(tr.memory is not None and len(tr.memory) == tr.steps for tr in traces)
+        assert set(traces[0].memory[-1][0]) == {"m0"}
         # memory is used: some robot's wait factor doubled after a wait alone
-        assert max(r["m0"] for step in tr.memory for r in step) >= 2.0
+        assert max(r["m0"] for tr in traces for step in tr.memory for r in step) >= 2.0
     finally:
         wb.rules.unregister("test-patient")
 
