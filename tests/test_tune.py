@@ -124,7 +124,7 @@ def test_kill_9_then_rerun_ends_as_an_uninterrupted_run(tmp_path):
     out = tmp_path / "killed"
     args = ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "6", "--space", SPACE[0], "--space",
             SPACE[1], "--budget", "8", "--batch", "4", "--trials", "20", "--seed", "5", "--confirm-top", "2",
-            "--confirm-trials", "20", "--workers", "1", "--json"]
+            "--confirm-trials", "20", "--workers", "1", "--no-figures", "--json"]
     proc = subprocess.Popen([sys.executable, "-c", "from weaverbots.cli import main; main()", *args,
                              "--engine", "reference", "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -194,7 +194,7 @@ def test_refuses_a_foreign_folder_and_a_study_of_other_settings(tmp_path, capsys
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
     out = tmp_path / "study"
     small = ["--space", "alpha=1..3", "--budget", "4", "--batch", "4", "--confirm-top", "1", "--confirm-trials",
-             "20", "--workers", "1", "--json"]
+             "20", "--workers", "1", "--no-figures", "--json"]
     assert main(BASE + small + ["--out", str(out)]) == 0
     capsys.readouterr()
     before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}

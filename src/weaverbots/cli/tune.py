@@ -100,6 +100,7 @@ def tune_cmd(
     confirm_top: str = typer.Option("5", "--confirm-top", metavar="N", help="Candidates re-evaluated on fresh trials."),
     confirm_trials: Optional[str] = typer.Option(None, "--confirm-trials", metavar="N",
                                                  help="Trials per re-evaluation (default 4 x --trials)."),
+    no_figures: bool = typer.Option(False, "--no-figures", help="Skip the figures (tables and result.json only)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
 ) -> None:
     """Find the best parameters for a goal by Bayesian optimisation (Optuna TPE) on the sweep engine."""
@@ -119,7 +120,7 @@ def tune_cmd(
     command = shlex.join(["weaverbots", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
     res = tune(scenario, rule, ",".join(robots), space, sets=fixed, objectives=objective, budget=budget_n,
                trials=trials_n, seed=seed_n, out=out, workers=workers_n, scheduler=scheduler, engine=engine,
-               batch=batch_n, confirm_top=top_n, confirm_trials=ctrials, command=command)
+               batch=batch_n, confirm_top=top_n, confirm_trials=ctrials, figures=not no_figures, command=command)
     if json_out:
         sys.stdout.write(to_json(res.to_json()) + "\n")
         return
