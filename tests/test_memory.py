@@ -149,7 +149,7 @@ def test_a_compiled_memory_rule_runs_alike_in_both_engines():
         b = fast.run_trials(p, 40, 3, out_draws=d_fast)
         assert a.equals(b)
         np.testing.assert_array_equal(d_ref, d_fast)
-        traces = [wb.trace_trial(p.replace(robots=4), 3, i) for i in range(5)]
+        traces = [wb.trace_trial(p.replace(robots=r), 3, 0) for r in (1, 4)]  # one robot waits alone
         assert all(tr.memory is not None and len(tr.memory) == tr.steps for tr in traces)
         assert set(traces[0].memory[-1][0]) == {"m0"}
         # memory is used: some robot's wait factor doubled after a wait alone
