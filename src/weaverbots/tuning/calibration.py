@@ -222,6 +222,10 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
         recs.append({"candidate": label, "number": number, **values, "score_tuned": tuned, "score": est.value,
                      "scores": [r["score"] for r in rows], "holds": holds_all,
                      "verdicts": [r["verdicts"] for r in rows]})
+    for r in recs:  # the confirmation's verdicts count too: "never" means in no evaluation at all
+        held = {c for vs in r["verdicts"] for c, v in vs.items() if v == "holds"}
+        never_set = ({c for vs in r["verdicts"] for c in vs} if never_set is None else never_set) - held
+    n_claims = len(recs[0]["verdicts"][0]) if recs and recs[0]["verdicts"] else 0
     table = pd.DataFrame(recs)
     cands = table[table.candidate != "defaults"]
     best = (cands.sort_values(["score", "number"], ascending=[False, True]).iloc[0].to_dict()
@@ -238,7 +242,7 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
             distance[dim.name] = {"default": b, "best": v, "changed": v != b,
                                   "share_of_range": abs(float(v) - float(b)) / (dim.high - dim.low)}
     res = CalibrationResult(table, best, gained, sorted(never_set or []), distance, budget, spec.record())
-    res.json = {"spec": spec.record(), "budget": budget, "confirm": {"seed": fresh_seed, "orders": fresh_orders,
+    res.json = {"spec": spec.record(), "budget": budget, "claims": n_claims, "confirm": {"seed": fresh_seed, "orders": fresh_orders,
                                                                      "trials": confirm_trials},
                 "best": best, "defaults": d, "gained": gained, "lost": lost, "never": res.never,
                 "distance": distance, "candidates": table.to_dict(orient="records")}
@@ -259,12 +263,12 @@ def summary(res: CalibrationResult) -> str:
     changed = [n for n, v in res.distance.items() if v["changed"]]
     conf = res.json["confirm"]
     s = (f"Under random orders, the best reconstruction found ({res.budget} candidates searched) scores "
-         f"{res.best['score']:.1f} claims on a fresh seed and {len(conf['orders'])} fresh orders "
+         f"{res.best['score']:.1f} of {res.json['claims']} claims (a claim that partly holds counts 1/2) on a fresh seed and {len(conf['orders'])} fresh orders "
          f"({conf['trials']} trials per point), against {d['score']:.1f} for MODEL.md's defaults; it changes "
          f"{len(changed)} of {len(res.distance)} settings ({', '.join(f'{n}={_v(res.best[n])}' for n in changed) or 'none'}). ")
     s += (f"Claims it makes hold in every fresh order that the defaults do not: {', '.join(res.gained)}. "
           if res.gained else "It makes no claim hold in every fresh order that the defaults do not. ")
-    s += (f"Claims that held under no evaluated setting in any order: {', '.join(res.never)}."
+    s += (f"Claims that held under no evaluated setting in any order, search or confirmation: {', '.join(res.never)}."
           if res.never else "Every claim held under some evaluated setting in some order.")
     return s
 
