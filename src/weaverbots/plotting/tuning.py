@@ -65,7 +65,8 @@ def history(frame, objectives: Sequence[tuple[str, str, str]], title: str = ""):
 def slices(frame, dims: Sequence[Mapping[str, Any]], name: str, label: str, title: str = ""):
     """1-D slices: the objective against each tuned parameter (colour: trial number)."""
     with _rc():
-        fig = figure((3.4 * len(dims), 3.2))
+        # Constrained layout: room for the labels and the shared colour bar.
+        fig = figure((3.4 * len(dims) + 0.8, 3.4), layout="constrained")
         done = _done(frame)
         sc = None
         for i, d in enumerate(dims):
