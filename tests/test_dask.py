@@ -225,3 +225,35 @@ def test_a_rule_registered_here_only_is_refused_before_any_work(cluster, tmp_pat
     finally:
         wb.rules.unregister("test-here-only")
     assert not out.exists()  # refused before the store was touched
+
+
+def test_a_task_that_raises_on_a_worker_ends_the_sweep_with_its_error(cluster, tmp_path):
+    """A plugin rule that raises on the workers for one point: the sweep raises
+    that error, the run is marked failed with the points finished before kept,
+    and the cluster is left fit for the next sweep."""
+    import weaverbots as wb
+    from weaverbots.storage import open_store
+
+    plug = tmp_path / "broken.py"
+    plug.write_text(
+        "import weaverbots\n"
+        "@weaverbots.register_rule('test-dask-broken', replace=True)\n"
+        "def broken(values, rng, params):\n"
+        "    if params.robots == 7:\n"
+        "        raise ValueError('seven robots are too many for this rule')\n"
+        "    return rng.below(values.size)\n"
+    )
+    wb.load_plugin(plug)
+    out = tmp_path / "run"
+    try:
+        pts = expand_grid("s1", "test-dask-broken", "4..7")
+        with pytest.raises(Exception, match="seven robots are too many"):
+            run_sweep(pts, TRIALS, 0, engine="reference", scheduler=cluster.scheduler_address, store=out)
+        with open_store(out) as st:
+            kept, (run,) = len(st), st.runs()
+        assert kept < 4 and run["status"] == "failed" and run["points_computed"] == kept
+        fine = expand_grid("s1", "test-dask-broken", "4..6")
+        assert _measures(run_sweep(fine, TRIALS, 0, engine="reference", scheduler=cluster.scheduler_address)) \
+            == _measures(run_sweep(fine, TRIALS, 0, engine="reference", workers=1))
+    finally:
+        wb.rules.unregister("test-dask-broken")

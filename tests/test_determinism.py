@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import weaverbots as wb
-from weaverbots.rng import TrialRandom, mix64, point_seed, trial_key
+from weaverbots.rng import GOLDEN, TrialRandom, mix64, point_seed, trial_key
 
 
 def params(**kw):
@@ -24,9 +24,19 @@ def test_different_seeds_give_different_trials():
     assert len(decisions) == 20
 
 
-def test_trials_of_a_point_are_independent_streams():
-    keys = {trial_key(point_seed(0, params().canonical_json()), i) for i in range(10000)}
-    assert len(keys) == 10000
+def test_the_streams_of_trials_and_points_never_overlap():
+    """Every stream walks one Weyl sequence (state += GOLDEN, mod 2**64), so two
+    streams share draws when their starting states lie within a trial's draws of
+    each other along it. Distinct keys alone would prove nothing (trial_key is a
+    bijection of the trial index): this measures the gaps. 3 points x 2,000
+    trials, 6,000 starts: by chance the smallest gap is about 2**64 / 6000**2,
+    5e11 draws; a trial draws a few thousand at most."""
+    golden_inverse = pow(GOLDEN, -1, 1 << 64)
+    starts = [(trial_key(point_seed(0, p.canonical_json()), i) * golden_inverse) % (1 << 64)
+              for p in (params(), params(w_time=151), params(alpha=0.5)) for i in range(2000)]
+    starts.sort()
+    gaps = [b - a for a, b in zip(starts, starts[1:])] + [starts[0] + (1 << 64) - starts[-1]]
+    assert min(gaps) > 10**9, min(gaps)
 
 
 def test_point_seed_depends_on_parameters_and_seed():

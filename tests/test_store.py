@@ -6,11 +6,13 @@ import hashlib
 import json
 import math
 import os
+import re
 import signal
 import sqlite3
 import subprocess
 import sys
 import time
+import warnings
 
 import pandas as pd
 import pytest
@@ -223,15 +225,24 @@ def test_temporaries_of_killed_writers_are_cleared(tmp_path):
     assert alive.exists() and mine.exists()
 
 
-def _count(path) -> int:
+def _count(path, table: str = "points") -> int:
+    """Rows in a table of the store file ``path`` (0 while there is none)."""
     try:
         con = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5)
         try:
-            return con.execute("SELECT count(*) FROM points").fetchone()[0]
+            return con.execute(f"SELECT count(*) FROM {table}").fetchone()[0]
         finally:
             con.close()
     except sqlite3.Error:
         return 0  # not created yet
+
+
+def _wait_for(proc, db, points: int = 0, runs: int = 0) -> None:
+    """Wait until the store holds ``points`` points and ``runs`` runs (or the process ends)."""
+    deadline = time.monotonic() + 60
+    while (_count(db) < points or _count(db, "runs") < runs) and proc.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.002)
 
 
 def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tmp_path):
@@ -247,17 +258,12 @@ def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tm
     out = tmp_path / "killed"
     db = out / STORE_FILE
     counts = []
-    # Kill moments: during start-up (no store yet or empty), at the first stored
-    # point, between points, and wherever a short random delay lands.
-    for wait_rows, extra_delay in [(None, 0.4), (1, 0.0), (3, 0.013), (5, 0.031), (8, 0.0)]:
+    # Kill moments, each set by what the store holds (never by the clock): as
+    # soon as the first run is recorded (no point yet), at the first stored
+    # point, and after later commits.
+    for kill, wait_points in enumerate([0, 1, 3, 5, 8]):
         proc = subprocess.Popen(args + ["--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        deadline = time.monotonic() + 60
-        if wait_rows is None:
-            time.sleep(extra_delay)
-        else:
-            while _count(db) < wait_rows and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.002)
-            time.sleep(extra_delay)
+        _wait_for(proc, db, points=wait_points, runs=kill + 1)
         finished = proc.poll() is not None
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
@@ -287,21 +293,20 @@ def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tm
     assert not list(out.glob(".*.tmp*"))  # nothing half-written left behind
 
 
-def test_ctrl_c_keeps_finished_points_and_marks_the_run_interrupted(tmp_path):
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_ctrl_c_or_sigterm_keeps_finished_points_and_marks_the_run_interrupted(tmp_path, signum, status):
     out = tmp_path / "run"
     db = out / STORE_FILE
     proc = subprocess.Popen([*CLI, "sweep", "--scenario", "s1", "--scenario", "s3", "--rule", "exploring,rvb",
                              "--robots", "5..7", "--trials", "20", "--engine", "reference", "--workers", "1",
                              "--out", str(out), "--json"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while _count(db) < 2 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
+    _wait_for(proc, db, points=2)
     assert proc.poll() is None, "the sweep ended before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130
-    assert "the points finished so far are stored in" in stderr
+    assert proc.returncode == status
+    assert "the points finished so far are stored in" in stderr and len(stderr.splitlines()) == 1
     assert stdout == ""
     with open_store(out) as st:
         run = st.runs()[-1]
@@ -323,9 +328,7 @@ def test_kill_9_of_a_threaded_fast_sweep_then_rerun_gives_the_same_rows(tmp_path
     counts = []
     for wait_rows in (1, 20):
         proc = subprocess.Popen(args + ["--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 60
-        while _count(db) < wait_rows and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.001)
+        _wait_for(proc, db, points=wait_rows)
         finished = proc.poll() is not None
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
@@ -483,4 +486,176 @@ def test_a_store_created_meanwhile_for_another_run_is_refused_untouched(tmp_path
     monkeypatch.setattr(store_module, "check_compatible", lambda *args: None)
     with pytest.raises(StoreError, match="holds the store of another run"):
         open_store(out, 1, TRIALS, create=True)
+    assert _fingerprint(out) == before
+
+
+# -- damaged stores, full disks -------------------------------------------------
+
+
+def _one_point_store(tmp_path, name="run"):
+    out = tmp_path / name
+    sweep({**GRID, "robots": "4..5"}, trials=TRIALS, out=out, workers=1)
+    return out
+
+
+def _cli_refuses_untouched(out, capsys, match):
+    """``sweep --out`` and ``export`` both refuse the store in ``out``: exit 2,
+    one error line, not a byte changed."""
+    before = _fingerprint(out)
+    for args in (["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4", "--trials", str(TRIALS),
+                  "--out", str(out), "--json"],
+                 ["export", str(out), "--csv", str(out.parent / "points.csv")]):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("error: ") and "Traceback" not in err, err
+        assert re.search(match, err) and "nothing was changed" in err, err
+    assert _fingerprint(out) == before
+    assert not (out.parent / "points.csv").exists()
+
+
+def test_a_store_with_damaged_pages_is_refused_untouched(tmp_path, capsys):
+    out = _one_point_store(tmp_path)
+    path = out / STORE_FILE
+    con = sqlite3.connect(path)
+    page_size = con.execute("PRAGMA page_size").fetchone()[0]
+    (root,) = con.execute("SELECT rootpage FROM sqlite_master WHERE name = 'points'").fetchone()
+    con.close()
+    data = bytearray(path.read_bytes())
+    start = (root - 1) * page_size
+    data[start:start + page_size] = b"\xff" * page_size  # the points table's page, overwritten
+    path.write_bytes(bytes(data))
+    with pytest.raises(StoreError, match="is damaged or not a results store"):
+        open_store(out, readonly=True)
+    _cli_refuses_untouched(out, capsys, "is damaged")
+
+
+def test_a_store_missing_a_table_is_refused_untouched(tmp_path, capsys):
+    out = _one_point_store(tmp_path)
+    con = sqlite3.connect(out / STORE_FILE)
+    con.execute("DROP TABLE points")
+    con.commit()
+    con.close()
+    _cli_refuses_untouched(out, capsys, "the points table is missing")
+
+
+def test_a_file_that_is_not_a_database_is_refused_untouched(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / STORE_FILE).write_bytes(b"SQLite format 3\x00" + b"\x00" * 84 + b"not really" * 500)
+    _cli_refuses_untouched(out, capsys, r"file is not a database|is damaged")
+
+
+@pytest.mark.parametrize("deeper", [False, True])
+def test_a_full_disk_while_a_store_is_made_leaves_nothing_behind(tmp_path, monkeypatch, deeper):
+    import errno
+
+    from weaverbots.storage import create
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(create.os, "fsync", full)  # the new store file's one sync
+    out = tmp_path / "new" / "deep" if deeper else tmp_path / "new"
+    with pytest.raises(StoreError, match="No space left on device; nothing was left behind"):
+        open_store(out, 0, TRIALS, create=True)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(StoreError, match="No space left on device"):  # the sweep's store, made beside its work
+        sweep(GRID, trials=TRIALS, out=out, workers=2)
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- dynamics versions and old stores ---------------------------------------------
+
+
+def test_rows_of_another_dynamics_version_are_never_reused(tmp_path, monkeypatch):
+    from weaverbots import dynamics
+    from weaverbots.experiments.runner import StaleRowsWarning
+
+    out = tmp_path / "run"
+    first = sweep(GRID, trials=TRIALS, out=out, workers=1)
+    assert set(first["dynamics"]) == {1}
+    monkeypatch.setattr(dynamics, "DYNAMICS_VERSION", 2)
+    with pytest.warns(StaleRowsWarning, match="6 points of this sweep are stored .* under dynamics version 1 "
+                                              "only, not this package's 2: computed again"):
+        second = sweep(GRID, trials=TRIALS, out=out, workers=1)
+    assert not second["reused"].any() and set(second["dynamics"]) == {2}
+    with open_store(out) as st:
+        stored = st.to_dataframe()
+        runs = st.runs()
+        assert st.meta["dynamics"] == "1"  # the version of the store's creator
+    assert len(stored) == 12 and sorted(stored["dynamics"]) == [1] * 6 + [2] * 6
+    assert [r["dynamics"] for r in runs] == [1, 2]
+    # The version is in the row's key, not in the point's seed: the same streams.
+    assert sorted(stored[stored.dynamics == 1]["point_seed"]) == sorted(stored[stored.dynamics == 2]["point_seed"])
+    monkeypatch.setattr(dynamics, "DYNAMICS_VERSION", 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert sweep(GRID, trials=TRIALS, out=out, workers=1)["reused"].all()
+
+
+_FORMAT_1_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE runs (run_id INTEGER PRIMARY KEY AUTOINCREMENT, started_at TEXT NOT NULL, ended_at TEXT,
+    status TEXT NOT NULL, command TEXT, grid TEXT, seed INTEGER NOT NULL, trials INTEGER NOT NULL, engine TEXT,
+    version TEXT, points_total INTEGER, points_computed INTEGER, points_reused INTEGER);
+CREATE TABLE points (params_json TEXT NOT NULL, seed INTEGER NOT NULL, trials INTEGER NOT NULL,
+    scenario TEXT NOT NULL, point_seed TEXT NOT NULL, successes INTEGER, completion_rate REAL, ci_low REAL,
+    ci_high REAL, time_mean REAL, time_std REAL, time_median REAL, finish_counts TEXT, finish_unit_counts TEXT,
+    engine TEXT NOT NULL, version TEXT NOT NULL, run_id INTEGER, computed_at TEXT NOT NULL,
+    PRIMARY KEY (params_json, seed, trials)) WITHOUT ROWID;
+"""
+
+
+def _format_1_store(tmp_path, grid) -> tuple:
+    """A store as the package wrote them before dynamics versions (format 1), with
+    the points of ``grid``; and the rows of the same sweep today."""
+    today = sweep(grid, trials=TRIALS, out=tmp_path / "today", workers=1)
+    with open_store(tmp_path / "today") as st:
+        records = list(st.get_many(st.keys()).values())
+    out = tmp_path / "old"
+    out.mkdir()
+    con = sqlite3.connect(out / STORE_FILE)
+    con.executescript(_FORMAT_1_SCHEMA)
+    con.executemany("INSERT INTO meta VALUES (?, ?)", [("format", "weaverbots-results"), ("seed", "0"),
+                                                      ("trials", str(TRIALS)), ("created_at", "then"),
+                                                      ("created_by", "0.1.0")])
+    con.execute("INSERT INTO runs (started_at, ended_at, status, seed, trials) VALUES ('then', 'then', "
+                "'complete', 0, ?)", (TRIALS,))
+    cols = [c for c in records[0] if c != "dynamics"]
+    con.executemany(f"INSERT INTO points ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
+                    [[json.dumps(r[c], sort_keys=True) if isinstance(r[c], dict) else
+                      (None if isinstance(r[c], float) and math.isnan(r[c]) else r[c]) for c in cols]
+                     for r in records])
+    con.execute("PRAGMA user_version = 1")
+    con.commit()
+    con.close()
+    return out, today
+
+
+def test_a_store_written_before_dynamics_versions_is_read_and_reused_as_version_1(tmp_path):
+    out, today = _format_1_store(tmp_path, GRID)
+    with open_store(out, readonly=True) as st:
+        old = st.to_dataframe()
+        assert st.store_version == 1 and st.manifest()["store_version"] == 1
+    assert set(old["dynamics"]) == {1} and _content(old) == _content(today.drop(columns="reused"))
+    # Parameters added since (layout_seed) are not in its rows: they take their default.
+    assert set(old["layout_seed"]) == {0}
+    more = sweep({**GRID, "robots": "4..7"}, trials=TRIALS, out=out, workers=1)
+    assert int(more["reused"].sum()) == 6 and len(more) == 8
+    with open_store(out) as st:
+        assert st.store_version == 1 and len(st) == 8 and st.runs()[-1]["status"] == "complete"
+    con = sqlite3.connect(out / STORE_FILE)
+    assert con.execute("PRAGMA user_version").fetchone()[0] == 1  # still the old format, readable by the old code
+    con.close()
+
+
+def test_an_old_format_store_is_refused_untouched_by_another_dynamics_version(tmp_path, monkeypatch):
+    from weaverbots import dynamics
+
+    out, _ = _format_1_store(tmp_path, {**GRID, "robots": "4"})
+    before = _fingerprint(out)
+    monkeypatch.setattr(dynamics, "DYNAMICS_VERSION", 2)
+    with pytest.raises(StoreError, match="format 1, whose rows are all of dynamics version 1 .* nothing was "
+                                         "changed; allowed: a new folder"):
+        sweep(GRID, trials=TRIALS, out=out, workers=1)
     assert _fingerprint(out) == before

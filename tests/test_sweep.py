@@ -300,8 +300,68 @@ def test_local_runs_tick_while_every_task_computes():
 
 
 def test_a_users_rule_sweeps_on_the_reference_engine_with_workers():
-    p = wb.Params(state_units=(1, 2, 4), rule="test-always0", robots=4, layout="given", capacity=0)
-    serial = run_sweep([("mine", p)], 10, 0, engine="reference", workers=1)
-    pooled = run_sweep([("mine", p)], 10, 0, engine="reference", workers=2, chunk_trials=3)
-    # Every robot goes to object 0 (unit 1), never the best: no trial can succeed.
-    assert list(serial["successes"]) == list(pooled["successes"]) == [0]
+    # A rule registered here only (threads, not processes), that draws: most
+    # trials succeed, each at its own time, so a chunk computed with the wrong
+    # trial indices or seed would change the measures.
+    wb.register_rule("test-uniform-here", lambda values, rng, params: rng.below(values.size), replace=True)
+    try:
+        p = wb.Params(state_units=(1, 2, 4), rule="test-uniform-here", robots=5, layout="given", capacity=0)
+        serial = run_sweep([("mine", p)], 30, 0, engine="reference", workers=1)
+        pooled = run_sweep([("mine", p)], 30, 0, engine="reference", workers=2, chunk_trials=4)
+    finally:
+        wb.rules.unregister("test-uniform-here")
+    assert 0 < serial["successes"][0] < 30 and serial["time_std"][0] > 0
+    assert _by_point(pooled) == _by_point(serial)
+
+
+def test_a_rule_that_fails_midway_stops_the_sweep_and_keeps_the_points_before(tmp_path):
+    """A user's rule that raises at its 250th call (the third point of four): the sweep ends with that error;
+    the points finished before it are stored, the run is marked failed, and a
+    rerun with a sound rule reuses them."""
+    from weaverbots.storage import open_store
+
+    calls = []
+
+    def flaky(values, rng, params):
+        calls.append(1)
+        if len(calls) == 250:
+            raise RuntimeError("the rule broke")
+        return rng.below(values.size)
+
+    wb.register_rule("test-flaky", flaky, replace=True)
+    try:
+        pts = [(f"n{n}", wb.Params(state_units=(1, 2, 4), rule="test-flaky", robots=n, layout="given",
+                                   capacity=0)) for n in (3, 4, 5, 6)]
+        with pytest.raises(Exception, match="the rule broke"):
+            run_sweep(pts, 8, 0, engine="reference", workers=1, store=tmp_path / "s")
+        with open_store(tmp_path / "s") as st:
+            kept, (run,) = len(st), st.runs()
+        assert 0 < kept < 4 and run["status"] == "failed" and run["points_computed"] == kept
+        calls.clear()
+        calls.extend([1] * 1000)  # past the failing call: sound from now on
+        again = run_sweep(pts, 8, 0, engine="reference", workers=1, store=tmp_path / "s")
+    finally:
+        wb.rules.unregister("test-flaky")
+    assert int(again["reused"].sum()) == kept and len(again) == 4
+
+
+def test_one_point_under_two_labels_is_computed_once_and_reported_under_each(tmp_path, monkeypatch):
+    from weaverbots.experiments import execution
+    from weaverbots.storage import open_store
+
+    p = wb.load_scenario("s1").params(rule="rvb", robots=6)
+    q = p.replace(robots=7)
+    computed = []
+    real = execution.run_chunk
+    monkeypatch.setattr(execution, "run_chunk", lambda params, *a: computed.append(params) or real(params, *a))
+    df = run_sweep([("first", p), ("second", p), ("other", q)], TRIALS, 0, workers=1, store=tmp_path / "s")
+    assert sorted(x.robots for x in computed) == [6, 7]  # one computation per parameter set
+    assert list(df["scenario"]) == ["first", "second", "other"]
+    measures = df[MEASURES].to_dict(orient="records")
+    assert measures[0] == measures[1] != measures[2]
+    with open_store(tmp_path / "s") as st:
+        assert len(st) == 2  # the point is stored once, under the label that came first
+        assert sorted(st.to_dataframe()["scenario"]) == ["first", "other"]
+    computed.clear()
+    again = run_sweep([("second", p), ("first", p)], TRIALS, 0, workers=1, store=tmp_path / "s")
+    assert computed == [] and list(again["scenario"]) == ["second", "first"] and again["reused"].all()
