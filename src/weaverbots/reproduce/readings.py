@@ -124,10 +124,12 @@ def matrix_sentences(acr: list[ClaimAcross], orders: int) -> list[str]:
         out.append(f"Under {orders} fixed random orders per scenario: " + ", ".join(
             f"{c[v]} {v}" for v in VERDICTS if c[v]) + f"; a claim holds under a median {np.median(fr):.0%} "
             f"of the orders (from {fr.min():.0%} to {fr.max():.0%}).")
-    flips = [a.claim for a in acr if a.readings.get("leaf") == HOLDS and a.ensemble_verdict != HOLDS]
+    flips = [a for a in acr if a.readings.get("leaf") == HOLDS and a.ensemble and a.ensemble_verdict != HOLDS]
     if flips:
-        out.append(f"{len(flips)} claims that hold under leaf do not hold as a majority of the fixed orders: "
-                   + ", ".join(flips) + ".")
+        out.append(f"{len(flips)} of the {sum(a.readings.get('leaf') == HOLDS for a in acr)} claims that hold under "
+                   "leaf do not hold under the fixed orders taken together: " + ", ".join(
+                       f"{a.claim} ({a.ensemble_verdict}; holds under {a.fraction_holds:.0%} of the orders)"
+                       for a in flips) + ".")
     return out
 
 

@@ -345,7 +345,9 @@ def claims_json(result, plan, *, trials, seed, quick) -> dict:
             "other": {k: vd(result.verdicts[k][i]) for k in result.verdicts if ctx[k].kind == "alt"},
         })
     return {"weaverbots": __version__, "trials": trials, "seed": seed, "quick": quick,
-            "overrides": result.overrides, "orders": plan.orders, "verdicts": list(VERDICTS), "claims": claims}
+            "overrides": result.overrides, "orders": plan.orders, "points": len(result.points),
+            "computed": result.computed, "reused": result.reused, "trials_in_all": int(result.points.trials.sum()),
+            "timings": result.timings, "verdicts": list(VERDICTS), "claims": claims}
 
 
 def points_csv(points) -> str:

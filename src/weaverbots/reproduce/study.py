@@ -33,6 +33,7 @@ from ..scenarios import load_scenario
 PAPER_SCENARIOS = ("s1", "s2", "s3", "s4")
 ROBOTS = tuple(range(3, 21))
 COARSE_ROBOTS = tuple(range(4, 21, 2))
+COARSE_LEAF2_ROBOTS = tuple(range(4, 21, 4))
 #: Robots of the alpha and KeBase studies (Figs. 14-15); the paper does not say
 #: which it used. At 12 rvb has reached its plateau in s1-s3 (the paper: 10-12).
 SENSITIVITY_ROBOTS = 12
@@ -73,6 +74,9 @@ class Grid:
     alphas: tuple[float, ...]
     ke_bases: tuple[float, ...]
     sensitivity_robots: int = SENSITIVITY_ROBOTS
+    #: Fig. 4's robots, when fewer than ``robots`` (leaf2's curves level off by
+    #: about 8 robots; its random rule's failing trials are the dearest to run)
+    leaf2_robots: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -80,7 +84,7 @@ class StudyPlan:
     """What to run: the grids, the ensemble size, the seeds and perturbations."""
 
     full: Grid = Grid(ROBOTS, ALPHAS, KE_BASES)
-    coarse: Grid = Grid(COARSE_ROBOTS, COARSE_ALPHAS, COARSE_KE_BASES)
+    coarse: Grid = Grid(COARSE_ROBOTS, COARSE_ALPHAS, COARSE_KE_BASES, leaf2_robots=COARSE_LEAF2_ROBOTS)
     orders: int = ORDERS
     seeds: int = SEEDS
     perturbations: tuple = PERTURBATIONS
@@ -178,7 +182,7 @@ def context_entries(ctx: Context, plan: StudyPlan, overrides: dict[str, Any] | N
         out.append(Entry(ctx.key, part, s, p))
 
     for rule in ("random", "local", "exploring"):
-        for r in grid.robots:
+        for r in grid.leaf2_robots or grid.robots:
             add("curve", "leaf2", rule, r, **curve_kw)
     for s in PAPER_SCENARIOS:
         for rule in ("exploring", "rvb"):
