@@ -32,14 +32,16 @@ from .study import Tuner, confirm_seed, evaluate
 LEVEL = 0.05
 
 
-def select(tuner: Tuner, top: int) -> list[dict[str, Any]]:
+def select(tuner: Tuner, top: int, budget: int | None = None) -> list[dict[str, Any]]:
     """The candidates to confirm: up to ``top`` distinct parameter sets, best first.
 
     With one objective, by its tuning value; with several, the non-dominated
-    trials (the tuning Pareto front), ordered by the first objective.
+    trials (the tuning Pareto front), ordered by the first objective. Only
+    the first ``budget`` trials count (a rerun with a smaller budget than
+    recorded answers for that budget).
     """
     objs = tuner.spec.objectives
-    done = [t for t in tuner.recorded() if t.values is not None]
+    done = [t for t in tuner.recorded() if t.values is not None and (budget is None or t.number < budget)]
     seen: set[str] = set()
     distinct = []
     # Best first by the first objective; ties by trial number (stable, deterministic).
@@ -103,7 +105,7 @@ class Confirmation:
 
 def confirm(tuners: Sequence[Tuner], top: int = 5, trials: int = 2000, *, store=None,
             workers: int | None = None, scheduler: Any = None, engine: str | None = None,
-            command: Any = None, level: float = LEVEL) -> list[Confirmation]:
+            command: Any = None, level: float = LEVEL, budget: int | None = None) -> list[Confirmation]:
     """Re-evaluate each study's top candidates on fresh trials, all in one sweep.
 
     The tuners must share their root seed (the confirmation seed derives from it).
@@ -114,7 +116,7 @@ def confirm(tuners: Sequence[Tuner], top: int = 5, trials: int = 2000, *, store=
     if not tuners:
         return []
     seed = confirm_seed(tuners[0].spec.seed)
-    picks = [select(t, top) for t in tuners]
+    picks = [select(t, top, budget) for t in tuners]
     lists = [[t.spec.points(c["values"]) for c in cands] for t, cands in zip(tuners, picks)]
     flat = [pts for one in lists for pts in one]
     rows = evaluate(flat, trials, seed, store=store, workers=workers, scheduler=scheduler, engine=engine,

@@ -45,7 +45,7 @@ from .._io import atomic_write_text
 from ..scenarios import Scenario, load_scenario
 from ..scenarios.generate import generate_scenarios, ratio_of
 from .confirm import confirm
-from .run import check_out, json_text
+from .run import check_out, cluster_client, json_text
 from .study import STUDY_FILE, Tuner, make_spec, open_storage, run_tuners
 
 #: The searched box: the paper's alpha range (Fig. 14) and KeBase down to
@@ -149,21 +149,27 @@ def run_conjecture(out: str | Path | None, plan: ConjecturePlan | None = None, *
     plan = plan or ConjecturePlan()
     envs = environments(plan)
     specs = [_spec(plan, s, r, lay, seed) for s, r, lay in envs]
-    folder = None
     if out is not None:
-        folder = check_out(out, outputs=OUTPUTS)
-        if (folder / STUDY_FILE).is_file():
-            storage = open_storage(folder)
-            for spec, (s, r, lay) in zip(specs, envs):  # every study checked before anything is written
-                Tuner(spec, storage, f"{s.name}/{lay}/{r}")
-        folder.mkdir(parents=True, exist_ok=True)
-    storage = open_storage(folder)
-    tuners = [Tuner(spec, storage, f"{s.name}/{lay}/{r}") for spec, (s, r, lay) in zip(specs, envs)]
-    now = run_tuners(tuners, plan.budget, store=None if folder is None else folder / "store", workers=workers,
-                     scheduler=scheduler, engine=engine, command=["conjecture"], progress=progress)
-    confs = confirm(tuners, plan.confirm_top, plan.confirm_trials,
-                    store=None if folder is None else folder / f"confirm-{plan.confirm_trials}",
-                    workers=workers, scheduler=scheduler, engine=engine, command=["conjecture"])
+        check_out(out, outputs=OUTPUTS)
+    # Connected before anything is written: an unreachable scheduler leaves no folder behind.
+    with cluster_client(scheduler) as client:
+        folder = None
+        if out is not None:
+            folder = Path(out)
+            if (folder / STUDY_FILE).is_file():
+                storage = open_storage(folder)
+                for spec, (s, r, lay) in zip(specs, envs):  # every study checked before anything is written
+                    Tuner(spec, storage, f"{s.name}/{lay}/{r}")
+            folder.mkdir(parents=True, exist_ok=True)
+        storage = open_storage(folder)
+        tuners = [Tuner(spec, storage, f"{s.name}/{lay}/{r}") for spec, (s, r, lay) in zip(specs, envs)]
+        now = run_tuners(tuners, plan.budget, store=None if folder is None else folder / "store",
+                         workers=workers, scheduler=client, engine=engine, command=["conjecture"],
+                         progress=progress)
+        confs = confirm(tuners, plan.confirm_top, plan.confirm_trials,
+                        store=None if folder is None else folder / f"confirm-{plan.confirm_trials}",
+                        workers=workers, scheduler=client, engine=engine, command=["conjecture"],
+                        budget=plan.budget)
     rows = []
     o = plan.objective
     for (scen, robots, layout), conf in zip(envs, confs):

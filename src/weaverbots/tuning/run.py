@@ -13,6 +13,7 @@ Folder ``out`` of a study:
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from dataclasses import dataclass, field
@@ -103,6 +104,21 @@ class TuneResult:
                                       .to_dict(orient="records")] if len(self.confirmed) else [],
                 "confirmed": [_plain(r) for r in self.confirmed.to_dict(orient="records")],
                 "figures": [str(p) for p in self.figures]}
+
+
+@contextlib.contextmanager
+def cluster_client(scheduler: Any):
+    """One Dask client for a whole study (an address is connected once, not per batch)."""
+    if not isinstance(scheduler, str):
+        yield scheduler
+        return
+    from ..experiments import connect
+
+    client = connect(scheduler)
+    try:
+        yield client
+    finally:
+        client.close()
 
 
 def json_text(obj: Any) -> str:
@@ -212,20 +228,30 @@ def tune(scenario, rule: str, robots, space: Sequence[str], *, sets: Mapping[str
     ctrials = 4 * trials if confirm_trials is None else confirm_trials
     if isinstance(ctrials, bool) or not isinstance(ctrials, int) or ctrials < 1:
         raise ParameterError("confirm_trials", ctrials, "allowed: a positive integer")
-    folder = None
+    from ..engines import check_engine
+    from ..experiments.runner import check_workers
+
+    if engine is not None:
+        check_engine(engine)
+    if workers is not None:
+        check_workers(workers)
     if out is not None:
-        folder = check_out(out)
-        existing = (folder / STUDY_FILE).is_file()
-        if existing:
-            Tuner(spec, open_storage(folder))  # a study of other settings is refused before any write
-        folder.mkdir(parents=True, exist_ok=True)
-    storage = open_storage(folder)
-    tuner = Tuner(spec, storage)
-    store = None if folder is None else folder / "store"
-    now = run_tuners([tuner], budget, store=store, workers=workers, scheduler=scheduler, engine=engine,
-                     command=command, progress=progress)
-    conf = confirm([tuner], confirm_top, ctrials, store=None if folder is None else folder / f"confirm-{ctrials}",
-                   workers=workers, scheduler=scheduler, engine=engine, command=command)[0]
+        check_out(out)
+    # Connected before anything is written: an unreachable scheduler leaves no folder behind.
+    with cluster_client(scheduler) as client:
+        folder = None
+        if out is not None:
+            folder = Path(out)
+            if (folder / STUDY_FILE).is_file():
+                Tuner(spec, open_storage(folder))  # a study of other settings is refused before any write
+            folder.mkdir(parents=True, exist_ok=True)
+        tuner = Tuner(spec, open_storage(folder))
+        store = None if folder is None else folder / "store"
+        now = run_tuners([tuner], budget, store=store, workers=workers, scheduler=client, engine=engine,
+                         command=command, progress=progress)
+        conf = confirm([tuner], confirm_top, ctrials,
+                       store=None if folder is None else folder / f"confirm-{ctrials}", workers=workers,
+                       scheduler=client, engine=engine, command=command, budget=budget)[0]
     frame = tuner.frame()
     frame = frame[frame["number"] < budget] if len(frame) > budget else frame
     best = conf.best if len(conf.table) else {}
@@ -259,7 +285,7 @@ def draw(res: TuneResult, tuner: Tuner, folder: Path) -> list[Path]:
         paths += fig.save(fig.slice2d(res.trials, numeric[0], numeric[1], objs[0][0], objs[0][1], objs[0][2],
                                       title=title), folder, "slice2d")
     if len(objs) >= 2:
-        front = [c["number"] for c in select(tuner, len(res.trials))]
+        front = [c["number"] for c in select(tuner, len(res.trials), res.budget)]
         paths += fig.save(fig.pareto(res.trials, objs[0], objs[1], front, title=title), folder, "pareto")
     if res.importances:
         first = next(iter(res.importances.values()))
