@@ -659,3 +659,19 @@ def test_an_old_format_store_is_refused_untouched_by_another_dynamics_version(tm
                                          "changed; allowed: a new folder"):
         sweep(GRID, trials=TRIALS, out=out, workers=1)
     assert _fingerprint(out) == before
+
+
+def test_the_command_line_says_when_stored_rows_are_of_another_dynamics_version(tmp_path, monkeypatch, capsys):
+    from weaverbots import dynamics
+
+    out = tmp_path / "run"
+    args = ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "4,5", "--trials", str(TRIALS),
+            "--out", str(out), "--json"]
+    assert main(args) == 0
+    capsys.readouterr()
+    monkeypatch.setattr(dynamics, "DYNAMICS_VERSION", 2)
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    assert all(not r["reused"] and r["dynamics"] == 2 for r in json.loads(captured.out))
+    assert re.search(r"^warning: 2 points of this sweep are stored in .* under dynamics version 1 only, not "
+                     r"this package's 2: computed again", captured.err, re.M), captured.err
