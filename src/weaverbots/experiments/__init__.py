@@ -2,8 +2,12 @@
 
 * :mod:`.grid`: the grid of a sweep, ``itertools.product`` of every listed
   value, expanded to validated points (:func:`expand_grid`, :class:`Grid`).
-* :mod:`.runner`: :func:`run_sweep` / :func:`sweep`, one tidy row per point,
-  reusing and filling a results store (:mod:`weaverbots.storage`).
+* :mod:`.runner`: :func:`run_sweep` / :func:`sweep`, one tidy row per point
+  (:mod:`weaverbots.results`), reusing and filling a results store
+  (:mod:`weaverbots.storage`); rows of another dynamics version are computed
+  again (:class:`StaleRowsWarning`).
+* :mod:`.keeper`: the store's side of a sweep (opened beside the
+  computation, points committed whole, in groups).
 * :mod:`.execution`: where the trials run (serial, threads, processes, Dask).
 
 A point's numbers depend only on its parameters and the root seed: not on
@@ -24,8 +28,8 @@ Example::
 
 from .execution import CHUNK_TRIALS, SchedulerError, connect, split_trials
 from .grid import Grid, Point, as_points, expand_grid, parse_robots
-from .runner import SweepProgress, result_row, rows_to_dataframe, run_sweep, sweep
+from .runner import StaleRowsWarning, SweepPlan, SweepProgress, result_row, rows_to_dataframe, run_sweep, sweep
 
 __all__ = ["Grid", "Point", "expand_grid", "parse_robots", "as_points", "run_sweep", "sweep",
-           "SweepProgress", "result_row", "rows_to_dataframe", "connect", "split_trials",
-           "SchedulerError", "CHUNK_TRIALS"]
+           "SweepProgress", "SweepPlan", "StaleRowsWarning", "result_row", "rows_to_dataframe", "connect",
+           "split_trials", "SchedulerError", "CHUNK_TRIALS"]
