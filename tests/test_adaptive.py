@@ -46,7 +46,7 @@ def test_wait_grows_with_standout_and_is_cut_at_the_limit():
     assert wait_for(3.0, p) == 150
     assert wait_for(100.0, p) == 601  # past the limit: never ends within the trial
     assert wait_for(1.0, _params(w_time=1, wait_base=0.1)) == 1  # at least one step
-    assert wait_for(9.0, _params(wait_gamma=0.0)) == 75  # gamma 0: a fixed shorter wait
+    assert wait_for(9.0, _params(wait_base=0.5, wait_gamma=0.0)) == 75  # gamma 0: a fixed shorter wait
 
 
 def test_selftune_widens_after_waits_alone_and_narrows_with_company():

@@ -103,10 +103,11 @@ class Params:
     reset_wait: bool = False
     rvb_on_equal: bool = False
     layout_seed: int = 0
-    tune_step: float = 0.25
+    # chosen on the tuning scenarios only: weaverbots.compare.defaults, docs/adaptive.md
+    tune_step: float = 1.0
     fail_growth: float = 0.5
-    wait_base: float = 0.5
-    wait_gamma: float = 1.0
+    wait_base: float = 0.05
+    wait_gamma: float = 0.25
 
     def __post_init__(self) -> None:
         # Normalise types first (frozen: go through object.__setattr__), then check.

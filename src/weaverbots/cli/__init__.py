@@ -35,6 +35,7 @@ _COMMAND_MODULES = (
     "reproduce",
     "view",
     "tune",
+    "compare",
 )
 
 

@@ -1,0 +1,87 @@
+"""The compare study: environments kept apart, measures and regrets from the rows, the report, the CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+from weaverbots.compare import ComparePlan, HELDOUT_SEED, run_compare, selection, study_environments
+from weaverbots.compare.defaults import SELECTION_SEED
+from weaverbots.compare.study import newcombe
+
+TINY = dataclasses.replace(ComparePlan.quick(), scenarios=("s1",), trials=40, tune_budget=2, tune_trials=20,
+                           confirm_top=1, confirm_trials=20)
+
+
+def test_held_out_scenarios_are_never_in_the_selection():
+    held = {e.scenario.name for e in study_environments() if e.group == "generated"}
+    chosen_on = {e.scenario.name for e in selection()}
+    assert held and not held & chosen_on
+    assert all(e.group != "generated" for e in selection())
+    # the random orders the defaults were chosen on are not the study's
+    study_orders = {e.layout_seed for e in study_environments() if e.layout == "fixed"}
+    assert study_orders and not study_orders & {e.layout_seed for e in selection() if e.layout == "fixed"}
+    assert HELDOUT_SEED != 0 and SELECTION_SEED != 14
+
+
+def test_newcombe_interval_brackets_the_difference():
+    lo, hi = newcombe(90, 100, 60, 100)
+    assert lo < 0.3 < hi and lo > 0
+    lo, hi = newcombe(50, 100, 50, 100)
+    assert lo < 0 < hi
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp") / "study"
+    return out, run_compare(out, TINY, rules=["exploring", "rvb", "rvb-wait"], figures=False)
+
+
+def test_the_study_computes_regret_from_its_rows(tiny):
+    out, res = tiny
+    r = res.results
+    assert set(r["group"]) == {"paper", "random orders", "generated"}
+    assert set(r["rule"]) == {"exploring", "rvb", "rvb-wait", "rvb-tuned"}
+    for env, part in r.groupby("environment"):
+        tuned = part[part["rule"] == "rvb-tuned"].iloc[0]
+        for row in part.itertuples():
+            assert row.regret == pytest.approx(tuned.rate - row.rate)
+            assert row.regret_low <= row.regret <= row.regret_high
+            assert row.rate == pytest.approx(row.successes / row.trials)
+    # the tuned point is the tuned parameters, re-run on the study's own trials
+    tuned = r[r["rule"] == "rvb-tuned"]
+    saved = json.loads((out / "tuned.json").read_text())["tuned"]
+    for row in tuned.itertuples():
+        assert row.ke_base == pytest.approx(saved[row.environment]["ke_base"])
+    assert (out / "report.md").read_text().count("held-out") >= 1
+    assert any("smallest regret" in h for h in res.headline)
+
+
+def test_a_rerun_reuses_the_tuning_and_the_store(tiny):
+    out, res = tiny
+    again = run_compare(out, TINY, rules=["exploring", "rvb", "rvb-wait"], figures=False)
+    assert again.tuned == res.tuned
+    assert again.results.equals(res.results)
+
+
+def test_a_folder_of_other_files_is_refused(tmp_path):
+    from weaverbots._io import OutputError
+
+    (tmp_path / "mine.txt").write_text("keep")
+    with pytest.raises(OutputError, match="tuned.json"):
+        run_compare(tmp_path, TINY)
+    assert (tmp_path / "mine.txt").read_text() == "keep"
+
+
+def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
+    from weaverbots.cli import main
+
+    for args, field in ((["--rule", "nope"], "rule"), (["--seed", "-1"], "seed"), (["--trials", "x"], "trials")):
+        code = main(["compare", "--out", str(tmp_path / "o"), *args])
+        err = capsys.readouterr().err
+        assert code == 2, err
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0]
+        assert not (tmp_path / "o").exists()
