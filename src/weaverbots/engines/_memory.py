@@ -330,10 +330,11 @@ def memory_chunk_kernel():
 
 
 def _build():
-    if _compiled:
+    # "run" is set last, so a thread that sees it sees everything
+    if "run" in _compiled:
         return
     with _lock:
-        if _compiled:
+        if "run" in _compiled:
             return
         if _numba_config.DISABLE_JIT:  # kernels run as Python (coverage)
             _compiled["adaptive"], _compiled["run"] = _adaptive, _run_memory_chunk
