@@ -45,6 +45,8 @@ def _table(res):
         table.add_column(c, justify="right")
     for r in res.confirmed.to_dict(orient="records"):
         verdict = "best" if r["best"] else ("not distinguishable" if r["indistinguishable"] else "worse")
+        if len(objs) > 1 and r["pareto"]:
+            verdict += ", on the front"
         table.add_row(str(r["number"]), *(_value(r[n]) for n in names),
                       *(_fmt(r[f"{o}_tuned"], ".3f" if o == "rate" else ".1f") for o in objs),
                       *(f"{_fmt(r[o], '.3f' if o == 'rate' else '.1f')} "
@@ -64,16 +66,45 @@ def _summary(res) -> list[str]:
         f = ".3f" if o == "rate" else ".1f"
         others = int(res.confirmed.indistinguishable.sum()) - 1
         test = "Fisher's exact test" if o == "rate" else "a z-test on the means"
+        compared = (f"{others} of the other {len(res.confirmed) - 1} candidates not distinguishable from it "
+                    f"({test}, Holm-adjusted p >= 0.05)" if len(res.confirmed) > 1
+                    else "the only candidate confirmed")
         lines.append(f"best: {', '.join(f'{n}={_value(b[n])}' for n in names)}: {o} {_fmt(b[o], f)} "
-                     f"[{_fmt(b[o + '_low'], f)}, {_fmt(b[o + '_high'], f)}] on fresh trials; "
-                     f"{others} of the other {len(res.confirmed) - 1} candidates not distinguishable from it "
-                     f"({test}, Holm-adjusted p >= 0.05)")
+                     f"[{_fmt(b[o + '_low'], f)}, {_fmt(b[o + '_high'], f)}] on fresh trials; {compared}")
     for o, imp in res.importances.items():
         lines.append(f"importance for {o} (PED-ANOVA): " + ", ".join(f"{k} {v:.2f}" for k, v in imp.items()))
     failed = int((res.trials["state"] != "complete").sum())
     lines.append(f"{len(res.trials)} evaluations of {res.spec['trials']} trials ({res.computed_now} recorded now"
                  + (f", {failed} without a value" if failed else "") + ")")
     return lines
+
+
+class _Progress:
+    """A Rich progress bar of recorded evaluations, for a person at a terminal only."""
+
+    def __init__(self, what: str) -> None:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        from ._common import err_console
+
+        self.on = sys.stdout.isatty() and sys.stderr.isatty()
+        self.progress = Progress(TextColumn(what), BarColumn(), MofNCompleteColumn(), TextColumn("evaluations"),
+                                 TimeElapsedColumn(), console=err_console, transient=True)
+        self.task = None
+
+    def __enter__(self):
+        if self.on:
+            self.progress.__enter__()
+        return self if self.on else None
+
+    def __exit__(self, *exc) -> None:
+        if self.on:
+            self.progress.__exit__(*exc)
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.task is None:
+            self.task = self.progress.add_task("", total=total)
+        self.progress.update(self.task, completed=done, total=total)
 
 
 @app.command("tune")
@@ -118,9 +149,11 @@ def tune_cmd(
     ctrials = None if confirm_trials is None else int_option("confirm-trials", confirm_trials, 1)
     fixed = parse_sets(set_)
     command = shlex.join(["weaverbots", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
-    res = tune(scenario, rule, ",".join(robots), space, sets=fixed, objectives=objective, budget=budget_n,
-               trials=trials_n, seed=seed_n, out=out, workers=workers_n, scheduler=scheduler, engine=engine,
-               batch=batch_n, confirm_top=top_n, confirm_trials=ctrials, figures=not no_figures, command=command)
+    with _Progress("tune") as bar:
+        res = tune(scenario, rule, ",".join(robots), space, sets=fixed, objectives=objective, budget=budget_n,
+                   trials=trials_n, seed=seed_n, out=out, workers=workers_n, scheduler=scheduler, engine=engine,
+                   batch=batch_n, confirm_top=top_n, confirm_trials=ctrials, figures=not no_figures,
+                   command=command, progress=bar)
     if json_out:
         sys.stdout.write(to_json(res.to_json()) + "\n")
         return
@@ -156,15 +189,20 @@ def conjecture_cmd(
     seed_n = int_option("seed", seed, 0)
     workers_n = None if workers is None else int_option("workers", workers, 1)
     plan = ConjecturePlan.quick() if quick else ConjecturePlan()
-    res = run_conjecture(out, plan, seed=seed_n, workers=workers_n, scheduler=scheduler, engine=engine)
+    with _Progress("conjecture") as bar:
+        res = run_conjecture(out, plan, seed=seed_n, workers=workers_n, scheduler=scheduler, engine=engine,
+                             progress=bar)
     if json_out:
         sys.stdout.write(to_json({"optima": res.optima.to_dict(orient="records"), "tests": res.tests}) + "\n")
         return
     from ..tuning.conjecture import describe
 
+    from rich.console import Console
+
+    wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
     for t in res.tests:
-        console.print(f"layout {t['layout']}: the claim {t['verdict']}. {describe(t)}")
-    console.print(f"{len(res.optima)} environments ({res.computed_now} evaluations computed now); "
+        wide.print(f"layout {t['layout']}: the claim {t['verdict']}. {describe(t)}")
+    wide.print(f"{len(res.optima)} environments ({res.computed_now} evaluations computed now); "
                   f"report: {out / 'report.md'}; optima: {out / 'optima.csv'} and {out / 'optima.json'}")
 
 

@@ -94,7 +94,12 @@ def _spec(plan: ConjecturePlan, scen: Scenario, robots: int, layout: str, seed: 
     else:
         sets, over = {"layout": "fixed"}, {"layout_seed": list(range(1, plan.orders + 1))}
     return make_spec(scen, "rvb", robots, list(SPACE), sets=sets, objectives=plan.objective, trials=plan.trials,
-                     seed=seed, batch=plan.batch, over=over)
+                     seed=seed, batch=plan.batch, over=over, stream=study_name(scen, robots, layout))
+
+
+def study_name(scen: Scenario, robots: int, layout: str) -> str:
+    """An environment's study name in the shared record (also its sampler stream)."""
+    return f"{scen.name}/{layout}/{robots}"
 
 
 @dataclass
@@ -159,10 +164,10 @@ def run_conjecture(out: str | Path | None, plan: ConjecturePlan | None = None, *
             if (folder / STUDY_FILE).is_file():
                 storage = open_storage(folder)
                 for spec, (s, r, lay) in zip(specs, envs):  # every study checked before anything is written
-                    Tuner(spec, storage, f"{s.name}/{lay}/{r}")
+                    Tuner(spec, storage, study_name(s, r, lay))
             folder.mkdir(parents=True, exist_ok=True)
         storage = open_storage(folder)
-        tuners = [Tuner(spec, storage, f"{s.name}/{lay}/{r}") for spec, (s, r, lay) in zip(specs, envs)]
+        tuners = [Tuner(spec, storage, study_name(s, r, lay)) for spec, (s, r, lay) in zip(specs, envs)]
         now = run_tuners(tuners, plan.budget, store=None if folder is None else folder / "store",
                          workers=workers, scheduler=client, engine=engine, command=["conjecture"],
                          progress=progress)

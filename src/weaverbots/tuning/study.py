@@ -65,9 +65,9 @@ def derived_seed(purpose: str, seed: int, *more: int) -> int:
     return int.from_bytes(hashlib.blake2b(text.encode(), digest_size=4).digest(), "little")
 
 
-def sampler_seed(seed: int, n: int) -> int:
-    """The seed of the sampler that suggests trial ``n``."""
-    return derived_seed("sampler", seed, n)
+def sampler_seed(seed: int, n: int, stream: str = "") -> int:
+    """The seed of the sampler that suggests trial ``n`` (of the study ``stream``, if several share a seed)."""
+    return derived_seed(f"sampler:{stream}" if stream else "sampler", seed, n)
 
 
 def confirm_seed(seed: int) -> int:
@@ -97,6 +97,10 @@ class TuneSpec:
     over : tuple of (name, values)
         Parameters a candidate is averaged over, besides the robot counts
         (e.g. ``(("layout_seed", (1, 2, 3)),)`` for several random orders).
+    stream : str
+        Names the study's own sampler seeds when several studies share a root
+        seed (the conjecture's environments), so that they do not all start
+        from the same random candidates.
     """
 
     scenario: Scenario
@@ -109,6 +113,7 @@ class TuneSpec:
     seed: int
     batch: int = BATCH
     over: tuple[tuple[str, tuple], ...] = ()
+    stream: str = ""
 
     def params(self, values: Mapping[str, Any], robots: int | None = None, **extra: Any) -> Params:
         """The parameters of a candidate at one robot count."""
@@ -144,13 +149,14 @@ class TuneSpec:
             "seed": self.seed,
             "batch": self.batch,
             "over": [[n, list(v)] for n, v in self.over],
+            **({"stream": self.stream} if self.stream else {}),
         }
 
 
 def make_spec(scenario: str | Scenario, rule: str, robots: Any, space: Sequence[str] | Sequence[Dimension],
               *, sets: Mapping[str, Any] | None = None, objectives: Sequence[str] | str = "rate",
               trials: int = 500, seed: int = 0, batch: int = BATCH,
-              over: Mapping[str, Sequence[Any]] | None = None) -> TuneSpec:
+              over: Mapping[str, Sequence[Any]] | None = None, stream: str = "") -> TuneSpec:
     """A checked :class:`TuneSpec` from loose inputs; every mistake is a :class:`ParameterError`."""
     from ..experiments.grid import parse_robots
     from ..experiments.runner import check_seed, check_trials
@@ -176,7 +182,7 @@ def make_spec(scenario: str | Scenario, rule: str, robots: Any, space: Sequence[
     base = scen.params(rule=rule, robots=counts[0], **fixed,
                        **{n: v[0] for n, v in over_items})
     check_space(dims, base, {**fixed, **dict(over_items)})
-    spec = TuneSpec(scen, rule, counts, dims, fixed, objs, trials, seed, batch, over_items)
+    spec = TuneSpec(scen, rule, counts, dims, fixed, objs, trials, seed, batch, over_items, str(stream))
     for values in _corners(dims):  # every count and average-over value, at the space's corners
         spec.points(values)
     return spec
@@ -273,7 +279,8 @@ class Tuner:
     def _sampler(self, n: int):
         import optuna
 
-        return optuna.samplers.TPESampler(seed=sampler_seed(self.spec.seed, n), n_startup_trials=self.spec.batch,
+        stream = getattr(self.spec, "stream", "")
+        return optuna.samplers.TPESampler(seed=sampler_seed(self.spec.seed, n, stream), n_startup_trials=self.spec.batch,
                                           multivariate=True, constant_liar=True)
 
     def next_batch(self, budget: int) -> list[Candidate]:
