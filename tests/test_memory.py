@@ -199,3 +199,33 @@ def test_the_trace_shows_each_robots_ke():
     assert tr.memory is not None and len(tr.memory) == tr.steps
     assert all(set(row) == {"Ke", "k"} for row in tr.memory[-1])
     assert all(-1.0 == r["Ke"] or 0 < r["Ke"] <= 180 for step in tr.memory for r in step)
+
+
+def test_memory_goes_through_the_trace_file_and_into_the_view(tmp_path):
+    from weaverbots.plotting.html import view_data, view_html
+    from weaverbots.tracefile import read_trace, write_trace
+
+    tr = wb.trace_trial(wb.Params(state_units=[1, 1, 3, 3, 5, 8], rule="rvb-adaptive", robots=5), 2, 0)
+    path = write_trace(tr, tmp_path / "t.json")
+    back = read_trace(path)
+    assert back.memory == tr.memory
+    data = view_data(back)
+    assert data["memory"]["names"] == ["Ke", "k", "standout"]
+    assert "robotMemory" in view_html(back)
+    plain = wb.trace_trial(wb.Params(state_units=[1, 2], rule="rvb", robots=2), 0, 0)
+    assert view_data(plain)["memory"] is None
+    assert read_trace(write_trace(plain, tmp_path / "p.json")).memory is None
+
+
+def test_a_trace_with_bad_memory_is_refused(tmp_path):
+    import json as _json
+
+    from weaverbots.tracefile import TraceFileError, read_trace, write_trace
+
+    tr = wb.trace_trial(wb.Params(state_units=[1, 1, 3, 8], rule="rvb-selftune", robots=3), 0, 0)
+    path = write_trace(tr, tmp_path / "t.json")
+    d = _json.loads(path.read_text())
+    d["memory"]["values"][0][0] = ["x", 1.0]
+    path.write_text(_json.dumps(d))
+    with pytest.raises(TraceFileError, match="'memory' 'values' row 0 robot 0"):
+        read_trace(path)

@@ -14,7 +14,9 @@ One JSON object::
       "target": [[-1, 3, ...], ...],     # per step, per robot; -1 none
       "occupancy": [[0, 1, ...], ...],   # per step, per object: N_i
       "value":  [[0.0, 4.0, ...], ...],  # per step, per object: V_i = U_i N_i
-      "decisions": [[t, robot, target], ...]
+      "decisions": [[t, robot, target], ...],
+      "memory": {"names": ["Ke", "k"],    # only for a rule with memory:
+                 "values": [[[48.0, 1.0], ...], ...]}  # per step, per robot, per name
     }
 
 Row ``t`` is the situation at the end of step ``t``.
@@ -56,7 +58,43 @@ def trace_to_dict(trace: Trace) -> dict:
         "occupancy": trace.occupancy.tolist(),
         "value": trace.value.tolist(),
         "decisions": [list(d) for d in trace.decisions],
+        **({} if trace.memory is None else {"memory": memory_table(trace.memory)}),
     }
+
+
+def memory_table(memory: list) -> dict:
+    """A trace's memory (per step, per robot, a dict) as names and a nested list of numbers.
+
+    A number JSON cannot hold (NaN, infinity) is written as null.
+    """
+    names = list(memory[0][0]) if memory and memory[0] else []
+    fin = lambda v: float(v) if np.isfinite(v) else None  # noqa: E731
+    return {"names": names, "values": [[[fin(r[n]) for n in names] for r in step] for step in memory]}
+
+
+def _memory(path, m, T: int, R: int) -> list:
+    """The optional ``memory`` entry back as per-step, per-robot dicts, or the first problem."""
+    if not isinstance(m, dict) or not isinstance(m.get("names"), list) or "values" not in m:
+        raise _bad(path, "'memory'", f"is {_show(m)}, not an object with 'names' and 'values'")
+    names = m["names"]
+    if not all(isinstance(n, str) for n in names) or len(set(names)) != len(names):
+        raise _bad(path, "'memory' 'names'", f"is {_show(names)}, not a list of distinct names")
+    values = m["values"]
+    if not isinstance(values, list) or len(values) != T:
+        got = f"has {len(values)} rows" if isinstance(values, list) else f"is {_show(values)}"
+        raise _bad(path, "'memory' 'values'", f"{got}, but 'steps' is {T}")
+    out = []
+    for t, step in enumerate(values):
+        if not isinstance(step, list) or len(step) != R:
+            raise _bad(path, f"'memory' 'values' row {t}", f"is {_show(step)}, not {R} robots' entries")
+        row = []
+        for r, vals in enumerate(step):
+            if not isinstance(vals, list) or len(vals) != len(names) or not all(
+                    v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in vals):
+                raise _bad(path, f"'memory' 'values' row {t} robot {r}", f"is {_show(vals)}, not {len(names)} numbers")
+            row.append({n: (float("nan") if v is None else float(v)) for n, v in zip(names, vals)})
+        out.append(row)
+    return out
 
 
 def write_trace(trace: Trace, path: str | Path) -> Path:
@@ -240,6 +278,7 @@ def read_trace(path: str | Path) -> Trace:
         result=result,
         seed=seed,
         trial=trial,
+        memory=None if "memory" not in d else _memory(path, d["memory"], T, R),
     )
 
 

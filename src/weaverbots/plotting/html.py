@@ -82,7 +82,17 @@ def view_data(trace, scenario: str | None = None) -> dict:
         "slot": _packed(slots),
         "value": _b64(trace.value, "f4"),
         "occupancy": _packed(trace.occupancy),
+        "memory": _memory(trace),
     }
+
+
+def _memory(trace):
+    """A memory rule's numbers per step and robot, for the robot table's extra columns (None: no memory)."""
+    if getattr(trace, "memory", None) is None or not trace.memory or not trace.memory[0]:
+        return None
+    names = list(trace.memory[0][0])
+    values = np.array([[[r[n] for n in names] for r in step] for step in trace.memory], dtype=np.float64)
+    return {"names": names, "values": _b64(values, "f4")}
 
 
 def view_html(trace, scenario: str | None = None) -> str:

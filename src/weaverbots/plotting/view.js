@@ -24,6 +24,9 @@
   const slot = ints(D.slot);                                     // (T, R), -1 unless W
   const value = new Float32Array(bytes(D.value).buffer);         // float32 (T, N)
   const occupancy = ints(D.occupancy);                           // (T, N)
+  // A rule with memory: its numbers per robot (e.g. each robot's current Ke), float32 (T, R, M).
+  const memNames = D.memory ? D.memory.names : [], M = memNames.length;
+  const memory = M ? new Float32Array(bytes(D.memory.values).buffer) : null;
 
   // Geometry: the same rules as weaverbots.plotting.trace_view.robot_positions.
   const G = D.geometry;
@@ -74,14 +77,28 @@
 
   // Robot table: one row per robot, state readable from data attributes.
   const tbody = $("robot-rows"), rows = [];
+  const headRow = document.querySelector("#robots thead tr");
+  memNames.forEach(function (name) {
+    const th = document.createElement("th");
+    th.textContent = name;
+    th.className = "mem";
+    headRow.appendChild(th);
+  });
   const frag = document.createDocumentFragment();
   for (let r = 0; r < R; r++) {
     const tr = document.createElement("tr");
     tr.dataset.robot = String(r);
     tr.innerHTML = '<td class="sw"><i></i></td><td>' + r + '</td><td class="st"></td><td class="ob"></td><td class="tm"></td>';
     tr.querySelector("i").style.background = D.robot_colors[r];
+    const mem = [];
+    for (let j = 0; j < M; j++) {
+      const td = document.createElement("td");
+      td.className = "mem";
+      tr.appendChild(td);
+      mem.push(td);
+    }
     frag.appendChild(tr);
-    rows.push({ tr: tr, st: tr.children[2], ob: tr.children[3], tm: tr.children[4] });
+    rows.push({ tr: tr, st: tr.children[2], ob: tr.children[3], tm: tr.children[4], mem: mem });
   }
   tbody.appendChild(frag);
   const finishers = new Set(done ? done.robots : []);
@@ -216,6 +233,11 @@
       if (row.tr.dataset.target !== g) { row.tr.dataset.target = g; row.ob.textContent = target[k] >= 0 ? g : ""; }
       const tm = L === "-" ? "" : String(timer[k]);
       if (row.tm.textContent !== tm) row.tm.textContent = tm;
+      for (let j = 0; j < M; j++) {
+        const v = memory[k * M + j];
+        const txt = L === "-" ? "" : (Number.isFinite(v) ? String(Math.round(v * 100) / 100) : "");
+        if (row.mem[j].textContent !== txt) row.mem[j].textContent = txt;
+      }
       row.tr.classList.toggle("finisher", Boolean(fin && finishers.has(r)));
     }
     $("counts").textContent = "S " + counts.S + " \u00b7 F " + counts.F + " \u00b7 W " + counts.W +
@@ -291,6 +313,12 @@
     robotStates: function () {
       const t = this.getStep(), out = [];
       for (let r = 0; r < R; r++) out.push(LETTERS[state[t * R + r]]);
+      return out;
+    },
+    memoryNames: function () { return memNames.slice(); },
+    robotMemory: function () {
+      const t = this.getStep(), out = [];
+      for (let r = 0; r < R; r++) out.push(Array.from(memory ? memory.subarray((t * R + r) * M, (t * R + r + 1) * M) : []));
       return out;
     },
     robotTargets: function () {
