@@ -174,7 +174,8 @@ def check_output(path: str | os.PathLike, field: str = "out", *, protect_store: 
                 raise _refuse(field, shown, why + ", which an output never replaces")
         if real in _inputs:
             raise _refuse(field, shown, "is an input of this command, which an output never replaces")
-        if not os.access(real, os.W_OK):
+        if not os.access(real, os.W_OK) or not st.st_mode & 0o222:
+            # the mode too: for root, access() says yes to every file
             raise _refuse(field, shown, "is read-only")
     else:
         if protect_store:

@@ -80,11 +80,13 @@ def _size(n: float) -> str:
     return f"{n:.3g} PB"  # pragma: no cover
 
 
-def check_int(field: str, value: int, maximum: int = MAX_INT) -> int:
+def check_int(field: str, value: int, maximum: int = MAX_INT, why: str | None = None) -> int:
     """``value`` if it is at most ``maximum``, else a :class:`ParameterError`."""
     if value > maximum:
-        raise ParameterError(field, value, f"allowed: at most {maximum} (the largest integer a results "
-                                           "store and the engines hold)")
+        if why is None:
+            why = ("the largest integer a results store and the engines hold" if maximum == MAX_INT
+                   else "the largest this option takes")
+        raise ParameterError(field, value, f"allowed: at most {maximum} ({why})")
     return value
 
 

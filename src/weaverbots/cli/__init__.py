@@ -73,6 +73,18 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
+_click_command = None
+
+
+def click_command():
+    """The click command of :data:`app`, built once (building it reads every option's type hints)."""
+    global _click_command
+    if _click_command is None:
+        _load_commands()
+        _click_command = typer.main.get_command(app)
+    return _click_command
+
+
 def _debug_requested(args: list[str]) -> bool:
     # --debug is a root option; it is looked for here as well so that an error
     # while the command line itself is parsed can show its traceback too.
@@ -99,7 +111,7 @@ def _run(args: list[str]) -> int:
         # The click command is driven here, not through ``app()``: typer's own
         # main turns Ctrl-C into a bare exit 130 and a broken pipe into exit 1
         # before this function could say what happened.
-        command = typer.main.get_command(app)
+        command = click_command()
         with command.make_context("weaverbots", args) as ctx:
             rv = command.invoke(ctx)
         return rv if isinstance(rv, int) else 0

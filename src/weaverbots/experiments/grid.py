@@ -102,9 +102,10 @@ def parse_robots(spec: str | int | Iterable[int]) -> list[int]:
             if a > b:
                 raise ParameterError("robots", part.strip(), "a range must not run backwards (start <= end); "
                                      + _ROBOTS_ALLOWED)
+            total += (b - a) // step + 1  # len() of a range fails beyond 2**63
+            check_points(total, "robots", spec.strip())
             r = range(a, b + 1, step)
             pieces.append(r)
-            total += len(r)
         elif _INT.match(part):
             pieces.append(int(part))
             total += 1
