@@ -280,3 +280,25 @@ def test_calibration_search_and_confirmation_with_a_scoring_hook(tmp_path):
     assert res.distance["w_time"]["changed"] and res.best["w_time"] >= 200
     assert "wait, reset" in (tmp_path / "cal" / "calibration.md").read_text() or \
         "reset, wait" in (tmp_path / "cal" / "calibration.md").read_text()
+
+
+def test_calibration_hook_scores_the_reproductions_verdicts():
+    from weaverbots.cli.tune import claims_hook
+    from weaverbots.reproduce.claims import CLAIMS
+
+    score, verdicts = claims_hook(workers=1)({"w_time": 120}, 0, 10, 3)
+    assert set(verdicts) == {c.id for c in CLAIMS}
+    assert score == sum({"holds": 1.0, "partly holds": 0.5}.get(v, 0.0) for v in verdicts.values())
+
+
+@pytest.mark.parametrize("extra, field", [
+    (["--budget", "3"], "budget"),                                  # --budget without --calibrate
+    (["--calibrate", "--budget", "0"], "budget"),
+    (["--calibrate", "--set", "w_time=100"], "set"),
+])
+def test_reproduce_calibrate_bad_input(tmp_path, capsys, extra, field):
+    out = tmp_path / "never"
+    assert main(["reproduce", "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"error: {field}")
+    assert not out.exists()

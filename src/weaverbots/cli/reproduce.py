@@ -29,6 +29,12 @@ def reproduce_cmd(
     engine: Optional[str] = typer.Option(None, "--engine", help="fast (default) or reference."),
     quick: bool = typer.Option(False, "--quick",
                                help="A small plan and 40 trials per point: a first look or a test (seconds)."),
+    calibrate: bool = typer.Option(False, "--calibrate",
+                                   help="Instead of the study: search the reconstructed settings for the most claims "
+                                        "holding under random orders, confirmed on a fresh seed and orders "
+                                        "(writes OUT/calibration)."),
+    budget: Optional[str] = typer.Option(None, "--budget", metavar="N",
+                                         help="With --calibrate: candidates evaluated (default 40; 8 with --quick)."),
     json_out: bool = typer.Option(False, "--json", help="Print the verdicts as JSON."),
 ) -> None:
     """Run the paper's whole study: every claim judged under every reading of the layout.
@@ -42,6 +48,12 @@ def reproduce_cmd(
     from ..reproduce.study import check_overrides
     from .sweep import _Bar, _show_progress
 
+    if calibrate or budget is not None:
+        from .tune import run_calibration
+
+        run_calibration(out, calibrate=calibrate, budget=budget, trials=trials, seed=seed, workers=workers,
+                        engine=engine, quick=quick, sets=set_, scheduler=scheduler, json_out=json_out)
+        return
     trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "500"), 1)
     seed_n = int_option("seed", seed, 0)
     workers_n = None if workers is None else int_option("workers", workers, 1)

@@ -222,13 +222,36 @@ def claims_hook(workers: int | None = None, engine: str | None = None):
     return hook
 
 
-def run_calibration(out: Path, budget: int, seed: int = 0, workers: int | None = None,
-                    engine: str | None = None, json_out: bool = False) -> None:
-    """``weaverbots reproduce --calibrate``: the calibration into ``out`` and its finding printed."""
-    from ..reproduce.provenance import sources
-    from ..tuning.calibration import calibrate, reconstructed_parameters, summary
+def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: str | None, seed: str,
+                    workers: str | None, engine: str | None, quick: bool, sets: list[str], scheduler: str | None,
+                    json_out: bool) -> None:
+    """``weaverbots reproduce --calibrate [--budget N]``: the calibration into ``OUT/calibration``.
 
-    res = calibrate(out, claims_hook(workers, engine), reconstructed_parameters(sources()), budget, seed=seed)
+    Takes ``reproduce``'s options as typed; every bad one is refused before
+    anything is written. Defaults: 40 candidates of 100 trials per point (8
+    of 40 with ``--quick``).
+    """
+    from ..errors import ParameterError
+    from ..reproduce.provenance import sources
+    from ..tuning.calibration import calibrate as run, reconstructed_parameters, summary
+
+    if not calibrate:
+        raise ParameterError("budget", budget, "allowed only with --calibrate")
+    if sets:
+        raise ParameterError("set", sets, "not allowed with --calibrate: the calibration searches the settings itself")
+    if scheduler is not None:
+        raise ParameterError("scheduler", scheduler, "not allowed with --calibrate: it runs locally")
+    if engine is not None:
+        from ..engines import check_engine
+
+        check_engine(engine)
+    budget_n = int_option("budget", budget if budget is not None else ("8" if quick else "40"), 1)
+    trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "100"), 1)
+    seed_n = int_option("seed", seed, 0)
+    workers_n = None if workers is None else int_option("workers", workers, 1)
+    folder = out / "calibration"
+    res = run(folder, claims_hook(workers_n, engine), reconstructed_parameters(sources()), budget_n,
+              trials=trials_n, seed=seed_n, confirm_trials=3 * trials_n)
     if json_out:
         sys.stdout.write(to_json(res.json) + "\n")
         return
@@ -236,4 +259,4 @@ def run_calibration(out: Path, budget: int, seed: int = 0, workers: int | None =
 
     wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
     wide.print(summary(res))
-    wide.print(f"report: {out / 'calibration.md'}; candidates: {out / 'candidates.csv'}")
+    wide.print(f"report: {folder / 'calibration.md'}; candidates: {folder / 'candidates.csv'}")

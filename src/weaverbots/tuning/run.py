@@ -54,9 +54,14 @@ def check_out(out: str | Path, field: str = "out", outputs: Sequence[str] = OUTP
         if not os.access(p, os.W_OK):
             raise OutputError(f"{field}: {str(p)!r} is not writable")
     else:
+        # Made with its missing parents: the nearest existing ancestor must be a writable folder.
         parent = p.parent if str(p.parent) else Path(".")
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
         if not parent.is_dir():
-            raise OutputError(f"{field}: {str(p)!r}: folder {str(parent)!r} does not exist")
+            raise OutputError(f"{field}: {str(p)!r}: {str(parent)!r} is not a folder")
+        if not os.access(parent, os.W_OK):
+            raise OutputError(f"{field}: {str(p)!r}: folder {str(parent)!r} is not writable")
     return p
 
 
