@@ -43,7 +43,9 @@ def test_the_study_computes_regret_from_its_rows(tiny):
     out, res = tiny
     r = res.results
     assert set(r["group"]) == {"paper", "random orders", "generated"}
-    assert set(r["rule"]) == {"exploring", "rvb", "rvb-wait", "rvb-tuned"}
+    assert set(r["rule"]) == {"exploring", "rvb", "rvb-wait", "rvb-tuned", "rvb-shortwait"}
+    short = r[r["rule"] == "rvb-shortwait"]
+    assert (short["rate"] >= 0).all() and any("fixed short wait" in h for h in res.headline)
     for env, part in r.groupby("environment"):
         tuned = part[part["rule"] == "rvb-tuned"].iloc[0]
         for row in part.itertuples():

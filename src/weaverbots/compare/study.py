@@ -31,13 +31,17 @@ import pandas as pd
 
 from .._io import OutputError, atomic_write_text, ensure_folder
 from ..experiments import run_sweep
-from ..rules.adaptive import ADAPTIVE
+from ..rules.adaptive import ADAPTIVE, wait_for
 from ..tuning.objectives import restricted_moments
 from .environments import GROUPS, Environment, study_environments
 
 PAPER_RULES = ("random", "local", "exploring", "rvb")
 NEW_RULES = tuple(ADAPTIVE)
 TUNED = "rvb-tuned"
+#: A control without memory: rvb with the fixed wait the value-dependent wait
+#: gives an object that does not stand out (``round(w_time wait_base)``), so
+#: the study can tell the wait's dependence on the scan from its shorter length.
+SHORT = "rvb-shortwait"
 #: The tuned rvb's search box (as the conjecture study's, issue 13).
 SPACE = ("alpha=0.25..3", "ke_base=2..180:log")
 OUTPUTS = ("results.csv", "summary.csv", "tuned.json", "report.md", "regret.png", "regret.svg",
@@ -206,7 +210,7 @@ def _ci(r) -> str:
     return f"[{r.regret_low:+.3f}, {r.regret_high:+.3f}]"
 
 
-def headline(summary: pd.DataFrame) -> list[str]:
+def headline(summary: pd.DataFrame, results: pd.DataFrame | None = None) -> list[str]:
     """The report's findings, each sentence computed from the summary table."""
     out = []
     for group in [g for g in ("generated", "all") if g in set(summary["group"])]:
@@ -229,12 +233,38 @@ def headline(summary: pd.DataFrame) -> list[str]:
             if not len(row):
                 continue
             r = row.iloc[0]
-            verdict = ("helps" if r.better > r.worse and r.vs_rvb > 0 else
-                       "hurts" if r.worse > r.better and r.vs_rvb < 0 else "neither clearly helps nor hurts")
+            sig = not math.isnan(r.wilcoxon_p) and r.wilcoxon_p < LEVEL
+            verdict = ("helps" if sig and r.vs_rvb > 0 else "hurts" if sig and r.vs_rvb < 0
+                       else "neither clearly helps nor hurts (Wilcoxon p >= 0.05)")
             p = "" if math.isnan(r.wilcoxon_p) else f", Wilcoxon p = {r.wilcoxon_p:.3g}"
             out.append(f"{rule} {verdict} against rvb at its defaults in {group}: mean rate difference "
                        f"{r.vs_rvb:+.3f}, significantly better in {r.better} and worse in {r.worse} of "
                        f"{int(r.environments)} environments{p}.")
+    out += _control(results) if results is not None else []
+    return out
+
+
+def _control(res: pd.DataFrame) -> list[str]:
+    """rvb-wait against rvb with the same fixed short wait: is it the dependence on the scan, or the length?"""
+    from scipy import stats
+
+    if SHORT not in set(res["rule"]):
+        return []
+    out = []
+    for group in [g for g in GROUPS if g in set(res["group"])] + ["all"]:
+        part = res if group == "all" else res[res["group"] == group]
+        short = part[part["rule"] == SHORT].set_index("environment")["rate"]
+        base = part[part["rule"] == "rvb"].set_index("environment")["rate"]
+        for rule in ("rvb-wait", "exploring-wait", "rvb-adaptive"):
+            if rule not in set(part["rule"]):
+                continue
+            diff = part[part["rule"] == rule].set_index("environment")["rate"] - short
+            p = float(stats.wilcoxon(diff.to_numpy(), zero_method="zsplit").pvalue) if len(diff) >= 2 and (
+                diff != 0).any() else math.nan
+            ptext = "" if math.isnan(p) else f", Wilcoxon p = {p:.3g}"
+            out.append(f"In {group}, {rule}'s rate minus that of rvb with the same fixed short wait "
+                       f"({SHORT}, no memory) is {diff.mean():+.3f} on average{ptext}; {SHORT} itself is "
+                       f"{(short - base).mean():+.3f} against rvb with w_time as given.")
     return out
 
 
@@ -273,12 +303,15 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
         labels.append((env, TUNED))
         t = tuned[env.label]
         points.append((env.label, env.params("rvb", alpha=t["alpha"], ke_base=t["ke_base"])))
+        if "rvb-wait" in rules:
+            labels.append((env, SHORT))
+            points.append((env.label, env.params("rvb", w_time=wait_for(1.0, env.params("rvb-wait")))))
     if progress:
         progress(f"running {len(points)} points of {plan.trials} trials")
     df = run_sweep(points, plan.trials, seed, store=None if folder is None else folder / "store", workers=workers)
     res = _results(df, labels)
     summary = _summary(res)
-    result = CompareResult(res, summary, tuned, headline(summary), folder)
+    result = CompareResult(res, summary, tuned, headline(summary, res), folder)
     if folder is not None:
         atomic_write_text(folder / "results.csv", res.to_csv(index=False))
         atomic_write_text(folder / "summary.csv", summary.to_csv(index=False))
