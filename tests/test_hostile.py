@@ -273,6 +273,7 @@ _TRACE_CONSTANTS = {"value_nan": "NaN", "value_infinity": "Infinity", "value_min
 SIM = ["simulate", "--scenario", "s1", "--rule", "rvb", "--robots", "3"]
 SWEEP = ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--trials", "10"]
 VIEW = ["view", "--scenario", "s1", "--rule", "rvb", "--robots", "3"]
+TUNE = ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--space", "alpha=0..2"]
 BIG = "99999999999999999999"
 TWO64 = str(2**64)
 
@@ -426,6 +427,14 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("reproduce-seed-2**64", ["reproduce", "--seed", TWO64, "--out", "R"], "seed", False),
     ("reproduce-workers-zero", ["reproduce", "--workers", "0", "--out", "R"], "workers", False),
     ("reproduce-engine", ["reproduce", "--engine", "warp", "--out", "R"], "engine", False),
+    ("tune-budget-huge", TUNE + ["--budget", BIG], "budget", False),
+    ("tune-trials-huge", TUNE + ["--trials", BIG], "trials", False),
+    ("tune-trials-fullwidth", TUNE + ["--trials", "１０"], "trials", False),
+    ("tune-seed-2**64", TUNE + ["--seed", TWO64], "seed", False),
+    ("tune-robots-range-huge", ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "1..1000000000",
+                                "--space", "alpha=0..2"], "robots", False),
+    ("tune-scheduler-scheme", TUNE + ["--scheduler", "foo://x:1"], "scheduler", False),
+    ("tune-out-store-file", TUNE + ["--out", "S/results.sqlite"], "S/results.sqlite", True),
     ("scenarios-bad-action", ["scenarios", "frob"], "frob", False),
     ("scenarios-show-missing", ["scenarios", "show"], "scenarios show", False),
     ("scenarios-show-unknown", ["scenarios", "show", "nope"], "nope", False),

@@ -206,8 +206,10 @@ def _write_all(fd: int, data: bytes) -> None:
 
 
 def _failure(target: Target, exc: OSError) -> OutputError:
-    kept = "standard output" if target.kind == "stdout" else (
-        "the file there before is unchanged" if target.kind == "file" else "what it received may be incomplete")
+    if target.kind == "file":
+        kept = "the file there before is unchanged" if os.path.lexists(target.path) else "nothing was written"
+    else:
+        kept = "what it received may be incomplete"
     if exc.errno in _FULL:
         return OutputError(f"{target.field}: cannot write {target.shown!r}: the disk is full "
                            f"({os.strerror(exc.errno)}); {kept}; allowed: free some space, or write elsewhere")
