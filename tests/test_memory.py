@@ -182,11 +182,16 @@ def test_a_kernel_drawing_outside_choose_is_an_error_in_both_engines():
 
 
 def test_memory_kernel_rule_checks_its_fields_and_size():
-    with pytest.raises(RuleError, match="not a parameter"):
-        memory_kernel_rule("test-x", patient, size=1, fields=("nope",))
     with pytest.raises(RuleError, match="size"):
         memory_kernel_rule("test-x", patient, size=0)
     assert "test-x" not in wb.rules
+    memory_kernel_rule("test-x", patient, size=1, fields=("nope",))
+    try:
+        for engine in (reference, fast):
+            with pytest.raises(RuleError, match="'nope' is not a parameter"):
+                engine.run_trials(wb.Params(state_units=[1, 2], rule="test-x", robots=2), 1)
+    finally:
+        wb.rules.unregister("test-x")
 
 
 def test_the_paper_rules_have_no_memory_in_traces():

@@ -323,6 +323,10 @@ def adaptive_kernel():
     return _compiled["adaptive"]
 
 
+#: Compiled kernels known by name to the rules (:data:`weaverbots.rules.adaptive.BUILTIN_KERNEL`).
+BUILTIN_KERNELS = {"adaptive": adaptive_kernel}
+
+
 def memory_chunk_kernel():
     """The compiled :func:`_run_memory_chunk`'s entry point (exact argument types, no dispatcher)."""
     _build()
@@ -359,6 +363,8 @@ def run_trials(params, rule, trials: int, seed: int, first: int, out_draws=None)
     if compiled is None:
         return None
     kernel, rparams = compiled
+    if isinstance(kernel, str):  # a kernel the engines hold, by name
+        kernel = BUILTIN_KERNELS[kernel]()
     if not _numba_config.DISABLE_JIT and MEMORY_KERNEL_SIGNATURE.args not in getattr(kernel, "signatures", ()):
         if not callable(getattr(kernel, "compile", None)):
             raise RuleError(f"rule {params.rule!r}: its memory kernel must be a numba @njit function, "

@@ -35,6 +35,8 @@ from .memory import KernelMemoryRule, MemoryRule, memory_rule
 
 #: Bounds of the self-tuned Ke scale ``k``.
 K_MIN, K_MAX = 1.0 / 16.0, 16.0
+#: The name under which the fast engine knows these rules' compiled kernel.
+BUILTIN_KERNEL = "adaptive"
 #: Memory slots.
 K, FAILS, STANDOUT, COMPANY, LAST_KE = range(5)
 #: The parameters the adaptive rules read (and the compiled kernel, in this order).
@@ -132,9 +134,8 @@ class Adaptive(MemoryRule):
                 memory[K] = min(K_MAX, memory[K] * (1.0 + params.tune_step))
 
     def compiled(self, params):
-        from ..engines._memory import adaptive_kernel
-
-        return adaptive_kernel(), np.array(self.flags() + tuple(float(getattr(params, f)) for f in FIELDS))
+        # the compiled twin lives in the engines (weaverbots.engines._memory), named here
+        return BUILTIN_KERNEL, np.array(self.flags() + tuple(float(getattr(params, f)) for f in FIELDS))
 
     def display(self, memory, params):
         shown = {"Ke": float(memory[LAST_KE])}

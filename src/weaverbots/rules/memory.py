@@ -97,7 +97,11 @@ class MemoryRule:
         """The wait ran out; ``occupancy`` counts the robot itself (1: it waited alone)."""
 
     def compiled(self, params):
-        """``(kernel, rule_params)`` for the fast engine, or None (plain Python)."""
+        """``(kernel, rule_params)`` for the fast engine, or None (plain Python).
+
+        ``kernel`` is a Numba dispatcher, or the name of a kernel the engines
+        hold (the built-in rules': ``"adaptive"``).
+        """
         return None
 
     def display(self, memory: np.ndarray, params) -> dict[str, float]:
@@ -130,11 +134,9 @@ class KernelMemoryRule(MemoryRule):
                  shown: Sequence[str] = ()):
         if isinstance(size, bool) or not isinstance(size, int) or size < 1:
             raise RuleError(f"memory size {size!r} is not allowed; allowed: a positive integer")
-        from ..params import names
-
         for f in fields:
-            if f not in names():
-                raise RuleError(f"memory rule field {f!r} is not a parameter; known: {', '.join(names())}")
+            if not isinstance(f, str):
+                raise RuleError(f"memory rule field {f!r} is not a parameter name")
         self.kernel = kernel
         self.size = size
         self.fields = tuple(fields)
@@ -144,8 +146,11 @@ class KernelMemoryRule(MemoryRule):
 
     def rule_params(self, params) -> np.ndarray:
         """The ``float64`` array the kernel reads its parameters from."""
-        return np.array(self.constants + tuple(float(getattr(params, f)) for f in self.fields),
-                        dtype=np.float64)
+        try:  # checked here, not at registration: rules/ sits below params.py
+            values = tuple(float(getattr(params, f)) for f in self.fields)
+        except AttributeError as exc:
+            raise RuleError(f"memory rule field {exc.name!r} is not a parameter") from None
+        return np.array(self.constants + values, dtype=np.float64)
 
     def compiled(self, params):
         return self.kernel, self.rule_params(params)
