@@ -71,10 +71,10 @@ def anchor_args(p: wb.Params, seed: int, first: int, count: int) -> list[str]:
 
 
 def run_anchor(exe: str, p: wb.Params, seed: int, count: int):
-    """``(summary, trials/s)``: the anchor's own timing of its trial loop (no process start)."""
+    """``(summary, trials/s, trials per CPU-s)``: the anchor's own timing of its trial loop."""
     out = subprocess.run([exe, *anchor_args(p, seed, 0, count)], capture_output=True, text=True,
                          check=True).stdout.split()
-    return tuple(int(v) for v in out[:5]), count / float(out[5])
+    return tuple(int(v) for v in out[:5]), count / float(out[5]), count / float(out[6])
 
 
 def summary(batch: wb.TrialBatch) -> tuple[int, ...]:
@@ -90,25 +90,33 @@ def summary(batch: wb.TrialBatch) -> tuple[int, ...]:
 
 
 def run_engine(p: wb.Params, seed: int, count: int, workers: int = 1):
-    t0 = time.perf_counter()
+    """``(batch, trials/s, trials per CPU-s)`` of the fast engine."""
+    t0, c0 = time.perf_counter(), time.process_time()
     batch = wb.run_trials(p, count, seed, engine="fast", workers=workers)
-    return batch, count / (time.perf_counter() - t0)
+    return batch, count / (time.perf_counter() - t0), count / (time.process_time() - c0)
 
 
 def side_by_side(exe: str, p: wb.Params, trials: int, rounds: int):
-    """Interleaved rounds of anchor and engine on seeds 1..rounds; checks outcomes agree."""
-    anchor, engine, ratio = [], [], []
+    """Interleaved rounds of anchor and engine on seeds 1..rounds; checks outcomes agree.
+
+    Returns the medians of the anchor's and the engine's trials/s, of each
+    round's engine/anchor ratio of wall-clock rates and of CPU-time rates
+    (less sensitive to other work on the machine), the range of the former,
+    and the last batch.
+    """
+    anchor, engine, ratio, cpu_ratio = [], [], [], []
     for seed in range(1, rounds + 1):
-        expected, a_rate = run_anchor(exe, p, seed, trials)
-        batch, e_rate = run_engine(p, seed, trials)
+        expected, a_rate, a_cpu = run_anchor(exe, p, seed, trials)
+        batch, e_rate, e_cpu = run_engine(p, seed, trials)
         if summary(batch) != expected:
             sys.exit(f"error: the anchor's outcomes differ from the engine's on {p.rule}, seed {seed}: "
                      f"{expected} against {summary(batch)}")
         anchor.append(a_rate)
         engine.append(e_rate)
         ratio.append(e_rate / a_rate)
+        cpu_ratio.append(e_cpu / a_cpu)
     m = statistics.median
-    return m(anchor), m(engine), m(ratio), min(ratio), max(ratio), batch
+    return m(anchor), m(engine), m(ratio), m(cpu_ratio), min(ratio), max(ratio), batch
 
 
 def main() -> None:
@@ -127,20 +135,22 @@ def main() -> None:
         exe = build_anchor(tmp)
         run_engine(base, 0, 2000)  # compile or load the kernels from the cache
         print(f"\none core, {args.trials:,} trials per run, median of {args.rounds} interleaved rounds; "
-              "outcomes of anchor and engine checked identical in every run")
-        print(f"{'workload':<34}{'anchor/s':>12}{'engine/s':>12}{'engine/anchor':>15}{'(min-max)':>14}"
-              f"{'rate':>7}{'mean time':>11}")
+              "outcomes of anchor and engine checked identical in every run;\n"
+              "engine/anchor: median of the rounds' ratios of wall-clock rates (their range in "
+              "brackets); CPU-time: the same of trials per CPU-second")
+        print(f"{'workload':<34}{'anchor/s':>11}{'engine/s':>11}{'engine/anchor':>14}{'(min-max)':>13}"
+              f"{'CPU-time':>10}{'rate':>7}{'mean time':>10}")
         rows = [("s3, rvb, 12 robots (the issue's)", base, args.trials, args.rounds)]
         for rule in ("random", "local", "exploring"):
             rows.append((f"s3, {rule}, 12 robots", base.replace(rule=rule), args.trials // 2,
                          max(3, args.rounds // 2)))
         for name, p, trials, rounds in rows:
             run_engine(p, 0, 2000)
-            a, e, r, lo, hi, batch = side_by_side(exe, p, trials, rounds)
+            a, e, r, rc, lo, hi, batch = side_by_side(exe, p, trials, rounds)
             ok = batch.success
             mean = f"{batch.time[ok].mean():.1f}" if ok.any() else "-"
-            print(f"{name:<34}{a:>12,.0f}{e:>12,.0f}{r:>15.3f}{f'({lo:.2f}-{hi:.2f})':>14}"
-                  f"{ok.mean():>7.3f}{mean:>11}")
+            print(f"{name:<34}{a:>11,.0f}{e:>11,.0f}{r:>14.3f}{f'({lo:.2f}-{hi:.2f})':>13}"
+                  f"{rc:>10.3f}{ok.mean():>7.3f}{mean:>10}")
 
     print("\nthe general path (beyond 64 robots or objects; no anchor), one core, median of 3 runs")
     units = [float(u) for u in np.resize([1.0, 3.0, 5.0, 8.0, 12.0, 15.0], 999)] + [18.0]

@@ -20,14 +20,19 @@
  *              reset_wait, the waiters of a joined object move to the newest
  *              entry and leave their old one).
  *
- * The next event step is the smallest queue head. The decisions of a step are
- * taken before its arrivals and give-ups, on the snapshot of N before them,
- * robots in index order (the reference's draw order); arrivals and give-ups are
+ * Decisions are taken lazily: all those due up to the next step T that changes
+ * N (the smaller head of arrivals and give-ups; an arrival a decision causes
+ * before T becomes T), in step order, robots in index order (the reference's
+ * draw order), each on the snapshot of N of its step's start, which is that
+ * before T's changes, so they all share one summary. Arrivals and give-ups are
  * applied in robot index order, so a capacity check sees lower-indexed robots'
  * moves. Decision summaries (Vmax, Vmin, the objects at Vmax, Ke) are
  * recomputed only at the first decision after N changed, from a bit mask of
- * the lifted objects; the j-th unlifted object is one pdep away. The
- * completion test runs only after arrivals, only at the best objects joined.
+ * the lifted objects; the j-th unlifted object is one pdep away. rvb's target
+ * is a table lookup on the heading, itself one multiply-add on the draw (a line
+ * whose coefficients are set per snapshot), with the reference's operations as
+ * the exact fallback next to a half-way heading. The completion test runs only
+ * after arrivals, only at the best objects joined.
  *
  * Limits: at most 64 robots and 64 objects; the four rules of the paper.
  *
@@ -38,8 +43,8 @@
  * out (or in scenario order when SHUFFLED is 1). Durations, release interval
  * and limit as the fast engine passes them (already shortened to what can
  * matter within the time limit).
- * Prints one line: count successes time_sum at_sum fingerprint seconds
- * (fingerprint: sum over trials k of (k + 1) * (time + 2) * (at + 2) mod 2**64,
+ * Prints one line: count successes time_sum at_sum fingerprint seconds cpu_seconds
+ * (the trial loop's wall-clock and CPU time; fingerprint: sum over trials k of (k + 1) * (time + 2) * (at + 2) mod 2**64,
  * time and at being -1 on failure).
  */
 
@@ -146,8 +151,9 @@ int main(int argc, char **argv) {
 
     i64 successes = 0, time_sum = 0, at_sum = 0;
     u64 fingerprint = 0;
-    struct timespec t0, t1;
+    struct timespec t0, t1, c0, c1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
 
     for (i64 k = 0; k < count; k++) {
         u64 st = trial_key(pseed, (u64)(first + k));
@@ -175,21 +181,25 @@ int main(int argc, char **argv) {
         i64 res_t = -1, res_at = -1;
 
         for (;;) {
-            i64 D = rel[nrel];
-            if (dh != dt && dT[dh & RMASK] < D) D = dT[dh & RMASK];
+            /* T: the next step that changes N */
             i64 A = ah != at ? aT[ah & RMASK] : BIG;
             while (gh != gt && gM[gh & RMASK] == 0) gh++; /* emptied by resets */
             i64 G = gh != gt ? gT[gh & RMASK] : BIG;
-            i64 T = D < A ? D : A;
-            T = T < G ? T : G;
-            if (T >= limit) break;
+            i64 T = A < G ? A : G;
 
-            if (D == T) { /* decisions, on the snapshot of the step's start */
+            /* lazy decisions: every decision step D <= T (and before the limit), in
+             * step order, each on the snapshot of N before T's changes, which is
+             * that of D's start; an arrival they cause before T becomes T */
+            for (;;) {
+                i64 D = rel[nrel];
+                if (dh != dt && dT[dh & RMASK] < D) D = dT[dh & RMASK];
+                if (D > T || D >= limit) break;
                 u64 M = 0;
-                if (dh != dt && dT[dh & RMASK] == T) M = dM[dh++ & RMASK];
-                while (rel[nrel] == T) M |= 1ULL << nrel++;
-                aT[at & RMASK] = T + f_time;
+                if (dh != dt && dT[dh & RMASK] == D) M = dM[dh++ & RMASK];
+                while (rel[nrel] == D) M |= 1ULL << nrel++;
+                aT[at & RMASK] = D + f_time;
                 aM[at++ & RMASK] = M;
+                if (D + f_time < T) T = D + f_time;
                 if (rule != R_RANDOM && dirty) {
                     /* one pass over the lifted objects (few: a mask's set bits) */
                     vmax = 0.0;
@@ -257,9 +267,11 @@ int main(int argc, char **argv) {
                 }
             }
 
-            if (A == T || G == T) { /* arrivals and give-ups, in robot order */
+            if (T >= limit) break;
+
+            { /* the step T: arrivals and give-ups, in robot order */
                 u64 AM = 0, GM = 0;
-                if (A == T) AM = aM[ah++ & RMASK];
+                if (ah != at && aT[ah & RMASK] == T) AM = aM[ah++ & RMASK];
                 if (G == T) GM = gM[gh++ & RMASK];
                 u64 joined_r = 0, joined_o = 0, back = GM;
                 if (cap > 0 && AM && GM) { /* interleaved: a give-up may free room */
@@ -341,9 +353,11 @@ int main(int argc, char **argv) {
         }
         fingerprint += (u64)(k + 1) * (u64)(res_t + 2) * (u64)(res_at + 2);
     }
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
     clock_gettime(CLOCK_MONOTONIC, &t1);
     double secs = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
-    printf("%lld %lld %lld %lld %llu %.9f\n", (long long)count, (long long)successes,
-           (long long)time_sum, (long long)at_sum, (unsigned long long)fingerprint, secs);
+    double cpu = (double)(c1.tv_sec - c0.tv_sec) + 1e-9 * (double)(c1.tv_nsec - c0.tv_nsec);
+    printf("%lld %lld %lld %lld %llu %.9f %.9f\n", (long long)count, (long long)successes,
+           (long long)time_sum, (long long)at_sum, (unsigned long long)fingerprint, secs, cpu);
     return 0;
 }
