@@ -9,8 +9,8 @@ seed in each round, and prints the medians of the rates and of each round's
 own ratio (load from other work that comes and goes cancels within a round).
 
 Workloads: ``s3``/``rvb``/12 robots at the defaults (the issue's), the other
-three rules on the same point, then the general path the anchor cannot run
-(100 robots; 1,000 objects) and both cores.
+three rules on the same point, then what the anchor cannot run: the general
+path (100 robots; 1,000 objects), both cores, and the rules with memory.
 
 Usage::
 
@@ -169,8 +169,19 @@ def main() -> None:
     print(f"1 core {statistics.median(one):,.0f} trials/s, 2 cores {statistics.median(two):,.0f} "
           f"trials/s: {statistics.median(two) / statistics.median(one):.2f}x")
 
-    print("\nrules with memory (a rule that sets its own waits): not measured; no such rule exists "
-          "yet (another issue adds them)")
+    from weaverbots.rules import registry
+    from weaverbots.rules.memory import memory_of
+
+    memory = [name for name in registry.names() if memory_of(registry.get(name)) is not None]
+    print("\nrules with memory (their own waits; engines/_memory.py, not the event kernel), "
+          "s3, 12 robots, one core, median of 3 runs")
+    if not memory:
+        print("none registered")
+    for name in memory:
+        p = base.replace(rule=name)
+        run_engine(p, 0, 200)
+        rates = [run_engine(p, seed, max(1, args.trials // 4))[1] for seed in (1, 2, 3)]
+        print(f"{name:<34}{statistics.median(rates):>12,.0f} trials/s")
     print(f"load average at the end: {os.getloadavg()[0]:.2f} (2 cores; other work skews the rates, "
           "less so the ratios)")
 
