@@ -16,7 +16,7 @@ from .create import create_store_file
 from .folder import (cannot_create, check_compatible, check_same_run, damaged, inspect_store, make_folder,
                      remove_made, remove_stale_temporaries, store_path)
 from .manifest import write_manifest
-from .schema import FORMAT, STORE_FILE, StoreError, insert_sql, now, point_columns, select_sql
+from .schema import FORMAT, STORE_FILE, STORE_VERSION, StoreError, insert_sql, now, point_columns, select_sql
 
 
 class PreparedRows(list):
@@ -178,7 +178,7 @@ class ResultStore:
         return new
 
     def _select(self) -> list[dict[str, Any]]:
-        cols = point_columns(2)
+        cols = point_columns(STORE_VERSION)  # select_sql gives an old format's rows these columns too
         rows = []
         with self._reading():
             for values in self._con.execute(select_sql(self.store_version)):
