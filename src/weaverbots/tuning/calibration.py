@@ -264,7 +264,9 @@ def summary(res: CalibrationResult) -> str:
     conf = res.json["confirm"]
     s = (f"Under random orders, the best reconstruction found ({res.budget} candidates searched) scores "
          f"{res.best['score']:.2f} of {res.json['claims']} claims (a claim that partly holds counts 1/2) on a fresh seed and {len(conf['orders'])} fresh orders "
-         f"({conf['trials']} trials per point), against {d['score']:.2f} for MODEL.md's defaults; it changes "
+         f"({conf['trials']} trials per point; per order {', '.join(f'{x:g}' for x in res.best['scores'])}), "
+         f"against {d['score']:.2f} for MODEL.md's defaults (per order {', '.join(f'{x:g}' for x in d['scores'])}); "
+         f"it changes "
          f"{len(changed)} of {len(res.distance)} settings ({', '.join(f'{n}={_v(res.best[n])}' for n in changed) or 'none'}). ")
     s += (f"Claims it makes hold in every fresh order that the defaults do not: {', '.join(res.gained)}. "
           if res.gained else "It makes no claim hold in every fresh order that the defaults do not. ")
