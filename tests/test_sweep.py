@@ -100,13 +100,17 @@ def test_progress_reports_every_point():
     assert [e.points_done for e in events] == sorted(e.points_done for e in events)
 
 
-def test_bad_python_inputs_are_errors_before_any_work():
+def test_bad_python_inputs_are_errors_before_any_work(tmp_path):
     grid = {"scenarios": "s1", "rules": "rvb", "robots": "3"}
     for kwargs, field in [({"trials": 0}, "trials"), ({"seed": -1}, "seed"), ({"workers": 0}, "workers"),
-                          ({"engine": "turbo"}, "engine"), ({"chunk_trials": 0}, "chunk_trials")]:
+                          ({"engine": "turbo"}, "engine"), ({"chunk_trials": 0}, "chunk_trials"),
+                          ({"seed": True}, "seed"), ({"trials": 2.0}, "trials"),
+                          # beyond what a store's 64-bit integers hold: refused, not stored inexactly
+                          ({"seed": 2**63}, "seed"), ({"trials": 2**63}, "trials")]:
         with pytest.raises(wb.ParameterError) as info:
-            sweep(grid, **{"trials": TRIALS, **kwargs})
+            sweep(grid, **{"trials": TRIALS, "out": tmp_path / "s", **kwargs})
         assert info.value.field == field
+        assert not (tmp_path / "s").exists()
 
 
 # -- command line --------------------------------------------------------------

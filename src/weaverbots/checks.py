@@ -4,7 +4,10 @@ The sweep runner, the command line and the reproduction all take these
 values; each is checked here, so the error a user meets names the same field
 and says the same thing whichever door the value came in by. A check returns
 the value it accepts (``workers=None`` becomes all cores) or raises a
-:class:`~weaverbots.errors.ParameterError`.
+:class:`~weaverbots.errors.ParameterError`. What the machine can hold (64-bit
+integers, the memory a point's trials need) is :mod:`weaverbots.limits`'s to
+say; these checks apply it, so a seed too large for a results store is
+refused before anything is stored, from Python as from the command line.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from . import limits
 from .errors import ParameterError
 
 
@@ -24,18 +28,18 @@ def check_count(field: str, value: Any, minimum: int = 1, allowed: str | None = 
 
 
 def check_trials(trials: Any) -> int:
-    """``trials`` as a positive int, or a :class:`ParameterError`."""
-    return check_count("trials", trials)
+    """``trials`` as a positive int within :func:`weaverbots.limits.check_trials`, or a :class:`ParameterError`."""
+    return limits.check_trials(check_count("trials", trials))
 
 
 def check_seed(seed: Any) -> int:
-    """``seed`` as an int >= 0, or a :class:`ParameterError`."""
-    return check_count("seed", seed, 0)
+    """``seed`` as an int from 0 to :data:`weaverbots.limits.MAX_INT`, or a :class:`ParameterError`."""
+    return limits.check_int("seed", check_count("seed", seed, 0))
 
 
 def check_chunk_trials(chunk_trials: Any) -> int:
     """``chunk_trials`` (the largest number of trials in one task) as a positive int."""
-    return check_count("chunk_trials", chunk_trials)
+    return limits.check_int("chunk_trials", check_count("chunk_trials", chunk_trials))
 
 
 def default_workers() -> int:
@@ -50,4 +54,4 @@ def check_workers(workers: Any) -> int:
     """``workers`` (None: all cores) as a positive int, or a :class:`ParameterError`."""
     if workers is None:
         return default_workers()
-    return check_count("workers", workers, 1, "a positive integer (threads or processes)")
+    return limits.check_int("workers", check_count("workers", workers, 1, "a positive integer (threads or processes)"))
