@@ -6,8 +6,12 @@ one rule: ``tune_step`` on ``rvb-selftune``, ``fail_growth`` on
 (``rvb-adaptive`` and ``exploring-wait`` then use those). The score of a
 candidate is its mean completion rate over :func:`.environments.selection`
 (s1-s4 under ``leaf`` and under random orders of other layout seeds than the
-study's, at 8, 12 and 16 robots); ties within 0.005 go to the shorter
-restricted mean time (failures counted at the time limit). The held-out
+study's, at 8, 12 and 16 robots). The candidates not distinguishable from
+the best (mean rates within two standard errors of their difference) tie;
+among them the current default stays if it is one (a parameter at its default
+is left out of a point's seed, so its trials change with the default: a
+choice that moved on such noise would move back and forth), else the shortest
+restricted mean time (failures counted at the time limit) wins. The held-out
 generated scenarios are not used. ``wait_gamma = 0`` is scored but not
 eligible (:data:`INELIGIBLE`): it would turn the rule's defining feature off.
 
@@ -21,9 +25,11 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import pandas as pd
 
 from ..experiments import run_sweep
+from ..params import defaults as _defaults
 from ..tuning.objectives import restricted_moments
 from .environments import selection
 
@@ -36,6 +42,8 @@ GRID = {
     "rvb-failures": {"fail_growth": [0.25, 0.5, 1.0, 2.0]},
     "rvb-wait": {"wait_base": [0.03, 0.05, 0.1, 0.15, 0.25, 0.5, 1.0], "wait_gamma": [0.0, 0.25, 0.5, 1.0]},
 }
+DEFAULTS = _defaults()
+
 #: Settings scored (for the record) but not eligible: ``wait_gamma = 0`` turns
 #: the wait's dependence on the scan off, leaving a shorter fixed wait.
 INELIGIBLE = {"wait_gamma": 0.0}
@@ -62,9 +70,11 @@ def choose(trials: int = TRIALS, seed: int = SELECTION_SEED, workers: int | None
         rtime = [restricted_moments(r.successes, r.trials, r.time_mean if r.successes else 0.0,
                                     r.time_std if r.successes > 1 else 0.0, r.time_limit)[0]
                  for r in part.itertuples()]
+        p = part["completion_rate"].to_numpy()
+        se = float(np.sqrt((p * (1 - p) / part["trials"].to_numpy()).sum()) / len(p))
         rows.append({"rule": rule, **{k: sets.get(k) for k in ("tune_step", "fail_growth", "wait_base",
                                                                "wait_gamma")},
-                     "rate": float(part["completion_rate"].mean()),
+                     "rate": float(p.mean()), "se": se,
                      "restricted_time": float(sum(rtime) / len(rtime))})
     table = pd.DataFrame(rows)
     table["chosen"] = False
@@ -73,8 +83,10 @@ def choose(trials: int = TRIALS, seed: int = SELECTION_SEED, workers: int | None
         eligible &= table[name] != value
     for rule in GRID:
         sub = table[(table["rule"] == rule) & eligible]
-        near = sub[sub["rate"] >= sub["rate"].max() - 0.005]
-        table.loc[near["restricted_time"].idxmin(), "chosen"] = True
+        top = sub.loc[sub["rate"].idxmax()]
+        near = sub[sub["rate"] >= top["rate"] - 2 * np.sqrt(top["se"] ** 2 + sub["se"] ** 2)]
+        current = near[np.logical_and.reduce([near[k] == DEFAULTS[k] for k in GRID[rule]])]
+        table.loc[(current if len(current) else near)["restricted_time"].idxmin(), "chosen"] = True
     return table
 
 
