@@ -236,28 +236,35 @@ def _specialised(RULE):
             res_at = -1
 
             while True:
-                dstep = rel[nrel]
-                if dh != dt and d_t[dh & ring] < dstep:
-                    dstep = d_t[dh & ring]
+                # t: the next step that changes N (an arrival or a give-up)
                 astep = a_t[ah & ring] if ah != at else big
-                while gh != gt and g_m[gh & ring] == zero:  # emptied by resets
+                while reset_wait and gh != gt and g_m[gh & ring] == zero:  # emptied by resets
                     gh += 1
                 gstep = g_t[gh & ring] if gh != gt else big
-                t = min(dstep, min(astep, gstep))
-                if t >= time_limit:
-                    break
+                t = min(astep, gstep)
 
-                if dstep == t:  # decisions, on the snapshot of the step's start
+                # Lazy decisions: all those due at steps up to t (and before the
+                # limit), in step order, each on the snapshot of its step's start,
+                # which is the snapshot before t's changes: one summary for all.
+                # An arrival they cause before t becomes t.
+                while True:
+                    dstep = rel[nrel]
+                    if dh != dt and d_t[dh & ring] < dstep:
+                        dstep = d_t[dh & ring]
+                    if dstep > t or dstep >= time_limit:
+                        break
                     m = zero
-                    if dh != dt and d_t[dh & ring] == t:
+                    if dh != dt and d_t[dh & ring] == dstep:
                         m = d_m[dh & ring]
                         dh += 1
-                    while rel[nrel] == t:
+                    while rel[nrel] == dstep:
                         m |= one << np.uint64(nrel)
                         nrel += 1
-                    a_t[at & ring] = t + f_time
+                    a_t[at & ring] = dstep + f_time
                     a_m[at & ring] = m
                     at += 1
+                    if dstep + f_time < t:
+                        t = dstep + f_time
                     if summarised and dirty:
                         vmax = 0.0
                         vmin = np.inf
@@ -339,98 +346,105 @@ def _specialised(RULE):
                                 return STATUS_BAD_TARGET
                         tgt[r] = g
 
-                if astep == t or gstep == t:  # arrivals and give-ups, robots in order
-                    am = zero
-                    gm = zero
-                    if astep == t:
-                        am = a_m[ah & ring]
-                        ah += 1
-                    if gstep == t:
-                        gm = g_m[gh & ring]
-                        gh += 1
-                    back = gm
-                    joined_r = zero
-                    joined_o = zero
-                    if capped and am != zero and gm != zero:
-                        # interleaved: a lower-indexed give-up frees room for an arrival
-                        x = am | gm
-                        while x != zero:
-                            r = np.int64(trailing_zeros(x))
-                            x &= x - one
-                            bit = one << np.uint64(r)
-                            g = tgt[r]
-                            if gm & bit:
-                                occ[g] -= 1
-                                val[g] = units[g] * occ[g]
-                                if occ[g] == 0:
-                                    lifted &= ~(one << np.uint64(g))
-                                waiting[g] &= ~bit
-                            elif occ[g] >= capacity:
-                                back |= bit
-                            else:
-                                occ[g] += 1
-                                val[g] = units[g] * occ[g]
-                                lifted |= one << np.uint64(g)
-                                joined_r |= bit
-                                joined_o |= one << np.uint64(g)
-                                waiting[g] |= bit
-                    else:
-                        x = gm
-                        while x != zero:
-                            r = np.int64(trailing_zeros(x))
-                            x &= x - one
-                            g = tgt[r]
+                if t >= time_limit:
+                    break
+
+                # the step t: arrivals and give-ups, robots in index order
+                am = zero
+                gm = zero
+                if ah != at and a_t[ah & ring] == t:
+                    am = a_m[ah & ring]
+                    ah += 1
+                if gstep == t:
+                    gm = g_m[gh & ring]
+                    gh += 1
+                back = gm
+                joined_r = zero
+                joined_o = zero
+                if capped and am != zero and gm != zero:
+                    # interleaved: a lower-indexed give-up frees room for an arrival
+                    x = am | gm
+                    while x != zero:
+                        r = np.int64(trailing_zeros(x))
+                        x &= x - one
+                        bit = one << np.uint64(r)
+                        g = tgt[r]
+                        if gm & bit:
                             occ[g] -= 1
                             val[g] = units[g] * occ[g]
                             if occ[g] == 0:
                                 lifted &= ~(one << np.uint64(g))
-                            waiting[g] &= ~(one << np.uint64(r))
-                        x = am
-                        while x != zero:
-                            r = np.int64(trailing_zeros(x))
-                            x &= x - one
-                            bit = one << np.uint64(r)
-                            g = tgt[r]
-                            if capped and occ[g] >= capacity:
-                                back |= bit
-                            else:
-                                occ[g] += 1
-                                val[g] = units[g] * occ[g]
-                                lifted |= one << np.uint64(g)
-                                joined_r |= bit
-                                joined_o |= one << np.uint64(g)
+                            if reset_wait:
+                                waiting[g] &= ~bit
+                        elif occ[g] >= capacity:
+                            back |= bit
+                        else:
+                            occ[g] += 1
+                            val[g] = units[g] * occ[g]
+                            lifted |= one << np.uint64(g)
+                            joined_r |= bit
+                            joined_o |= one << np.uint64(g)
+                            if reset_wait:
                                 waiting[g] |= bit
-                    if (gm | joined_r) != zero:
-                        dirty = True  # N changed
-                    if back != zero:
-                        d_t[dt & ring] = t + bs
-                        d_m[dt & ring] = back
-                        dt += 1
-                    if joined_r != zero:
-                        w = joined_r
-                        if reset_wait:  # waiters at a joined object restart their wait
-                            x = joined_o
-                            while x != zero:
-                                w |= waiting[np.int64(trailing_zeros(x))]
-                                x &= x - one
-                            moved = w & ~joined_r
-                            if moved != zero:
-                                for e in range(gh, gt):
-                                    g_m[e & ring] &= ~moved
-                        g_t[gt & ring] = t + w_time
-                        g_m[gt & ring] = w
-                        gt += 1
-                        # completion: only newly possible at a best object joined now
-                        x = joined_o & best
+                else:
+                    x = gm
+                    while x != zero:
+                        r = np.int64(trailing_zeros(x))
+                        x &= x - one
+                        g = tgt[r]
+                        occ[g] -= 1
+                        val[g] = units[g] * occ[g]
+                        if occ[g] == 0:
+                            lifted &= ~(one << np.uint64(g))
+                        if reset_wait:
+                            waiting[g] &= ~(one << np.uint64(r))
+                    x = am
+                    while x != zero:
+                        r = np.int64(trailing_zeros(x))
+                        x &= x - one
+                        bit = one << np.uint64(r)
+                        g = tgt[r]
+                        if capped and occ[g] >= capacity:
+                            back |= bit
+                        else:
+                            occ[g] += 1
+                            val[g] = units[g] * occ[g]
+                            lifted |= one << np.uint64(g)
+                            joined_r |= bit
+                            joined_o |= one << np.uint64(g)
+                            if reset_wait:
+                                waiting[g] |= bit
+                if (gm | joined_r) != zero:
+                    dirty = True  # N changed
+                if back != zero:
+                    d_t[dt & ring] = t + bs
+                    d_m[dt & ring] = back
+                    dt += 1
+                if joined_r != zero:
+                    w = joined_r
+                    if reset_wait:  # waiters at a joined object restart their wait
+                        x = joined_o
                         while x != zero:
-                            g = np.int64(trailing_zeros(x))
+                            w |= waiting[np.int64(trailing_zeros(x))]
                             x &= x - one
-                            if occ[g] >= n0:
-                                res_t = t + 1
-                                res_at = g
-                                break
-                        if res_t >= 0:
+                        moved = w & ~joined_r
+                        if moved != zero:
+                            for e in range(gh, gt):
+                                g_m[e & ring] &= ~moved
+                    g_t[gt & ring] = t + w_time
+                    g_m[gt & ring] = w
+                    gt += 1
+                    # completion: only newly possible at a best object joined now
+                    x = joined_o & best
+                    while x != zero:
+                        g = np.int64(trailing_zeros(x))
+                        x &= x - one
+                        if occ[g] >= n0:
+                            res_t = t + 1
+                            res_at = g
                             break
+                    if res_t >= 0:
+                        break
 
             out_time[k] = res_t
             out_at[k] = res_at
