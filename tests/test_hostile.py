@@ -133,15 +133,51 @@ TRACE_OK = None  # filled by the fixture: a valid trace's dict
 
 
 def _store_state(folder: Path) -> tuple:
+    """A store's integrity check, row count and bytes (for a damaged one, what SQLite says instead)."""
     path = folder / "results.sqlite"
-    con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
     try:
-        integrity = con.execute("PRAGMA integrity_check").fetchone()[0]
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+    except sqlite3.DatabaseError as exc:
+        return str(exc), None, digest
+    try:
+        integrity = " ".join(r[0] for r in con.execute("PRAGMA integrity_check").fetchall())
+    except sqlite3.DatabaseError as exc:
+        integrity = str(exc)
+    try:
         rows = con.execute("SELECT count(*) FROM points").fetchone()[0]
+    except sqlite3.DatabaseError as exc:
+        rows = str(exc)
     finally:
         con.close()
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
     return integrity, rows, digest
+
+
+def _damage(folder: Path, how: str) -> None:
+    """Damage the store in ``folder`` as a crash, a bad disk or a user's hand would."""
+    path = folder / "results.sqlite"
+    data = bytearray(path.read_bytes())
+    if how == "corrupt":  # overwrite the points table's root page: its b-tree is no longer one
+        con = sqlite3.connect(path)
+        root = con.execute("SELECT rootpage FROM sqlite_master WHERE name = 'points'").fetchone()[0]
+        size = con.execute("PRAGMA page_size").fetchone()[0]
+        con.close()
+        start = (root - 1) * size
+        data[start:start + size] = b"\xde\xad" * (size // 2)
+        path.write_bytes(bytes(data))
+    elif how in ("no_runs", "no_points", "no_meta"):
+        con = sqlite3.connect(path)
+        con.execute(f"DROP TABLE {how[3:]}")
+        con.commit()
+        con.close()
+    elif how == "garbage":
+        path.write_bytes(b"these are not the rows you are looking for\n" * 100)
+    elif how == "empty":
+        path.write_bytes(b"")
+    elif how == "truncated":
+        path.write_bytes(bytes(data[: len(data) // 2]))
+    else:  # pragma: no cover
+        raise ValueError(how)
 
 
 def _cli(args, cwd, timeout=60, **kw):
@@ -327,6 +363,15 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("view-out-no-folder", VIEW + ["--out", "nowhere/v.png"], "nowhere", False),
     ("view-out-extension", VIEW + ["--out", "v.bmp"], "out", False),
     ("view-trace-and-out-same", ["view", "--trace", "trace.json", "--out", "trace.json"], "out", False),
+    # -- damaged stores: diagnosed, never written to --
+    *[(f"{cmd}-{how.replace('_', '-')}-store", args, "S", how)
+      for how in ("corrupt", "no_runs", "no_points", "no_meta", "garbage", "empty", "truncated")
+      for cmd, args in (("export", ["export", "S", "--csv", "d.csv"]),
+                        ("sweep", ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "3,4",
+                                   "--trials", "20", "--out", "S"]),
+                        ("sweep-new-points", ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "3..6",
+                                              "--trials", "20", "--out", "S"]))],
+    ("export-json-corrupt-store", ["export", "S", "--json"], "S", "corrupt"),
     # -- a full disk is one error line --
     ("export-csv-full-disk", ["export", "S", "--csv", "/dev/full"], "/dev/full", True),
     ("export-parquet-full-disk", ["export", "S", "--parquet", "/dev/full"], "/dev/full", True),
@@ -518,6 +563,8 @@ def _case_dir(world: Path, cid: str, store_case: bool) -> Path:
         shutil.copytree(world / "store", d / "S")
         (d / "link.json").unlink()
         (d / "link.json").symlink_to(d / "S" / "results.sqlite")
+        if isinstance(store_case, str):
+            _damage(d / "S", store_case)
     else:
         (d / "S").symlink_to(world / "store")
     return d
@@ -558,7 +605,8 @@ def test_hostile_input_is_one_error_line(corpus, world, cid, args, names, store_
     if store_case:
         after = _store_state(world / "cases" / cid / "S")
         assert after == before[cid]
-        assert after[0] == "ok"
+        if store_case is True:
+            assert after[0] == "ok"
 
 
 # -- cases that need a real console script, or that check what a success leaves ---------
