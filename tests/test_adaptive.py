@@ -148,14 +148,35 @@ def _draw_config(i: int):
     return p, r.randint(0, 2**32), r.choice([0, r.randint(1, 10**5)])
 
 
+def reference_with_draws(p, trials, seed, first=0):
+    """The reference's outcomes of trials ``first ..`` as a TrialBatch, and each trial's draws."""
+    batch, draws = wb.TrialBatch.empty(trials, first), np.zeros(trials, dtype=np.uint64)
+    for k in range(trials):
+        res = reference.simulate_trial(p, reference.trial_stream(p, seed, first + k))
+        draws[k] = res.draws
+        batch.success[k] = res.success
+        if res.success:
+            batch.time[k], batch.finished_at[k], batch.finished_unit[k] = res.time, res.finished_at, res.finished_unit
+    return batch, draws
+
+
+def fast_with_draws(p, trials, seed, first=0):
+    """The fast engine's outcomes (through its dispatch) and the memory kernel's draw counts."""
+    from weaverbots.engines import _memory
+
+    draws = np.zeros(trials, dtype=np.uint64)
+    counted = _memory.run_trials(p, memory_of(registry.get(p.rule)), trials, seed, first, draws)
+    batch = fast.run_trials(p, trials, seed, first)
+    assert batch.equals(counted)
+    return batch, draws
+
+
 def test_identical_outcomes_and_draws_on_240_random_configurations():
     trials, successes, total = 3, 0, 0
     for i in range(240):
         p, seed, first = _draw_config(i)
-        d_ref = np.zeros(trials, dtype=np.uint64)
-        d_fast = np.zeros(trials, dtype=np.uint64)
-        a = reference.run_trials(p, trials, seed, first, out_draws=d_ref)
-        b = fast.run_trials(p, trials, seed, first, out_draws=d_fast)
+        a, d_ref = reference_with_draws(p, trials, seed, first)
+        b, d_fast = fast_with_draws(p, trials, seed, first)
         assert a.equals(b), (i, p, seed, first)
         np.testing.assert_array_equal(d_ref, d_fast, err_msg=f"draws of configuration {i}")
         successes += int(a.success.sum())

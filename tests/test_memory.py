@@ -144,9 +144,10 @@ def test_a_compiled_memory_rule_runs_alike_in_both_engines():
     try:
         p = wb.Params(state_units=[1, 1, 3, 3, 5, 5, 8, 8, 8, 12, 12, 12, 15, 15, 18], rule="test-patient",
                       robots=8, layout="shuffled", w_time=30)
-        d_ref, d_fast = np.zeros(40, np.uint64), np.zeros(40, np.uint64)
-        a = reference.run_trials(p, 40, 3, out_draws=d_ref)
-        b = fast.run_trials(p, 40, 3, out_draws=d_fast)
+        from test_adaptive import fast_with_draws, reference_with_draws
+
+        a, d_ref = reference_with_draws(p, 40, 3)
+        b, d_fast = fast_with_draws(p, 40, 3)
         assert a.equals(b)
         np.testing.assert_array_equal(d_ref, d_fast)
         traces = [wb.trace_trial(p.replace(robots=r), 3, 0) for r in (1, 4)]  # one robot waits alone
