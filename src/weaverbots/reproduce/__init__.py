@@ -42,6 +42,7 @@ class StudyResult:
     wall_time: float = 0.0
     computed: int = 0
     reused: int = 0
+    digest: str = ""  #: of the numbers and code the verdicts come from (see :func:`digest`)
 
 
 #: Columns the claims read, kept in the long table.
@@ -64,14 +65,18 @@ def run_entries(entries_by_seed: dict, trials: int, seed: int, out: Path | None,
     frames, longs = [], []
     for offset, entries in sorted(entries_by_seed.items()):
         index: dict[str, int] = {}
+        by_obj: dict[int, int] = {}  # the same Params object (shared by contexts): one canonical text
         pts = []
         idx = []
         for e in entries:
-            ident = e.params.canonical_json()
-            if ident not in index:
-                index[ident] = len(pts)
-                pts.append(Point(e.scenario, e.params))
-            idx.append(index[ident])
+            i = by_obj.get(id(e.params))
+            if i is None:
+                ident = e.params.canonical_json()
+                if ident not in index:
+                    index[ident] = len(pts)
+                    pts.append(Point(e.scenario, e.params))
+                i = by_obj[id(e.params)] = index[ident]
+            idx.append(i)
         df = run_sweep(pts, trials, seed + offset, store=None if out is None else _store_for(out, offset),
                        workers=workers, scheduler=scheduler, engine=engine, progress=progress,
                        command=["reproduce"])
@@ -88,6 +93,34 @@ def evaluate_contexts(long) -> dict[str, list[Verdict]]:
     from .claims import by_context, evaluate
 
     return {key: evaluate(t) for key, t in by_context(long).items()}
+
+
+def digest(long) -> str:
+    """A digest of everything the verdicts depend on: the long table's numbers
+    and the code that judges them. Equal digests give equal verdicts."""
+    import hashlib
+
+    import pandas as pd
+
+    from .claims import COLUMNS
+
+    h = hashlib.sha256()
+    for mod in ("claims.py", "stats.py"):
+        h.update((Path(__file__).parent / mod).read_bytes())
+    cols = ["context", "part", "scenario", "rule", *COLUMNS]
+    h.update(pd.util.hash_pandas_object(long[cols], index=False).to_numpy().tobytes())
+    return h.hexdigest()
+
+
+def _cached_verdicts(out: Path, key: str) -> dict[str, list[Verdict]] | None:
+    """The verdicts a previous run wrote to ``claims.json``, if it judged the same numbers."""
+    try:
+        data = json.loads((out / "claims.json").read_text())
+        if data.get("digest") != key:
+            return None
+        return {ctx: [Verdict(**v) for v in vs] for ctx, vs in data["contexts"].items()}
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool = False,
@@ -143,11 +176,13 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     points, long = run_entries(sp.by_seed(), trials, seed, out, workers, scheduler, engine, progress)
     timings["simulation"] = time.perf_counter() - t0
     t = time.perf_counter()
-    verdicts = evaluate_contexts(long)
+    key = digest(long)
+    # a rerun on the same numbers reads its verdicts back instead of judging again
+    verdicts = _cached_verdicts(out, key) or evaluate_contexts(long)
     acr = readings.across(verdicts, sp.contexts, seed)
     timings["claims"] = time.perf_counter() - t
     result = StudyResult(out, points, long, sp.contexts, verdicts, acr, overrides, timings=timings,
-                         computed=int((~points.reused).sum()), reused=int(points.reused.sum()))
+                         computed=int((~points.reused).sum()), reused=int(points.reused.sum()), digest=key)
     t = time.perf_counter()
     if draw:
         result.figures = report.draw_figures(result, plan)

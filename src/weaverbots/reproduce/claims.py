@@ -164,6 +164,14 @@ class Tables:
     def curve(self, scenario: str, rule: str) -> Curve:
         return self._sorted("curve", scenario, rule, "robots")
 
+    def needed(self, scenario: str, rule: str):
+        """:func:`~weaverbots.reproduce.stats.robots_needed` of a curve (several claims use it)."""
+        key = ("needed", scenario, rule)
+        if key not in self._cache:
+            c = self.curve(scenario, rule)
+            self._cache[key] = S.robots_needed(c.successes, c.trials, c.robots, PLATEAU_TOLERANCE)
+        return self._cache[key]
+
     def alpha(self, scenario: str) -> tuple[Curve, Curve]:
         return self._sorted("alpha", scenario, "rvb", "alpha"), self.rows("alpha", scenario, "exploring")
 
@@ -295,10 +303,6 @@ def check_fig4_rate(t: Tables) -> Verdict:
                    {"best": {"rate": _r(best), "low": _r(lo), "high": _r(hi)}, **cmp.numbers})
 
 
-def _needed(c: Curve):
-    return S.robots_needed(c.successes, c.trials, c.robots, PLATEAU_TOLERANCE)
-
-
 def _fewer(claim: str, pairs: list[tuple[str, str, str, str]], t: Tables, label) -> Verdict:
     """``a`` reaches its highest rate with fewer robots than ``b``: bootstrap
     probability that ``a`` needs fewer, supported when at least 1 - ALPHA."""
@@ -307,8 +311,8 @@ def _fewer(claim: str, pairs: list[tuple[str, str, str, str]], t: Tables, label)
         ca, cb = t.curve(key[0], key[1]), t.curve(key[2], key[3])
         if len(ca) < 2 or len(cb) < 2:
             continue
-        ea, la, ha, sa = _needed(ca)
-        eb, lb, hb, sb = _needed(cb)
+        ea, la, ha, sa = t.needed(key[0], key[1])
+        eb, lb, hb, sb = t.needed(key[2], key[3])
         p_fewer, p_more = float(np.mean(sa < sb)), float(np.mean(sa > sb))
         parts[label(key)] = (SUPPORTED if p_fewer >= 1 - S.ALPHA else
                              CONTRADICTED if p_more >= 1 - S.ALPHA else INCONCLUSIVE)
@@ -407,7 +411,7 @@ def check_rvb_less_time(t: Tables) -> Verdict:
         rv, ex = t.curve(s, "rvb"), t.curve(s, "exploring")
         if len(rv) < 2 or not len(ex):
             continue
-        start = _needed(rv)[0]
+        start = t.needed(s, "rvb")[0]
         m = _pair(rv[rv.robots >= start], ex)
         if len(m):
             keys.append((s, start, m))
@@ -476,13 +480,13 @@ def check_s4_more_robots(t: Tables) -> Verdict:
     c4 = t.curve("s4", "rvb")
     if len(c4) < 2:
         return _untested("s4-more-robots", "s4 rvb curve missing")
-    e4, l4, h4, s4 = _needed(c4)
+    e4, l4, h4, s4 = t.needed("s4", "rvb")
     parts, numbers = {}, {"s4": [e4, l4, h4]}
     for s in THREE:
         c = t.curve(s, "rvb")
         if len(c) < 2:
             continue
-        e, lo, hi, sm = _needed(c)
+        e, lo, hi, sm = t.needed(s, "rvb")
         numbers[s] = [e, lo, hi]
         p_more, p_fewer = float(np.mean(s4 > sm)), float(np.mean(s4 < sm))
         parts[f"more than {s}"] = (SUPPORTED if p_more >= 1 - S.ALPHA else

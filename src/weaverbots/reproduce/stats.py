@@ -25,13 +25,13 @@ the whole ``time_limit``.
 from __future__ import annotations
 
 import math
+from statistics import NormalDist
 
 import numpy as np
-from scipy import stats as _st
 
 #: Level of every interval and test (95% intervals, one-sided tests at 5%).
 ALPHA = 0.05
-Z = float(_st.norm.ppf(1 - ALPHA / 2))
+Z = NormalDist().inv_cdf(1 - ALPHA / 2)
 #: Parametric bootstrap draws for "robots needed" (seeded: the same numbers every run).
 BOOTSTRAP_DRAWS = 400
 BOOTSTRAP_SEED = 20110
@@ -103,17 +103,21 @@ def rmst(successes, trials, time_mean, time_std, time_limit):
 
 def p_mean_smaller(m1, se1, m2, se2):
     """One-sided z-test p-value of ``mean1 < mean2`` from independent estimates."""
+    from scipy.special import ndtr  # the normal CDF as a ufunc (scipy.stats' is slower per call)
+
     m1, se1, m2, se2 = (np.atleast_1d(np.asarray(x, float)) for x in (m1, se1, m2, se2))
     se = np.sqrt(se1 ** 2 + se2 ** 2)
     with np.errstate(all="ignore"):
         z = (m1 - m2) / se
-    p = _st.norm.cdf(z)
+    p = ndtr(z)
     return np.where(se > 0, p, np.where(m1 < m2, 0.0, 1.0))
 
 
 def p_welch_smaller(m1, s1, k1, m2, s2, k2):
     """One-sided Welch t-test p-value of ``mean1 < mean2`` over successes only
     (SciPy ``ttest_ind_from_stats``): the paper's own time measure."""
+    from scipy import stats as _st
+
     m1, s1, k1, m2, s2, k2 = (np.atleast_1d(np.asarray(x, float)) for x in (m1, s1, k1, m2, s2, k2))
     ok = (k1 > 1) & (k2 > 1) & (s1 + s2 > 0)
     p = np.ones_like(m1)
@@ -127,6 +131,8 @@ def p_var_smaller(s1, k1, s2, k2):
     """One-sided F-test p-value of ``sd1 < sd2`` over successes (SciPy ``f``).
 
     Assumes roughly normal success times: a caveat the report states."""
+    from scipy import stats as _st
+
     s1, k1, s2, k2 = (np.atleast_1d(np.asarray(x, float)) for x in (s1, k1, s2, k2))
     ok = (k1 > 1) & (k2 > 1) & (s2 > 0)
     p = np.ones_like(s1)

@@ -155,8 +155,13 @@ def check_overrides(overrides: dict[str, Any]) -> dict[str, Any]:
     return dict(overrides)
 
 
-def context_entries(ctx: Context, plan: StudyPlan, overrides: dict[str, Any] | None = None) -> list[Entry]:
-    """The points of one context, each with its part."""
+def context_entries(ctx: Context, plan: StudyPlan, overrides: dict[str, Any] | None = None,
+                    cache: dict | None = None) -> list[Entry]:
+    """The points of one context, each with its part.
+
+    ``cache`` (shared across contexts) maps a point's construction arguments to
+    its Params, so a point shared by many contexts is built and validated once."""
+    cache = {} if cache is None else cache
     grid = plan.full if ctx.grid == "full" else plan.coarse
     base = dict(overrides or {})
     layout = dict(layout=ctx.layout)
@@ -172,14 +177,17 @@ def context_entries(ctx: Context, plan: StudyPlan, overrides: dict[str, Any] | N
     out: list[Entry] = []
 
     def add(part, s, rule, robots, **kw):
-        try:
-            p = scen[s].params(rule=rule, robots=robots, **layout, **kw)
-        except ParameterError:
-            # A perturbation a scenario cannot take (e.g. capacity below n0 set
-            # by an override): that context simply lacks the point; its claims
-            # say "not tested" where they need it.
-            return
-        out.append(Entry(ctx.key, part, s, p))
+        key = (s, rule, robots, tuple(sorted({**layout, **kw}.items())))
+        if key not in cache:
+            try:
+                cache[key] = scen[s].params(rule=rule, robots=robots, **layout, **kw)
+            except ParameterError:
+                # A perturbation a scenario cannot take (e.g. capacity below n0
+                # set by an override): that context lacks the point; its claims
+                # say "not tested" where they need it.
+                cache[key] = None
+        if cache[key] is not None:
+            out.append(Entry(ctx.key, part, s, cache[key]))
 
     for rule in ("random", "local", "exploring"):
         for r in grid.leaf2_robots or grid.robots:
@@ -217,6 +225,7 @@ def study_points(plan: StudyPlan, overrides: dict[str, Any] | None = None) -> St
     """Every context's entries (a point may appear in several contexts)."""
     ctxs = contexts(plan)
     sp = StudyPoints(ctxs)
+    cache: dict = {}
     for c in ctxs:
-        sp.entries += context_entries(c, plan, overrides)
+        sp.entries += context_entries(c, plan, overrides, cache)
     return sp
