@@ -164,7 +164,6 @@ def _specialised(RULE):
         units = base_units.copy()
         umax = base_units.max()
         occ = np.zeros(n, np.int64)          # N_i
-        val = np.zeros(n, np.float64)        # V_i = U_i N_i, kept as N changes
         waiting = np.zeros(n, np.uint64)     # robots in W at each object (reset_wait)
         values = np.empty(n, np.float64)     # the snapshot handed to a user kernel
         tgt = np.zeros(MAX_ROBOTS, np.int64)  # each robot's chosen object
@@ -218,7 +217,6 @@ def _specialised(RULE):
                         best |= one << np.uint64(i)
             for i in range(n):
                 occ[i] = 0
-                val[i] = 0.0
                 waiting[i] = zero
             lifted = zero
             dirty = True
@@ -274,7 +272,7 @@ def _specialised(RULE):
                         while x != zero:
                             i = np.int64(trailing_zeros(x))
                             x &= x - one
-                            v = val[i]
+                            v = units[i] * occ[i]  # eq. 2
                             n_lifted += 1
                             if v > vmax:
                                 vmax = v
@@ -336,7 +334,7 @@ def _specialised(RULE):
                                     x &= x - one
                         else:  # RULE_USER, on a fresh copy of the snapshot
                             for i in range(n):
-                                values[i] = val[i]
+                                values[i] = units[i] * occ[i]  # eq. 2
                             rng[0] = s
                             g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
                             s = rng[0]
@@ -371,7 +369,6 @@ def _specialised(RULE):
                         g = tgt[r]
                         if gm & bit:
                             occ[g] -= 1
-                            val[g] = units[g] * occ[g]
                             if occ[g] == 0:
                                 lifted &= ~(one << np.uint64(g))
                             if reset_wait:
@@ -380,7 +377,6 @@ def _specialised(RULE):
                             back |= bit
                         else:
                             occ[g] += 1
-                            val[g] = units[g] * occ[g]
                             lifted |= one << np.uint64(g)
                             joined_r |= bit
                             joined_o |= one << np.uint64(g)
@@ -393,7 +389,6 @@ def _specialised(RULE):
                         x &= x - one
                         g = tgt[r]
                         occ[g] -= 1
-                        val[g] = units[g] * occ[g]
                         if occ[g] == 0:
                             lifted &= ~(one << np.uint64(g))
                         if reset_wait:
@@ -408,7 +403,6 @@ def _specialised(RULE):
                             back |= bit
                         else:
                             occ[g] += 1
-                            val[g] = units[g] * occ[g]
                             lifted |= one << np.uint64(g)
                             joined_r |= bit
                             joined_o |= one << np.uint64(g)
