@@ -165,15 +165,15 @@ def check_output(path: str | os.PathLike, field: str = "out", *, protect_store: 
                 return Target("inplace", str(p), shown, field)
             raise _refuse(field, shown, "is a block device or a socket, never an output",
                           "a regular file, a pipe, a character device or -")
-        if _same_as_std_stream(st):
-            # e.g. --csv /dev/stdout with stdout sent to a file: write to that stream
-            return Target("inplace", str(p), shown, field)
-        if protect_store:
+        if protect_store:  # first: `--csv /dev/stdout >> D/results.sqlite` must not append to a store
             why = _is_store_file(p, real)
             if why:
                 raise _refuse(field, shown, why + ", which an output never replaces")
         if real in _inputs:
             raise _refuse(field, shown, "is an input of this command, which an output never replaces")
+        if _same_as_std_stream(st):
+            # e.g. --csv /dev/stdout with stdout sent to a file: write to that stream
+            return Target("inplace", str(p), shown, field)
         if not os.access(real, os.W_OK) or not st.st_mode & 0o222:
             # the mode too: for root, access() says yes to every file
             raise _refuse(field, shown, "is read-only")

@@ -148,18 +148,8 @@ def _table(path, d: dict, key: str, rows: int, width: int, kind: str, low=None, 
                 raise _bad(path, f"{key!r} row {t} entry {i}", f"is {_show(v)}, not {'an integer' if kind == 'int' else 'a number'}")
             if (low is not None and v < low) or (high is not None and v > high):
                 raise _bad(path, f"{key!r} row {t} entry {i}", f"is {v}, outside {low}..{high if high is not None else ''}")
-    dtype = np.int32 if kind == "int" else np.float64
-    if kind == "int" and rows and width:
-        for bound in (low, high):
-            if bound is not None and not (-2**31 <= bound < 2**31):
-                break
-        else:
-            return np.asarray(table, dtype=np.int64).astype(dtype).reshape(rows, width)
-        arr = np.asarray(table, dtype=np.int64)
-        if arr.size and (arr.max() >= 2**31 or arr.min() < -2**31):
-            raise _bad(path, f"{key!r}", "holds a number beyond 32 bits")
-        return arr.astype(dtype).reshape(rows, width)
-    return np.asarray(table, dtype=dtype).reshape(rows, width)
+    # Every entry is within its bounds (checked above), which fit the array's type.
+    return np.asarray(table, dtype=np.int32 if kind == "int" else np.float64).reshape(rows, width)
 
 
 #: The keys every trace has.
@@ -239,9 +229,10 @@ def read_trace(path: str | Path) -> Trace:
             codes.append([letters[c] for c in row])
         except KeyError as exc:
             raise _bad(path, f"'state' row {t}", f"has the letter {exc.args[0]!r}; allowed: {', '.join(STATE_LETTERS)}") from None
-    timer = _table(path, d, "timer", T, R, "int", 0, params.time_limit)
+    most = 2**31 - 1  # the arrays are int32, as the engine records them
+    timer = _table(path, d, "timer", T, R, "int", 0, min(params.time_limit, most))
     target = _table(path, d, "target", T, R, "int", -1, N - 1)
-    occupancy = _table(path, d, "occupancy", T, N, "int", 0, R)
+    occupancy = _table(path, d, "occupancy", T, N, "int", 0, min(R, most))
     value = _table(path, d, "value", T, N, "float", 0)
     r = d["result"]
     if r is None:
