@@ -198,10 +198,13 @@ def test_a_plugin_files_rule_is_sent_to_the_workers(cluster, tmp_path):
     plug = tmp_path / "second.py"
     plug.write_text(
         "import weaverbots\n"
+        "from weaverbots.rules.builtin import choose_exploring\n"
         "@weaverbots.register_rule('test-dask-second', replace=True)\n"
         "def second(values, rng, params):\n"
-        "    order = sorted(range(values.size), key=lambda i: (-values[i], i))\n"
-        "    return order[1]\n"
+        "    # exploring, but one decision in twenty to the second best: trials succeed, at times of their own\n"
+        "    if rng.random() < 0.05:\n"
+        "        return sorted(range(values.size), key=lambda i: (-values[i], i))[1]\n"
+        "    return choose_exploring(values, rng, params)\n"
     )
     wb.load_plugin(plug)
     try:
@@ -209,6 +212,7 @@ def test_a_plugin_files_rule_is_sent_to_the_workers(cluster, tmp_path):
         local = run_sweep(pts, TRIALS, 3, engine="reference", workers=1)
         remote = run_sweep(pts, TRIALS, 3, engine="reference", scheduler=cluster.scheduler_address)
         assert _measures(remote) == _measures(local)
+        assert (local["successes"] > 0).all()
     finally:
         wb.rules.unregister("test-dask-second")
 

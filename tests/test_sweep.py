@@ -241,13 +241,17 @@ def test_backend_choice():
     assert choose_backend("fast", 4, "tcp://127.0.0.1:8786", ["rvb"]) == "dask"
 
 
+#: A plugin rule whose trials succeed often (always going to the second best,
+#: none would: a comparison of engines or backends would then prove nothing).
 PLUGIN = (
     "import weaverbots\n"
+    "from weaverbots.rules.builtin import choose_exploring\n"
     "@weaverbots.register_rule('test-second-best', replace=True)\n"
     "def second_best(values, rng, params):\n"
-    "    # the object of the second-highest value (ties by index)\n"
-    "    order = sorted(range(values.size), key=lambda i: (-values[i], i))\n"
-    "    return order[1]\n"
+    "    # exploring, but one decision in twenty goes to the second best in view\n"
+    "    if rng.random() < 0.05:\n"
+    "        return sorted(range(values.size), key=lambda i: (-values[i], i))[1]\n"
+    "    return choose_exploring(values, rng, params)\n"
 )
 
 
@@ -266,6 +270,7 @@ def test_a_plugin_files_rule_runs_in_spawned_processes(tmp_path):
         serial = sweep(grid, trials=TRIALS, engine="reference", workers=1)
         pooled = sweep(grid, trials=TRIALS, engine="reference", workers=2, chunk_trials=4)
         assert _by_point(pooled) == _by_point(serial)
+        assert (serial["successes"] > 0).all()
     finally:
         wb.rules.unregister("test-second-best")
     # Unregistered since: loading the file again registers the rule afresh.
@@ -278,7 +283,7 @@ def test_a_newer_version_of_a_plugin_file_is_the_one_sent(tmp_path):
 
     old, new = tmp_path / "v1.py", tmp_path / "v2.py"
     old.write_text(PLUGIN)
-    new.write_text(PLUGIN.replace("return order[1]", "return order[0]"))
+    new.write_text(PLUGIN.replace("< 0.05", "< 0.5"))
     first = wb.load_plugin(old)
     try:
         second = wb.load_plugin(new)  # re-registers the rule (replace=True)
