@@ -22,17 +22,19 @@ of ``(step, robots)``, the robots of an entry a ``uint64`` bit mask:
 
 Entries of one queue are pushed in step order, each holds at least one robot
 when pushed and a robot is in at most one entry, so a ring of 128 entries
-never overflows. The next event step is the smallest head. Its decisions come
-first, robots in index order, on the snapshot of ``N`` before the step's
-arrivals and give-ups (which is the snapshot of the step's start: decisions
-neither change ``N`` nor read the current one); then its arrivals and give-ups,
-in robot index order, so a capacity check sees lower-indexed robots' moves at
-once, as in the reference. The completion test runs after arrivals only, at
-the best objects joined.
+never overflows. The next step that changes ``N`` is the smaller head of
+arrivals and give-ups. The decisions due up to it are taken lazily, just
+before it: in step order, robots in index order (the reference's draw order),
+each on the snapshot of its step's start, which is the snapshot before that
+next step's changes (decisions neither change ``N`` nor read the current
+one); an arrival they cause earlier becomes the next step. Then the step's
+arrivals and give-ups, in robot index order, so a capacity check sees
+lower-indexed robots' moves at once, as in the reference. The completion test
+runs after arrivals only, at the best objects joined.
 
 Decision summaries (``Vmax``, ``Vmin``, the objects at ``Vmax`` as a bit mask,
-``Ke``) are recomputed at the first decision after ``N`` changed, from a bit
-mask of the lifted objects and the values ``V_i = U_i N_i`` kept per object.
+``Ke``) are recomputed at the first decision after ``N`` changed, in one pass
+over a bit mask of the lifted objects.
 ``rvb``'s target ``floor(b + theta N / 360 + 1/2) mod N`` (the reference's
 operations, eqs. 3-5) is found through a line in the draw: ``y = q A + b + B``
 with ``q`` the draw's top 53 bits lies within ``1e-12`` of the exact heading
