@@ -340,6 +340,7 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("export-stdout-and-json", ["export", "S", "--csv", "-", "--json"], "json", True),
     ("export-nothing", ["export", "S"], "export", True),
     ("sweep-two-stdout", SWEEP + ["--csv", "-", "--json"], "json", False),
+    ("simulate-two-stdout", SIM + ["--trace", "-", "--json"], "json", False),
     ("simulate-trace-into-store", SIM + ["--trace", "S/results.sqlite"], "trace", True),
     ("simulate-trace-manifest", SIM + ["--trace", "S/manifest.json"], "trace", True),
     ("simulate-trace-symlink-store", SIM + ["--trace", "link.json"], "link.json", True),

@@ -60,6 +60,11 @@ def simulate_cmd(
     scen, params = resolve_params(scenario, rule, robots, set_)
     if trace is not None:
         check_output(trace, "trace")  # before the run, so a bad path costs nothing
+        if json_out and is_stdout(trace):
+            from .._io import OutputError
+
+            raise OutputError("trace: '-' cannot share standard output with --json; "
+                              "allowed: --trace FILE with --json, or --trace - alone")
         check_robots(params.robots, "robots", steps=params.time_limit)
         tr = trace_trial(params, seed, trial)
         result = tr.result
