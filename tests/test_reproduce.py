@@ -36,8 +36,14 @@ def test_study_contexts_cover_every_reading_perturbation_and_seed():
 
 
 def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
+    import matplotlib
+
+    matplotlib.rcParams["font.size"] = 5.5  # a caller's own setting, which the figures must leave alone
+    before = dict(matplotlib.rcParams)
     out = tmp_path / "rep"
     res = reproduce(out, trials=30, seed=0, plan=TINY)
+    assert dict(matplotlib.rcParams) == before
+    matplotlib.rcdefaults()
     for name in output_names():
         assert (out / name).is_file() and (out / name).stat().st_size > 100, name
     report = (out / "report.md").read_text()
@@ -116,3 +122,24 @@ def test_a_non_regular_output_is_refused_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("error: out") and "report.md" in err
     assert sorted(p.name for p in out.iterdir()) == ["report.md"]
+
+
+def test_the_matrix_sentences_follow_the_verdicts():
+    from collections import Counter
+
+    from weaverbots.reproduce.readings import ClaimAcross, advantage_sentence, matrix_sentences
+
+    import pandas as pd
+
+    def acr(leaf_holds):
+        return [ClaimAcross(c.id, readings={"leaf": C.HOLDS if i < leaf_holds else C.FAILS, "shuffled": C.FAILS},
+                            ensemble=dict(Counter({C.FAILS: 3, C.HOLDS: 1})), ensemble_verdict=C.FAILS,
+                            fraction_holds=0.25) for i, c in enumerate(CLAIMS)]
+
+    a, b = matrix_sentences(acr(2), 4), matrix_sentences(acr(5), 4)
+    assert "Under leaf: 2 holds, 16 does not hold" in a[0] and "Under leaf: 5 holds, 13 does not hold" in b[0]
+    assert a[-1].startswith("2 of the 2 claims") and b[-1].startswith("5 of the 5 claims")
+    adv = pd.DataFrame({"context": ["leaf/coarse", "shuffled", "fixed:0", "fixed:1"], "scenario": "s1",
+                        "advantage": [0.2, -0.1, -0.05, 0.1]})
+    text = advantage_sentence(adv)
+    assert "leaf +0.200" in text and "positive in 1 of 2" in text

@@ -95,9 +95,8 @@ def fig4(df):
 
 def fig_scenario(df, scenario, title):
     """Figs. 10-13: time (top: successes-only mean +- sd, and the restricted mean
-    with failures at the time limit) and completion rate (bottom), exploring vs rvb."""
-    from ..reproduce.stats import rmst
-
+    with failures at the time limit, column ``rmst``) and completion rate
+    (bottom), exploring vs rvb."""
     fig = figure((6.6, 7.4), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)
     for shift, rule in ((-0.12, "exploring"), (0.12, "rvb")):
@@ -108,8 +107,7 @@ def fig_scenario(df, scenario, title):
         top.errorbar(c.robots[ok] + shift, c.time_mean[ok], yerr=c.time_std[ok].astype(float).fillna(0),
                      color=st["color"], marker=st["marker"], ms=3.5, capsize=2, lw=1.2,
                      label=f"{rule}: mean +- sd over successes (the paper's)")
-        m, se = rmst(c.successes, c.trials, c.time_mean, c.time_std, c.time_limit)
-        top.plot(c.robots, m, ls="--", color=st["color"], lw=1.0,
+        top.plot(c.robots, c.rmst, ls="--", color=st["color"], lw=1.0,
                  label=f"{rule}: restricted mean, failures at the time limit")
         _rate_panel(bottom, c, st)
     p, trials = _first_params(df[df.part == "curve"], scenario)
@@ -122,28 +120,20 @@ def fig_scenario(df, scenario, title):
     return fig
 
 
-def fig14(df):
-    """Fig. 14: rvb's completion rate minus exploring's against alpha, per scenario
-    (95% Newcomb intervals)."""
-    from ..reproduce.stats import diff_ci
+def fig14(adv, title_tail: str):
+    """Fig. 14: rvb's completion rate minus exploring's against alpha, per scenario.
 
+    ``adv``: rows ``scenario, alpha, diff, low, high`` (the difference and its
+    95% interval, computed by the reproduction)."""
     fig = figure((6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
-    robots = None
-    for s in ("s1", "s2", "s3", "s4"):
-        rv, ex = _sel(df, "alpha", s, "rvb", "alpha"), _sel(df, "alpha", s, "exploring")
-        if not len(rv) or not len(ex):
-            continue
-        e = ex.iloc[0]
-        robots = int(e.robots)
-        d, lo, hi = diff_ci(rv.successes, rv.trials, np.full(len(rv), e.successes), np.full(len(rv), e.trials))
-        ax.errorbar(rv.alpha, d, yerr=[d - lo, hi - d], marker="o", ms=3.5, capsize=2,
-                    color=SCENARIO_COLOR[s], label=s)
+    for s, g in adv.groupby("scenario"):
+        g = g.sort_values("alpha")
+        ax.errorbar(g.alpha, g["diff"], yerr=[g["diff"] - g.low, g.high - g["diff"]], marker="o", ms=3.5,
+                    capsize=2, color=SCENARIO_COLOR.get(s), label=s)
     ax.axhline(0, color="#555555", lw=0.8)
     _style(ax, "completion rate, rvb minus exploring (95% CI)", "exponent alpha of eq. 4")
-    p, _ = _first_params(df, "s1")
-    ax.set_title(f"Fig. 14: impact of alpha on rvb's advantage ({robots} robots, KeBase=180 deg, "
-                 f"{_layout_text(p)})", fontsize=FONT["annotation"] + 1)
+    ax.set_title(f"Fig. 14: impact of alpha on rvb's advantage ({title_tail})", fontsize=FONT["annotation"] + 1)
     ax.legend(title="scenario", fontsize=FONT["legend"], title_fontsize=FONT["legend"])
     return fig
 

@@ -139,7 +139,8 @@ def advantage_sentence(adv: pd.DataFrame) -> str:
     for s, g in adv.groupby("scenario"):
         by = dict(zip(g.context, g.advantage))
         fixed = g[g.context.str.startswith("fixed:")].advantage.to_numpy()
-        text = f"{s}: leaf {by.get('leaf', float('nan')):+.3f}, shuffled {by.get('shuffled', float('nan')):+.3f}"
+        leaf = by.get("leaf/coarse", by.get("leaf", float("nan")))
+        text = f"{s}: leaf {leaf:+.3f}, shuffled {by.get('shuffled', float('nan')):+.3f}"
         if fixed.size:
             text += (f", fixed orders median {np.median(fixed):+.3f} (from {fixed.min():+.3f} to {fixed.max():+.3f}; "
                      f"positive in {int((fixed > 0).sum())} of {fixed.size})")

@@ -88,7 +88,10 @@ def draw_figures(result, plan) -> dict:
             fig = build()
             made[fid] = F.save(fig, out, stem)
 
+    from .stats import diff_ci, rmst
+
     leaf = long[long.context == "leaf"]
+    leaf = leaf.assign(rmst=rmst(leaf.successes, leaf.trials, leaf.time_mean, leaf.time_std, leaf.time_limit)[0])
     ids = [c.id for c in CLAIMS]
     cols = [k for k in result.verdicts if k in ("leaf", "shuffled") or k.startswith("fixed:")]
     grid = [[result.verdicts[k][i].verdict for k in cols] for i in range(len(ids))]
@@ -109,10 +112,29 @@ def draw_figures(result, plan) -> dict:
         title = f"{FIGURES[fid][1].split(':')[0]}: {load_scenario(s).title} ({s})"
         draw(fid, _key(fid, data[data.scenario == s], params, title),
              lambda s=s, title=title: F.fig_scenario(leaf, s, title))
-    draw("fig14", _key("fig14", data[data.part == "alpha"], params), lambda: F.fig14(leaf))
+    a14 = _alpha_advantage(leaf, diff_ci)
+    tail = (f"{int(leaf[leaf.part == 'alpha'].robots.iloc[0]) if len(a14) else '?'} robots, KeBase=180 deg, "
+            "layout leaf")
+    draw("fig14", _key("fig14", a14, tail), lambda: F.fig14(a14, tail))
     draw("fig15", _key("fig15", data[data.part == "ke"], params), lambda: F.fig15(leaf))
     write_text(index_path, json.dumps(keys, indent=1), "out")
     return made
+
+
+def _alpha_advantage(leaf, diff_ci):
+    """Fig. 14's data: rvb's rate minus exploring's at each alpha, with 95% Newcomb intervals."""
+    import pandas as pd
+
+    rows = []
+    for s in ("s1", "s2", "s3", "s4"):
+        a = leaf[(leaf.part == "alpha") & (leaf.scenario == s)]
+        rv, ex = a[a.rule == "rvb"].sort_values("alpha").drop_duplicates("alpha"), a[a.rule == "exploring"]
+        if not len(rv) or not len(ex):
+            continue
+        e = ex.iloc[0]
+        d, lo, hi = diff_ci(rv.successes, rv.trials, [e.successes] * len(rv), [e.trials] * len(rv))
+        rows += [dict(scenario=s, alpha=x, diff=y, low=l, high=h) for x, y, l, h in zip(rv.alpha, d, lo, hi)]
+    return pd.DataFrame(rows, columns=["scenario", "alpha", "diff", "low", "high"])
 
 
 # -- blocks --------------------------------------------------------------------
