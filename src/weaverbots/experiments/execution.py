@@ -399,6 +399,7 @@ def send_rules(client, rules: Sequence[str]) -> None:
 
         client.register_plugin(RulePlugins(payload), name=name)
     except Exception as exc:  # the plugin's own error on a worker, e.g. an import it needs
+        quiet_dask()
         raise SchedulerError(f"plugin: the workers cannot load {', '.join(p.path for p in plugins)} "
                              f"({type(exc).__name__}: {' '.join(str(exc).split())[:160]})") from None
     missing = {r for known in client.run(worker_rules).values() for r in rules if r not in known}
@@ -433,6 +434,7 @@ def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[
                 # yields the error's (type, value, traceback) here, not the error).
                 raise fut.exception()
             if fut.status != "finished":
+                quiet_dask()  # the client's reconnect attempts would say it again, as tracebacks
                 raise SchedulerError(
                     f"scheduler: task {fut.key!r} was {fut.status}: the cluster went away mid-sweep; "
                     "points finished so far are in the store (if any): rerun to compute the rest")
