@@ -39,11 +39,12 @@ def sources(overrides: dict | None = None, sensitivity_robots: int = 12) -> list
         Source("s1, s2, s3 levels and ratios", "3, 4, 7 levels; 8:1, 8:1, 18:1", True,
                "from 3, 4 to 7 levels, but also in terms of the maximum ratio between the \"easiest\" and the "
                "\"hardest\" objects: 8:1 in the first 2 cases, and 18:1 in the 3rd case", 729),
-        Source("s1-s4 state units", "see `weaverbots scenarios`", False,
-               "the figure titles that listed them are lost", None, "7"),
+        Source("s1-s4 state units", "see `weaverbots scenarios`", False, "", None,
+               "7 (the figure titles that listed them were lost with the figures)"),
         Source("s4", "6 levels, 5 best objects of 15", False, "Scenario 4: The objects have 6 different levels "
                "of difficulties and number of \"best\" objects is many", 885, "7"),
-        Source("N (objects)", "15", False, "Fig. 9: object 12 is the \"best\" one (so N >= 12)", 627, "2, 7"),
+        Source("N (objects)", "15", False, "In this simulation, object 12 is the \"best\" one", 627,
+               "2, 7 (the paper's Fig. 9 has at least 12 objects)"),
         Source("layout", "leaf (headline), shuffled, fixed random orders", False,
                "And the orders that objects are distributed around the circular border of the working "
                "environments were randomly chosen", 737, "2 (leaf); the fixed reading is the paper's words"),
@@ -56,10 +57,10 @@ def sources(overrides: dict | None = None, sensitivity_robots: int = 12) -> list
         Source("time_limit", v("time_limit"), False, "flexibly customize every parameters of the simulation run "
                "from wait-time, time-limit, number of robots", 616, "4"),
         Source("alpha (Figs. 10-13)", v("alpha"), False, "All graphs shown above are simulation results with "
-               "some particular values of alpha and KeBase; alpha=1 is the optimal value", 811, "5"),
+               "some particular values of alpha and KeBase", 811, "5 (the paper's optimum: line 830)"),
         Source("ke_base (Figs. 10-13)", v("ke_base"), False, "KeBase will take 1 value in the range from 0 to "
-               "180 (the range is stated; the value used is not)", 505, "5"),
-        Source("Figs. 14-15 robots", str(sensitivity_robots), False, "not stated", None,
+               "180", 504, "5 (the range is stated; the value used is not)"),
+        Source("Figs. 14-15 robots", str(sensitivity_robots), False, "", None,
                "8 (the study's choice; Figs. 14-15 also at 16 robots)"),
         Source("reset_wait", v("reset_wait"), False, "", None, "3 (variant)"),
         Source("rvb_on_equal", v("rvb_on_equal"), False, "if all currently working robots are located at the best "

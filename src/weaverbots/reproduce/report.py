@@ -210,7 +210,7 @@ def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
     from .provenance import sources
 
     rows = [[s.name, s.value, "stated" if s.stated else "reconstructed",
-             (f"\"{s.quote}\" (line {s.line})" if s.quote else "") if s.line or s.quote else "",
+             (f"\"{s.quote}\"" + (f" (line {s.line})" if s.line else "")) if s.quote else "",
              f"MODEL.md section {s.model}" if s.model else ""]
             for s in sources(result.overrides, plan.full.sensitivity_robots)]
     B.append(("table", ["setting", "value used", "source", "the paper", "reconstruction"], rows))
@@ -242,11 +242,13 @@ def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
         ids = [c.id for c in CLAIMS if c.figure in ("Fig. 14", "Fig. 15")]
         alt_v = {v.claim: v for v in result.verdicts[k]}
         diff = [i for i in ids if alt_v[i].verdict != leaf[i].verdict]
-        B.append(("h2", f"Figs. 14-15 at {k.split('@')[1]} robots"))
-        B.append(("p", f"The paper does not say at how many robots it measured Figs. 14-15. At {k.split('@')[1]} "
-                       f"robots instead of {plan.full.sensitivity_robots}, {len(diff)} of their {len(ids)} "
-                       "verdicts change" + (": " + ", ".join(f"{i} ({leaf[i].verdict} -> {alt_v[i].verdict})"
-                                                             for i in diff) if diff else "") + "."))
+        at, base = k.split("@")[1], plan.full.sensitivity_robots
+        B.append(("h2", f"Figs. 14-15 at {at} robots"))
+        B.append(("p", f"The paper does not say at how many robots it measured Figs. 14-15. At {at} robots "
+                       f"instead of {base}, {len(diff)} of their {len(ids)} verdicts "
+                       + ("changes" if len(diff) == 1 else "change")
+                       + (": " + ", ".join(f"{i} ({leaf[i].verdict} at {base}, {alt_v[i].verdict} at {at})"
+                                           for i in diff) if diff else "") + "."))
 
     B.append(("h2", "The paper's figures (leaf)"))
     for fid in ("fig4", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15"):
