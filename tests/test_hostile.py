@@ -339,6 +339,9 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("export-two-stdout", ["export", "S", "--csv", "-", "--parquet", "-"], "csv", True),
     ("export-stdout-and-json", ["export", "S", "--csv", "-", "--json"], "json", True),
     ("export-nothing", ["export", "S"], "export", True),
+    ("export-missing-folder", ["export", "nope", "--csv", "x.csv"], "nope", False),
+    ("export-file-not-folder", ["export", "my.toml", "--csv", "x.csv"], "my.toml", False),
+    ("export-empty-folder", ["export", "a_dir.json", "--csv", "x.csv"], "a_dir.json", False),
     ("sweep-two-stdout", SWEEP + ["--csv", "-", "--json"], "json", False),
     ("simulate-two-stdout", SIM + ["--trace", "-", "--json"], "json", False),
     ("simulate-trace-into-store", SIM + ["--trace", "S/results.sqlite"], "trace", True),
@@ -526,6 +529,7 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     # -- trace files --
     ("trace-missing", ["view", "--trace", "nope.json", "--out", "v.png"], "nope.json", False),
     ("trace-directory", ["view", "--trace", "a_dir.json", "--out", "v.png"], "a_dir.json", False),
+    ("trace-endless-device", ["view", "--trace", "/dev/zero", "--out", "v.png"], "/dev/zero", False),
     ("trace-empty", ["view", "--trace", "empty.json", "--out", "v.png"], "empty.json", False),
     ("trace-not-json", ["view", "--trace", "notjson.json", "--out", "v.png"], "notjson.json", False),
     ("trace-not-utf8", ["view", "--trace", "notutf8.py", "--out", "v.png"], "notutf8.py", False),

@@ -172,6 +172,9 @@ def read_trace(path: str | Path) -> Trace:
     from .limits import check_memory
 
     p = Path(path)
+    if p.exists() and not p.is_file():  # a directory, or a device that never ends (/dev/zero)
+        raise TraceFileError(f"trace: {str(path)!r} is not a regular file; "
+                             "allowed: a file written by `weaverbots simulate --trace`")
     try:
         size = p.stat().st_size if p.is_file() else 0
         # json holds each number as a Python object: ~20 times the text.
