@@ -121,10 +121,13 @@ def check_trials(trials: int, field: str = "trials") -> int:
 def check_robots(robots: int, field: str = "robots", *, steps: int | None = None) -> int:
     """A robot count: 64-bit and within memory; with ``steps``, a recorded trace of that many steps too."""
     check_int(field, robots)
-    if steps is None:
-        check_memory(field, robots, robots * BYTES_PER_ROBOT, BYTES_PER_ROBOT, "robots")
-    else:
+    check_memory(field, robots, robots * BYTES_PER_ROBOT, BYTES_PER_ROBOT, "robots")
+    if steps is not None:
         per = BYTES_PER_ROBOT + BYTES_PER_ROBOT_STEP * steps
+        if BYTES_PER_ROBOT_STEP * steps * 3 > available_memory():
+            # even a few robots cannot be traced that long: it is the trial's length that is too much
+            check_memory("time_limit", steps, robots * per, BYTES_PER_ROBOT_STEP * robots,
+                         f"steps in a trace of {robots} robots")
         check_memory(field, robots, robots * per, per, f"robots in a trace of up to {steps} steps")
     return robots
 
