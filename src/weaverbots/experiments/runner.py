@@ -28,6 +28,7 @@ from ..results import (MEASURES, columns as _columns, param_names, params_dict, 
                        row_from_stored, rows_to_dataframe, store_record)
 from ..rng import point_seed
 from ..rules.plugins import plugins_for, specs as plugin_specs
+from .. import storage
 from ..storage import now
 from . import keeper as _keeper
 from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, pack, run_dask,
@@ -170,8 +171,6 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
     if grid is None and isinstance(points, Grid):
         grid = points.to_dict()
     pts = tuple(as_points(points))
-
-    from .. import storage
 
     own_store = store is not None and not isinstance(store, storage.ResultStore)
     meta = None
