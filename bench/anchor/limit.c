@@ -91,37 +91,29 @@ static inline int nth_bit(u64 m, i64 j) { return __builtin_ctzll(_pdep_u64(1ULL 
 
 enum { R_RANDOM, R_LOCAL, R_EXPLORING, R_RVB };
 
-int main(int argc, char **argv) {
-    if (argc != 20) {
-        fprintf(stderr, "error: limit takes 19 arguments, got %d\n", argc - 1);
-        return 2;
-    }
-    int rule = atoi(argv[1]);
-    double base[64];
-    int n = 0;
-    for (char *p = argv[2]; *p && n < 65;) {
-        char *end;
-        double v = strtod(p, &end);
-        if (end == p) break;
-        if (n < 64) base[n] = v;
-        n++;
-        p = (*end == ',') ? end + 1 : end;
-    }
-    int shuffled = atoi(argv[3]);
-    u64 pseed = strtoull(argv[4], NULL, 10);
-    i64 first = strtoll(argv[5], NULL, 10), count = strtoll(argv[6], NULL, 10);
-    int robots = atoi(argv[7]);
-    i64 n0 = strtoll(argv[8], NULL, 10), cap = strtoll(argv[9], NULL, 10);
-    i64 s_time = strtoll(argv[10], NULL, 10), f_time = strtoll(argv[11], NULL, 10);
-    i64 w_time = strtoll(argv[12], NULL, 10), b_time = strtoll(argv[13], NULL, 10);
-    i64 ri = strtoll(argv[14], NULL, 10), limit = strtoll(argv[15], NULL, 10);
-    double alpha = strtod(argv[16], NULL), ke_base = strtod(argv[17], NULL);
-    int reset_wait = atoi(argv[18]), on_equal = atoi(argv[19]);
-    if (n < 1 || n > 64 || robots < 1 || robots > 64 || rule < 0 || rule > 3) {
-        fprintf(stderr, "error: limit runs 1..64 objects, 1..64 robots and rules 0..3\n");
-        return 2;
-    }
+struct point { /* the parameters, as parsed */
+    int rule, n, shuffled, robots, reset_wait, on_equal;
+    u64 pseed;
+    i64 first, count, n0, cap, s_time, f_time, w_time, b_time, ri, limit;
+    double alpha, ke_base, base[64];
+};
 
+struct totals {
+    i64 successes, time_sum, at_sum;
+    u64 fingerprint;
+};
+
+/* All trials of the point. Always inlined into a call per (rule, reset_wait)
+ * with both constants, so each copy holds only its rule's decision. */
+static inline __attribute__((always_inline)) void simulate(const struct point *P, const int rule,
+                                                           const int reset_wait, struct totals *out) {
+    const int n = P->n, shuffled = P->shuffled, robots = P->robots, on_equal = P->on_equal;
+    const u64 pseed = P->pseed;
+    const i64 first = P->first, count = P->count, n0 = P->n0, cap = P->cap;
+    const i64 s_time = P->s_time, f_time = P->f_time, w_time = P->w_time, b_time = P->b_time;
+    const i64 ri = P->ri, limit = P->limit;
+    const double alpha = P->alpha, ke_base = P->ke_base;
+    const double *base = P->base;
     double umax = base[0];
     for (int i = 1; i < n; i++) umax = base[i] > umax ? base[i] : umax;
     const u64 full = n == 64 ? ~0ULL : (1ULL << n) - 1;
@@ -151,10 +143,6 @@ int main(int argc, char **argv) {
 
     i64 successes = 0, time_sum = 0, at_sum = 0;
     u64 fingerprint = 0;
-    struct timespec t0, t1, c0, c1;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
-
     for (i64 k = 0; k < count; k++) {
         u64 st = trial_key(pseed, (u64)(first + k));
         if (shuffled) {
@@ -353,11 +341,65 @@ int main(int argc, char **argv) {
         }
         fingerprint += (u64)(k + 1) * (u64)(res_t + 2) * (u64)(res_at + 2);
     }
+    out->successes = successes;
+    out->time_sum = time_sum;
+    out->at_sum = at_sum;
+    out->fingerprint = fingerprint;
+}
+
+int main(int argc, char **argv) {
+    if (argc != 20) {
+        fprintf(stderr, "error: limit takes 19 arguments, got %d\n", argc - 1);
+        return 2;
+    }
+    int rule = atoi(argv[1]);
+    double base[64];
+    int n = 0;
+    for (char *p = argv[2]; *p && n < 65;) {
+        char *end;
+        double v = strtod(p, &end);
+        if (end == p) break;
+        if (n < 64) base[n] = v;
+        n++;
+        p = (*end == ',') ? end + 1 : end;
+    }
+    int shuffled = atoi(argv[3]);
+    u64 pseed = strtoull(argv[4], NULL, 10);
+    i64 first = strtoll(argv[5], NULL, 10), count = strtoll(argv[6], NULL, 10);
+    int robots = atoi(argv[7]);
+    i64 n0 = strtoll(argv[8], NULL, 10), cap = strtoll(argv[9], NULL, 10);
+    i64 s_time = strtoll(argv[10], NULL, 10), f_time = strtoll(argv[11], NULL, 10);
+    i64 w_time = strtoll(argv[12], NULL, 10), b_time = strtoll(argv[13], NULL, 10);
+    i64 ri = strtoll(argv[14], NULL, 10), limit = strtoll(argv[15], NULL, 10);
+    double alpha = strtod(argv[16], NULL), ke_base = strtod(argv[17], NULL);
+    int reset_wait = atoi(argv[18]), on_equal = atoi(argv[19]);
+    if (n < 1 || n > 64 || robots < 1 || robots > 64 || rule < 0 || rule > 3) {
+        fprintf(stderr, "error: limit runs 1..64 objects, 1..64 robots and rules 0..3\n");
+        return 2;
+    }
+
+    struct point P = {rule, n, shuffled, robots, reset_wait, on_equal, pseed, first, count, n0, cap,
+                      s_time, f_time, w_time, b_time, ri, limit, alpha, ke_base, {0}};
+    memcpy(P.base, base, sizeof(double) * n);
+    struct totals T;
+    struct timespec t0, t1, c0, c1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
+    switch (rule * 2 + (reset_wait != 0)) {
+    case 0: simulate(&P, R_RANDOM, 0, &T); break;
+    case 1: simulate(&P, R_RANDOM, 1, &T); break;
+    case 2: simulate(&P, R_LOCAL, 0, &T); break;
+    case 3: simulate(&P, R_LOCAL, 1, &T); break;
+    case 4: simulate(&P, R_EXPLORING, 0, &T); break;
+    case 5: simulate(&P, R_EXPLORING, 1, &T); break;
+    case 6: simulate(&P, R_RVB, 0, &T); break;
+    default: simulate(&P, R_RVB, 1, &T); break;
+    }
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
     clock_gettime(CLOCK_MONOTONIC, &t1);
     double secs = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     double cpu = (double)(c1.tv_sec - c0.tv_sec) + 1e-9 * (double)(c1.tv_nsec - c0.tv_nsec);
-    printf("%lld %lld %lld %lld %llu %.9f %.9f\n", (long long)count, (long long)successes,
-           (long long)time_sum, (long long)at_sum, (unsigned long long)fingerprint, secs, cpu);
+    printf("%lld %lld %lld %lld %llu %.9f %.9f\n", (long long)count, (long long)T.successes,
+           (long long)T.time_sum, (long long)T.at_sum, (unsigned long long)T.fingerprint, secs, cpu);
     return 0;
 }
