@@ -5,9 +5,10 @@
    commit before memory was added) and ``--after`` (default ``HEAD``), each
    extracted with ``git archive`` into a temporary folder and run in its own
    process. Rounds alternate which goes first; each round times ``--trials``
-   trials after a warm-up. Printed: the median trials/s of each and the
-   median of the rounds' own ratios (load that comes and goes on a shared
-   machine cancels within a round).
+   trials after a warm-up. Printed: the median trials per CPU-second of the
+   process (little moved by other load on a shared machine) and per
+   wall-clock second of each, and the median of the rounds' own ratios (load
+   that comes and goes cancels within a round).
 2. The adaptive rules' speed on the same workload in this tree (one thread,
    median of ``--repeats``), beside rvb's.
 
@@ -28,6 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 
 TIMER = """
@@ -37,8 +40,9 @@ from weaverbots.scenarios import load_scenario
 p = load_scenario("s3").params(rule="rvb", robots=12)
 fast.run_trials(p, 2000, 99)  # warm-up: compile or load the cache
 n = int(sys.argv[1])
-t0 = time.perf_counter(); fast.run_trials(p, n, 1); dt = time.perf_counter() - t0
-print(n / dt)
+c0, t0 = time.process_time(), time.perf_counter()
+fast.run_trials(p, n, 1)
+print(n / (time.process_time() - c0), n / (time.perf_counter() - t0))
 """
 
 
@@ -54,11 +58,13 @@ def extract(rev: str, into: Path) -> Path:
     return dest / "src"
 
 
-def rate_in(src: Path, trials: int) -> float:
+def rate_in(src: Path, trials: int) -> tuple[float, float]:
+    """Trials per CPU-second of the process (little moved by other load) and per wall-clock second."""
     env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(src.parent / ".numba"))
     out = subprocess.run([sys.executable, "-c", TIMER, str(trials)], env=env, capture_output=True, text=True,
                          check=True)
-    return float(out.stdout.strip().splitlines()[-1])
+    cpu, wall = out.stdout.strip().splitlines()[-1].split()
+    return float(cpu), float(wall)
 
 
 def before_after(before: str, after: str, rounds: int, trials: int) -> None:
@@ -73,12 +79,16 @@ def before_after(before: str, after: str, rounds: int, trials: int) -> None:
             got = {name: rate_in(trees[name], trials) for name in order}
             for name in got:
                 rates[name].append(got[name])
-            ratios.append(got["after"] / got["before"])
-        b, a = statistics.median(rates["before"]), statistics.median(rates["after"])
+            ratios.append((got["after"][0] / got["before"][0], got["after"][1] / got["before"][1]))
         print(f"paper workload (s3, rvb, 12 robots), fast engine, 1 thread, {trials} trials, {rounds} rounds")
-        print(f"  before ({before}): median {b:,.0f} trials/s  (rounds: {', '.join(f'{x:,.0f}' for x in rates['before'])})")
-        print(f"  after  ({after}): median {a:,.0f} trials/s  (rounds: {', '.join(f'{x:,.0f}' for x in rates['after'])})")
-        print(f"  after / before: {a / b:.3f} (medians); median of the rounds' ratios {statistics.median(ratios):.3f}")
+        for j, what in enumerate(("trials per CPU-second", "trials per wall-clock second")):
+            b = statistics.median(r[j] for r in rates["before"])
+            a = statistics.median(r[j] for r in rates["after"])
+            print(f"  {what}: before ({before}) median {b:,.0f}, after ({after}) median {a:,.0f}; "
+                  f"after / before {a / b:.3f}; median of the rounds' ratios "
+                  f"{statistics.median(r[j] for r in ratios):.3f}")
+            print(f"    before: {', '.join(f'{r[j]:,.0f}' for r in rates['before'])}")
+            print(f"    after:  {', '.join(f'{r[j]:,.0f}' for r in rates['after'])}")
 
 
 def adaptive_rates(trials: int, repeats: int) -> None:
@@ -93,10 +103,12 @@ def adaptive_rates(trials: int, repeats: int) -> None:
         fast.run_trials(p, 2000, 99)
         rates = []
         for seed in range(1, repeats + 1):
-            t0 = time.perf_counter()
+            c0 = time.process_time()
             b = fast.run_trials(p, trials, seed)
-            rates.append(trials / (time.perf_counter() - t0))
-        print(f"  {rule:15s} {statistics.median(rates):>12,.0f} trials/s   completion rate {b.success.mean():.3f}")
+            rates.append(trials / (time.process_time() - c0))
+        steps = np.where(b.success, b.time, p.time_limit).mean()
+        print(f"  {rule:15s} {statistics.median(rates):>10,.0f} trials per CPU-second   "
+              f"{statistics.median(rates) * steps:>12,.0f} steps/s   completion rate {b.success.mean():.3f}")
 
 
 def main() -> None:

@@ -5,9 +5,10 @@ rules, rvb at its defaults, the adaptive rules at their fixed defaults
 (chosen once, on the tuning environments only: :mod:`.defaults`), and
 ``rvb-tuned``: rvb with the ``alpha`` and ``ke_base`` that
 :func:`weaverbots.tuning.tune` finds best for that environment (Optuna TPE,
-its best candidate confirmed on fresh trials), re-run here on the study's own
-trials (another root seed than the tuning's), so the yardstick is not biased
-upward by the search.
+its best candidate confirmed on fresh trials, kept unless rvb's defaults do
+better on the same fresh trials), re-run here on the study's own trials
+(another root seed than the tuning's), so the yardstick is not biased upward
+by the search.
 
 Measures per rule and environment: completion rate with its 95% Wilson
 interval, mean time of the successes, the restricted mean time (failures
@@ -106,18 +107,27 @@ def tune_environment(env: Environment, plan: ComparePlan, seed: int, workers: in
     sets = {"layout": env.layout}
     if env.layout == "fixed":
         sets["layout_seed"] = env.layout_seed
+    from ..engines import run_point
+    from ..tuning import confirm_seed
+
     res = tune(env.scenario, "rvb", env.robots, list(SPACE), sets=sets, budget=plan.tune_budget,
                trials=plan.tune_trials, seed=seed, confirm_top=plan.confirm_top,
                confirm_trials=plan.confirm_trials, figures=False, workers=workers)
+    # the defaults are a candidate too: a short search may miss them, and a
+    # yardstick worse than the defaults would flatter every rule
+    default = run_point(env.params("rvb"), plan.confirm_trials, confirm_seed(seed), workers=workers)
+    if default.completion_rate > float(res.best["rate"]):
+        return {"alpha": 1.0, "ke_base": 180.0, "rate_confirmed": float(default.completion_rate),
+                "from": "defaults"}
     return {"alpha": float(res.best["alpha"]), "ke_base": float(res.best["ke_base"]),
-            "rate_confirmed": float(res.best["rate"])}
+            "rate_confirmed": float(res.best["rate"]), "from": "search"}
 
 
 def _tuned(envs: Sequence[Environment], plan: ComparePlan, seed: int, folder: Path | None,
            workers: int | None, progress: Callable[[str], None] | None) -> dict:
     """Every environment's tuned rvb, reusing ``tuned.json`` entries of the same plan and seed."""
     path = None if folder is None else folder / "tuned.json"
-    key = {"plan": asdict(plan), "seed": seed, "space": list(SPACE)}
+    key = {"plan": asdict(plan), "seed": seed, "space": list(SPACE), "candidates": "search and defaults"}
     tuned: dict = {}
     if path is not None and path.is_file():
         saved = json.loads(path.read_text())
@@ -145,6 +155,8 @@ def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
 def _results(df: pd.DataFrame, labels: list[tuple[Environment, str]]) -> pd.DataFrame:
     rows = []
     for (env, rule), r in zip(labels, df.itertuples()):
+        if r.scenario != env.label or (r.rule != rule and rule not in (TUNED, SHORT)):
+            raise RuntimeError(f"row {r.Index} is {r.scenario}/{r.rule}, expected {env.label}/{rule}")
         rtime = restricted_moments(r.successes, r.trials, r.time_mean if r.successes else 0.0,
                                    r.time_std if r.successes > 1 else 0.0, r.time_limit)[0]
         rows.append({"group": env.group, "environment": env.label, "scenario": env.scenario.name,
@@ -308,7 +320,16 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
             points.append((env.label, env.params("rvb", w_time=wait_for(1.0, env.params("rvb-wait")))))
     if progress:
         progress(f"running {len(points)} points of {plan.trials} trials")
-    df = run_sweep(points, plan.trials, seed, store=None if folder is None else folder / "store", workers=workers)
+    # a tuned rvb that kept the defaults is the rvb point itself: run each point once
+    index: dict[str, int] = {}
+    unique = []
+    for point in points:
+        if index.setdefault(point[1].canonical_json(), len(unique)) == len(unique):
+            unique.append(point)
+    df = run_sweep(unique, plan.trials, seed, store=None if folder is None else folder / "store", workers=workers)
+    if len(df) != len(unique):
+        raise RuntimeError(f"the sweep returned {len(df)} rows for {len(unique)} points")
+    df = df.iloc[[index[p.canonical_json()] for _, p in points]].reset_index(drop=True)
     res = _results(df, labels)
     summary = _summary(res)
     result = CompareResult(res, summary, tuned, headline(summary, res), folder)
@@ -340,7 +361,9 @@ def report(res: CompareResult, plan: ComparePlan, seed: int) -> str:
               f"robots {', '.join(map(str, plan.robots))}, {plan.trials} trials per point, root seed {seed}; "
               f"rvb tuned per environment over {', '.join(SPACE)} with {plan.tune_budget} TPE evaluations of "
               f"{plan.tune_trials} trials and its top {plan.confirm_top} confirmed on {plan.confirm_trials} "
-              "fresh trials, then re-run on the study's trials.", ""]
+              "fresh trials (rvb's defaults kept instead where they did better on the same fresh trials: "
+              f"{sum(t.get('from') == 'defaults' for t in res.tuned.values())} of {len(res.tuned)} environments), "
+              "then re-run on the study's trials.", ""]
     lines += ["## Summary by group", "",
               "| group | rule | envs | rate | time (successes) | restricted time | regret [95% CI] | vs rvb | better | worse | Wilcoxon p |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
