@@ -38,6 +38,20 @@ PY = sys.executable
 CASE_TIMEOUT = 30
 
 
+#: Invocations the driver runs before forking, to warm it up; each fails before writing anything.
+WARM_UP = [
+    ["simulate", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--trace", "/dev/full"],
+    ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--trials", "5", "--csv", "/dev/full"],
+    ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--scheduler", "foo://x:1"],
+    ["view", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--out", "/nonexistent-folder/v.png"],
+    ["view", "--trace", "/nonexistent-folder/t.json", "--out", "/nonexistent-folder/v.png"],
+    ["export", "/nonexistent-folder", "--csv", "/dev/full"],
+    ["scenarios", "frob"],
+    ["reproduce", "--trials", "0"],
+    ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--space", "alpha=0..2", "--trials", "0"],
+]
+
+
 # -- the driver (this file run as a script) ----------------------------------------
 
 
@@ -60,6 +74,15 @@ def _driver(spec_file: str) -> None:  # pragma: no cover - runs in its own proce
     import weaverbots.storage  # noqa: F401
     import weaverbots.tracefile  # noqa: F401
 
+    # A command's first run in a process costs ten times its later ones (lazy
+    # imports, caches): run each once here, failing before it writes anything,
+    # so that every child starts warm.
+    import contextlib
+    import io
+
+    for argv in WARM_UP:
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            cli.main(argv)
     import gc
 
     # What the children inherit stays out of their garbage collector: it would
