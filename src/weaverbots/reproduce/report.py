@@ -112,10 +112,11 @@ def draw_figures(result, plan) -> dict:
         title = f"{FIGURES[fid][1].split(':')[0]}: {load_scenario(s).title} ({s})"
         draw(fid, _key(fid, data[data.scenario == s], params, title),
              lambda s=s, title=title: F.fig_scenario(leaf, s, title))
-    a14 = _alpha_advantage(leaf, diff_ci)
-    tail = (f"{int(leaf[leaf.part == 'alpha'].robots.iloc[0]) if len(a14) else '?'} robots, KeBase=180 deg, "
-            "layout leaf")
-    draw("fig14", _key("fig14", a14, tail), lambda: F.fig14(a14, tail))
+    alpha_rows = leaf[leaf.part == "alpha"]
+    tail = f"{int(alpha_rows.robots.iloc[0]) if len(alpha_rows) else '?'} robots, KeBase=180 deg, layout leaf"
+    # the intervals (statsmodels) are computed only when the figure is drawn
+    draw("fig14", _key("fig14", data[data.part == "alpha"], tail),
+         lambda: F.fig14(_alpha_advantage(leaf, diff_ci), tail))
     draw("fig15", _key("fig15", data[data.part == "ke"], params), lambda: F.fig15(leaf))
     write_text(index_path, json.dumps(keys, indent=1), "out")
     return made
