@@ -26,7 +26,7 @@ from .. import __version__
 from .._io import atomic_write_text
 from . import style
 from .trace_view import (LANE_OFFSET, SCAN_RADIUS, WAIT_RADIUS, behaviour_segments, best_objects,
-                         completion, outcome_text, slot_spacing, wait_slots)
+                         completion, memory_columns, outcome_text, slot_spacing, wait_slots)
 
 
 def _b64(array: np.ndarray, dtype: str) -> str:
@@ -88,10 +88,10 @@ def view_data(trace, scenario: str | None = None) -> dict:
 
 def _memory(trace):
     """A memory rule's numbers per step and robot, for the robot table's extra columns (None: no memory)."""
-    if getattr(trace, "memory", None) is None or not trace.memory or not trace.memory[0]:
+    cols = memory_columns(trace)
+    if cols is None:
         return None
-    names = list(trace.memory[0][0])
-    values = np.array([[[r[n] for n in names] for r in step] for step in trace.memory], dtype=np.float64)
+    names, values = cols
     return {"names": names, "values": _b64(values, "f4")}
 
 

@@ -5,7 +5,8 @@ Pure NumPy, no matplotlib, so it is cheap to test: the behaviour chart's bars
 lane of each waiting robot at its object (:func:`wait_slots`) and the robots'
 positions in the working zone (:func:`robot_positions`), which the GIF/MP4
 animation draws and the HTML view recomputes in JavaScript (the browser test
-holds the two together).
+holds the two together); and, for a rule with memory, what each robot
+remembers (:func:`memory_columns`, the HTML view's extra table columns).
 
 Time convention: row ``t`` of a trace is the situation at the *end* of step
 ``t``; a segment covering rows ``start .. stop - 1`` is drawn over
@@ -262,3 +263,18 @@ def outcome_text(trace) -> str:
     u = trace.state_units[c.target]
     who = ", ".join(str(r) for r in c.robots)
     return f"success: time {c.time} (step {c.step}), object {c.target} (U={float(u):g}), robots {who}"
+
+
+def memory_columns(trace) -> tuple[list[str], np.ndarray] | None:
+    """A memory rule's shown numbers: their names and a ``(T, R, M)`` array; None without memory.
+
+    The names are what the rule's :meth:`~weaverbots.rules.memory.MemoryRule.display`
+    gives (the adaptive rules: ``Ke``, the Ke of the robot's last decision,
+    -1 when it went to a random unlifted object; and ``k``, ``fails`` or
+    ``standout`` where the rule uses them).
+    """
+    memory = getattr(trace, "memory", None)
+    if not memory or not memory[0]:
+        return None
+    names = list(memory[0][0])
+    return names, np.array([[[r[n] for n in names] for r in step] for step in memory], dtype=np.float64)
