@@ -237,7 +237,9 @@ def world(tmp_path_factory):
                       "def zero(values, rng, params):\n    return 0\n"),
         "p_signature.py": ("import weaverbots\n\n@weaverbots.register_rule('twoargs')\n"
                            "def twoargs(values, rng):\n    return 0\n"),
-        "p_kernel_float.py": ("import numba\nfrom weaverbots.rules.compiled import kernel_rule\n\n"
+        "p_kernel_float.py": ("import numba\ntry:\n    from weaverbots.rules.compiled import kernel_rule\n"
+                              "except ImportError:  # its older home\n"
+                              "    from weaverbots.engines.fast import kernel_rule\n\n"
                               "@numba.njit(cache=False)\ndef half(values, state, alpha, ke_base, rvb_on_equal):\n"
                               "    return 1.5\n\nkernel_rule('half', half)\n"),
         "p_badname.py": "import weaverbots\nweaverbots.register_rule('a b', lambda v, r, p: 0)\n",
