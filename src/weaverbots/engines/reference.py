@@ -133,14 +133,7 @@ class _Recorder:
 
 def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None = None) -> TrialResult:
     """Run one trial on a given random stream (MODEL.md sections 3-4)."""
-    rule = registry.get(params.rule)
-    choose = rule.choose
-    if rule.kernel is not None and choose is rule.kernel:
-        # a compiled rule registered as its own choose: run its Python twin,
-        # which calls the same kernel on this stream (weaverbots.engines.fast)
-        from .fast import kernel_choose
-
-        choose = kernel_choose(rule.kernel)
+    choose = registry.get(params.rule).choose
     units = lay_out(params, rng)
     n = units.size
     best = units == units.max()
@@ -244,12 +237,19 @@ def trace_trial(params: Params, seed: int = 0, trial: int = 0) -> Trace:
     return tr
 
 
-def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0) -> TrialBatch:
-    """Trials ``first .. first + trials - 1`` of a point, as a :class:`TrialBatch`."""
+def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
+               out_draws: np.ndarray | None = None) -> TrialBatch:
+    """Trials ``first .. first + trials - 1`` of a point, as a :class:`TrialBatch`.
+
+    ``out_draws``, when given (length ``trials``), receives each trial's number
+    of draws from its stream.
+    """
     pseed = point_seed(seed, params.canonical_json())
     batch = TrialBatch.empty(trials, first)
     for k in range(trials):
         res = simulate_trial(params, TrialRandom(trial_key(pseed, first + k)))
+        if out_draws is not None:
+            out_draws[k] = res.draws
         batch.success[k] = res.success
         if res.success:
             batch.time[k] = res.time

@@ -43,9 +43,9 @@ class Rule:
     choose : callable
         ``choose(values, rng, params) -> int``, run by the reference engine.
     kernel : object or None
-        A compiled twin for the fast engine (see :mod:`weaverbots.engines.fast`),
-        or None when the rule is plain Python (it then runs on the reference
-        engine only).
+        The compiled kernel the fast engine runs (see
+        :mod:`weaverbots.rules.compiled`), or None when the rule is plain Python
+        (the fast engine then falls back to the reference engine).
     builtin : bool
         True for the paper's four rules.
     description : str
@@ -83,6 +83,12 @@ class RuleRegistry:
             raise RuleError(f"rule {name!r} is already registered; pass replace=True to replace it")
         if not callable(choose):
             raise RuleError(f"rule {name!r}: choose must be callable")
+        if kernel is not None and choose is kernel:
+            # a kernel given as its own choose: the reference engine runs its Python
+            # twin, the same kernel on the same stream (weaverbots.rules.compiled)
+            from .compiled import kernel_choose
+
+            choose = kernel_choose(kernel)
         rule = Rule(name, choose, kernel, builtin, description or (choose.__doc__ or "").strip().split("\n")[0])
         self._rules[name] = rule
         return rule
@@ -123,7 +129,10 @@ def register_rule(name: str, choose: ChooseFn | None = None, *, kernel: Any = No
     choose : callable, optional
         ``choose(values, rng, params) -> int``. Omit to use as a decorator.
     kernel : optional
-        A compiled twin for the fast engine; see :mod:`weaverbots.engines.fast`.
+        A compiled kernel for the fast engine, with ``choose`` its Python twin
+        (it is then up to you that the two draw alike). To register a compiled
+        rule, use :func:`weaverbots.rules.compiled.kernel_rule`: it builds the
+        twin from the kernel.
     description : str
         One line shown by listings (default: the first line of the docstring).
     replace : bool
