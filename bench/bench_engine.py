@@ -63,7 +63,7 @@ def main() -> None:
     fast.run_trials(params, 2000, 0)  # warm-up: compile or load from cache
     rows = []
     for workers in (1, 2):
-        run = lambda p, n, s, w=workers: fast.run_trials(p, n, s, workers=w)  # noqa: E731
+        run = lambda p, n, s, w=workers: wb.run_trials(p, n, s, engine="fast", workers=w)  # noqa: E731
         run(params, min(args.trials, 20_000), 0)  # warm-up of this configuration
         rate, step_rate, cpu_rate, batch = measure(run, params, args.trials, args.repeats)
         rows.append((f"fast, {workers} core{'s' if workers > 1 else ''}", args.trials,

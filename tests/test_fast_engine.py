@@ -12,6 +12,7 @@ import random
 import subprocess
 import sys
 import threading
+import warnings
 
 import numpy as np
 import pytest
@@ -78,20 +79,27 @@ def _draw_config(i: int):
     large = i % 40 == 39
     n0 = r.randint(1, 5)
     capacity = r.choice([0, 0, n0, n0 + 1, n0 + r.randint(2, 6)])
+    s_time, f_time = r.randint(1, 5), r.randint(1, 5)
+    release = r.choice([0, 1, r.randint(0, 15)])
+    # Every configuration can succeed (a failing trial whose dynamics are wrong
+    # still shows in its draws, but one that can never succeed tests less): the
+    # first n0 robots, released (n0 - 1) * release apart, could all be waiting
+    # at the best object by step (n0 - 1) * release + s_time + f_time.
+    earliest = (n0 - 1) * release + s_time + f_time
     p = wb.Params(
         state_units=units,
         rule=r.choice(["random", "local", "exploring", "rvb", "rvb"]),
-        robots=r.randint(60, 120) if large else r.randint(1, 40),
+        robots=r.randint(60, 120) if large else r.randint(n0, 40),
         layout=r.choice(["leaf", "given", "shuffled"]),
         n0=n0,
         capacity=capacity,
-        s_time=r.randint(1, 5),
-        f_time=r.randint(1, 5),
-        w_time=r.choice([1, 2, r.randint(1, 40), r.randint(20, 200)]),
+        s_time=s_time,
+        f_time=f_time,
+        w_time=(n0 - 1) * release + r.choice([1, 2, r.randint(1, 40), r.randint(20, 200)]),
         b_time=r.randint(1, 5),
-        release_interval=r.choice([0, 1, r.randint(0, 15)]),
-        time_limit=r.choice([1, r.randint(1, 60), r.randint(50, 300), r.randint(200, 600),
-                             r.randint(200, 600)]),
+        release_interval=release,
+        time_limit=earliest + r.choice([0, r.randint(1, 60), r.randint(50, 300),
+                                        r.randint(200, 600), r.randint(200, 600)]),
         alpha=r.choice([0.0, 0.3, 1.0, 1.0, 1.5, 2.0, r.uniform(0, 3)]),
         ke_base=r.choice([180.0, 180.0, 90.0, 1e-3, r.uniform(0.1, 180)]),
         reset_wait=r.random() < 0.4,
@@ -110,12 +118,49 @@ def _assert_same(a: wb.TrialBatch, b: wb.TrialBatch, what) -> None:
     assert a.first == b.first
 
 
+def twin(p: wb.Params, trials: int, seed: int = 0, first: int = 0, what=None) -> wb.TrialBatch:
+    """Run both engines; assert identical outcomes and draws, trial for trial.
+
+    Equal draw counts catch wrong dynamics that do not change an outcome (a
+    failing trial that should have failed otherwise). Returns the fast batch.
+    """
+    what = what if what is not None else (p, seed, first)
+    fast_draws = np.zeros(trials, dtype=np.uint64)
+    ref_draws = np.zeros(trials, dtype=np.uint64)
+    a = fast.run_trials(p, trials, seed, first, out_draws=fast_draws)
+    b = reference.run_trials(p, trials, seed, first, out_draws=ref_draws)
+    _assert_same(a, b, what)
+    np.testing.assert_array_equal(fast_draws, ref_draws, err_msg=f"draws of {what}")
+    return a
+
+
 @pytest.mark.parametrize("i", range(240))
 def test_identical_outcomes_random_configurations(i):
     p, seed, first, trials = _draw_config(i)
-    a = fast.run_trials(p, trials, seed, first)
-    b = reference.run_trials(p, trials, seed, first)
-    _assert_same(a, b, (p, seed, first))
+    twin(p, trials, seed, first)
+
+
+def test_random_configurations_mostly_succeed():
+    """At least a third of the trials compared above succeed, and most configurations do."""
+    ok = total = configs_ok = 0
+    for i in range(240):
+        p, seed, first, trials = _draw_config(i)
+        b = fast.run_trials(p, trials, seed, first)
+        ok += int(b.success.sum())
+        total += trials
+        configs_ok += bool(b.success.any())
+    assert ok >= total / 3
+    assert configs_ok >= 240 * 2 / 3
+
+
+def test_draw_counts_are_those_of_the_stream():
+    """``out_draws`` is the number of draws, not some other function of the stream."""
+    p = _s3(robots=5, layout="shuffled")
+    draws = np.zeros(3, dtype=np.uint64)
+    fast.run_trials(p, 3, 7, out_draws=draws)
+    for k in range(3):
+        res = reference.simulate_trial(p, reference.trial_stream(p, 7, k))
+        assert res.draws == int(draws[k]) > p.n_objects - 1  # the shuffle draws N - 1
 
 
 def test_configurations_cover_the_model():
@@ -134,7 +179,7 @@ def test_configurations_cover_the_model():
 @pytest.mark.parametrize("rule", ["random", "local", "exploring", "rvb"])
 def test_identical_outcomes_on_the_scenarios(name, rule):
     p = wb.load_scenario(name).params(rule=rule, robots=12)
-    _assert_same(fast.run_trials(p, 6, 11), reference.run_trials(p, 6, 11), (name, rule))
+    twin(p, 6, 11, what=(name, rule))
 
 
 def test_rvb_variants_and_shuffled_on_s3():
@@ -142,7 +187,7 @@ def test_rvb_variants_and_shuffled_on_s3():
     for changes in ({"reset_wait": True}, {"rvb_on_equal": True}, {"layout": "shuffled"},
                     {"capacity": 0}, {"alpha": 0.5, "ke_base": 30.0}, {"release_interval": 0}):
         p = base.replace(**changes)
-        _assert_same(fast.run_trials(p, 8, 5), reference.run_trials(p, 8, 5), changes)
+        twin(p, 8, 5, what=changes)
 
 
 @pytest.mark.parametrize("changes", [
@@ -158,7 +203,7 @@ def test_event_queue_boundaries(changes):
     for layout in ("leaf", "shuffled"):
         p = wb.load_scenario("s3").params(**{"rule": "rvb", "robots": 12, "layout": layout,
                                              "reset_wait": layout == "shuffled", **changes})
-        _assert_same(fast.run_trials(p, 4, 8), reference.run_trials(p, 4, 8), changes)
+        twin(p, 4, 8, what=changes)
 
 
 @pytest.mark.parametrize("rule", ["random", "local", "exploring", "rvb"])
@@ -170,7 +215,7 @@ def test_event_queue_boundaries(changes):
 def test_long_trials_of_large_swarms(rule, changes):
     """More than 64 robots (the scanned event queue) over long trials."""
     p = wb.load_scenario("s2").params(rule=rule, **changes)
-    _assert_same(fast.run_trials(p, 2, 1), reference.run_trials(p, 2, 1), (rule, changes))
+    twin(p, 2, 1, what=(rule, changes))
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)
@@ -178,8 +223,7 @@ def test_long_trials_of_large_swarms(rule, changes):
                     max_w_time=200, max_release=20, max_time_limit=400), seed=st.integers(0, 2**40), first=st.integers(0, 10**9))
 def test_identical_outcomes_hypothesis(p, seed, first):
     """The same property, with shrinking to a small counterexample if it fails."""
-    _assert_same(fast.run_trials(p, 3, seed, first), reference.run_trials(p, 3, seed, first),
-                 (p, seed, first))
+    twin(p, 3, seed, first)
 
 
 def test_huge_durations_release_intervals_and_trial_indices():
@@ -190,8 +234,7 @@ def test_huge_durations_release_intervals_and_trial_indices():
                     {"robots": 5, "n0": 2, "capacity": 5, "release_interval": 300}):
         p = _s3(time_limit=300, **changes)
         for first in (0, 2**62 - 5):
-            _assert_same(fast.run_trials(p, 4, 6, first), reference.run_trials(p, 4, 6, first),
-                         (changes, first))
+            twin(p, 4, 6, first, what=(changes, first))
     with pytest.raises(wb.ParameterError):
         fast.run_trials(_s3(), 10, first=2**62)
 
@@ -207,7 +250,7 @@ def test_outcomes_do_not_depend_on_workers_or_chunking():
     p = _s3(layout="shuffled")
     whole = fast.run_trials(p, 3000, seed=4)
     for workers in (2, 3, 8):
-        _assert_same(fast.run_trials(p, 3000, seed=4, workers=workers), whole, workers)
+        _assert_same(wb.run_trials(p, 3000, seed=4, workers=workers), whole, workers)
     pieces = [fast.run_trials(p, n, seed=4, first=f) for f, n in ((0, 1), (1, 999), (1000, 2000))]
     _assert_same(wb.TrialBatch.concat(pieces), whole, "pieces")
     _assert_same(wb.run_trials(p, 3000, seed=4, workers=None), whole, "all cores")
@@ -303,7 +346,7 @@ def test_compiled_user_rule_agrees_across_engines(user_rules):
     for rule in ("test-lowest", "test-near-best"):
         for changes in ({}, {"layout": "shuffled", "reset_wait": True}, {"capacity": 0, "robots": 25}):
             p = _s3(rule=rule, **changes)
-            _assert_same(fast.run_trials(p, 10, 3), reference.run_trials(p, 10, 3), (rule, changes))
+            twin(p, 10, 3, what=(rule, changes))
             # the Python twin counts the kernel's draws like TrialRandom does
             res = reference.run_trial(p, 3, 0)
             assert res.draws > 0
@@ -313,7 +356,7 @@ def test_kernel_registered_as_its_own_choose_runs_in_both_engines():
     wb.register_rule("test-own-twin", _near_best, kernel=_near_best, replace=True)
     try:
         p = _s3(rule="test-own-twin")
-        _assert_same(fast.run_trials(p, 8, 2), reference.run_trials(p, 8, 2), "own twin")
+        twin(p, 8, 2, what="own twin")
     finally:
         wb.rules.unregister("test-own-twin")
 
@@ -341,32 +384,48 @@ def test_kernel_with_wrong_signature_is_a_clear_error():
         wb.rules.unregister("test-two-args")
 
 
-def test_plain_python_rule_falls_back_to_reference_with_a_warning():
-    def pick_first_unlifted(values, rng, params):
-        zeros = np.flatnonzero(values == 0)
-        return int(zeros[rng.below(zeros.size)]) if zeros.size else rng.below(values.size)
+def _first_unlifted(values, rng, params):
+    """The lowest unlifted object, else a random one (plain Python)."""
+    zeros = np.flatnonzero(values == 0)
+    return int(zeros[0]) if zeros.size else rng.below(values.size)
 
-    wb.register_rule("test-plain", pick_first_unlifted, replace=True)
+
+@njit
+def _first_unlifted_kernel(values, state, alpha, ke_base, rvb_on_equal):
+    for i in range(values.size):
+        if values[i] == 0.0:
+            return i
+    return below(state, values.size)
+
+
+def test_plain_python_rule_falls_back_to_reference_with_a_warning(user_rules):
+    draws = np.zeros(6, dtype=np.uint64)
+    wb.register_rule("test-plain", _first_unlifted, replace=True)
     try:
-        p = _s3(rule="test-plain")
+        p = _s3(rule="test-plain", robots=20, n0=2)
         with pytest.warns(ReferenceFallbackWarning, match="test-plain.*reference") as rec:
-            got = wb.run_trials(p, 4, 1, engine="fast")
-        assert len(rec) == 1 and rec[0].filename == __file__
-        _assert_same(got, reference.run_trials(p, 4, 1), "fallback")
-        # called from no user's code (a thread pool; the CLI's framework): one line
-        # from "weaverbots", without a puzzling source line
-        import warnings
-        from concurrent.futures import ThreadPoolExecutor
-
-        with warnings.catch_warnings(record=True) as rec:
-            warnings.simplefilter("always")
-            with ThreadPoolExecutor(1) as pool:
-                pool.submit(fast.run_trials, p, 2, 1).result()
-        assert [(w.category, w.filename) for w in rec] == [(ReferenceFallbackWarning, "weaverbots")]
+            got = wb.run_trials(p, 6, 1, engine="fast")
+        # one line, from "weaverbots", without a puzzling source line
+        assert [w.filename for w in rec] == ["weaverbots"]
         assert "\n" not in warnings.formatwarning(rec[0].message, rec[0].category,
                                                   rec[0].filename, rec[0].lineno).strip()
+        with pytest.warns(ReferenceFallbackWarning):
+            fast.run_trials(p, 6, 1, out_draws=draws)
+        # once per rule and process under the default filter
+        with warnings.catch_warnings(record=True) as again:
+            warnings.simplefilter("default")
+            fast.run_trials(p, 2, 1)
+            fast.run_trials(p, 2, 1)
+        assert len(again) <= 1
     finally:
         wb.rules.unregister("test-plain")
+    # What ran is the rule itself: the same dynamics compiled, under the same
+    # name (so the same streams), run by the kernel give the same outcomes and draws.
+    user_rules("test-plain", _first_unlifted_kernel)
+    compiled_draws = np.zeros(6, dtype=np.uint64)
+    _assert_same(got, fast.run_trials(p, 6, 1, out_draws=compiled_draws), "fallback")
+    np.testing.assert_array_equal(draws, compiled_draws)
+    assert got.success.sum() >= 2
 
 
 # -- large swarms and many objects ---------------------------------------------------
@@ -381,7 +440,7 @@ def test_ten_thousand_robots():
     assert (b.time == first_arrival).all()
     assert (b.finished_unit == 18.0).all() and (b.finished_at == 7).all()
     q = _s3(robots=10_000, capacity=0, release_interval=1, time_limit=50)
-    _assert_same(fast.run_trials(q, 1, 2), reference.run_trials(q, 1, 2), "10k robots")
+    twin(q, 1, 2, what="10k robots")
 
 
 def test_ten_thousand_objects():
@@ -395,7 +454,7 @@ def test_ten_thousand_objects():
     assert (b.time[~b.success] == -1).all() and (b.finished_at[~b.success] == -1).all()
     assert (b.finished_unit[b.success] == 20.0).all()
     assert ((b.finished_at[b.success] >= 0) & (b.finished_at[b.success] < 10_001)).all()
-    _assert_same(fast.run_trials(p, 2, 5), reference.run_trials(p, 2, 5), "10k objects")
+    twin(p, 2, 5, what="10k objects")
 
 
 _MEMORY_PROBE = """
@@ -407,7 +466,7 @@ fast.run_trials(p, 100)
 before = rtsys.get_allocation_stats()
 rss = []
 for _ in range(4):
-    fast.run_trials(p, 50_000, workers=2)
+    wb.run_trials(p, 50_000, workers=2)
     rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 after = rtsys.get_allocation_stats()
 print(after.alloc - before.alloc, after.free - before.free, rss[1], rss[-1])
@@ -426,11 +485,9 @@ def test_memory_is_flat_however_many_trials_run():
 
 
 def test_point_seed_is_that_of_rng_py():
-    p = _s3(alpha=0.0)
-    q = _s3(alpha=-0.0)  # equal, but a different canonical text, hence seed
-    assert fast._point_seed(p, 3) == pyrng.point_seed(3, p.canonical_json())
-    assert fast._point_seed(q, 3) == pyrng.point_seed(3, q.canonical_json())
-    _assert_same(fast.run_trials(q, 5, 3), reference.run_trials(q, 5, 3), "alpha -0.0")
+    """Both engines seed a point from its canonical text, whatever it prints."""
+    for alpha in (0.0, -0.0, 0.5):
+        twin(_s3(alpha=alpha, robots=5), 5, 3, what=f"alpha {alpha!r}")
 
 
 # -- laziness ----------------------------------------------------------------------

@@ -13,6 +13,7 @@ and does not import Numba.
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 
 from ..errors import ParameterError
 from ..measures import PointMeasures, summarise
@@ -21,6 +22,9 @@ from ..params import Params
 
 ENGINES = ("fast", "reference")
 DEFAULT_ENGINE = "fast"
+
+#: Fewer trials than this are not worth a thread of their own.
+MIN_PIECE = 64
 
 
 def check_engine(engine: str) -> str:
@@ -61,20 +65,30 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     engine : str
         ``fast`` or ``reference``; both give identical outcomes.
     workers : int or None
-        Threads for the fast engine (None: all cores); outcomes do not depend
-        on it. The reference engine always runs on one thread.
+        Threads for the fast engine (None: all cores), each running a piece of
+        consecutive trials (a few pieces per thread, for balance); outcomes do
+        not depend on it. The reference engine always runs on one thread.
     """
     check_engine(engine)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ParameterError("trials", trials, "allowed: a positive integer")
-    if engine == "fast":
-        from . import fast
+    workers = _check_workers(workers)
+    if engine == "reference":
+        from . import reference
 
-        return fast.run_trials(params, trials, seed, first, _check_workers(workers))
-    _check_workers(workers)
-    from . import reference
+        return reference.run_trials(params, trials, seed, first)
+    from . import fast
 
-    return reference.run_trials(params, trials, seed, first)
+    pieces = 1 if workers == 1 else min(4 * workers, max(1, trials // MIN_PIECE))
+    if pieces == 1:
+        return fast.run_trials(params, trials, seed, first)
+    # every trial owns its stream, so a point's trials split into consecutive
+    # pieces give the same batch; the kernel releases the GIL, so threads overlap
+    size = -(-trials // pieces)
+    with ThreadPoolExecutor(max_workers=min(workers, pieces)) as pool:
+        parts = list(pool.map(lambda o: fast.run_trials(params, min(size, trials - o), seed, first + o),
+                              range(0, trials, size)))
+    return TrialBatch.concat(parts)
 
 
 def run_point(params: Params, trials: int = 500, seed: int = 0,

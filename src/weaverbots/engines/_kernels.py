@@ -4,6 +4,17 @@ Everything the chunk kernel calls lives in this one file on purpose: Numba's
 on-disk cache (``cache=True``) is invalidated by a change of the file that
 holds the cached function, not by changes in other files it calls into.
 
+The kernel is made of small compiled pieces, each testable on its own (and
+reusable by other kernels): the random stream (a port of
+:mod:`weaverbots.rng`); the snapshot's summary (:func:`summarise`, with
+:func:`lift` and :func:`unlift` keeping the lifted objects); the rules
+(:func:`rule_random`, :func:`rule_local`, :func:`rule_exploring`,
+:func:`rule_rvb`, dispatched by :func:`decide`), each drawing exactly as
+:mod:`weaverbots.rules.builtin`; the queue of next transitions (the timing
+wheel :func:`wheel_put`, :func:`wheel_take`, :func:`wheel_move`,
+:func:`wheel_next`, or :func:`scan_due`); and the chunk of trials
+:func:`_run_chunk` that strings them together.
+
 Nothing here is compiled at import. :func:`chunk_kernel` builds the cached
 dispatcher of :func:`_run_chunk` on first use; the small helpers are compiled
 with it (or on their first call from Python).
@@ -23,6 +34,8 @@ import numpy as np
 from numba import njit, types
 from numba import config as _numba_config
 from numba.cpython.unsafe.numbers import trailing_zeros  # cttz; Numba is pinned
+
+from ..rng import GOLDEN
 
 if _numba_config.DISABLE_JIT:  # kernels run as Python (coverage): a Python twin of cttz
     def trailing_zeros(m):  # noqa: F811
@@ -46,6 +59,18 @@ BUILTIN_RULE_CODES = {
 STATUS_OK, STATUS_BAD_TARGET = 0, 1
 
 _KW = dict(nogil=True, cache=True, error_model="numpy")
+# The chunk kernel's pieces allocate nothing, so they are compiled without
+# Numba's reference counting (``_nrt=False``, an option of the pinned Numba):
+# with it, every call (inlined or not) counts references to its array
+# arguments with atomic operations, which made the kernel twice as slow.
+_PIECE = dict(_KW, _nrt=False)
+
+#: "Never": later than any step.
+_BIG = np.iinfo(np.int64).max
+
+# Every draw adds GOLDEN to a stream's state; GOLDEN is odd, so it has an
+# inverse modulo 2**64 and the number of draws between two states is exact.
+_GOLDEN_INV = pow(GOLDEN, -1, 1 << 64)
 
 
 # -- the random stream (a port of weaverbots.rng) ------------------------------
@@ -97,13 +122,320 @@ def no_user_rule(values, state, alpha, ke_base, rvb_on_equal):
     return np.int64(-1)
 
 
+# -- the snapshot's summary (what the built-in rules decide on) -------------------
+#
+# The built-in rules read the snapshot V_i = U_i N_i (eq. 2) only through the
+# lifted objects P (N_i > 0, kept ascending as N changes), Vmax, Vmin, the
+# objects at Vmax (ascending) and, for rvb, Ke (eq. 4). A kernel recomputes the
+# summary at the first decision after N changed.
+
+
+@njit(**_PIECE)
+def lift(lifted, n_lifted, g):
+    """Insert object ``g`` into the ascending ``lifted[:n_lifted]``; the new length."""
+    a = n_lifted
+    while a > 0 and lifted[a - 1] > g:
+        lifted[a] = lifted[a - 1]
+        a -= 1
+    lifted[a] = g
+    return n_lifted + 1
+
+
+@njit(**_PIECE)
+def unlift(lifted, n_lifted, g):
+    """Remove object ``g`` from the ascending ``lifted[:n_lifted]``; the new length."""
+    a = 0
+    while lifted[a] != g:
+        a += 1
+    n_lifted -= 1
+    while a < n_lifted:
+        lifted[a] = lifted[a + 1]
+        a += 1
+    return n_lifted
+
+
+@njit(**_PIECE)
+def summarise(units, occ, lifted, n_lifted, ties, rvb, alpha, ke_base):
+    """The summary of the snapshot ``V = units * occ`` over ``lifted[:n_lifted]``.
+
+    Writes the objects at ``Vmax`` into ``ties`` (ascending, since ``lifted``
+    is) and returns ``(n_ties, vmax, vmin, ke)``: ``vmax`` is -1 and ``vmin``
+    inf when nothing is lifted; ``ke`` is eq. 4 (:func:`exploration_coefficient`)
+    when ``rvb`` and at least two objects are lifted, else -1.
+    """
+    n_ties = 0
+    vmax = -1.0
+    vmin = np.inf
+    for a in range(n_lifted):
+        i = lifted[a]
+        v = units[i] * occ[i]  # eq. 2
+        if v > vmax:
+            vmax = v
+            ties[0] = i
+            n_ties = 1
+        elif v == vmax:
+            ties[n_ties] = i
+            n_ties += 1
+        if v < vmin:
+            vmin = v
+    ke = -1.0
+    if rvb and n_lifted >= 2:
+        ke = exploration_coefficient(vmax, vmin, alpha, ke_base)
+    return n_ties, vmax, vmin, ke
+
+
+@njit(**_PIECE)
+def exploration_coefficient(vmax, vmin, alpha, ke_base):
+    """Eqs. 3-4: ``Ke = KeBase / Rv**alpha`` with ``Rv = Vmax / Vmin``."""
+    rv = vmax / vmin
+    # pow(rv, 1) is rv exactly, so skip the call
+    return ke_base / (rv if alpha == 1.0 else rv**alpha)
+
+
+# -- the rules (rules/builtin.py, draw for draw) -----------------------------------
+
+
+@njit(**_PIECE)
+def random_unlifted(n, lifted, n_lifted, state):
+    """Uniformly among the unlifted objects, or among all when every one is lifted."""
+    if n_lifted == n:
+        return below(state, n)
+    # the g-th unlifted object: step over the lifted ones
+    g = below(state, n - n_lifted)
+    for a in range(n_lifted):
+        if lifted[a] > g:
+            break
+        g += 1
+    return g
+
+
+@njit(**_PIECE)
+def nearest_object(b, theta, n):
+    """The object nearest heading ``phi_b + theta`` degrees: ``floor(b + theta n / 360 + 1/2) mod n``."""
+    g = np.int64(math.floor(b + theta * np.float64(n) / 360.0 + 0.5))
+    # Python's g % n; |theta| <= 180 keeps g in [-n, 2n)
+    if g < 0:
+        g += n
+    elif g >= n:
+        g -= n
+    return g
+
+
+@njit(**_PIECE)
+def rule_random(n, state):
+    """``random``: any object, uniformly."""
+    return below(state, n)
+
+
+@njit(**_PIECE)
+def rule_local(n, n_lifted, ties, n_ties, state):
+    """``local``: the largest value (ties at random) if anything is lifted, else random."""
+    if n_lifted > 0:
+        return ties[below(state, n_ties)]
+    return below(state, n)
+
+
+@njit(**_PIECE)
+def rule_exploring(n, lifted, n_lifted, ties, n_ties, vmax, vmin, state):
+    """``exploring`` (Fig. 3): the largest value only if a lower one is seen."""
+    if n_lifted >= 2 and vmax > vmin:
+        return ties[below(state, n_ties)]
+    return random_unlifted(n, lifted, n_lifted, state)
+
+
+@njit(**_PIECE)
+def rule_rvb(n, lifted, n_lifted, ties, n_ties, vmax, vmin, ke, rvb_on_equal, state):
+    """``rvb`` (Fig. 5, eqs. 3-5): explore around the best object by up to ``Ke``."""
+    if n_lifted >= 2 and (vmax > vmin or rvb_on_equal):
+        b = ties[below(state, n_ties)]
+        theta = ke * (2.0 * next_double(state) - 1.0)  # eq. 5
+        return nearest_object(b, theta, n)
+    return random_unlifted(n, lifted, n_lifted, state)
+
+
+@njit(**_PIECE)
+def decide(rule, kernel, units, occ, values, lifted, n_lifted, ties, n_ties, vmax, vmin, ke,
+           state, alpha, ke_base, rvb_on_equal):
+    """One decision (S -> F): the chosen object, drawing as :mod:`weaverbots.rules.builtin`.
+
+    The one-call form of a decision, for kernels that decide seldom (and for
+    tests). :func:`_run_chunk` makes the same calls to the rule kernels
+    itself: through this function, with its sixteen arguments, the benchmark
+    ran about 8% slower.
+
+    Parameters
+    ----------
+    rule : int
+        A ``RULE_*`` code; ``RULE_USER`` calls ``kernel`` on ``values``, which
+        it fills with ``units * occ`` first.
+    kernel : first-class function
+        The user rule's kernel (:data:`KERNEL_SIGNATURE`), else a placeholder.
+    units, occ : the snapshot's state units (as laid out) and occupancies ``N``.
+    values : float64[n]
+        Work array for ``RULE_USER``.
+    lifted, n_lifted, ties, n_ties, vmax, vmin, ke :
+        The snapshot's summary (:func:`summarise`), read by the built-in rules;
+        ``RULE_RANDOM`` and ``RULE_USER`` need none of it.
+    state : uint64[1]
+        The trial's stream.
+    alpha, ke_base, rvb_on_equal : the point's parameters.
+
+    Returns
+    -------
+    int
+        The object index; a user kernel's result is returned unchecked.
+    """
+    n = units.size
+    if rule == RULE_RANDOM:
+        return rule_random(n, state)
+    if rule == RULE_LOCAL:
+        return rule_local(n, n_lifted, ties, n_ties, state)
+    if rule == RULE_EXPLORING:
+        return rule_exploring(n, lifted, n_lifted, ties, n_ties, vmax, vmin, state)
+    if rule == RULE_RVB:
+        return rule_rvb(n, lifted, n_lifted, ties, n_ties, vmax, vmin, ke, rvb_on_equal, state)
+    for i in range(n):
+        values[i] = units[i] * occ[i]
+    return kernel(values, state, alpha, ke_base, rvb_on_equal)
+
+
+# -- scheduling: the queue of next transitions ---------------------------------------
+#
+# Up to 64 robots: a timing wheel, one bit per robot in the slot of its next
+# transition step (modulo a power of two longer than any state), so finding
+# the next event step and its robots in index order costs a few word
+# operations. More robots: a scan of ``nxt`` per event step.
+
+
+@njit(**_PIECE)
+def wheel_slots(robots, longest):
+    """Slots of the timing wheel for states up to ``longest`` steps; 0: scan instead."""
+    size = 1
+    while size <= longest:
+        size *= 2
+    if robots <= 64 and size <= 65536:
+        return size
+    return 0
+
+
+@njit(**_PIECE)
+def wheel_put(wheel, r, x):
+    """Queue robot ``r`` for step ``x``."""
+    wheel[x & (wheel.size - 1)] |= np.uint64(1) << np.uint64(r)
+
+
+@njit(**_PIECE)
+def wheel_take(wheel, t, due):
+    """Move the robots queued for step ``t`` into ``due``, in index order; their number."""
+    slot = t & (wheel.size - 1)
+    m = wheel[slot]
+    wheel[slot] = np.uint64(0)
+    nd = 0
+    while m != np.uint64(0):
+        due[nd] = trailing_zeros(m)
+        nd += 1
+        m &= m - np.uint64(1)
+    return nd
+
+
+@njit(**_PIECE)
+def wheel_move(wheel, r, old, new):
+    """Requeue robot ``r`` from step ``old`` to step ``new``."""
+    mask = wheel.size - 1
+    wheel[old & mask] &= ~(np.uint64(1) << np.uint64(r))
+    wheel[new & mask] |= np.uint64(1) << np.uint64(r)
+
+
+@njit(**_PIECE)
+def wheel_next(wheel, t, stop):
+    """The first step after ``t`` with a queued robot, or ``stop`` if none comes before it."""
+    mask = wheel.size - 1
+    t += 1
+    while t < stop and wheel[t & mask] == np.uint64(0):
+        t += 1
+    return t
+
+
+@njit(**_PIECE)
+def scan_due(nxt, released, t, due):
+    """The robots of ``0 .. released - 1`` due at step ``t`` into ``due`` (index order).
+
+    Returns ``(nd, newmin)``: their number and the earliest other transition step.
+    """
+    nd = 0
+    newmin = _BIG
+    for r in range(released):
+        x = nxt[r]
+        if x == t:
+            due[nd] = r
+            nd += 1
+        elif x < newmin:
+            newmin = x
+    return nd, newmin
+
+
+# -- one trial's pieces ----------------------------------------------------------------
+
+
+@njit(**_PIECE)
+def shuffle(units, base_units, state):
+    """The ``shuffled`` layout's Fisher-Yates permutation of ``base_units`` into ``units``."""
+    n = base_units.size
+    for i in range(n):
+        units[i] = base_units[i]
+    for i in range(n - 1, 0, -1):
+        j = below(state, i + 1)
+        tmp = units[i]
+        units[i] = units[j]
+        units[j] = tmp
+
+
+@njit(**_PIECE)
+def completed_at(joined_now, narr, units, umax, occ, n0):
+    """The lowest best object among ``joined_now[:narr]`` holding ``n0`` robots, or -1.
+
+    Completion can newly hold only at an object joined in this step (``N_i``
+    grows only by arrivals).
+    """
+    done = -1
+    for a in range(narr):
+        g = joined_now[a]
+        if units[g] == umax and occ[g] >= n0 and (done < 0 or g < done):
+            done = g
+    return done
+
+
+@njit(**_PIECE)
+def queue(wheel, use_wheel, nxt, r, x, newmin):
+    """Robot ``r``'s next transition is at step ``x``: queue it; the new earliest step (scan)."""
+    nxt[r] = x
+    if use_wheel:
+        wheel_put(wheel, r, x)
+    elif x < newmin:
+        return x
+    return newmin
+
+
+@njit(**_PIECE)
+def reset_waits(st, tgt, nxt, joined, released, t, x, wheel, use_wheel):
+    """``reset_wait``: every robot waiting at an object joined at step ``t`` gives up at ``x``.
+
+    Under the scan the earliest step stays a lower bound: these give-ups only move later.
+    """
+    for r in range(released):
+        if st[r] == _W and joined[tgt[r]] == t and nxt[r] != x:
+            if use_wheel:
+                wheel_move(wheel, r, nxt[r], x)
+            nxt[r] = x
+
+
 # -- one chunk of trials ---------------------------------------------------------
 
 
 def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                robots, n0, capacity, s_time, f_time, w_time, b_time,
                release_interval, time_limit, alpha, ke_base, reset_wait,
-               rvb_on_equal, out_time, out_at, out_unit, err):
+               rvb_on_equal, out_time, out_at, out_unit, out_draws, err):
     """Run trials ``first .. first + count - 1`` of a point (MODEL.md sections 2-5).
 
     The step schema of Fig. 8 with event jumping. Every robot's next transition
@@ -113,7 +445,7 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
     transition are skipped: in them nothing changes, no draw is made, and the
     completion test gives the answer of the step before (false). The queue of
     next transitions is a timing wheel of bit masks for up to 64 robots, a scan
-    of ``nxt`` per event step for more.
+    of ``nxt`` per event step for more (:func:`wheel_slots`).
 
     Within a step with transitions, the due robots are taken in index order.
     The decisions (S -> F) are made in a first pass, so they all see the
@@ -123,16 +455,10 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
     sees the arrivals and give-ups of lower-indexed robots at once. Decisions
     neither change ``N`` nor depend on the current one, so splitting the step
     into these passes gives the reference's outcome. Then ``reset_wait`` and
-    the completion test, which can only newly hold at an object joined in this
-    step (``N_i`` grows only by arrivals).
+    the completion test (:func:`completed_at`).
 
-    The built-in rules decide on a summary of the snapshot: the lifted objects
-    (kept sorted as ``N`` changes), ``Vmax``, ``Vmin`` and the objects at
-    ``Vmax``, recomputed at the first decision after ``N`` changed, and ``Ke``
-    at the first ``rvb`` exploration on it. ``rvb`` follows eqs. 3-5:
-    ``Rv = Vmax / Vmin``, ``Ke = KeBase / Rv**alpha``, ``theta_e = Ke (2u - 1)``,
-    target ``floor(b + theta_e N / 360 + 1/2) mod N``, in the reference's
-    floating-point operations and order.
+    The built-in rules decide (:func:`decide`) on the snapshot's summary
+    (:func:`summarise`), recomputed at the first decision after ``N`` changed.
 
     Parameters
     ----------
@@ -141,8 +467,7 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
     kernel : first-class function
         ``kernel(values, state, alpha, ke_base, rvb_on_equal) -> int64``.
     base_units : float64[:]
-        State units as laid out (``leaf``/``given``), or in scenario order
-        when ``shuffled``.
+        State units as laid out, or in scenario order when ``shuffled``.
     shuffled : bool
         Draw a Fisher-Yates permutation per trial, before anything else.
     pseed : uint64
@@ -153,6 +478,8 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
         Time consumption and object finished at, -1 on failure.
     out_unit : float64[count]
         State unit finished at, NaN on failure.
+    out_draws : uint64[count] or uint64[0]
+        Each trial's number of draws (for tests); empty: not counted.
     err : int64[2]
         On a bad user-rule target: ``(trial, target)``.
 
@@ -162,7 +489,6 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
         ``STATUS_OK`` or ``STATUS_BAD_TARGET``.
     """
     n = base_units.size
-    big = np.iinfo(np.int64).max
     units = base_units.copy()
     umax = base_units.max()
     occ = np.zeros(n, np.int64)           # N_i
@@ -177,45 +503,29 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
     pend = np.empty(robots, np.int64)     # queued non-decision transitions
     jl = np.empty(robots, np.int64)       # objects joined in this step
     rng = np.empty(1, np.uint64)
-    nf = np.float64(n)
-
-    # Event queue. Up to 64 robots: a timing wheel, one bit per robot in the
-    # slot of its next transition step (modulo a power of two longer than any
-    # state), so finding the next event step and its robots in index order costs
-    # a few word operations. More robots: a scan of ``nxt`` per event step.
-    longest = max(max(s_time, f_time), max(w_time, b_time))
-    size = 1
-    while size <= longest:
-        size *= 2
-    use_wheel = robots <= 64 and size <= 65536
-    wheel = np.zeros(size if use_wheel else 1, np.uint64)
-    mask = size - 1
-    one = np.uint64(1)
-    zero = np.uint64(0)
+    slots = wheel_slots(robots, max(max(s_time, f_time), max(w_time, b_time)))
+    use_wheel = slots > 0
+    wheel = np.zeros(max(slots, 1), np.uint64)
+    summarised = rule != RULE_RANDOM and rule != RULE_USER
+    rvb = rule == RULE_RVB
+    count_draws = out_draws.size > 0
+    # the last robot released before the time limit (beyond it: never, and no overflow)
+    last = robots - 1 if release_interval == 0 else min(robots - 1, (time_limit - 1) // release_interval)
 
     for k in range(count):
-        rng[0] = trial_key(pseed, first + k)
+        key = trial_key(pseed, first + k)
+        rng[0] = key
         if shuffled:
-            for i in range(n):
-                units[i] = base_units[i]
-            for i in range(n - 1, 0, -1):
-                j = below(rng, i + 1)
-                tmp = units[i]
-                units[i] = units[j]
-                units[j] = tmp
+            shuffle(units, base_units, rng)
         for i in range(n):
             occ[i] = 0
             joined[i] = -1
         for r in range(robots):
             st[r] = _S
             tgt[r] = -1
-            if release_interval > 0 and r > (time_limit - 1) // release_interval:
-                nxt[r] = big  # released after the time limit (and no overflow)
-            else:
-                nxt[r] = r * release_interval + s_time - 1  # first decision
+            nxt[r] = r * release_interval + s_time - 1 if r <= last else _BIG  # first decision
         released = 0  # robots [0, released) are on the field (and in the queue)
-        # summary of the snapshot (recomputed when dirty)
-        dirty = True
+        dirty = True  # the summary is out of date
         n_lifted = 0
         n_ties = 0
         vmax = 0.0
@@ -227,23 +537,11 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
         t = s_time - 1  # robot 0 decides first (release steps ascend)
         while t < time_limit:
             # the robots due at step t, in index order
-            nd = 0
-            newmin = big
             if use_wheel:
-                m = wheel[t & mask]
-                wheel[t & mask] = zero
-                while m != zero:
-                    due[nd] = trailing_zeros(m)
-                    nd += 1
-                    m &= m - one
+                nd = wheel_take(wheel, t, due)
+                newmin = _BIG
             else:
-                for r in range(released):
-                    x = nxt[r]
-                    if x == t:
-                        due[nd] = r
-                        nd += 1
-                    elif x < newmin:
-                        newmin = x
+                nd, newmin = scan_due(nxt, released, t, due)
             # robots released now come last: their indices are the highest yet
             while released < robots and nxt[released] == t:
                 due[nd] = released
@@ -258,76 +556,30 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     pend[npend] = r
                     npend += 1
                     continue
-                if rule == RULE_USER:
+                if dirty and summarised:
+                    n_ties, vmax, vmin, ke = summarise(units, occ, lifted, n_lifted, ties,
+                                                       rvb, alpha, ke_base)
+                    dirty = False
+                # decide(), spelt out: a call through it costs 8% here
+                if rule == RULE_RVB:
+                    g = rule_rvb(n, lifted, n_lifted, ties, n_ties, vmax, vmin, ke, rvb_on_equal, rng)
+                elif rule == RULE_LOCAL:
+                    g = rule_local(n, n_lifted, ties, n_ties, rng)
+                elif rule == RULE_EXPLORING:
+                    g = rule_exploring(n, lifted, n_lifted, ties, n_ties, vmax, vmin, rng)
+                elif rule == RULE_RANDOM:
+                    g = rule_random(n, rng)
+                else:
                     for i in range(n):
                         values[i] = units[i] * occ[i]
                     g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
-                    if g < 0 or g >= n:
-                        err[0] = first + k
-                        err[1] = g
-                        return STATUS_BAD_TARGET
-                elif rule == RULE_RANDOM:
-                    g = below(rng, n)
-                else:
-                    if dirty:
-                        n_ties = 0
-                        vmax = -1.0
-                        vmin = np.inf
-                        for a in range(n_lifted):  # ascending, so ties are too
-                            i = lifted[a]
-                            v = units[i] * occ[i]   # eq. 2
-                            if v > vmax:
-                                vmax = v
-                                ties[0] = i
-                                n_ties = 1
-                            elif v == vmax:
-                                ties[n_ties] = i
-                                n_ties += 1
-                            if v < vmin:
-                                vmin = v
-                        dirty = False
-                        ke = -1.0  # eq. 4 not yet evaluated for this snapshot
-                    if rule == RULE_LOCAL:
-                        if n_lifted > 0:
-                            g = ties[below(rng, n_ties)]
-                        else:
-                            g = below(rng, n)
-                    elif (n_lifted >= 2 and vmax > vmin) or (
-                            rule == RULE_RVB and rvb_on_equal and n_lifted >= 2):
-                        b = ties[below(rng, n_ties)]
-                        if rule == RULE_EXPLORING:
-                            g = b
-                        else:
-                            if ke < 0.0:
-                                rv = vmax / vmin                  # eq. 3
-                                # eq. 4; pow(rv, 1) is rv exactly, so skip the call
-                                ke = ke_base / (rv if alpha == 1.0 else rv**alpha)
-                            theta = ke * (2.0 * next_double(rng) - 1.0)  # eq. 5
-                            g = math.floor(b + theta * nf / 360.0 + 0.5)
-                            # Python's g % n; |theta| <= 180 keeps g in [-n, 2n)
-                            if g < 0:
-                                g += n
-                            elif g >= n:
-                                g -= n
-                            if g < 0 or g >= n:  # cannot happen; kept exact anyway
-                                g = g % n
-                    elif n_lifted == n:  # random unlifted, none unlifted
-                        g = below(rng, n)
-                    else:
-                        # the j-th unlifted object: step over the lifted ones
-                        g = below(rng, n - n_lifted)
-                        for a in range(n_lifted):
-                            if lifted[a] > g:
-                                break
-                            g += 1
+                if g < 0 or g >= n:
+                    err[0] = first + k
+                    err[1] = g
+                    return STATUS_BAD_TARGET
                 tgt[r] = g
                 st[r] = _F
-                x = t + f_time
-                nxt[r] = x
-                if use_wheel:
-                    wheel[x & mask] |= one << np.uint64(r)
-                elif x < newmin:
-                    newmin = x
+                newmin = queue(wheel, use_wheel, nxt, r, t + f_time, newmin)
 
             # pass 2: arrivals, give-ups, returns, in robot order
             narr = 0
@@ -342,13 +594,8 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     else:
                         occ[g] += 1
                         dirty = True
-                        if occ[g] == 1:  # newly lifted: insert, keeping order
-                            a = n_lifted
-                            while a > 0 and lifted[a - 1] > g:
-                                lifted[a] = lifted[a - 1]
-                                a -= 1
-                            lifted[a] = g
-                            n_lifted += 1
+                        if occ[g] == 1:
+                            n_lifted = lift(lifted, n_lifted, g)
                         st[r] = _W
                         x = t + w_time
                         if joined[g] != t:
@@ -359,63 +606,40 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     g = tgt[r]
                     occ[g] -= 1
                     dirty = True
-                    if occ[g] == 0:  # no longer lifted: remove, keeping order
-                        a = 0
-                        while lifted[a] != g:
-                            a += 1
-                        n_lifted -= 1
-                        while a < n_lifted:
-                            lifted[a] = lifted[a + 1]
-                            a += 1
+                    if occ[g] == 0:
+                        n_lifted = unlift(lifted, n_lifted, g)
                     st[r] = _B
                     x = t + b_time
                 else:  # B: back at the centre
                     st[r] = _S
                     tgt[r] = -1
                     x = t + s_time
-                nxt[r] = x
-                if use_wheel:
-                    wheel[x & mask] |= one << np.uint64(r)
-                elif x < newmin:
-                    newmin = x
+                newmin = queue(wheel, use_wheel, nxt, r, x, newmin)
 
             if narr > 0:
                 if reset_wait:
-                    # scan: newmin stays a lower bound, these give-ups only move later
-                    x = t + w_time
-                    for r in range(released):
-                        if st[r] == _W and joined[tgt[r]] == t and nxt[r] != x:
-                            if use_wheel:
-                                wheel[nxt[r] & mask] &= ~(one << np.uint64(r))
-                                wheel[x & mask] |= one << np.uint64(r)
-                            nxt[r] = x
-                # completion can only be reached at an object joined in this step
-                done = -1
-                for a in range(narr):
-                    g = jl[a]
-                    if units[g] == umax and occ[g] >= n0 and (done < 0 or g < done):
-                        done = g
+                    reset_waits(st, tgt, nxt, joined, released, t, t + w_time, wheel, use_wheel)
+                done = completed_at(jl, narr, units, umax, occ, n0)
                 if done >= 0:
                     result_t = t + 1
                     result_at = done
                     break
 
             # the next step in which some robot makes a transition
-            release = nxt[released] if released < robots else big
+            release = nxt[released] if released < robots else _BIG
             if use_wheel:
-                stop = min(time_limit, release)
-                t += 1
-                while t < stop and wheel[t & mask] == zero:
-                    t += 1
+                t = wheel_next(wheel, t, min(time_limit, release))
             else:
                 t = min(newmin, release)
 
         if use_wheel:  # leave the wheel empty for the next trial
             for r in range(released):
-                wheel[nxt[r] & mask] = zero
+                wheel[nxt[r] & (slots - 1)] = np.uint64(0)
         out_time[k] = result_t
         out_at[k] = result_at
         out_unit[k] = units[result_at] if result_at >= 0 else np.nan
+        if count_draws:  # every draw adds GOLDEN to the state: count = delta / GOLDEN
+            out_draws[k] = (rng[0] - key) * np.uint64(_GOLDEN_INV)
     return STATUS_OK
 
 
@@ -437,6 +661,7 @@ _CHUNK_SIGNATURE = types.int64(
     types.float64, types.float64,         # alpha, ke_base
     types.boolean, types.boolean,         # reset_wait, rvb_on_equal
     types.int64[::1], types.int64[::1], types.float64[::1],  # outputs
+    types.uint64[::1],                    # out_draws
     types.int64[::1],                     # err
 )
 
