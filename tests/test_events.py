@@ -24,27 +24,21 @@ _LEVELS = [1.0, 2.0, 3.0, 4.0, 8.0, 0.5, 1.5, 0.1, 0.3, 18.0]
 
 @pytest.fixture
 def events_only(monkeypatch):
-    """Every fast-engine call in the test runs ``_events`` (and fails if it cannot)."""
-    calls = []
-
-    def kernel():
-        calls.append(1)
-        return _Events(), _events.placeholder()
-
-    class _Events:
-        def __call__(self, rule, *args):
-            status = _events.events_kernel(rule)(rule, *args)
-            assert status != _events.STATUS_UNSUPPORTED
-            return status
-
+    """Records the rule codes the fast engine runs ``_events`` for, and fails on its refusal."""
     original = _events.events_kernel
     used = []
 
     def spy(rule):
         used.append(rule)
-        return original(rule)
+        run = original(rule)
 
-    monkeypatch.setattr(_kernels, "chunk_kernel", kernel)
+        def checked(*args):
+            status = run(*args)
+            assert status != _events.STATUS_UNSUPPORTED
+            return status
+
+        return checked
+
     monkeypatch.setattr(_events, "events_kernel", spy)
     yield used
 
@@ -156,10 +150,7 @@ def test_many_trials_agree_with_the_general_kernel(monkeypatch):
     with monkeypatch.context() as m:  # the general kernel, whatever the size
         m.setattr(_events, "supports", lambda robots, n_objects: False)
         general = fast.run_trials(p, 4000, 3, out_draws=draws[0])
-    with monkeypatch.context() as m:  # the event kernel
-        m.setattr(_kernels, "chunk_kernel",
-                  lambda: (_events.events_kernel(_kernels.RULE_RVB), _events.placeholder()))
-        events = fast.run_trials(p, 4000, 3, out_draws=draws[1])
+    events = fast.run_trials(p, 4000, 3, out_draws=draws[1])  # the event kernel
     assert events.equals(general) and np.array_equal(draws[0], draws[1])
     assert 0.2 < events.success.mean() < 0.9
 

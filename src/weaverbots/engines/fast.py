@@ -34,7 +34,7 @@ from ..rng import point_seed
 from ..rules import registry
 from ..rules.memory import memory_of
 from ..rules.compiled import kernel_choose, kernel_rule
-from . import _kernels
+from . import _events, _kernels
 from ._kernels import KERNEL_SIGNATURE, below, mix64, next_double, next_u64, trial_key
 
 __all__ = [
@@ -73,6 +73,14 @@ def _compiled(rule):
             f"rule {rule.name!r}: its kernel does not compile as {_SIGNATURE_TEXT}: "
             f"{type(exc).__name__}: {first_line}"
         ) from exc
+    from numba.core import types
+
+    # A float result would fail deep in the chunk kernel, and be truncated by the
+    # Python twin: refused here, for both engines (the reference engine asks too).
+    result = kernel.overloads[KERNEL_SIGNATURE.args].signature.return_type
+    if not isinstance(result, types.Integer):
+        raise RuleError(f"rule {rule.name!r}: its kernel returns {result}, not an integer; "
+                        "allowed: a kernel that returns an object index (int64)")
     return kernel
 
 
@@ -146,7 +154,11 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         out_draws = np.empty(0, dtype=np.uint64)
     elif out_draws.dtype != np.uint64 or out_draws.shape != (trials,):
         raise ValueError(f"out_draws must be a uint64 array of shape ({trials},)")
-    run, placeholder = _kernels.chunk_kernel()
+    if _events.supports(params.robots, params.n_objects):
+        # up to 64 robots and objects: the event kernel (engines/_events.py, issue 15)
+        run, placeholder = _events.events_kernel(code), _events.placeholder()
+    else:
+        run, placeholder = _kernels.chunk_kernel()
     if kernel is None:
         kernel = placeholder
     # Values past what can matter are shortened to a value with the same effect,
