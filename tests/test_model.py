@@ -143,17 +143,48 @@ def test_time_limit_bounds_the_trial():
     assert tr.steps == 37 and not tr.result.success
 
 
-def test_snapshot_is_taken_at_step_start():
-    # Robots 0 and 1 released together; robot 0 arrives at step 4 (W) while robot
-    # 2, released at 0 too but with... all decide at step 1 on an empty snapshot.
-    # Use local: all three decide at step 1 seeing nothing lifted -> random picks
-    # that cannot depend on each other.
-    p = wb.Params(state_units=[1] * 30, rule="local", robots=3, release_interval=0,
-                  n0=3, time_limit=3, layout="given")
-    tr = wb.trace_trial(p, seed=3)
-    targets = [d[2] for d in tr.decisions]
-    assert [d[0] for d in tr.decisions] == [1, 1, 1]
-    assert len(set(targets)) == 3  # independent random picks (30 objects)
+def test_decisions_see_the_snapshot_of_the_step_start():
+    """A robot deciding in the step another robot arrives does not see the arrival.
+
+    Robot 0 decides at step 1 and arrives at 4; robot 1, released at 3,
+    decides at 4; robot 2, released at 6, decides at 7, the step robot 1
+    arrives. Each decision sees the values as they were when its step began.
+    """
+    seen = []
+
+    def record_and_go_to_5(values, rng, params):
+        seen.append(values.copy())
+        return 5
+
+    wb.register_rule("test-record", record_and_go_to_5, replace=True)
+    try:
+        p = wb.Params(state_units=[1.0] * 4 + [3.0] + [2.0] * 3, rule="test-record", robots=3,
+                      release_interval=3, n0=4, capacity=0, time_limit=9, layout="given")
+        tr = wb.trace_trial(p)
+    finally:
+        wb.rules.unregister("test-record")
+    assert [(t, r) for t, r, _ in tr.decisions] == [(1, 0), (4, 1), (7, 2)]
+    assert tr.occupancy[4, 5] == 1 and tr.occupancy[7, 5] == 2  # the arrivals happened
+    assert not seen[0].any() and not seen[1].any()  # robot 0's arrival at 4 unseen at 4
+    assert seen[2].tolist() == [0.0] * 5 + [2.0] + [0.0] * 2  # robot 1's at 7 unseen at 7
+
+
+def test_same_step_arrivals_are_unseen_by_both_engines():
+    """With ``local``, a robot seeing a lifted object goes there; one deciding in the
+    arrival's step picks at random, in both engines."""
+    p = wb.Params(state_units=[1.0] * 29 + [2.0], rule="local", robots=3, release_interval=3,
+                  n0=3, capacity=0, time_limit=9, layout="given")
+    followed_blind = 0
+    for seed in range(60):
+        first, second, third = (d[2] for d in wb.trace_trial(p, seed).decisions)
+        assert third == first  # at step 7 robot 0's object is lifted: local goes there
+        followed_blind += second == first  # at step 4 nothing was lifted yet: 1 in 30
+    assert followed_blind < 12  # about 2 expected; 60 if the arrival were seen
+    from weaverbots.engines import fast, reference
+
+    q = p.replace(time_limit=600, n0=2, robots=12, w_time=20)  # release 3 apart: many such steps
+    a, b = fast.run_trials(q, 40, 1), reference.run_trials(q, 40, 1)
+    assert a.equals(b) and a.success.sum() >= 4
 
 
 def test_values_are_units_times_occupancy():
