@@ -134,6 +134,11 @@ class _Recorder:
 def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None = None) -> TrialResult:
     """Run one trial on a given random stream (MODEL.md sections 3-4)."""
     choose = registry.get(params.rule).choose
+    rule = registry.get(params.rule)
+    if rule.kernel is not None and not rule.builtin:
+        from .fast import _compiled
+
+        _compiled(rule)  # a user's kernel: its result type checked as the fast engine checks it
     units = lay_out(params, rng)
     n = units.size
     best = units == units.max()
