@@ -152,6 +152,28 @@ def main() -> None:
             print(f"{name:<34}{a:>11,.0f}{e:>11,.0f}{r:>14.3f}{f'({lo:.2f}-{hi:.2f})':>13}"
                   f"{rc:>10.3f}{ok.mean():>7.3f}{mean:>10}")
 
+    print("\nthe event kernel against the general one (engines/_kernels.py) on the issue's workload, "
+          f"one core, median of {args.rounds} interleaved rounds")
+    from unittest import mock
+
+    from weaverbots.engines import _events
+
+    event_rates, general_rates, gains = [], [], []
+    with mock.patch.object(_events, "supports", return_value=False):
+        run_engine(base, 0, 2000)  # compile or load the general kernel
+    for seed in range(1, args.rounds + 1):
+        batch, e_rate, _ = run_engine(base, seed, args.trials)
+        with mock.patch.object(_events, "supports", return_value=False):
+            general, g_rate, _ = run_engine(base, seed, args.trials)
+        if not batch.equals(general):
+            sys.exit(f"error: the event and general kernels differ on seed {seed}")
+        event_rates.append(e_rate)
+        general_rates.append(g_rate)
+        gains.append(e_rate / g_rate)
+    print(f"event kernel {statistics.median(event_rates):,.0f} trials/s, general kernel "
+          f"{statistics.median(general_rates):,.0f} trials/s: {statistics.median(gains):.2f}x "
+          "(identical outcomes)")
+
     print("\nthe general path (beyond 64 robots or objects; no anchor), one core, median of 3 runs")
     units = [float(u) for u in np.resize([1.0, 3.0, 5.0, 8.0, 12.0, 15.0], 999)] + [18.0]
     general = [("s3, rvb, 100 robots", base.replace(robots=100), max(1, args.trials // 10)),
