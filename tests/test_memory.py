@@ -235,3 +235,24 @@ def test_a_trace_with_bad_memory_is_refused(tmp_path):
     path.write_text(_json.dumps(d))
     with pytest.raises(TraceFileError, match="'memory' 'values' row 0 robot 0"):
         read_trace(path)
+
+
+def test_a_memory_rule_from_a_plugin_file_runs(tmp_path):
+    path = tmp_path / "memplugin.py"
+    path.write_text(
+        "from weaverbots.rules.memory import MemoryRule, memory_rule\n"
+        "class Always0(MemoryRule):\n"
+        "    size = 1\n"
+        "    def choose(self, values, rng, params, memory, t):\n"
+        "        memory[0] += 1\n"
+        "        return 0\n"
+        "    def join(self, memory, occupancy, t, params):\n"
+        "        return 2\n"
+        "memory_rule('test-plugin-memory', Always0(), replace=True)\n")
+    wb.load_plugin(str(path))
+    try:
+        p = _timeline(rule="test-plugin-memory", time_limit=6)
+        tr = wb.trace_trial(p)
+        assert tr.memory[-1][0]["m0"] == 2.0  # robot 0 decided at steps 0 and 5 (a wait of 2 steps)
+    finally:
+        wb.rules.unregister("test-plugin-memory")

@@ -229,8 +229,15 @@ def memory_kernel_rule(name: str, kernel, *, size: int, fields: Sequence[str] = 
 
 
 def memory_of(rule: Rule) -> MemoryRule | None:
-    """The :class:`MemoryRule` of a registered rule, or None for a rule without memory."""
-    return rule.choose if isinstance(rule.choose, MemoryRule) else None
+    """The :class:`MemoryRule` of a registered rule, or None for a rule without memory.
+
+    A rule from a plugin file is registered wrapped (its ``choose`` holds the
+    user's object as ``.choose``, :class:`weaverbots.rules.plugins.UserRule`).
+    """
+    choose = rule.choose
+    if not isinstance(choose, MemoryRule):
+        choose = getattr(choose, "choose", None)
+    return choose if isinstance(choose, MemoryRule) else None
 
 
 class TrialMemory:
