@@ -502,6 +502,8 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("reproduce-seed-2**64", ["reproduce", "--seed", TWO64, "--out", "R"], "seed", False),
     ("reproduce-workers-zero", ["reproduce", "--workers", "0", "--out", "R"], "workers", False),
     ("reproduce-engine", ["reproduce", "--engine", "warp", "--out", "R"], "engine", False),
+    ("reproduce-out-file", ["reproduce", "--quick", "--out", "my.toml"], "my.toml", False),
+    ("reproduce-out-store-file", ["reproduce", "--quick", "--out", "S/results.sqlite"], "S/results.sqlite", True),
     ("tune-budget-huge", TUNE + ["--budget", BIG], "budget", False),
     ("tune-trials-huge", TUNE + ["--trials", BIG], "trials", False),
     ("tune-trials-fullwidth", TUNE + ["--trials", "１０"], "trials", False),
