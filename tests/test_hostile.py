@@ -31,6 +31,9 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork") or not hasattr(os, "mkfifo"),
+                                reason="the corpus driver forks, and some cases need FIFOs")
+
 HERE = Path(__file__).resolve()
 PY = sys.executable
 
@@ -263,7 +266,7 @@ def world(tmp_path_factory):
     (w / "a_dir.json").mkdir()
     (w / "link.json").symlink_to(w / "store" / "results.sqlite")
     (w / "link.png").symlink_to(w / "store" / "results.sqlite")
-    (w / "full.png").symlink_to("/dev/full")
+    (w / "full.png").symlink_to("/dev/full")  # dangling where there is no /dev/full: those cases skip
     shutil.copy(w / "store" / "results.sqlite", w / "other.db")
     os.mkfifo(w / "nobody.fifo")
     sock = socket.socket(socket.AF_UNIX)
@@ -628,6 +631,8 @@ def test_corpus_is_large_and_unique():
 
 @pytest.mark.parametrize("cid, args, names, store_case", CASES, ids=[c[0] for c in CASES])
 def test_hostile_input_is_one_error_line(corpus, world, cid, args, names, store_case):
+    if not os.path.exists("/dev/full") and any("full" in a for a in args):
+        pytest.skip("no /dev/full here to stand for a full disk")
     results, before = corpus
     r = results[cid]
     lines = r["err"].splitlines()
