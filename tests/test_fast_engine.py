@@ -7,12 +7,14 @@ time consumption, object and unit finished at are equal.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
 import subprocess
 import sys
 import threading
 import warnings
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -21,7 +23,7 @@ from numba import config as numba_config, njit
 
 import weaverbots as wb
 from weaverbots import rng as pyrng
-from weaverbots.engines import fast, reference
+from weaverbots.engines import _events, fast, reference
 from weaverbots.engines.fast import (
     ReferenceFallbackWarning, below, kernel_rule, next_double, next_u64,
 )
@@ -118,19 +120,33 @@ def _assert_same(a: wb.TrialBatch, b: wb.TrialBatch, what) -> None:
     assert a.first == b.first
 
 
+def general_kernel():
+    """Within this context the fast engine runs every point on the general chunk
+    kernel (engines/_kernels.py), which it otherwise keeps for points too large
+    for the event kernel (engines/_events.py)."""
+    return mock.patch.object(_events, "supports", lambda robots, n_objects: False)
+
+
 def twin(p: wb.Params, trials: int, seed: int = 0, first: int = 0, what=None) -> wb.TrialBatch:
     """Run both engines; assert identical outcomes and draws, trial for trial.
 
-    Equal draw counts catch wrong dynamics that do not change an outcome (a
-    failing trial that should have failed otherwise). Returns the fast batch.
+    The fast engine runs twice, as dispatched and on the general kernel, so
+    both of its kernels are compared. Equal draw counts catch wrong dynamics
+    that do not change an outcome (a failing trial that should have failed
+    otherwise). Returns the fast batch.
     """
     what = what if what is not None else (p, seed, first)
-    fast_draws = np.zeros(trials, dtype=np.uint64)
     ref_draws = np.zeros(trials, dtype=np.uint64)
-    a = fast.run_trials(p, trials, seed, first, out_draws=fast_draws)
     b = reference.run_trials(p, trials, seed, first, out_draws=ref_draws)
-    _assert_same(a, b, what)
-    np.testing.assert_array_equal(fast_draws, ref_draws, err_msg=f"draws of {what}")
+    a = None
+    for kernel in ("dispatched", "general"):
+        fast_draws = np.zeros(trials, dtype=np.uint64)
+        with general_kernel() if kernel == "general" else contextlib.nullcontext():
+            got = fast.run_trials(p, trials, seed, first, out_draws=fast_draws)
+        _assert_same(got, b, (kernel, what))
+        np.testing.assert_array_equal(fast_draws, ref_draws, err_msg=f"draws of {kernel}, {what}")
+        if a is None:
+            a = got
     return a
 
 

@@ -7,7 +7,8 @@ trials each as computed at the commit the file names, before the engines were
 refactored: the number of successes, the sum of the successful times and a
 SHA-256 digest of every trial's time, object and unit finished at. The file
 is data, never regenerated: a change that alters any trial of any of these
-points fails here. The fast engine recomputes every point; the reference
+points fails here. The fast engine recomputes every point, on each of its
+kernels; the reference
 engine recomputes the first trials of a sample spread over rules and layouts
 and must agree with the fast engine on each.
 """
@@ -22,7 +23,7 @@ import numpy as np
 import pytest
 
 import weaverbots as wb
-from weaverbots.engines import fast, reference
+from weaverbots.engines import _events, fast, reference
 
 _DATA = json.loads((Path(__file__).parent / "data" / "pinned_outcomes.json").read_text())
 POINTS = _DATA["points"]
@@ -60,7 +61,12 @@ def test_the_pinned_points_cover_rules_layouts_and_variants():
     assert sum(s == 0 for s in successes) > 20 and sum(s >= 30 for s in successes) > 20
 
 
-def test_fast_engine_gives_the_pinned_outcomes():
+@pytest.mark.parametrize("kernel", ["dispatched", "general"])
+def test_fast_engine_gives_the_pinned_outcomes(kernel, monkeypatch):
+    """Both kernels of the fast engine: as dispatched (the event kernel for
+    small points) and the general chunk kernel for every point."""
+    if kernel == "general":
+        monkeypatch.setattr(_events, "supports", lambda robots, n_objects: False)
     changed = []
     for point in POINTS:
         batch = fast.run_trials(_params(point), point["trials"], point["seed"], point["first"])
