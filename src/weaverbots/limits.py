@@ -44,6 +44,10 @@ BYTES_PER_ROBOT_STEP = 80
 BYTES_PER_POINT = 4096
 
 
+#: Requests this small are never checked against the system's memory.
+_SURELY_FITS = 64 * 2**20
+
+
 def available_memory() -> int:
     """Bytes this process may still allocate: the memory the system has available,
     within the process's own address-space limit, if any."""
@@ -104,6 +108,8 @@ def check_memory(field: str, value, need: float, per: float, what: str) -> None:
     what : str
         What a unit is, e.g. "robots" (for the limit).
     """
+    if need <= _SURELY_FITS:
+        return  # the usual case, without reading the system's figures
     have = available_memory()
     if need > have:
         most = max(0, int(have // per)) if per > 0 else 0
