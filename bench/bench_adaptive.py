@@ -2,7 +2,10 @@
 
 1. The paper's workload (``s3``, ``rvb``, 12 robots, defaults) on the fast
    engine, one thread, in two clean trees side by side: ``--before`` (the
-   commit before memory was added) and ``--after`` (default ``HEAD``), each
+   commit before memory was added, f769262) and ``--after`` (default
+   61e0b73, the commit that completed memory in both engines, with nothing
+   else on the fast path in between; later commits also change the engine,
+   so ``--after HEAD`` measures them too), each
    extracted with ``git archive`` into a temporary folder and run in its own
    process. Rounds alternate which goes first; each round times ``--trials``
    trials after a warm-up. Printed: the median trials per CPU-second of the
@@ -14,7 +17,7 @@
 
 Usage::
 
-    python bench/bench_adaptive.py [--before f769262] [--after HEAD] [--rounds 7] [--trials 100000]
+    python bench/bench_adaptive.py [--before f769262] [--after 61e0b73] [--rounds 7] [--trials 100000]
 """
 
 from __future__ import annotations
@@ -114,7 +117,7 @@ def adaptive_rates(trials: int, repeats: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--before", default="f769262", help="commit before memory (default f769262)")
-    ap.add_argument("--after", default="HEAD")
+    ap.add_argument("--after", default="61e0b73", help="commit with memory (default 61e0b73; HEAD: today's tree)")
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--trials", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=5)
