@@ -158,9 +158,10 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     trials, seed = check_trials(trials), check_seed(seed)
     overrides = check_overrides(overrides or {})
     out = Path(out)
+    plan = plan or (StudyPlan.quick() if quick else StudyPlan())
     if out.exists() and not out.is_dir():
         raise OutputError(f"out: {str(out)!r} is not a folder; allowed: a folder, or a path where one can be made")
-    for name in report.output_names():
+    for name in report.output_names(plan):
         p = out / name
         if p.is_symlink() or (p.exists() and not p.is_file()):
             # never write through a link or into a FIFO or device left in the folder
@@ -170,7 +171,6 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"out: {str(out)!r} cannot be created: {exc.strerror}") from None
-    plan = plan or (StudyPlan.quick() if quick else StudyPlan())
     sp = study_points(plan, overrides)
     timings = {}
     points, long = run_entries(sp.by_seed(), trials, seed, out, workers, scheduler, engine, progress)

@@ -38,9 +38,14 @@ FIGURES = {
 OUTPUTS = ("report.md", "report.html", "claims.json", "points.csv", "figures.json")
 
 
-def output_names() -> list[str]:
+def _exts(plan) -> tuple[str, ...]:
+    return ("png", "svg") if plan.vector else ("png",)
+
+
+def output_names(plan=None) -> list[str]:
     """Every file a run writes into its folder (checked before the run)."""
-    return list(OUTPUTS) + [f"{stem}.{ext}" for stem, _ in FIGURES.values() for ext in ("png", "svg")]
+    exts = ("png", "svg") if plan is None else _exts(plan)
+    return list(OUTPUTS) + [f"{stem}.{ext}" for stem, _ in FIGURES.values() for ext in exts]
 
 
 def _short(key: str) -> str:
@@ -80,13 +85,13 @@ def draw_figures(result, plan) -> dict:
 
     def draw(fid, key, build):
         stem = FIGURES[fid][0]
-        paths = [out / f"{stem}.{ext}" for ext in ("png", "svg")]
+        paths = [out / f"{stem}.{ext}" for ext in _exts(plan)]
         keys[stem] = key
         if done.get(stem) == key and all(p.is_file() for p in paths):
             made[fid] = paths
         else:
             fig = build()
-            made[fid] = F.save(fig, out, stem)
+            made[fid] = F.save(fig, out, stem, vector=plan.vector)
 
     from .stats import diff_ci, rmst
 
@@ -289,7 +294,7 @@ def _md_cell(x) -> str:
     return str(x).replace("|", "\\|").replace("\n", " ")
 
 
-def render_md(blocks) -> str:
+def render_md(blocks, vector: bool = True) -> str:
     out = []
     for b in blocks:
         if b[0] in ("h1", "h2", "h3"):
@@ -303,7 +308,8 @@ def render_md(blocks) -> str:
             out.append("")
         elif b[0] == "fig":
             stem, cap = FIGURES[b[1]]
-            out += [f"![{cap}]({stem}.png)", "", f"*{cap}* (vector: [{stem}.svg]({stem}.svg))", ""]
+            out += [f"![{cap}]({stem}.png)", "", f"*{cap}*" + (f" (vector: [{stem}.svg]({stem}.svg))" if vector
+                                                                else ""), ""]
     return "\n".join(out)
 
 
@@ -408,6 +414,6 @@ def write_outputs(result, plan, *, trials, seed, quick) -> None:
     blocks.append(("table", ["", ""], [[k, v] for k, v in _facts(result, plan, trials, seed, quick)]))
     blocks.append(("p", f"Reproduce with `{_command(result, trials, seed, quick)}`; the results stores in `DIR` "
                         "make a rerun fast."))
-    write_text(out / "report.md", render_md(blocks), "out")
+    write_text(out / "report.md", render_md(blocks, plan.vector), "out")
     if result.figures:
         write_bytes(out / "report.html", render_html(blocks, out).encode("utf-8"), "out")

@@ -89,6 +89,8 @@ class StudyPlan:
     seeds: int = SEEDS
     perturbations: tuple = PERTURBATIONS
     alt_sensitivity_robots: int | None = ALT_SENSITIVITY_ROBOTS
+    #: SVG beside each PNG (the quick plan draws PNG only: its figures are a first look)
+    vector: bool = True
 
     @classmethod
     def quick(cls) -> "StudyPlan":
@@ -96,7 +98,7 @@ class StudyPlan:
         g = Grid((4, 8, 12, 16, 20), (0.25, 1.0, 1.5, 3.0), (20.0, 90.0, 180.0))
         return cls(full=g, coarse=g, orders=8, seeds=3,
                    perturbations=(("capacity", 0), ("w_time", 100), ("time_limit", 400), ("alpha", 1.5)),
-                   alt_sensitivity_robots=None)
+                   alt_sensitivity_robots=None, vector=False)
 
 
 @dataclass(frozen=True)
