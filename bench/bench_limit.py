@@ -44,7 +44,8 @@ def build_anchor(workdir: str) -> str:
     """Compile the anchor into ``workdir``; return the program's path."""
     gcc = shutil.which("gcc")
     if gcc is None:
-        sys.exit("error: gcc not found; the anchor is a C program (install gcc)")
+        print("error: gcc not found: the anchor is a C program, compiled with gcc", file=sys.stderr)
+        sys.exit(2)
     exe = os.path.join(workdir, "limit")
     # -ffp-contract=off: no fused multiply-adds, so the floating point is the
     # reference's operation for operation (gcc contracts by default with -march)
@@ -124,8 +125,10 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=200_000, help="trials per run (issue's workload)")
     ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds per figure (medians printed)")
     args = ap.parse_args()
-    if args.trials < 1 or args.rounds < 1:
-        sys.exit("error: --trials and --rounds must be positive")
+    for name in ("trials", "rounds"):
+        if getattr(args, name) < 1:
+            print(f"error: --{name} {getattr(args, name)}: allowed: a positive integer", file=sys.stderr)
+            sys.exit(2)
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"machine: {platform.processor() or platform.machine()}, {cores} cores available; "
