@@ -382,6 +382,8 @@ def test_user_rule_out_of_range_is_an_error_in_both_engines(user_rules):
     p = _s3(rule="test-bad")
     with pytest.raises(wb.RuleError, match="0..14"):
         fast.run_trials(p, 3)
+    with general_kernel(), pytest.raises(wb.RuleError, match="returned 15 in trial 0"):
+        fast.run_trials(p, 3)
     with pytest.raises(wb.RuleError, match="0..14"):
         reference.run_trials(p, 3)
 
