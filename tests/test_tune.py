@@ -47,6 +47,22 @@ def test_restricted_moments_equal_the_direct_computation():
     assert var == pytest.approx(direct.var(ddof=1), rel=1e-9)
 
 
+def test_objective_estimates_on_constructed_rows():
+    from weaverbots.tuning.objectives import OBJECTIVES
+
+    a = {"successes": 40, "trials": 50, "time_mean": 200.0, "time_std": 30.0, "time_limit": 600}
+    b = {"successes": 0, "trials": 50, "time_mean": math.nan, "time_std": math.nan, "time_limit": 600}
+    rate = OBJECTIVES["rate"].estimate([a, b])
+    assert (rate.value, rate.successes, rate.trials) == (0.4, 40, 100)
+    assert (rate.low, rate.high) == pytest.approx(wilson_interval(40, 100))
+    assert math.isnan(OBJECTIVES["time"].estimate([a, b]).value)  # a point without success: undefined
+    t = OBJECTIVES["time"].estimate([a])
+    assert t.value == 200.0 and t.se == pytest.approx(30.0 / math.sqrt(40))
+    r = OBJECTIVES["restricted-time"].estimate([a, b])
+    assert r.value == pytest.approx(((40 * 200 + 10 * 600) / 50 + 600) / 2)
+    assert r.low < r.value < r.high
+
+
 def test_compare_rates_with_fishers_exact_test():
     def est(s, n):
         return Estimate(s / n, math.nan, *wilson_interval(s, n), s, n)
