@@ -267,6 +267,7 @@ def _run(plan: SweepPlan):
             version=plan.version, points_total=len(pts), points_reused=n_reused), close=plan.close_store)
 
     status = "failed"  # until it completes, or is interrupted
+    results = None
     try:
         chunks: list[Chunk] = []
         pseeds: dict[str, int] = {}
@@ -339,11 +340,18 @@ def _run(plan: SweepPlan):
         status = "interrupted"
         raise
     finally:
-        if keeper is not None and not keeper.ended:
-            try:
-                keeper.end("failed" if status == "complete" else status)
-            except Exception:  # the error already on its way out says more
-                pass
+        try:
+            # Closed here: a failed or interrupted sweep stops its workers and
+            # drops its queued tasks now, in this thread, not whenever (and in
+            # whichever thread) the abandoned generator happens to be collected.
+            if results is not None:
+                results.close()
+        finally:
+            if keeper is not None and not keeper.ended:
+                try:
+                    keeper.end("failed" if status == "complete" else status)
+                except Exception:  # the error already on its way out says more
+                    pass
     return rows_to_dataframe(rows)
 
 
