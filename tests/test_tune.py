@@ -123,6 +123,15 @@ def test_pareto_study_writes_its_front_and_a_rerun_reuses_everything(tmp_path):
     assert saved["evaluations"] == 10 and saved["spec"]["objectives"] == ["rate", "restricted-time"]
 
 
+def test_a_study_without_any_value_says_so(capsys):
+    # 2 robots never finish (n0 = 3): the mean time is undefined everywhere.
+    args = ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "2", "--space", SPACE[0], "--objective",
+            "time", "--budget", "4", "--batch", "4", "--trials", "10", "--workers", "1"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "no evaluation gave a value for time" in out and "4 without a value" in out
+
+
 def _count(db, state: str) -> int:
     try:
         con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=0.1)

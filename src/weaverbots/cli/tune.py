@@ -71,6 +71,9 @@ def _summary(res) -> list[str]:
                     else "the only candidate confirmed")
         lines.append(f"best: {', '.join(f'{n}={_value(b[n])}' for n in names)}: {o} {_fmt(b[o], f)} "
                      f"[{_fmt(b[o + '_low'], f)}, {_fmt(b[o + '_high'], f)}] on fresh trials; {compared}")
+    else:
+        lines.append(f"no evaluation gave a value for {objs[0]} (mean time needs a success at every point): "
+                     "nothing to confirm")
     for o, imp in res.importances.items():
         lines.append(f"importance for {o} (PED-ANOVA): " + ", ".join(f"{k} {v:.2f}" for k, v in imp.items()))
     failed = int((res.trials["state"] != "complete").sum())
