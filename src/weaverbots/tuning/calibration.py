@@ -176,7 +176,7 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
     """
     import pandas as pd
 
-    from ..experiments.runner import check_seed, check_trials
+    from ..checks import check_seed, check_trials
 
     for name, v in (("budget", budget), ("orders", orders), ("confirm_top", confirm_top),
                     ("confirm_trials", confirm_trials)):

@@ -234,7 +234,7 @@ def tune(scenario, rule: str, robots, space: Sequence[str], *, sets: Mapping[str
     if isinstance(ctrials, bool) or not isinstance(ctrials, int) or ctrials < 1:
         raise ParameterError("confirm_trials", ctrials, "allowed: a positive integer")
     from ..engines import check_engine
-    from ..experiments.runner import check_workers
+    from ..checks import check_workers
 
     if engine is not None:
         check_engine(engine)

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from ..errors import ParameterError, WeaverbotsError
-from ..experiments.grid import Point
+from ..experiments import Point
 from ..params import Params
 from ..scenarios import Scenario, load_scenario
 from .objectives import Objective, parse_objectives
@@ -158,8 +158,8 @@ def make_spec(scenario: str | Scenario, rule: str, robots: Any, space: Sequence[
               trials: int = 500, seed: int = 0, batch: int = BATCH,
               over: Mapping[str, Sequence[Any]] | None = None, stream: str = "") -> TuneSpec:
     """A checked :class:`TuneSpec` from loose inputs; every mistake is a :class:`ParameterError`."""
-    from ..experiments.grid import parse_robots
-    from ..experiments.runner import check_seed, check_trials
+    from ..experiments import parse_robots
+    from ..checks import check_seed, check_trials
 
     scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     counts = tuple(dict.fromkeys(parse_robots(robots)))
@@ -360,7 +360,7 @@ def evaluate(point_lists: Sequence[Sequence[Point]], trials: int, seed: int, *, 
 
     Points shared by candidates (the same parameters asked twice) run once.
     """
-    from ..experiments.runner import run_sweep
+    from ..experiments import run_sweep
 
     unique: dict[tuple[str, str], int] = {}
     points: list[Point] = []
