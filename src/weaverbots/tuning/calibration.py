@@ -38,7 +38,7 @@ order, and how far the best lies from MODEL.md's defaults.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -47,7 +47,7 @@ from ..params import defaults
 from .objectives import Estimate, Objective
 from .run import check_out, json_text
 from .space import Dimension, parse_space
-from .study import STUDY_FILE, Candidate, Tuner, confirm_seed, open_storage
+from .study import STUDY_FILE, Tuner, confirm_seed, open_storage
 
 #: Plausible ranges of the reconstructed settings: around MODEL.md's default,
 #: wide enough to change the dynamics, never past what the paper's words

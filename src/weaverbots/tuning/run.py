@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from .._io import OutputError, atomic_write_text
-from .confirm import Confirmation, confirm, select
+from .confirm import confirm, select
 from .study import STUDY_FILE, Tuner, confirm_seed, make_spec, open_storage, quiet_optuna, run_tuners
 
 #: Files a study writes into its folder (rewritten at each run of the same study).
