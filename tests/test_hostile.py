@@ -588,6 +588,20 @@ CASES: list[tuple[str, list[str], str, bool]] = [
 ]
 
 
+#: The temporary file of a writer killed outright (no process has this id).
+STALE = ".stale.csv.999999999-abcdef.tmp"
+
+#: Runs through the same driver that are not hostile: what a success leaves, what --debug adds.
+MORE = {
+    "ok-export-dash": ["export", "S", "--csv", "-"],
+    "ok-export-dev-stdout": ["export", "S", "--csv", "/dev/stdout"],
+    "ok-trace-dash": SIM + ["--trace", "-"],
+    "ok-stale-temporary": ["export", "S", "--csv", "stale.csv"],
+    "debug-traceback": ["--debug", "--plugin", "p_rules.py", "simulate", "--scenario", "s1", "--rule", "boom",
+                        "--robots", "3", "--engine", "reference"],
+}
+
+
 def _case_dir(world: Path, cid: str, store_case: bool) -> Path:
     d = world / "cases" / cid
     d.mkdir(parents=True)
@@ -615,6 +629,10 @@ def corpus(world):
         if store_case:
             before[cid] = _store_state(d / "S")
         spec.append({"id": cid, "args": args, "dir": str(d)})
+    for cid, args in MORE.items():  # runs that succeed, or say more than one line
+        d = _case_dir(world, cid, True)
+        spec.append({"id": cid, "args": args, "dir": str(d)})
+    (world / "cases" / "ok-stale-temporary" / STALE).write_text("half")  # its writer is dead
     spec_file = world / "cases.json"
     spec_file.write_text(json.dumps(spec))
     proc = subprocess.run([PY, str(HERE), str(spec_file)], capture_output=True, text=True,
@@ -699,8 +717,8 @@ def test_unreachable_scheduler_is_one_line(world):
     assert lines[0].startswith("error: scheduler:") and "within 5 s" in lines[0]
 
 
-def test_pipes_and_stdout_are_written_in_place(world):
-    """A FIFO stays a FIFO, /dev/stdout is this process's output, - is standard output."""
+def test_pipes_and_stdout_are_written_in_place(world, corpus):
+    """A FIFO stays a FIFO; - and /dev/stdout (a pipe here, a file in the driver) are standard output."""
     fifo = world / "out.fifo"
     os.mkfifo(fifo)
     reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE)
@@ -708,27 +726,27 @@ def test_pipes_and_stdout_are_written_in_place(world):
     got = reader.communicate(timeout=30)[0].decode()
     assert r.returncode == 0, r.stderr
     assert stat.S_ISFIFO(os.stat(fifo).st_mode) and got.startswith("scenario,") and len(got.splitlines()) == 3
-    for target in ("-", "/dev/stdout"):
-        r = _cli(["export", "store", "--csv", target], world)
-        assert r.returncode == 0 and r.stdout.startswith("scenario,") and len(r.stdout.splitlines()) == 3
-    r = _cli(SIM + ["--trace", "-"], world)
-    assert r.returncode == 0 and json.loads(r.stdout)["format"] == "weaverbots-trace"
+    r = _cli(["export", "store", "--csv", "/dev/stdout"], world)
+    assert r.returncode == 0 and r.stdout.startswith("scenario,") and len(r.stdout.splitlines()) == 3
+    results, _ = corpus
+    for cid in ("ok-export-dash", "ok-export-dev-stdout"):
+        out = results[cid]["out"]
+        assert results[cid]["code"] == 0 and out.startswith("scenario,") and len(out.splitlines()) == 3, cid
+    assert results["ok-trace-dash"]["code"] == 0
+    assert json.loads(results["ok-trace-dash"]["out"])["format"] == "weaverbots-trace"
 
 
-def test_a_debug_flag_shows_the_traceback(world):
-    r = _cli(["--debug", "--plugin", "p_rules.py", "simulate", "--scenario", "s1", "--rule", "boom",
-              "--robots", "3", "--engine", "reference"], world)
-    assert r.returncode == 2 and "Traceback" in r.stderr and "ZeroDivisionError" in r.stderr
-    assert r.stderr.splitlines()[-1].startswith("error: rule 'boom' (p_rules.py, line 6)")
+def test_a_debug_flag_shows_the_traceback(corpus):
+    r = corpus[0]["debug-traceback"]
+    assert r["code"] == 2 and "Traceback" in r["err"] and "ZeroDivisionError" in r["err"]
+    assert r["err"].splitlines()[-1].startswith("error: rule 'boom' (p_rules.py, line 6)")
 
 
-def test_a_stale_temporary_of_a_killed_writer_is_removed(world):
-    dead = world / ".stale.csv.999999999-abcdef.tmp"  # no such process id
-    dead.write_text("half")
-    r = _cli(["export", "store", "--csv", "stale.csv"], world)
-    assert r.returncode == 0 and not dead.exists() and (world / "stale.csv").read_text().startswith("scenario,")
-    leftovers = [p.name for p in world.glob(".stale.csv.*")]
-    assert leftovers == []
+def test_a_stale_temporary_of_a_killed_writer_is_removed(world, corpus):
+    r = corpus[0]["ok-stale-temporary"]
+    d = world / "cases" / "ok-stale-temporary"
+    assert r["code"] == 0 and (d / "stale.csv").read_text().startswith("scenario,")
+    assert [p.name for p in d.glob(".stale.csv.*")] == []  # the dead writer's temporary, and ours
 
 
 # -- in-process: a full disk on a regular file --------------------------------------------
