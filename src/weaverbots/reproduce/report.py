@@ -171,8 +171,12 @@ def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
                    "the paper's layout, as each reconstructed parameter moves, and at several root seeds. The "
                    "paper's equations and figures were lost from its text, so the model is a reconstruction; "
                    "a claim that does not hold is reported as it came out."))
+    varied = [n for n in result.overrides if n in ("alpha", "ke_base") or n in {p for p, _ in plan.perturbations}]
     B.append(("p", f"**What-if overrides applied to every point:** {_overrides_text(result.overrides)}. "
-                   f"**Root seed:** {seed}. **Trials per point:** {trials}."))
+                   f"**Root seed:** {seed}. **Trials per point:** {trials}."
+                   + (f" Where the study itself varies {', '.join(f'`{n}`' for n in varied)} (Fig. 14 sweeps "
+                      "`alpha`, Fig. 15 `ke_base`, the sensitivity study moves each listed parameter), those "
+                      "points take the study's value instead." if varied else "")))
     if quick:
         B.append(("p", "> Quick plan: few trials, robot counts and orders. A smoke test, not findings."))
     B.append(("h2", "Claims x readings"))
