@@ -231,7 +231,7 @@ def read_trace(path: str | Path) -> Trace:
         try:
             codes.append([letters[c] for c in row])
         except KeyError as exc:
-            raise _bad(path, f"'state' row {t}", f"has the letter {exc.args[0]!r}; allowed: {', '.join(STATE_LETTERS)}") from None
+            raise _bad(path, f"'state' row {t}", f"has the letter {exc.args[0]!r}, not one of {' '.join(STATE_LETTERS)}") from None
     most = 2**31 - 1  # the arrays are int32, as the engine records them
     timer = _table(path, d, "timer", T, R, "int", 0, min(params.time_limit, most))
     target = _table(path, d, "target", T, R, "int", -1, N - 1)
