@@ -79,6 +79,13 @@ class Verdict:
     def info(self) -> Claim:
         return CLAIM_BY_ID[self.claim]
 
+    def parts_text(self) -> str:
+        """``supported: s1, s2; inconclusive: s3``: how each part came out."""
+        groups: dict = {}
+        for k, v in self.parts.items():
+            groups.setdefault(v, []).append(k)
+        return "; ".join(f"{v}: {', '.join(ks)}" for v, ks in groups.items())
+
 
 # -- the tables of one context -------------------------------------------------
 
@@ -193,13 +200,6 @@ def _grade(parts: dict) -> str:
         return UNTESTED
     n_ok = sum(v == SUPPORTED for v in parts.values())
     return HOLDS if n_ok == len(parts) else PARTLY if n_ok else FAILS
-
-
-def _parts_text(parts: dict) -> str:
-    groups = {}
-    for k, v in parts.items():
-        groups.setdefault(v, []).append(k)
-    return "; ".join(f"{v} in {', '.join(ks)}" for v, ks in groups.items())
 
 
 def _untested(claim: str, why: str) -> Verdict:

@@ -19,7 +19,7 @@ from pathlib import Path
 from .. import __version__
 from .._io import write_bytes, write_text
 from ..scenarios import load_scenario
-from .claims import CLAIM_BY_ID, CLAIMS, VERDICTS
+from .claims import CLAIMS, VERDICTS
 from .readings import ENSEMBLE_MAJORITY, advantage_sentence, matrix_sentences, rvb_advantage
 
 #: Figure id -> (file stem, caption).
@@ -209,10 +209,11 @@ def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
         B.append(("p", f"> \"{c.words}\" (seed text, line {c.line})"))
         thr = "; ".join(f"`{k}` = {v[0]}: {v[1]}" for k, v in c.thresholds.items())
         B.append(("p", f"**Measured:** {c.quantity}. **Test:** {c.test}. **Thresholds:** {thr}."))
-        if c.id in leaf:
-            B.append(("p", f"**leaf: {leaf[c.id].verdict}.** {leaf[c.id].summary}."))
-        if c.id in shuf:
-            B.append(("p", f"**shuffled: {shuf[c.id].verdict}.** {shuf[c.id].summary}."))
+        for name, got in (("leaf", leaf), ("shuffled", shuf)):
+            if c.id in got:
+                v = got[c.id]
+                B.append(("p", f"**{name}: {v.verdict}.** {v.summary}." + (f" Parts: {v.parts_text()}." if v.parts
+                                                                          else "")))
         B.append(("p", f"**{plan.orders} fixed orders:** {_ensemble_text(a)}. **Sensitivity:** "
                        f"{a.sensitivity_sentence()} **Seeds:** {a.stability_sentence()}"))
 
