@@ -60,7 +60,7 @@ def main() -> None:
     print(f"s3, rvb, 12 robots; alpha 0.25..3, ke_base 10..180; {args.trials} trials per point, seed {args.seed}")
     print(f"dense grid, {len(points)} points: best rate {g.completion_rate:.3f} "
           f"[{g.ci_low:.3f}, {g.ci_high:.3f}] at alpha={g.alpha:g}, ke_base={g.ke_base:g} "
-          f"({ties} grid points share that rate)")
+          f"({ties} grid point{'s' if ties > 1 else ''} with that rate)")
     b = res.best
     within = g.ci_low <= b["rate"] <= g.ci_high or b["rate"] > g.ci_high
     print(f"tune, budget {args.budget}: best alpha={b['alpha']:.3f}, ke_base={b['ke_base']:.1f}: "
