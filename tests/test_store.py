@@ -360,8 +360,9 @@ def test_a_new_store_is_made_beside_the_computation_and_its_failure_is_an_error(
     with pytest.raises(StoreError, match="No space left on device"):
         sweep(GRID, trials=TRIALS, out=tmp_path / "new" / "deeper", workers=2)
     assert list(tmp_path.iterdir()) == []  # the folders made for it are gone again: nothing half-made
-    # The sweep's workers were stopped on the way out, not left to a collected generator.
-    assert not [t.name for t in threading.enumerate() if t.name.startswith("weaverbots")]
+    # The sweep's workers (threads "weaverbots_N") were stopped and joined on the
+    # way out, not left to whenever the abandoned generator is collected.
+    assert not [t.name for t in threading.enumerate() if t.name.startswith("weaverbots_")]
 
 
 def _new_keeper(tmp_path, monkeypatch, grid):
