@@ -131,14 +131,36 @@ class _Recorder:
         )
 
 
+def _check_kernel_result(rule) -> None:
+    """A user's kernel must return an integer, as the fast engine requires of it.
+
+    Its Python twin would truncate a float (``int(1.5)``), where the fast engine
+    refuses the kernel (:func:`weaverbots.engines.fast._compiled`): the same
+    :class:`RuleError` here keeps the two engines alike.
+    """
+    kernel = rule.kernel
+    if not callable(getattr(kernel, "compile", None)):
+        return  # kernels run as Python (NUMBA_DISABLE_JIT): nothing compiled to ask
+    from ._kernels import KERNEL_SIGNATURE
+
+    try:
+        kernel.compile(KERNEL_SIGNATURE.args)
+        result = kernel.overloads[KERNEL_SIGNATURE.args].signature.return_type
+    except Exception:  # does not compile: calling it says why
+        return
+    from numba.core import types
+
+    if not isinstance(result, types.Integer):
+        raise RuleError(f"rule {rule.name!r}: its kernel returns {result}, not an integer; "
+                        "allowed: a kernel that returns an object index (int64)")
+
+
 def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None = None) -> TrialResult:
     """Run one trial on a given random stream (MODEL.md sections 3-4)."""
     choose = registry.get(params.rule).choose
     rule = registry.get(params.rule)
     if rule.kernel is not None and not rule.builtin:
-        from .fast import _compiled
-
-        _compiled(rule)  # a user's kernel: its result type checked as the fast engine checks it
+        _check_kernel_result(rule)
     units = lay_out(params, rng)
     n = units.size
     best = units == units.max()

@@ -124,48 +124,14 @@ def _check_signature(rule, path: str) -> None:
                             f"{sig}; allowed: choose(values, rng, params)") from None
 
 
-def _check_kernel(rule, path: str) -> None:
-    """A compiled kernel must return an integer, under both engines alike.
-
-    Numba types a kernel's result statically: a kernel whose result is a
-    float (``return 1.5`` on any path) would fail deep in the fast engine and
-    be truncated by the reference engine's twin (``int(1.5)``). Refused here,
-    when the plugin loads, it is the same error whichever engine runs.
-    """
-    kernel = rule.kernel
-    if kernel is None or not callable(getattr(kernel, "compile", None)):
-        return  # no kernel, or kernels run as Python (NUMBA_DISABLE_JIT): the engine checks each result
-    from ..engines._kernels import KERNEL_SIGNATURE
-
-    try:
-        kernel.compile(KERNEL_SIGNATURE.args)
-        result = kernel.overloads[KERNEL_SIGNATURE.args].signature.return_type
-    except Exception:  # does not compile: the fast engine says so, with the signature expected
-        return
-    from numba.core import types
-
-    if not isinstance(result, types.Integer):
-        code = getattr(getattr(kernel, "py_func", None), "__code__", None)
-        where = f"{Path(path).name}, line {code.co_firstlineno}" if code is not None else Path(path).name
-        raise UserCodeError(f"rule {rule.name!r} ({where}): its kernel returns {result}, not an integer; "
-                            "allowed: a kernel that returns an object index (int64)")
-
-
 def _wrap(rule, path: str):
     """Register ``rule`` again with its choose wrapped in :class:`UserRule`."""
     from . import registry
 
     _check_signature(rule, path)
-    _check_kernel(rule, path)
-    choose = rule.choose
-    if rule.kernel is not None and choose is rule.kernel:
-        try:  # the reference engine's twin of a bare kernel
-            from .compiled import kernel_choose
-        except ImportError:  # pragma: no cover - the twin's older home
-            from ..engines.fast import kernel_choose
-
-        choose = kernel_choose(rule.kernel)
-    return registry.register(rule.name, UserRule(rule.name, choose, path), kernel=rule.kernel,
+    # (a kernel given as its own choose was given its Python twin by the registry;
+    # a kernel whose result is not an integer is refused by both engines alike)
+    return registry.register(rule.name, UserRule(rule.name, rule.choose, path), kernel=rule.kernel,
                              description=rule.description, builtin=False, replace=True)
 
 
