@@ -214,11 +214,7 @@ def test_timing_wheel_gives_robots_in_index_order_at_their_step():
     assert not wheel.any()
 
 
-def test_scan_due_and_completion():
-    nxt = np.array([5, 9, 5, 7, 5, K._BIG], dtype=np.int64)
-    due = np.empty(6, np.int64)
-    nd, newmin = K.scan_due(nxt, 5, 5, due)  # robot 5 not yet released
-    assert due[:nd].tolist() == [0, 2, 4] and newmin == 7
+def test_completion():
     units = np.array([1.0, 8.0, 8.0, 2.0])
     occ = np.array([3, 2, 3, 3], dtype=np.int64)
     joined = np.array([3, 0, 2], dtype=np.int64)

@@ -12,7 +12,7 @@ reusable by other kernels): the random stream (a port of
 :func:`rule_rvb`, dispatched by :func:`decide`), each drawing exactly as
 :mod:`weaverbots.rules.builtin`; the queue of next transitions (the timing
 wheel :func:`wheel_put`, :func:`wheel_take`, :func:`wheel_move`,
-:func:`wheel_next`, or :func:`scan_due`); and the chunk of trials
+:func:`wheel_next`, or a scan of the next steps); and the chunk of trials
 :func:`_run_chunk` that strings them together.
 
 Nothing here is compiled at import. :func:`chunk_kernel` builds the cached
@@ -356,24 +356,6 @@ def wheel_next(wheel, t, stop):
     return t
 
 
-@njit(**_PIECE)
-def scan_due(nxt, released, t, due):
-    """The robots of ``0 .. released - 1`` due at step ``t`` into ``due`` (index order).
-
-    Returns ``(nd, newmin)``: their number and the earliest other transition step.
-    """
-    nd = 0
-    newmin = _BIG
-    for r in range(released):
-        x = nxt[r]
-        if x == t:
-            due[nd] = r
-            nd += 1
-        elif x < newmin:
-            newmin = x
-    return nd, newmin
-
-
 # -- one trial's pieces ----------------------------------------------------------------
 
 
@@ -403,17 +385,6 @@ def completed_at(joined_now, narr, units, umax, occ, n0):
         if units[g] == umax and occ[g] >= n0 and (done < 0 or g < done):
             done = g
     return done
-
-
-@njit(**_PIECE)
-def queue(wheel, use_wheel, nxt, r, x, newmin):
-    """Robot ``r``'s next transition is at step ``x``: queue it; the new earliest step (scan)."""
-    nxt[r] = x
-    if use_wheel:
-        wheel_put(wheel, r, x)
-    elif x < newmin:
-        return x
-    return newmin
 
 
 @njit(**_PIECE)
@@ -541,7 +512,15 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                 nd = wheel_take(wheel, t, due)
                 newmin = _BIG
             else:
-                nd, newmin = scan_due(nxt, released, t, due)
+                # the scan, spelt out here: as a call it cost 5% with 80 robots
+                nd = 0
+                newmin = _BIG
+                for r in range(released):
+                    if nxt[r] == t:
+                        due[nd] = r
+                        nd += 1
+                    elif nxt[r] < newmin:
+                        newmin = nxt[r]
             # robots released now come last: their indices are the highest yet
             while released < robots and nxt[released] == t:
                 due[nd] = released
@@ -579,7 +558,11 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     return STATUS_BAD_TARGET
                 tgt[r] = g
                 st[r] = _F
-                newmin = queue(wheel, use_wheel, nxt, r, t + f_time, newmin)
+                nxt[r] = t + f_time
+                if use_wheel:
+                    wheel_put(wheel, r, nxt[r])
+                elif nxt[r] < newmin:
+                    newmin = nxt[r]
 
             # pass 2: arrivals, give-ups, returns, in robot order
             narr = 0
@@ -614,7 +597,11 @@ def _run_chunk(rule, kernel, base_units, shuffled, pseed, first, count,
                     st[r] = _S
                     tgt[r] = -1
                     x = t + s_time
-                newmin = queue(wheel, use_wheel, nxt, r, x, newmin)
+                nxt[r] = x
+                if use_wheel:
+                    wheel_put(wheel, r, nxt[r])
+                elif nxt[r] < newmin:
+                    newmin = nxt[r]
 
             if narr > 0:
                 if reset_wait:
