@@ -193,3 +193,26 @@ def test_bad_user_rule_return_is_reported():
 def test_paper_rules_cannot_be_replaced():
     with pytest.raises(wb.RuleError):
         wb.register_rule("rvb", lambda v, r, p: 0)
+
+
+def test_the_compiled_rule_api_imports_no_numba():
+    """rules.compiled (kernel_rule and its Python twin) and the reference engine
+    need no Numba; the fast engine still re-exports kernel_rule."""
+    import subprocess
+    import sys
+
+    code = ("import sys, weaverbots.rules.compiled as c, weaverbots.engines.reference; "
+            "print('numba' in sys.modules, 'weaverbots.engines.fast' in sys.modules); "
+            "from weaverbots.engines.fast import kernel_rule; print(kernel_rule is c.kernel_rule)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False", "True"]
+
+
+def test_draws_between_counts_draws():
+    from weaverbots.rules.compiled import draws_between
+
+    rng = TrialRandom(2**64 - 3)
+    start = rng.state
+    for k in range(1, 40):
+        rng.next_u64()
+        assert draws_between(start, rng.state) == k
