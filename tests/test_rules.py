@@ -201,7 +201,7 @@ def test_the_compiled_rule_api_imports_no_numba():
     import subprocess
     import sys
 
-    code = ("import sys, weaverbots.rules.compiled as c, weaverbots.engines.reference; "
+    code = ("import sys; from weaverbots.rules import compiled as c; import weaverbots.engines.reference; "
             "print('numba' in sys.modules, 'weaverbots.engines.fast' in sys.modules); "
             "from weaverbots.engines.fast import kernel_rule; print(kernel_rule is c.kernel_rule)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
