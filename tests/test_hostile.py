@@ -245,6 +245,7 @@ def world(tmp_path_factory):
                               "    from weaverbots.engines.fast import kernel_rule\n\n"
                               "@numba.njit(cache=False)\ndef half(values, state, alpha, ke_base, rvb_on_equal):\n"
                               "    return 1.5\n\nkernel_rule('half', half)\n"),
+        "p_hijack.py": "import weaverbots\nweaverbots.register_rule('rvb', lambda v, r, p: 0, replace=True)\n",
         "p_badname.py": "import weaverbots\nweaverbots.register_rule('a b', lambda v, r, p: 0)\n",
         "notutf8.py": None,
         "empty.json": "",
@@ -529,6 +530,8 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("plugin-missing-file", ["--plugin", "nope.py", "scenarios"], "nope.py", False),
     ("plugin-directory", ["--plugin", "a_dir.csv", "scenarios"], "a_dir.csv", False),
     ("plugin-bad-rule-name", ["--plugin", "p_badname.py", "scenarios"], "p_badname.py", False),
+    ("plugin-replaces-paper-rule", ["--plugin", "p_hijack.py", "simulate", "--scenario", "s1", "--rule", "rvb",
+                                    "--robots", "3"], "p_hijack.py", False),
     ("plugin-wrong-signature", ["--plugin", "p_signature.py", "scenarios"], "twoargs", False),
     ("rule-raises-simulate", ["--plugin", "p_rules.py", "simulate", "--scenario", "s1", "--rule", "boom",
                               "--robots", "3"], "p_rules.py", False),

@@ -177,7 +177,17 @@ def execute(module: str, path: str, source: str) -> tuple:
         raise UserCodeError(f"plugin: {str(path)!r} failed while being imported ({what}) at {_where(exc, path)}; "
                             "allowed: a file that imports cleanly (weaverbots --debug shows the traceback)") from exc
     try:
-        return tuple(_wrap(r, path) for r in list(registry) if before.get(r.name) is not r)
+        mine = [r for r in list(registry) if before.get(r.name) is not r]
+        for r in mine:
+            if r.name in before and before[r.name].builtin:
+                # a paper rule's name must keep meaning the paper's rule: results
+                # stored under it would no longer be the paper's
+                old = before[r.name]
+                registry.register(old.name, old.choose, kernel=old.kernel, description=old.description,
+                                  builtin=True, replace=True)
+                raise UserCodeError(f"plugin: {str(path)!r} replaces the paper's rule {r.name!r}; "
+                                    "allowed: a rule under a new name")
+        return tuple(_wrap(r, path) for r in mine)
     except BaseException:
         del sys.modules[module]
         raise
