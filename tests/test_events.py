@@ -254,3 +254,93 @@ def test_the_kernel_refuses_points_beyond_its_limits():
                  10, 3, 3, 2, 3, 150, 3, 10, 600, 1.0, 180.0, False, False, out, out.copy(),
                  np.zeros(1), np.empty(0, np.uint64), np.zeros(2, np.int64))
     assert status == _events.STATUS_UNSUPPORTED
+
+
+# -- rules with memory in the event-driven machinery (engines/_memory.py) -----------
+
+from weaverbots.engines import _memory  # noqa: E402
+from weaverbots.engines.fast import below  # noqa: E402  (the compiled draw)
+from weaverbots.rules.adaptive import ADAPTIVE  # noqa: E402
+from weaverbots.rules.memory import (EV_CHOOSE, EV_FULL, EV_GIVE_UP, EV_JOIN,  # noqa: E402
+                                     EV_OTHERS_JOIN, memory_kernel_rule)
+
+
+@njit
+def _moody(event, t, memory, values, target, occupancy, state, rule_params):
+    """Waits that depend on the robot's history (no first-in-first-out order), choices on its memory.
+
+    memory: joins, others-join events heard, full objects met, last occupancy at a give-up.
+    """
+    if event == EV_CHOOSE:
+        if memory[1] > memory[2]:  # heard company more often than it met full objects: go for the best
+            best = 0
+            for i in range(values.size):
+                if values[i] > values[best]:
+                    best = i
+            return np.int64(best) if values[best] > 0.0 else below(state, values.size)
+        return below(state, values.size)
+    if event == EV_JOIN:
+        memory[0] += 1.0
+        return np.int64(1 + (7 * np.int64(memory[0]) + 3 * occupancy + t) % 41)
+    if event == EV_OTHERS_JOIN:
+        memory[1] += 1.0
+    elif event == EV_FULL:
+        memory[2] += 1.0
+    elif event == EV_GIVE_UP:
+        memory[3] = occupancy
+    return np.int64(0)
+
+
+@pytest.fixture
+def memory_events_only(monkeypatch):
+    """Counts the fast engine's calls of the memory event kernel and fails on its refusal."""
+    original = _memory.memory_events_kernel
+    used = []
+
+    def spy():
+        run = original()
+
+        def checked(*args):
+            used.append(args[8])  # robots
+            status = run(*args)
+            assert status != _memory.STATUS_UNSUPPORTED
+            return status
+
+        return checked
+
+    monkeypatch.setattr(_memory, "memory_events_kernel", spy)
+    yield used
+
+
+@pytest.mark.parametrize("changes", [
+    {}, {"reset_wait": True}, {"capacity": 2, "n0": 2}, {"capacity": 0, "n0": 4, "reset_wait": True},
+    {"layout": "shuffled", "release_interval": 0, "robots": 64}, {"time_limit": 17, "f_time": 1},
+])
+def test_a_memory_rule_with_its_own_waits_runs_in_the_event_machinery(changes, memory_events_only):
+    memory_kernel_rule("test-events-moody", _moody, size=4, fields=(), replace=True)
+    try:
+        p = wb.load_scenario("s3").params(**{"rule": "test-events-moody", "robots": 12,
+                                             "release_interval": 2, **changes})
+        _twin(p, 6, 11)
+        assert memory_events_only == [p.robots]
+    finally:
+        wb.rules.unregister("test-events-moody")
+
+
+@pytest.mark.parametrize("rule", list(ADAPTIVE))
+def test_the_adaptive_rules_agree_with_the_scan_of_every_robot(rule, monkeypatch):
+    # the memory kernel's first path (one step at a time, every robot scanned) on 300 trials
+    p = wb.load_scenario("s3").params(rule=rule, robots=12, reset_wait=rule.endswith("wait"))
+    draws = np.zeros(300, dtype=np.uint64)
+    events = fast.run_trials(p, 300, 5, out_draws=draws)
+    monkeypatch.setattr(_memory, "EVENTS", False)
+    scan_draws = np.zeros(300, dtype=np.uint64)
+    assert events.equals(fast.run_trials(p, 300, 5, out_draws=scan_draws))
+    np.testing.assert_array_equal(draws, scan_draws)
+
+
+def test_memory_rules_beyond_64_robots_keep_the_scan(memory_events_only):
+    p = wb.load_scenario("s3").params(rule="rvb-wait", robots=65, time_limit=120)
+    assert not _memory.supports(65, 15) and not _memory.supports(12, 65) and _memory.supports(64, 64)
+    _twin(p, 2, 3)
+    assert memory_events_only == []
