@@ -299,7 +299,7 @@ def test_local_runs_tick_while_every_task_computes():
     from weaverbots.experiments.execution import Chunk, pack, run_local
 
     p = wb.load_scenario("s3").params(rule="rvb", robots=12)
-    chunks = [Chunk(i, p, 0, 0, 5000, i) for i in range(2)]
+    chunks = [Chunk(i, p, 0, 0, 5000, point_seed(0, p.canonical_json())) for i in range(2)]
     tasks = pack(chunks, 5000)
     ticked = list(run_local(tasks, "fast", 2, "threads", tick=0.0005))
     plain = list(run_local(tasks, "fast", 2, "threads"))

@@ -1,7 +1,8 @@
-"""Checks of the counts a user gives a run (trials, seed, workers, chunk size), one home each.
+"""Checks of the counts a user gives a run (trials, first, seed, workers, chunk size), one home each.
 
-The sweep runner, the command line and the reproduction all take these
-values; each is checked here, so the error a user meets names the same field
+The engines, the sweep runner, the command line and the reproduction all
+take these values (and :func:`weaverbots.rng.point_seed` checks its seed
+here); each is checked here, so the error a user meets names the same field
 and says the same thing whichever door the value came in by. A check returns
 the value it accepts (``workers=None`` becomes all cores) or raises a
 :class:`~weaverbots.errors.ParameterError`. What the machine can hold (64-bit
@@ -12,6 +13,7 @@ refused before anything is stored, from Python as from the command line.
 
 from __future__ import annotations
 
+import numbers
 import os
 from typing import Any
 
@@ -20,16 +22,25 @@ from .errors import ParameterError
 
 
 def check_count(field: str, value: Any, minimum: int = 1, allowed: str | None = None) -> int:
-    """``value`` as an int >= ``minimum`` (a bool is not a count), or a :class:`ParameterError`."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+    """``value`` as an int >= ``minimum``, or a :class:`ParameterError`.
+
+    A bool is not a count; a NumPy integer is one (the engines are called
+    with them, e.g. a trial index out of an array), and comes back a Python int.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
         what = allowed or ("a positive integer" if minimum == 1 else f"an integer >= {minimum}")
         raise ParameterError(field, value, f"allowed: {what}")
-    return value
+    return int(value)
 
 
 def check_trials(trials: Any) -> int:
     """``trials`` as a positive int within :func:`weaverbots.limits.check_trials`, or a :class:`ParameterError`."""
     return limits.check_trials(check_count("trials", trials))
+
+
+def check_first(first: Any) -> int:
+    """``first`` (the index of a chunk's first trial) as an int >= 0, or a :class:`ParameterError`."""
+    return check_count("first", first, 0)
 
 
 def check_seed(seed: Any) -> int:

@@ -7,9 +7,14 @@ trials are split into chunks or workers. So each trial owns a SplitMix64
 stream (Steele, Lea & Flood 2014; the generator NumPy and Java use to seed
 others), keyed by a 64-bit hash of the point's seed and the trial's index:
 
-* ``point_seed(seed, params)``: 64 bits from BLAKE2b of the root seed and the
-  canonical text of the parameters. A point's numbers depend only on its own
-  parameters and the root seed, never on what else is in a sweep.
+* ``point_seed(seed, identity)``: 64 bits from BLAKE2b of the root seed and the
+  canonical text of the parameters (``point_seed_of(params, seed)`` for a
+  :class:`~weaverbots.params.Params`). A point's numbers depend only on its
+  own parameters and the root seed, never on what else is in a sweep. This is
+  the only place the hash is computed: a sweep computes it once per point, for
+  its rows, its store and its Dask keys, and hands the same value to the
+  engines (``run_trials(..., point_seed=...)``), which check that it belongs
+  to the point they run (:func:`resolve_point_seed`) instead of hashing again.
 * ``trial_key(point_seed, trial)``: the stream's starting state.
 * each draw: ``state += 0x9E3779B97F4A7C15`` (mod 2**64), output ``mix64(state)``.
 
@@ -26,6 +31,9 @@ The order in which a trial consumes its stream is written down in
 from __future__ import annotations
 
 import hashlib
+
+from .checks import check_seed
+from .errors import ParameterError
 
 MASK64 = (1 << 64) - 1
 GOLDEN = 0x9E3779B97F4A7C15
@@ -44,21 +52,62 @@ def mix64(z: int) -> int:
     return z ^ (z >> 31)
 
 
-def point_seed(seed: int, identity: str) -> int:
+class PointSeed(int):
+    """A point's seed: the 64-bit integer, and the root seed and identity it was made from.
+
+    Only :func:`point_seed` makes one. It is an ``int`` wherever a number is
+    wanted (rows, keys, the kernels); the engines also read where it came
+    from, so a point seed handed to them for another point or another root
+    seed is an error rather than other trials under this point's name.
+    """
+
+    def __new__(cls, value: int, root: int, identity: str):
+        self = super().__new__(cls, value)
+        self.root = root
+        self.identity = identity
+        return self
+
+    def __reduce__(self):  # pickled for process pools and Dask workers with what it came from
+        return (PointSeed, (int(self), self.root, self.identity))
+
+    def __repr__(self) -> str:
+        return f"PointSeed(0x{int(self):016x}, root={self.root})"
+
+
+def point_seed(seed: int, identity: str) -> PointSeed:
     """64-bit seed material of a point from the root seed and the point's identity.
 
     ``identity`` is the canonical JSON of the point's parameters
-    (:meth:`weaverbots.params.Params.canonical_json`).
+    (:meth:`weaverbots.params.Params.canonical_json`). The seed is checked by
+    :func:`weaverbots.checks.check_seed` (an integer from 0 to 2**63 - 1).
     """
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        from .errors import ParameterError
-
-        raise ParameterError("seed", seed, "allowed: an integer >= 0")
+    seed = check_seed(seed)
     h = hashlib.blake2b(digest_size=8, person=b"weaverbots-pt")
     h.update(str(seed).encode())
     h.update(b"\x00")
     h.update(identity.encode())
-    return int.from_bytes(h.digest(), "little")
+    return PointSeed(int.from_bytes(h.digest(), "little"), seed, identity)
+
+
+def point_seed_of(params, seed: int) -> PointSeed:
+    """The seed of the point ``(params, seed)``: :func:`point_seed` of its canonical JSON."""
+    return point_seed(seed, params.canonical_json())
+
+
+def resolve_point_seed(params, seed: int, given: PointSeed | None = None) -> PointSeed:
+    """The point seed an engine runs ``(params, seed)`` with.
+
+    ``given`` (what a sweep computed for its rows) is used as it is when it
+    was made by :func:`point_seed` from this root seed and these parameters;
+    anything else is a :class:`~weaverbots.errors.ParameterError`, so trials
+    can never run under another point's seed. Without it, it is computed.
+    """
+    if given is None:
+        return point_seed_of(params, seed)
+    if not (isinstance(given, PointSeed) and given.root == seed and given.identity == params.canonical_json()):
+        raise ParameterError("point_seed", given, "allowed: weaverbots.rng.point_seed_of(params, seed) "
+                                                  "of the same parameters and root seed, or None")
+    return given
 
 
 def trial_key(pseed: int, trial: int) -> int:

@@ -4,21 +4,25 @@
 * ``fast``: compiled with Numba; identical outcomes, trial for trial (the default).
 
 Every engine exposes ``run_trials(params, trials, seed, first) -> TrialBatch``
-where trial ``i`` of a point uses the random stream ``trial_key(point_seed(seed,
-params), i)``, so outcomes never depend on chunking, workers or the engine.
+where trial ``i`` of a point uses the random stream ``trial_key(point_seed_of(params,
+seed), i)``, so outcomes never depend on chunking, workers or the engine. A
+caller that holds the point's seed already (a sweep, for its rows) passes it
+as ``point_seed=``; the engines then check it belongs to ``(params, seed)``
+(:func:`weaverbots.rng.resolve_point_seed`) and do not hash again.
 The engines are imported on first use: importing this package compiles nothing
 and does not import Numba.
 """
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
+from ..checks import check_first, check_trials, check_workers, default_workers  # noqa: F401 (default_workers: its old home)
 from ..errors import ParameterError
 from ..measures import PointMeasures, summarise
 from ..model import TrialBatch
 from ..params import Params
+from ..rng import PointSeed, resolve_point_seed
 
 ENGINES = ("fast", "reference")
 DEFAULT_ENGINE = "fast"
@@ -33,24 +37,9 @@ def check_engine(engine: str) -> str:
     return engine
 
 
-def default_workers() -> int:
-    """All cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
-
-
-def _check_workers(workers) -> int:
-    if workers is None:
-        return default_workers()
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError("workers", workers, "allowed: a positive integer, or None for all cores")
-    return workers
-
-
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
-               engine: str = DEFAULT_ENGINE, workers: int | None = 1) -> TrialBatch:
+               engine: str = DEFAULT_ENGINE, workers: int | None = 1, *,
+               point_seed: PointSeed | None = None) -> TrialBatch:
     """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``.
 
     Parameters
@@ -68,25 +57,29 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         Threads for the fast engine (None: all cores), each running a piece of
         consecutive trials (a few pieces per thread, for balance); outcomes do
         not depend on it. The reference engine always runs on one thread.
+    point_seed : PointSeed, optional
+        The point's seed, from :func:`weaverbots.rng.point_seed_of` (default:
+        computed here); one made for other parameters or another root seed is
+        a :class:`~weaverbots.errors.ParameterError`.
     """
     check_engine(engine)
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ParameterError("trials", trials, "allowed: a positive integer")
-    workers = _check_workers(workers)
+    trials, first, workers = check_trials(trials), check_first(first), check_workers(workers)
+    pseed = resolve_point_seed(params, seed, point_seed)
     if engine == "reference":
         from . import reference
 
-        return reference.run_trials(params, trials, seed, first)
+        return reference.run_trials(params, trials, seed, first, point_seed=pseed)
     from . import fast
 
     pieces = 1 if workers == 1 else min(4 * workers, max(1, trials // MIN_PIECE))
     if pieces == 1:
-        return fast.run_trials(params, trials, seed, first)
+        return fast.run_trials(params, trials, seed, first, point_seed=pseed)
     # every trial owns its stream, so a point's trials split into consecutive
     # pieces give the same batch; the kernel releases the GIL, so threads overlap
     size = -(-trials // pieces)
     with ThreadPoolExecutor(max_workers=min(workers, pieces)) as pool:
-        parts = list(pool.map(lambda o: fast.run_trials(params, min(size, trials - o), seed, first + o),
+        parts = list(pool.map(lambda o: fast.run_trials(params, min(size, trials - o), seed, first + o,
+                                                              point_seed=pseed),
                               range(0, trials, size)))
     return TrialBatch.concat(parts)
 

@@ -636,16 +636,17 @@ def _build():
         _compiled["run"] = disp.overloads[disp.signatures[0]].entry_point
 
 
-def run_trials(params, rule, trials: int, seed: int, first: int, out_draws=None):
+def run_trials(params, rule, trials: int, seed: int, first: int, out_draws=None, *, point_seed=None):
     """Trials ``first .. first + trials - 1`` of a point whose rule has memory.
 
     ``rule`` is the point's :class:`~weaverbots.rules.memory.MemoryRule`;
     the caller (:func:`weaverbots.engines.fast.run_trials`) has checked the
-    counts. Returns None when the rule has no compiled kernel.
+    counts and passes the point's seed (``point_seed``, computed when None).
+    Returns None when the rule has no compiled kernel.
     """
     from ..errors import RuleError
     from ..model import TrialBatch, base_units
-    from ..rng import point_seed
+    from ..rng import resolve_point_seed
 
     compiled = rule.compiled(params)
     if compiled is None:
@@ -676,7 +677,7 @@ def run_trials(params, rule, trials: int, seed: int, first: int, out_draws=None)
     lasts = tuple(min(getattr(params, name), limit + 1) for name in ("s_time", "f_time", "w_time", "b_time"))
     status = run(
         kernel, np.ascontiguousarray(rparams, dtype=np.float64), int(rule.size), base,
-        params.layout == "shuffled", np.uint64(point_seed(seed, params.canonical_json())), first, trials,
+        params.layout == "shuffled", np.uint64(resolve_point_seed(params, seed, point_seed)), first, trials,
         params.robots, min(params.n0, params.robots + 1), min(params.capacity, params.robots),
         *lasts, min(params.release_interval, limit), limit, bool(params.reset_wait),
         batch.time, batch.finished_at, batch.finished_unit, out_draws, err,

@@ -27,10 +27,11 @@ import warnings
 
 import numpy as np
 
+from ..checks import check_first, check_trials
 from ..errors import ParameterError, RuleError
 from ..model import TrialBatch, base_units
 from ..params import Params
-from ..rng import point_seed
+from ..rng import PointSeed, resolve_point_seed
 from ..rules import registry
 from ..rules.memory import memory_of
 from ..rules.compiled import kernel_choose, kernel_rule
@@ -84,18 +85,11 @@ def _compiled(rule):
     return kernel
 
 
-def _check_count(name: str, value, low: int):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        what = "a positive integer" if low == 1 else f"an integer >= {low}"
-        raise ParameterError(name, value, f"allowed: {what}")
-    return int(value)
-
-
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
-               out_draws: np.ndarray | None = None) -> TrialBatch:
+               out_draws: np.ndarray | None = None, *, point_seed: PointSeed | None = None) -> TrialBatch:
     """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``.
 
-    Trial ``i`` uses the stream ``trial_key(point_seed(seed, params), i)``,
+    Trial ``i`` uses the stream ``trial_key(point_seed_of(params, seed), i)``,
     exactly as :func:`weaverbots.engines.reference.run_trials`.
 
     Parameters
@@ -110,13 +104,16 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     out_draws : uint64 array of length ``trials``, optional
         Receives each trial's number of draws from its stream (to compare the
         engines draw for draw); not counted when omitted.
+    point_seed : PointSeed, optional
+        The point's seed from :func:`weaverbots.rng.point_seed_of`, when the
+        caller holds it (a sweep); checked to be this point's, not recomputed.
 
     Returns
     -------
     TrialBatch
     """
-    trials = _check_count("trials", trials, 1)
-    first = _check_count("first", first, 0)
+    trials, first = check_trials(trials), check_first(first)
+    pseed = resolve_point_seed(params, seed, point_seed)
     if first + trials > _MAX_STEP:
         raise ParameterError("first", first, f"allowed: first + trials at most {_MAX_STEP}")
     if params.time_limit > _MAX_STEP:
@@ -129,7 +126,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
 
         if out_draws is not None and (out_draws.dtype != np.uint64 or out_draws.shape != (trials,)):
             raise ValueError(f"out_draws must be a uint64 array of shape ({trials},)")
-        batch = _memory.run_trials(params, memory, trials, seed, first, out_draws)
+        batch = _memory.run_trials(params, memory, trials, seed, first, out_draws, point_seed=pseed)
         if batch is not None:
             return batch
     if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
@@ -145,10 +142,9 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
             registry=_fallback_registry)
         from . import reference
 
-        return reference.run_trials(params, trials, seed, first, out_draws)
+        return reference.run_trials(params, trials, seed, first, out_draws, point_seed=pseed)
 
     base = np.ascontiguousarray(base_units(params), dtype=np.float64)
-    pseed = np.uint64(point_seed(seed, params.canonical_json()))
     batch = TrialBatch.empty(trials, first)
     if out_draws is None:
         out_draws = np.empty(0, dtype=np.uint64)
@@ -173,7 +169,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     err = np.zeros(2, dtype=np.int64)
     # exact argument types: ``run`` is the compiled entry point, no dispatcher
     status = run(
-        code, kernel, base, params.layout == "shuffled", pseed, first, trials,
+        code, kernel, base, params.layout == "shuffled", np.uint64(pseed), first, trials,
         params.robots, min(params.n0, params.robots + 1), min(params.capacity, params.robots),
         *lasts, min(params.release_interval, limit), limit,
         float(params.alpha), float(params.ke_base),

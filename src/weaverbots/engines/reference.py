@@ -43,7 +43,7 @@ import numpy as np
 from ..errors import RuleError
 from ..model import Robot, State, TrialBatch, TrialResult, lay_out
 from ..params import Params
-from ..rng import TrialRandom, point_seed, trial_key
+from ..rng import PointSeed, TrialRandom, point_seed_of, resolve_point_seed, trial_key
 from ..rules import registry
 from ..rules.memory import TrialMemory, memory_of
 
@@ -241,7 +241,7 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
 
 def trial_stream(params: Params, seed: int, trial: int = 0) -> TrialRandom:
     """The random stream of trial ``trial`` of the point ``(params, seed)``."""
-    return TrialRandom(trial_key(point_seed(seed, params.canonical_json()), trial))
+    return TrialRandom(trial_key(point_seed_of(params, seed), trial))
 
 
 def run_trial(params: Params, seed: int = 0, trial: int = 0) -> TrialResult:
@@ -265,13 +265,14 @@ def trace_trial(params: Params, seed: int = 0, trial: int = 0) -> Trace:
 
 
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
-               out_draws: np.ndarray | None = None) -> TrialBatch:
+               out_draws: np.ndarray | None = None, *, point_seed: PointSeed | None = None) -> TrialBatch:
     """Trials ``first .. first + trials - 1`` of a point, as a :class:`TrialBatch`.
 
     ``out_draws``, when given (length ``trials``), receives each trial's number
-    of draws from its stream.
+    of draws from its stream. ``point_seed``, when given, is the point's seed
+    from :func:`weaverbots.rng.point_seed_of` (checked to be this point's).
     """
-    pseed = point_seed(seed, params.canonical_json())
+    pseed = resolve_point_seed(params, seed, point_seed)
     batch = TrialBatch.empty(trials, first)
     for k in range(trials):
         res = simulate_trial(params, TrialRandom(trial_key(pseed, first + k)))

@@ -2,10 +2,11 @@
 
 A sweep is cut into *chunks*: consecutive trials ``first .. first + n - 1`` of
 one point. Trial ``i`` of a point always draws from the stream keyed by
-``(point_seed(seed, params), i)``, so a chunk's outcomes depend on nothing but
-the point, the root seed and the trial indices; however the chunks are
+``(point_seed_of(params, seed), i)``, so a chunk's outcomes depend on nothing
+but the point, the root seed and the trial indices; however the chunks are
 spread, the joined batch (:meth:`~weaverbots.model.TrialBatch.concat`) is the
-same. Every backend here only decides *where* chunks run, and yields the
+same. A chunk carries the point seed the runner computed for the point's
+row and hands it to the engine, which checks it and does not hash again. Every backend here only decides *where* chunks run, and yields the
 ``(chunk, batch)`` pairs that finish together, in any order.
 
 * ``serial``: one chunk after another in this thread (the reference for the others);
@@ -35,6 +36,7 @@ from ..checks import check_chunk_trials, default_workers  # noqa: F401 (default_
 from ..errors import WeaverbotsError
 from ..model import TrialBatch
 from ..params import Params
+from ..rng import PointSeed
 
 #: Largest number of trials in one task: big points are split so that they
 #: spread over workers and a lost worker costs little.
@@ -57,7 +59,7 @@ class Chunk:
     seed: int
     first: int
     trials: int
-    point_seed: int
+    point_seed: PointSeed
 
     def key(self, engine: str) -> str:
         """A Dask key that names exactly this computation (equal work, equal key)."""
@@ -77,11 +79,17 @@ def split_trials(trials: int, chunk_trials: int = CHUNK_TRIALS) -> list[tuple[in
     return out
 
 
-def run_chunk(params: Params, trials: int, seed: int, first: int, engine: str) -> TrialBatch:
-    """Run one chunk (the task every backend runs; importable by Dask workers)."""
+def run_chunk(params: Params, trials: int, seed: int, first: int, engine: str,
+              point_seed: PointSeed | None = None) -> TrialBatch:
+    """Run one chunk (the task every backend runs; importable by Dask workers).
+
+    ``point_seed`` is the point's seed as the runner computed it for the
+    point's row (:func:`weaverbots.rng.point_seed_of`); the engine runs the
+    chunk's streams from it (and refuses one of another point).
+    """
     from ..engines import run_trials
 
-    return run_trials(params, trials, seed, first=first, engine=engine)
+    return run_trials(params, trials, seed, first=first, engine=engine, point_seed=point_seed)
 
 
 def pack(chunks: Sequence[Chunk], max_trials: int, parallelism: int = 0) -> list[tuple[Chunk, ...]]:
@@ -118,13 +126,13 @@ def pack(chunks: Sequence[Chunk], max_trials: int, parallelism: int = 0) -> list
     return tasks
 
 
-def run_task(specs: Sequence[tuple[Params, int, int, int]], engine: str) -> list[TrialBatch]:
-    """Run a task's chunks, given as ``(params, trials, seed, first)``, one after another."""
-    return [run_chunk(p, n, seed, first, engine) for p, n, seed, first in specs]
+def run_task(specs: Sequence[tuple[Params, int, int, int, PointSeed]], engine: str) -> list[TrialBatch]:
+    """Run a task's chunks, given as ``(params, trials, seed, first, point_seed)``, one after another."""
+    return [run_chunk(p, n, seed, first, engine, ps) for p, n, seed, first, ps in specs]
 
 
-def _specs(task: Sequence[Chunk]) -> list[tuple[Params, int, int, int]]:
-    return [(c.params, c.trials, c.seed, c.first) for c in task]
+def _specs(task: Sequence[Chunk]) -> list[tuple[Params, int, int, int, PointSeed]]:
+    return [(c.params, c.trials, c.seed, c.first, c.point_seed) for c in task]
 
 
 def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[str] = ()) -> str:
@@ -160,13 +168,14 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
         chunks = [c for task in tasks for c in task]
         if engine == "reference" or len(chunks) <= 1:
             for c in chunks:
-                yield [(c, run_chunk(c.params, c.trials, c.seed, c.first, engine))]
+                yield [(c, run_chunk(c.params, c.trials, c.seed, c.first, engine, c.point_seed))]
             return
         # One worker computes, one chunk after another, in a thread of its own
         # (the fast kernel releases the GIL), while the caller summarises and
         # stores the chunk before: the sweep's own work hides behind the engine's.
         with cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots") as pool:
-            futures = [pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine) for c in chunks]
+            futures = [pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine, c.point_seed)
+                       for c in chunks]
             try:
                 for c, fut in zip(chunks, futures):
                     while True:

@@ -126,8 +126,8 @@ def run_sweep(points: Any, trials: int = 500, seed: int = 0, *, store=None, work
     trials : int
         Trials per point (MODEL.md: 500).
     seed : int
-        Root seed of the run; each point's stream is keyed by
-        ``point_seed(seed, params)``, so a point's numbers depend only on
+        Root seed of the run; each point's streams are keyed by
+        ``point_seed_of(params, seed)``, so a point's numbers depend only on
         its parameters and this seed.
     store : str, Path or ResultStore, optional
         The results store (``--out DIR``): points already in it under the
@@ -273,8 +273,9 @@ def _run(plan: SweepPlan):
         pseeds: dict[str, int] = {}
         for ident, idxs in todo.items():
             p = pts[idxs[0]]
-            # The point's seed, computed once here: the rows, the store and the
-            # engine's streams all take it from this one place.
+            # The point's seed, computed once here: the rows, the store, the Dask
+            # keys and the engine's streams (each chunk hands it to the engine,
+            # which checks it is this point's) all take it from this one place.
             pseeds[ident] = ps = point_seed(seed, ident)
             for first, n in split_trials(trials, plan.chunk_trials):
                 chunks.append(Chunk(idxs[0], p.params, seed, first, n, ps))
