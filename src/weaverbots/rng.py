@@ -65,6 +65,8 @@ class PointSeed(int):
         self = super().__new__(cls, value)
         self.root = root
         self.identity = identity
+        #: the Params object last found to be this point's (see resolve_point_seed)
+        self.checked = None
         return self
 
     def __reduce__(self):  # pickled for process pools and Dask workers with what it came from
@@ -104,9 +106,15 @@ def resolve_point_seed(params, seed: int, given: PointSeed | None = None) -> Poi
     """
     if given is None:
         return point_seed_of(params, seed)
+    if isinstance(given, PointSeed) and given.root == seed and given.checked is params:
+        # this very (frozen) Params was checked before: a sweep's further chunks of
+        # the point skip building its canonical JSON, which costs about as much
+        # as the hash it replaces
+        return given
     if not (isinstance(given, PointSeed) and given.root == seed and given.identity == params.canonical_json()):
         raise ParameterError("point_seed", given, "allowed: weaverbots.rng.point_seed_of(params, seed) "
                                                   "of the same parameters and root seed, or None")
+    given.checked = params
     return given
 
 
