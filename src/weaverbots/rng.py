@@ -93,7 +93,9 @@ def point_seed(seed: int, identity: str) -> PointSeed:
 
 def point_seed_of(params, seed: int) -> PointSeed:
     """The seed of the point ``(params, seed)``: :func:`point_seed` of its canonical JSON."""
-    return point_seed(seed, params.canonical_json())
+    pseed = point_seed(seed, params.canonical_json())
+    pseed.checked = params  # made from these very parameters: no need to check it against them
+    return pseed
 
 
 def resolve_point_seed(params, seed: int, given: PointSeed | None = None) -> PointSeed:
