@@ -79,6 +79,27 @@ def test_a_point_seed_of_another_point_or_root_seed_is_refused(engine):
             (fast if engine == "fast" else reference).run_trials(p, 5, 3, point_seed=bad)
 
 
+def test_a_point_seed_checked_for_one_point_is_still_refused_for_another():
+    p = wb.load_scenario("s3").params(rule="rvb", robots=6)
+    own = rng.point_seed_of(p, 3)
+    engines.run_trials(p, 2, 3, engine="reference", point_seed=own)  # checked against p now
+    for other in (p.replace(robots=7), p.replace(w_time=p.w_time + 1)):
+        with pytest.raises(ParameterError, match="^point_seed: "):
+            engines.run_trials(other, 2, 3, engine="reference", point_seed=own)
+
+
+@pytest.mark.parametrize("value", ["-1", str(2**63)])
+def test_the_view_commands_seed_errors_are_those_of_checks_py(value, tmp_path, capsys):
+    from weaverbots.cli import main
+
+    code = main(["view", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--seed", value,
+                 "--out", str(tmp_path / "v.png")])
+    err = capsys.readouterr().err
+    with pytest.raises(ParameterError) as want:
+        checks.check_seed(int(value))
+    assert code == 2 and err == f"error: {want.value}\n" and not (tmp_path / "v.png").exists()
+
+
 def test_a_point_seed_travels_to_processes_and_workers_with_where_it_came_from():
     p = wb.load_scenario("s3").params(rule="rvb", robots=6)
     own = rng.point_seed_of(p, 3)
