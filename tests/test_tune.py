@@ -266,8 +266,34 @@ def test_proportionality_verdicts_on_constructed_optima():
     cases = {"holds": 3.0 * ratio * noise, "partly holds": 40 * ratio ** 0.4 * noise,
              "does not hold": 60 * noise, "inconclusive": 60 * np.exp(rng.normal(0, 6, ratio.size))}
     for verdict, ke in cases.items():
-        t = fit(pd.DataFrame({"layout": "x", "ratio": ratio, "ke_base": ke}), "x")
+        t = fit(pd.DataFrame({"layout": "x", "ratio": ratio, "ke_base": ke,
+                              "scenario": [f"g{i}" for i in range(ratio.size)]}), "x")
         assert t["verdict"] == verdict, (verdict, t)
+
+
+def test_conjecture_slope_interval_counts_a_scenario_once_whatever_its_robot_counts():
+    import pandas as pd
+
+    from weaverbots.tuning.conjecture import fit
+
+    # The same optima measured at two robot counts (rows repeated per
+    # scenario) carry no more information about the slope than one count:
+    # standard errors clustered by scenario keep the interval about as wide
+    # (only the small-sample factors differ, under 5%), where rows counted
+    # as independent would narrow it by about sqrt(2).
+    rng = np.random.default_rng(2)
+    ratio = np.geomspace(2, 50, 10)
+    ke = 20 * ratio ** 0.5 * np.exp(rng.normal(0, 0.4, ratio.size))
+    once = pd.DataFrame({"layout": "x", "ratio": ratio, "ke_base": ke, "scenario": [f"g{i}" for i in range(10)]})
+    twice = pd.concat([once, once], ignore_index=True)
+    a, b = fit(once, "x"), fit(twice, "x")
+    assert (b["n"], b["clusters"]) == (20, 10)
+    assert b["slope"] == pytest.approx(a["slope"], abs=1e-12)
+    width = lambda t: t["slope_high"] - t["slope_low"]  # noqa: E731
+    assert width(b) == pytest.approx(width(a), rel=0.05)
+    # Two scenarios are too few clusters for a test.
+    two = once[once.scenario.isin(["g0", "g9"])]
+    assert fit(pd.concat([two, two]), "x")["verdict"] == "not testable"
 
 
 def test_conjecture_study_writes_optima_report_and_figure(tmp_path):

@@ -11,8 +11,10 @@ each study's top candidates on fresh trials (:mod:`.confirm`), and tests the
 dependence of the optimal KeBase on the ratio.
 
 The test, per layout: ordinary least squares of ``log(optimal ke_base)`` on
-``log(ratio)`` over the environments (statsmodels, HC3 standard errors, 95%
-interval of the slope ``b``). Proportional dependence is ``ke = c * ratio``,
+``log(ratio)`` over the environments (statsmodels), with standard errors
+clustered by scenario (a scenario's optima at its robot counts are repeated
+measurements, not independent ones; the 95% interval of the slope ``b`` uses
+Student's t with one degree of freedom fewer than the scenarios). Proportional dependence is ``ke = c * ratio``,
 i.e. ``b = 1``. The verdict:
 
 * **holds**: the interval of ``b`` contains 1 and excludes 0;
@@ -116,17 +118,23 @@ class ConjectureResult:
 def fit(optima, layout: str) -> dict[str, Any]:
     """The test of proportional dependence for one layout (see the module docstring)."""
     import numpy as np
+    import pandas as pd
     import statsmodels.api as sm
     from scipy.stats import spearmanr
 
     sub = optima[optima.layout == layout]
     x, y = np.log(sub.ratio.to_numpy(float)), np.log(sub.ke_base.to_numpy(float))
-    out: dict[str, Any] = {"layout": layout, "n": int(len(sub))}
-    if len(sub) < 3 or np.ptp(x) == 0:
+    # One scenario's optima at several robot counts are repeated measurements of
+    # one environment family, not independent rows: the slope's errors are
+    # clustered by scenario (and its interval uses t with clusters - 1 degrees of freedom).
+    groups = pd.factorize(sub.scenario)[0]
+    clusters = int(len(set(groups)))
+    out: dict[str, Any] = {"layout": layout, "n": int(len(sub)), "clusters": clusters}
+    if clusters < 3 or np.ptp(x) == 0:
         out.update(slope=math.nan, slope_low=math.nan, slope_high=math.nan, intercept=math.nan,
                    rho=math.nan, rho_p=math.nan, verdict="not testable")
         return out
-    model = sm.OLS(y, sm.add_constant(x)).fit(cov_type="HC3")
+    model = sm.OLS(y, sm.add_constant(x)).fit(cov_type="cluster", cov_kwds={"groups": groups}, use_t=True)
     lo, hi = model.conf_int(alpha=LEVEL)[1]
     rho = spearmanr(x, y)
     out.update(intercept=float(model.params[0]), slope=float(model.params[1]), slope_low=float(lo),
@@ -219,12 +227,15 @@ def _write(res: ConjectureResult, plan: ConjecturePlan, seed: int, folder: Path,
 
 def describe(t: dict[str, Any]) -> str:
     if t["verdict"] == "not testable":
-        return f"With {t['n']} environments the dependence cannot be tested."
+        return (f"With {t['n']} environments of {t.get('clusters', t['n'])} scenarios (at least 3 scenarios "
+                "of more than one ratio are needed) the dependence was not tested.")
     trend = ("rose" if t["slope_low"] > 0 else "fell" if t["slope_high"] < 0
              else "did not change detectably")
-    s = (f"Over {t['n']} environments the optimal KeBase {trend} with the ratio: log-log slope "
-         f"{t['slope']:.2f} [{t['slope_low']:.2f}, {t['slope_high']:.2f}] (OLS, HC3, 95%), "
-         f"Spearman's rho {t['rho']:.2f} (p = {t['rho_p']:.2g}). ")
+    rho = (f"Spearman's rho {t['rho']:.2f} (p = {t['rho_p']:.2g}; rows counted as independent)"
+           if math.isfinite(t["rho_p"]) else "Spearman's rho not tested (the optima do not vary)")
+    s = (f"Over {t['n']} environments of {t['clusters']} scenarios the optimal KeBase {trend} with the ratio: "
+         f"log-log slope {t['slope']:.2f} [{t['slope_low']:.2f}, {t['slope_high']:.2f}] (OLS, standard errors "
+         f"clustered by scenario, 95%), {rho}. ")
     s += ("A slope of 1 (proportional dependence) is within the interval. " if t["slope_low"] <= 1 <= t["slope_high"]
           else "A slope of 1 (proportional dependence) is outside the interval. ")
     s += f"{t['at_top']} of the {t['n']} optima lie at the top of the range (180 degrees), {t['at_bottom']} at its bottom."
