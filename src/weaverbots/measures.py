@@ -8,29 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .model import TrialBatch
-
-#: z for a two-sided 95% interval.
-Z95 = 1.959963984540054
-
-
-def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion (Wilson 1927).
-
-    Unlike the normal approximation it stays inside [0, 1] and is honest at
-    rates of 0 and 1, which the paper's curves reach.
-    """
-    if trials <= 0:
-        return (math.nan, math.nan)
-    p = successes / trials
-    z2 = z * z
-    denom = 1.0 + z2 / trials
-    centre = (p + z2 / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials * trials)) / denom
-    # At 0 (or all) successes the bound is exactly 0 (or 1); rounding would
-    # leave a speck such as 7e-18.
-    low = 0.0 if successes == 0 else max(0.0, centre - half)
-    high = 1.0 if successes == trials else min(1.0, centre + half)
-    return (low, high)
+# The Wilson interval's one home is statistics.py; re-exported here, where it always was.
+from .statistics import Z95, wilson_interval  # noqa: F401
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,60 @@
+"""The shared statistics (weaverbots.statistics) against direct computations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from weaverbots import measures, statistics
+
+
+def test_wilson_interval_matches_statsmodels():
+    from statsmodels.stats.proportion import proportion_confint
+
+    for k, n in [(0, 10), (1, 10), (5, 10), (10, 10), (137, 500), (499, 500)]:
+        lo, hi = statistics.wilson_interval(k, n)
+        elo, ehi = proportion_confint(k, n, alpha=0.05, method="wilson")
+        assert lo == pytest.approx(elo, abs=1e-12) and hi == pytest.approx(ehi, abs=1e-12)
+    assert statistics.wilson_interval(0, 10)[0] == 0.0 and statistics.wilson_interval(10, 10)[1] == 1.0
+    assert all(math.isnan(x) for x in statistics.wilson_interval(0, 0))
+    # one home: measures re-exports the same function
+    assert measures.wilson_interval is statistics.wilson_interval
+
+
+def test_newcombe_diff_scalar_and_array():
+    lo, hi = statistics.newcombe_diff(60, 100, 40, 100)
+    assert isinstance(lo, float) and lo < 0.2 < hi
+    # Newcombe (1998) example 1: 56/70 - 48/80, interval 0.0524 to 0.3339
+    lo, hi = statistics.newcombe_diff(56, 70, 48, 80)
+    assert lo == pytest.approx(0.0524, abs=5e-5) and hi == pytest.approx(0.3339, abs=5e-5)
+    lo, hi = statistics.newcombe_diff([56, 0], [70, 10], [48, 0], [80, 10])
+    assert lo.shape == (2,) and lo[0] == pytest.approx(0.0524, abs=5e-5) and lo[1] < 0 < hi[1]
+
+
+def test_restricted_moments_are_exact():
+    rng = np.random.default_rng(3)
+    limit = 100
+    times = rng.integers(10, limit, size=37).astype(float)
+    n = 50  # 13 failures, counted at the limit
+    full = np.concatenate([times, np.full(n - times.size, float(limit))])
+    mean, var = statistics.restricted_moments(times.size, n, times.mean(), times.std(ddof=1), limit)
+    assert isinstance(mean, float)
+    assert mean == pytest.approx(full.mean(), rel=1e-12)
+    assert var == pytest.approx(full.var(ddof=1), rel=1e-10)
+    m2, se = statistics.restricted_mean(times.size, n, times.mean(), times.std(ddof=1), limit)
+    assert m2 == mean and se == pytest.approx(math.sqrt(full.var(ddof=1) / n), rel=1e-10)
+
+
+def test_restricted_moments_edge_cases_and_arrays():
+    # no successes: every trial at the limit (the stored mean and sd are NaN)
+    assert statistics.restricted_moments(0, 5, math.nan, math.nan, 30) == (30.0, 0.0)
+    # one success: its sd is NaN in a store and must not leak
+    mean, var = statistics.restricted_moments(1, 2, 10.0, math.nan, 30)
+    assert mean == 20.0 and var == pytest.approx(np.var([10.0, 30.0], ddof=1))
+    # one trial: no sample variance
+    mean, var = statistics.restricted_moments(1, 1, 10.0, math.nan, 30)
+    assert mean == 10.0 and math.isnan(var)
+    mean, var = statistics.restricted_moments([0, 1], [5, 2], [math.nan, 10.0], [math.nan, math.nan], [30, 30])
+    assert list(mean) == [30.0, 20.0] and var[0] == 0.0
