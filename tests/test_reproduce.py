@@ -124,6 +124,43 @@ def test_a_non_regular_output_is_refused_before_any_work(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["report.md"]
 
 
+@pytest.mark.parametrize("held", [["results.sqlite", "manifest.json"], ["report.md"], ["points.csv", "notes.txt"]])
+def test_a_folder_reproduce_did_not_write_is_refused_and_left_alone(tmp_path, capsys, held):
+    # a sweep's store folder, or a user's own report.md / points.csv: nothing may be mixed in or replaced
+    out = tmp_path / "s"
+    out.mkdir()
+    for name in held:
+        (out / name).write_text("mine")
+    code = main(["reproduce", "--out", str(out), "--quick"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error: out") and "holds files but no reproduce.json" in err, err
+    assert err.count("\n") == 1
+    assert sorted(p.name for p in out.iterdir()) == sorted(held)
+    assert all((out / name).read_text() == "mine" for name in held)
+
+
+def test_a_folder_reproduce_wrote_is_accepted_and_marked_first(tmp_path, monkeypatch):
+    from weaverbots import _io
+    from weaverbots.reproduce import MARKER
+
+    out = tmp_path / "r"
+    out.mkdir()
+    # the marker is written before any simulation: an interrupted run is recognised on resume
+    seen = {}
+
+    def stop(*a, **k):
+        seen["marked"] = (out / MARKER).is_file()
+        raise KeyboardInterrupt
+
+    import weaverbots.reproduce as R
+    monkeypatch.setattr(R, "run_entries", stop)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(out, trials=5, seed=0, plan=TINY, draw=False)
+    assert seen == {"marked": True}
+    assert json.loads((out / MARKER).read_text())["written_by"] == "weaverbots reproduce"
+    assert _io.check_study_folder(out, markers=R.MARKERS, writer="weaverbots reproduce") == out
+
+
 def test_the_matrix_sentences_follow_the_verdicts():
     from collections import Counter
 

@@ -7,6 +7,8 @@ parameter; other root seeds) through the results stores in ``DIR``, judges
 every claim of :data:`~weaverbots.reproduce.claims.CLAIMS` in every context
 with the tests of :mod:`~weaverbots.reproduce.stats`, and writes
 ``report.md``, ``report.html``, ``claims.json``, ``points.csv`` and the figures.
+``DIR`` must be new, empty, or a folder reproduce wrote before (it holds
+``reproduce.json``): anything else is refused before anything is written.
 
 :func:`evaluate_claims` judges the claims at one parameter set (what a tuner
 needs to score a candidate reconstruction).
@@ -49,6 +51,12 @@ class StudyResult:
 _LONG_COLS = ("scenario", "rule", "robots", "alpha", "ke_base", "capacity", "w_time", "time_limit", "layout",
               "layout_seed", "successes", "trials", "completion_rate", "ci_low", "ci_high", "time_mean",
               "time_std", "seed", "params")
+
+
+#: The file that marks a folder as one reproduce wrote (the first file it writes there).
+MARKER = "reproduce.json"
+#: What marks the folder: the marker, or the claims.json of a run from before the marker existed.
+MARKERS = (MARKER, "claims.json")
 
 
 def _store_for(out: Path, offset: int) -> Path:
@@ -105,8 +113,9 @@ def digest(long) -> str:
     from .claims import COLUMNS
 
     h = hashlib.sha256()
-    for mod in ("claims.py", "stats.py"):
-        h.update((Path(__file__).parent / mod).read_bytes())
+    here = Path(__file__).parent
+    for path in (here / "claims.py", here / "stats.py", here.parent / "statistics.py"):
+        h.update(path.read_bytes())
     cols = ["context", "part", "scenario", "rule", *COLUMNS]
     h.update(pd.util.hash_pandas_object(long[cols], index=False).to_numpy().tobytes())
     return h.hexdigest()
@@ -149,7 +158,8 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     draw : bool
         Draw the figures (the report needs them; False for a numbers-only run).
     """
-    from .._io import OutputError
+    from .. import __version__
+    from .._io import OutputError, atomic_write_text, check_study_folder
     from ..experiments.runner import check_seed, check_trials
     from . import readings, report
     from .study import check_overrides
@@ -159,18 +169,17 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     overrides = check_overrides(overrides or {})
     out = Path(out)
     plan = plan or (StudyPlan.quick() if quick else StudyPlan())
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"out: {str(out)!r} is not a folder; allowed: a folder, or a path where one can be made")
-    for name in report.output_names(plan):
-        p = out / name
-        if p.is_symlink() or (p.exists() and not p.is_file()):
-            # never write through a link or into a FIFO or device left in the folder
-            raise OutputError(f"out: {str(p)!r} exists and is not a regular file; allowed: a folder whose "
-                              f"{name} is a regular file or absent")
+    # a new or empty folder, or one reproduce wrote (its marker file): never a
+    # user's own folder or a sweep's store folder, whose files it would mix with or replace
+    check_study_folder(out, markers=MARKERS, writer="weaverbots reproduce", outputs=report.output_names(plan))
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"out: {str(out)!r} cannot be created: {exc.strerror}") from None
+    if not (out / MARKER).exists():
+        # written first, so that a run interrupted before its report is recognised on resume
+        atomic_write_text(out / MARKER, json.dumps({"written_by": "weaverbots reproduce",
+                                                    "version": __version__}, indent=1) + "\n")
     sp = study_points(plan, overrides)
     timings = {}
     points, long = run_entries(sp.by_seed(), trials, seed, out, workers, scheduler, engine, progress)

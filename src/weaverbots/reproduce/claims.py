@@ -24,6 +24,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from ..statistics import wilson_interval
 from . import stats as S
 
 HOLDS, PARTLY, FAILS, UNTESTED = "holds", "partly holds", "does not hold", "not tested"
@@ -282,10 +283,7 @@ def _best_point(c: Curve):
 
 
 def _wilson(k, n):
-    from statsmodels.stats.proportion import proportion_confint
-
-    lo, hi = proportion_confint(k, n, alpha=S.ALPHA, method="wilson")
-    return float(lo), float(hi)
+    return wilson_interval(int(k), int(n))
 
 
 def check_fig4_rate(t: Tables) -> Verdict:

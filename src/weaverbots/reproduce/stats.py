@@ -5,21 +5,12 @@ Everything works on the per-point summaries a sweep stores (``successes``,
 ``trials``, ``time_mean`` and ``time_std`` over successes): the study never
 needs per-trial data. Intervals and tests come from statsmodels and SciPy.
 
-Restricted mean time (RMST) with failures counted at ``time_limit``
-------------------------------------------------------------------------
-Each trial's time is ``T = t`` on success (``t <= L``) and ``T = L`` on
-failure, ``L = time_limit``. With ``k`` successes out of ``n``, success times of
-mean ``m`` and sample variance ``s**2`` (``ddof=1``), and ``p = k / n``:
-
-* ``RMST = p * m + (1 - p) * L`` exactly (the mean of ``T`` over all trials);
-* the sample variance of ``T`` follows exactly from the two parts:
-  ``sum T**2 = (k - 1) * s**2 + k * m**2 + (n - k) * L**2``, so
-  ``var T = (sum T**2 - n * RMST**2) / (n - 1)``;
-* its standard error is ``sqrt(var T / n)``; two points are compared with a
-  z test (``n = 500``: the normal approximation of a mean is sound).
-
-A rule that fails more often therefore cannot look faster: each failure costs
-the whole ``time_limit``.
+The restricted mean time (RMST, failures counted at ``time_limit``), the
+Wilson interval and the Newcombe interval of a difference have their one home
+in :mod:`weaverbots.statistics`; this module uses them. Two RMSTs are compared
+with a z test (``n = 500``: the normal approximation of a mean is sound). A rule
+that fails more often cannot look faster: each failure costs the whole
+``time_limit``.
 """
 
 from __future__ import annotations
@@ -29,8 +20,10 @@ from statistics import NormalDist
 
 import numpy as np
 
+from .. import statistics as _stats
+
 #: Level of every interval and test (95% intervals, one-sided tests at 5%).
-ALPHA = 0.05
+ALPHA = _stats.ALPHA
 Z = NormalDist().inv_cdf(1 - ALPHA / 2)
 #: Parametric bootstrap draws for "robots needed" (seeded: the same numbers every run).
 BOOTSTRAP_DRAWS = 400
@@ -38,15 +31,12 @@ BOOTSTRAP_SEED = 20110
 
 
 def diff_ci(k1, n1, k2, n2):
-    """95% interval of ``p1 - p2``: Newcomb's hybrid score interval
-    (statsmodels ``confint_proportions_2indep(method="newcomb")``).
+    """95% interval of ``p1 - p2``: Newcombe's hybrid score interval
+    (:func:`weaverbots.statistics.newcombe_diff`).
 
     Returns ``(diff, low, high)`` as arrays."""
-    from statsmodels.stats.proportion import confint_proportions_2indep
-
     k1, n1, k2, n2 = (np.asarray(x, float) for x in (k1, n1, k2, n2))
-    low, high = confint_proportions_2indep(k1, n1, k2, n2, method="newcomb", compare="diff",
-                                           alpha=ALPHA)
+    low, high = _stats.newcombe_diff(k1, n1, k2, n2, alpha=ALPHA)
     return k1 / n1 - k2 / n2, np.asarray(low, float), np.asarray(high, float)
 
 
@@ -86,19 +76,14 @@ def holm(pvalues) -> np.ndarray:
 
 
 def rmst(successes, trials, time_mean, time_std, time_limit):
-    """Restricted mean time with failures at ``time_limit`` and its standard error.
+    """Restricted mean time with failures at ``time_limit`` and its standard error
+    (:func:`weaverbots.statistics.restricted_mean`). Arrays in, arrays out.
 
-    See the module docstring for the exact formulas. Arrays in, arrays out."""
-    k = np.asarray(successes, float)
-    n = np.asarray(trials, float)
-    L = np.asarray(time_limit, float)
-    m = np.where(k > 0, np.nan_to_num(np.asarray(time_mean, float)), 0.0)
-    s2 = np.where(k > 1, np.nan_to_num(np.asarray(time_std, float)) ** 2, 0.0)
-    mean = (k * m + (n - k) * L) / n
-    sum_sq = np.maximum(k - 1, 0) * s2 + k * m ** 2 + (n - k) * L ** 2
-    with np.errstate(invalid="ignore", divide="ignore"):
-        var = np.maximum(sum_sq - n * mean ** 2, 0.0) / np.maximum(n - 1, 1)
-    return mean, np.sqrt(var / n)
+    With a single trial there is no sample variance: the standard error is 0
+    there, as :func:`p_mean_smaller` has always been given."""
+    mean, se = _stats.restricted_mean(*(np.atleast_1d(np.asarray(x, float))
+                                        for x in (successes, trials, time_mean, time_std, time_limit)))
+    return mean, np.nan_to_num(se, nan=0.0)
 
 
 def p_mean_smaller(m1, se1, m2, se2):
