@@ -41,12 +41,12 @@ def test_standout_is_the_target_over_the_least_lifted():
 
 
 def test_wait_grows_with_standout_and_is_cut_at_the_limit():
-    p = _params(w_time=100, wait_base=0.5, wait_gamma=1.0, time_limit=600)
+    p = _params(rule="rvb-wait", w_time=100, wait_base=0.5, wait_gamma=1.0, time_limit=600)
     assert wait_for(1.0, p) == 50
     assert wait_for(3.0, p) == 150
     assert wait_for(100.0, p) == 601  # past the limit: never ends within the trial
-    assert wait_for(1.0, _params(w_time=1, wait_base=0.1)) == 1  # at least one step
-    assert wait_for(9.0, _params(wait_base=0.5, wait_gamma=0.0)) == 75  # gamma 0: a fixed shorter wait
+    assert wait_for(1.0, _params(rule="rvb-wait", w_time=1, wait_base=0.1)) == 1  # at least one step
+    assert wait_for(9.0, _params(rule="rvb-wait", wait_base=0.5, wait_gamma=0.0)) == 75  # gamma 0: a fixed shorter wait
 
 
 def test_selftune_widens_after_waits_alone_and_narrows_with_company():
@@ -76,7 +76,7 @@ def test_selftune_widens_after_waits_alone_and_narrows_with_company():
 
 def test_failures_widen_ke_and_company_resets_them(fixed_random):
     rule = ADAPTIVE["rvb-failures"][0]
-    p = _params(fail_growth=1.0, alpha=1.0, ke_base=40.0)
+    p = _params(rule="rvb-failures", fail_growth=1.0, alpha=1.0, ke_base=40.0)
     m = np.zeros(rule.size)
     rule.start(m, p)
     values = np.zeros(15)
@@ -105,13 +105,76 @@ def test_wait_rule_remembers_the_standout_of_its_target(fixed_random):
                                         ("wait_base", 0.0), ("wait_gamma", -1.0)])
 def test_bad_rule_parameters_are_refused(name, value):
     with pytest.raises(ParameterError, match=name):
-        _params(**{name: value})
+        _params(rule="rvb-adaptive" if name != "fail_growth" else "rvb-failures", **{name: value})
 
 
 def test_rule_parameters_at_their_defaults_stay_out_of_the_seed():
+    from weaverbots.params import ADDED, defaults
+
     text = _params(rule="rvb").canonical_json()
-    assert "tune_step" not in text and "wait_gamma" not in text
-    assert "tune_step" in _params(tune_step=0.5).canonical_json()
+    for name in ADDED:
+        assert f'"{name}"' not in text, name
+    # each one enters the seed away from its default, for a rule that reads it
+    reader = {"layout_seed": dict(rule="rvb", layout="fixed"), "tune_step": dict(rule="rvb-selftune"),
+              "fail_growth": dict(rule="rvb-failures"), "wait_base": dict(rule="rvb-wait"),
+              "wait_gamma": dict(rule="rvb-wait")}
+    for name in ADDED:
+        other = defaults()[name] + 1
+        assert f'"{name}"' not in _params(**reader[name]).canonical_json(), name
+        assert f'"{name}":' in _params(**reader[name], **{name: other}).canonical_json(), name
+
+
+@pytest.mark.parametrize("rule,name", [("rvb", "tune_step"), ("rvb", "fail_growth"), ("rvb", "wait_base"),
+                                       ("exploring", "wait_gamma"), ("rvb-selftune", "wait_base"),
+                                       ("rvb-wait", "tune_step"), ("exploring-wait", "fail_growth"),
+                                       ("rvb-failures", "tune_step")])
+def test_a_rule_parameter_a_rule_does_not_read_is_refused_away_from_its_default(rule, name):
+    # It would change the point's seed, and so its trials, without changing the rule.
+    from weaverbots.params import defaults
+
+    with pytest.raises(ParameterError, match=name) as exc:
+        _params(rule=rule, **{name: 0.75})
+    readers = [r for r in RULES if name in memory_of(registry.get(r)).reads()]
+    assert readers and all(r in str(exc.value) for r in readers)
+    assert _params(rule=rule, **{name: defaults()[name]}).rule == rule  # the default is fine
+
+
+def test_every_adaptive_rule_reads_the_parameters_of_its_features():
+    for name in RULES:
+        rule = memory_of(registry.get(name))
+        read = rule.reads()
+        assert ("tune_step" in read) == rule.selftune and ("fail_growth" in read) == rule.failures
+        assert ("wait_base" in read) == ("wait_gamma" in read) == rule.wait
+        for p in read & {"tune_step", "fail_growth", "wait_base", "wait_gamma"}:
+            _params(rule=name, **{p: 0.75})  # accepted
+
+
+def test_a_user_memory_rule_declares_what_it_reads(monkeypatch):
+    from weaverbots.rules.memory import MemoryRule, memory_rule
+
+    class Reads(MemoryRule):
+        size = 1
+
+        def choose(self, values, rng, params, memory, t):
+            return 0
+
+        def reads(self):
+            return frozenset({"fail_growth"})
+
+    class Silent(Reads):
+        def reads(self):
+            return None  # says nothing: any value is allowed
+
+    memory_rule("test-reads", Reads())
+    memory_rule("test-silent", Silent())
+    try:
+        assert _params(rule="test-reads", fail_growth=2.0).fail_growth == 2.0
+        with pytest.raises(ParameterError, match="tune_step"):
+            _params(rule="test-reads", tune_step=2.0)
+        assert _params(rule="test-silent", tune_step=2.0).tune_step == 2.0
+    finally:
+        registry.unregister("test-reads")
+        registry.unregister("test-silent")
 
 
 # -- the twin test: reference against fast, trial for trial and draw for draw -------
@@ -123,9 +186,10 @@ def _draw_config(i: int):
     levels = r.sample([1.0, 2.0, 3.0, 4.0, 8.0, 0.5, 18.0], r.randint(1, 5))
     units = [r.choice(levels) for _ in range(n_obj)]
     n0 = r.randint(1, 3)
-    p = wb.Params(
+    rule = r.choice(RULES)
+    kw = dict(
         state_units=units,
-        rule=r.choice(RULES),
+        rule=rule,
         robots=r.randint(1, 16),
         layout=r.choice(["leaf", "given", "shuffled"]),
         n0=n0,
@@ -145,6 +209,9 @@ def _draw_config(i: int):
         wait_base=r.choice([0.5, r.uniform(0.05, 3)]),
         wait_gamma=r.choice([0.0, 1.0, r.uniform(0, 2)]),
     )
+    # a rule parameter the rule does not read stays at its default (the others are refused)
+    read = memory_of(registry.get(rule)).reads()
+    p = wb.Params(**{k: v for k, v in kw.items() if k in read or k not in wb.params.RULE_PARAMETERS})
     return p, r.randint(0, 2**32), r.choice([0, r.randint(1, 10**5)])
 
 

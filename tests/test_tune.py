@@ -201,6 +201,8 @@ BASE = ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "6", "--trials"
     (["--space", "alpha=1..3", "--space", "alpha=1..2"], "alpha"),
     (["--space", "robots=3..9"], "robots"),
     (["--space", "alpha=1..3", "--scheduler", "tcp://127.0.0.1:1"], "scheduler"),  # nothing listens there
+    (["--space", "tune_step=0..3"], "tune_step"),                 # rvb does not read it: only noise to tune
+    (["--space", "alpha=1..3", "--set", "wait_gamma=0.5"], "wait_gamma"),
 ])
 def test_bad_input_is_one_error_line_and_nothing_written(tmp_path, capsys, extra, field):
     out = tmp_path / "never"

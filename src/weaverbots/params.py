@@ -38,6 +38,11 @@ _FLOATS = ("alpha", "ke_base", "tune_step", "fail_growth", "wait_base", "wait_ga
 #: so every point that existed before it keeps its seed and so the outcome of
 #: every trial. A parameter added later goes here, with its default.
 ADDED: tuple[str, ...] = ("layout_seed", "tune_step", "fail_growth", "wait_base", "wait_gamma")
+#: Parameters that only some rules read. Away from its default such a value is
+#: refused for a rule that declares it does not read it
+#: (:func:`weaverbots.rules.memory.parameters_read`): it would change the
+#: point's seed, and so its trials, without changing the rule.
+RULE_PARAMETERS: tuple[str, ...] = ("tune_step", "fail_growth", "wait_base", "wait_gamma")
 
 
 @dataclass(frozen=True)
@@ -156,6 +161,7 @@ class Params:
             raise ParameterError(
                 "rule", self.rule, f"allowed: {', '.join(registry.names())}"
             )
+        check_rule_parameters(self.rule, {n: getattr(self, n) for n in RULE_PARAMETERS})
 
     # -- derived values -------------------------------------------------------
 
@@ -208,6 +214,38 @@ class Params:
             if required not in values:
                 raise ParameterError(required, None, f"required: {what}")
         return cls(**dict(values))
+
+
+def check_rule_parameters(rule: str, values: Mapping[str, Any]) -> None:
+    """Refuse a rule parameter away from its default for a registered rule that does not read it.
+
+    Parameters
+    ----------
+    rule : str
+        A registered rule's name.
+    values : mapping
+        Parameter name -> value; names outside :data:`RULE_PARAMETERS` are
+        ignored, so a search space's or a ``--set``'s values can be checked
+        before any point is built.
+
+    Raises
+    ------
+    ParameterError
+        Naming the parameter, the value and the rules that read it.
+    """
+    from .rules import registry  # late: rules import this module
+    from .rules.memory import parameters_read
+
+    read = parameters_read(registry.get(rule))
+    if read is None:
+        return
+    for name in RULE_PARAMETERS:
+        if name in values and values[name] != _DEFAULTS[name] and name not in read:
+            readers = [r.name for r in registry if name in (parameters_read(r) or ())]
+            raise ParameterError(
+                name, values[name],
+                f"allowed: only {_DEFAULTS[name]} for rule {rule}, which does not read it "
+                f"(read by {', '.join(readers) or 'no registered rule'})")
 
 
 def names() -> tuple[str, ...]:

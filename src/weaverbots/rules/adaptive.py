@@ -79,6 +79,17 @@ class Adaptive(MemoryRule):
     def __init__(self, rvb: bool, selftune: bool = False, failures: bool = False, wait: bool = False):
         self.rvb, self.selftune, self.failures, self.wait = rvb, selftune, failures, wait
 
+    def reads(self) -> frozenset[str]:
+        """The parameters of :data:`FIELDS` this rule's features use (the kernel gets all of them)."""
+        unused = set()
+        if not self.selftune:
+            unused.add("tune_step")
+        if not self.failures:
+            unused.add("fail_growth")
+        if not self.wait:
+            unused.update(("wait_base", "wait_gamma"))
+        return frozenset(FIELDS) - unused
+
     def flags(self) -> tuple[float, ...]:
         """The rule's features as the compiled kernel reads them (its first four numbers)."""
         return tuple(float(f) for f in (self.rvb, self.selftune, self.failures, self.wait))

@@ -49,7 +49,7 @@ def draws_between(start: int, end: int) -> int:
     return ((int(end) - int(start)) * _GOLDEN_INV) & MASK64
 
 __all__ = [
-    "MemoryRule", "KernelMemoryRule", "memory_rule", "memory_kernel_rule", "memory_of",
+    "MemoryRule", "KernelMemoryRule", "memory_rule", "memory_kernel_rule", "memory_of", "parameters_read",
     "TrialMemory", "EV_START", "EV_CHOOSE", "EV_JOIN", "EV_FULL", "EV_OTHERS_JOIN",
     "EV_GIVE_UP", "KERNEL_EVENTS",
 ]
@@ -108,6 +108,16 @@ class MemoryRule:
         """What the trial views show of one robot's memory: name -> number."""
         return {f"m{j}": float(v) for j, v in enumerate(memory)}
 
+    def reads(self) -> frozenset[str] | None:
+        """The parameters this rule reads, or None when it does not say (then it may read any).
+
+        :class:`~weaverbots.params.Params` refuses a rule parameter
+        (:data:`weaverbots.params.RULE_PARAMETERS`) away from its default for a
+        rule that declares it does not read it: the value would change the
+        point's seed, and so its trials, without changing the rule.
+        """
+        return None
+
     def __call__(self, values, rng, params) -> int:
         # A memory rule has no memoryless choose; the engines call the events above.
         raise RuleError(f"rule {type(self).__name__}: a rule with memory runs only through an engine")
@@ -143,6 +153,9 @@ class KernelMemoryRule(MemoryRule):
         self.constants = tuple(float(c) for c in constants)
         self.shown = tuple(shown)
         self.__doc__ = getattr(kernel, "__doc__", None)
+
+    def reads(self) -> frozenset[str]:
+        return frozenset(self.fields)
 
     def rule_params(self, params) -> np.ndarray:
         """The ``float64`` array the kernel reads its parameters from."""
@@ -238,6 +251,20 @@ def memory_of(rule: Rule) -> MemoryRule | None:
     if not isinstance(choose, MemoryRule):
         choose = getattr(choose, "choose", None)
     return choose if isinstance(choose, MemoryRule) else None
+
+
+def parameters_read(rule: Rule) -> frozenset[str] | None:
+    """The parameters a registered rule reads, or None when it does not declare them.
+
+    The paper's rules read none of the rules' own parameters
+    (:data:`weaverbots.params.RULE_PARAMETERS`); a rule with memory says what
+    it reads (:meth:`MemoryRule.reads`); a plain Python rule of a user says
+    nothing, so any value is allowed for it.
+    """
+    if rule.builtin:
+        return frozenset()
+    mem = memory_of(rule)
+    return None if mem is None else mem.reads()
 
 
 class TrialMemory:
