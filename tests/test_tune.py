@@ -74,6 +74,42 @@ def test_compare_rates_with_fishers_exact_test():
     assert compare(rate, est(990, 1000), est(900, 1000)) < 1e-10
 
 
+def test_a_candidate_without_a_standard_error_is_not_tested_rather_than_worse(monkeypatch):
+    # A constructed confirmation of the time objective: the best (40
+    # successes), one candidate with a single success (its time has no
+    # standard error, so no z-test) and one clearly slower (40 successes).
+    import types
+
+    import pandas as pd
+
+    from weaverbots.cli.tune import _summary, _table
+    from weaverbots.tuning import confirm as cf
+    from weaverbots.tuning.objectives import OBJECTIVES
+
+    rows = {1.0: {"successes": 40, "trials": 50, "time_mean": 200.0, "time_std": 30.0, "time_limit": 600},
+            2.0: {"successes": 1, "trials": 50, "time_mean": 250.0, "time_std": math.nan, "time_limit": 600},
+            3.0: {"successes": 40, "trials": 50, "time_mean": 400.0, "time_std": 30.0, "time_limit": 600}}
+    spec = types.SimpleNamespace(seed=0, objectives=(OBJECTIVES["time"],), points=lambda v: [v["alpha"]])
+    cands = [{"number": i, "values": {"alpha": a}, "tuned": [100.0 + i]} for i, a in enumerate(rows)]
+    monkeypatch.setattr(cf, "select", lambda tuner, top, budget=None: cands)
+    monkeypatch.setattr(cf, "evaluate", lambda flat, trials, seed, **kw: [[rows[a] for a in pts] for pts in flat])
+    table = cf.confirm([types.SimpleNamespace(spec=spec)], top=3, trials=50)[0].table
+    verdict = dict(zip(table.alpha, table.verdict))
+    assert verdict == {1.0: "best", 2.0: "not tested", 3.0: "worse"}
+    assert not table[table.alpha == 2.0].indistinguishable.iloc[0]
+    assert math.isnan(table[table.alpha == 2.0].p_holm.iloc[0])
+
+    res = types.SimpleNamespace(
+        spec={"objectives": ["time"], "space": [{"name": "alpha"}], "trials": 50}, confirmed=table,
+        best=table[table.best].iloc[0].to_dict(), importances={}, confirm_trials=50, confirm_seed=1,
+        trials=pd.DataFrame({"state": ["complete"] * 3}), computed_now=3)
+    shown = [c._cells for c in _table(res).columns]
+    assert shown[-1] == ["best", "not tested", "worse"]
+    line = _summary(res)[0]
+    assert "0 of the other 2 candidates not distinguishable" in line
+    assert "1 not tested (no standard error of the time: fewer than two successes)" in line
+
+
 # -- studies --------------------------------------------------------------------
 
 

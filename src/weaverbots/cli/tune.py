@@ -44,7 +44,7 @@ def _table(res):
               "p (Holm)", "verdict"]:
         table.add_column(c, justify="right")
     for r in res.confirmed.to_dict(orient="records"):
-        verdict = "best" if r["best"] else ("not distinguishable" if r["indistinguishable"] else "worse")
+        verdict = r["verdict"]
         if len(objs) > 1 and r["pareto"]:
             verdict += ", on the front"
         table.add_row(str(r["number"]), *(_value(r[n]) for n in names),
@@ -64,11 +64,16 @@ def _summary(res) -> list[str]:
         b = res.best
         o = objs[0]
         f = ".3f" if o == "rate" else ".1f"
-        others = int(res.confirmed.indistinguishable.sum()) - 1
+        from ..tuning.confirm import NOT_TESTED_WHY
+
+        counts = res.confirmed.verdict.value_counts()
+        others, untested = int(counts.get("not distinguishable", 0)), int(counts.get("not tested", 0))
         test = "Fisher's exact test" if o == "rate" else "a z-test on the means"
         compared = (f"{others} of the other {len(res.confirmed) - 1} candidates not distinguishable from it "
                     f"({test}, Holm-adjusted p >= 0.05)" if len(res.confirmed) > 1
                     else "the only candidate confirmed")
+        if untested:
+            compared += f", {untested} not tested ({NOT_TESTED_WHY})"
         lines.append(f"best: {', '.join(f'{n}={_value(b[n])}' for n in names)}: {o} {_fmt(b[o], f)} "
                      f"[{_fmt(b[o + '_low'], f)}, {_fmt(b[o + '_high'], f)}] on fresh trials; {compared}")
     else:

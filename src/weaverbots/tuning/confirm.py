@@ -17,6 +17,10 @@ difference of the means (each with its standard error from its own trials)
 for the time objectives; the p-values are adjusted for the ``top - 1``
 comparisons by Holm's method (statsmodels). A candidate whose adjusted
 p-value is at least ``level`` (0.05) is *not distinguishable* from the best.
+A candidate the test cannot be computed for (a time objective whose standard
+error is undefined: fewer than two successes, at the candidate or at the
+best) is *not tested*: neither worse nor indistinguishable, and left out of
+Holm's family. Each row's ``verdict`` is one of :data:`VERDICTS`.
 """
 
 from __future__ import annotations
@@ -30,6 +34,10 @@ from .study import Tuner, confirm_seed, evaluate
 
 #: Family-wise error rate of the comparisons with the best.
 LEVEL = 0.05
+#: A confirmed candidate's verdict against the best.
+VERDICTS = ("best", "not distinguishable", "worse", "not tested")
+#: Why a candidate can be "not tested" (a time with fewer than two successes has no standard error).
+NOT_TESTED_WHY = "no standard error of the time: fewer than two successes"
 
 
 def select(tuner: Tuner, top: int, budget: int | None = None) -> list[dict[str, Any]]:
@@ -89,7 +97,8 @@ class Confirmation:
         One row per candidate: trial ``number``, the tuned values, each
         objective's tuning value and confirmed value with interval, the raw and
         Holm-adjusted p-value against the best, ``indistinguishable``,
-        ``best``, and ``pareto`` (non-dominated on the confirmed values).
+        ``best``, ``verdict`` (one of :data:`VERDICTS`) and ``pareto``
+        (non-dominated on the confirmed values).
     trials, seed : int
         Trials per confirmation point and their root seed.
     """
@@ -154,6 +163,8 @@ def confirm(tuners: Sequence[Tuner], top: int = 5, trials: int = 2000, *, store=
             r["p_holm"] = math.nan if i == b else adj.get(i, math.nan)
             r["best"] = i == b
             r["indistinguishable"] = i == b or (i in adj and adj[i] >= level)
+            r["verdict"] = ("best" if i == b else "not tested" if i not in adj
+                            else "not distinguishable" if adj[i] >= level else "worse")
             r["pareto"] = not any(_dominates([x.value for x in ests[u]], [x.value for x in e], objs)
                                   for u in range(len(cands)) if u != i)
             recs.append(r)

@@ -107,6 +107,8 @@ class TuneResult:
                 "best": _plain(self.best), "importances": self.importances,
                 "indistinguishable": [_plain(r) for r in self.confirmed[self.confirmed.indistinguishable]
                                       .to_dict(orient="records")] if len(self.confirmed) else [],
+                "not_tested": [_plain(r) for r in self.confirmed[self.confirmed.verdict == "not tested"]
+                               .to_dict(orient="records")] if len(self.confirmed) else [],
                 "confirmed": [_plain(r) for r in self.confirmed.to_dict(orient="records")],
                 "figures": [str(p) for p in self.figures]}
 
