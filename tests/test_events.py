@@ -281,6 +281,7 @@ def _moody(event, t, memory, values, target, occupancy, state, rule_params):
         return below(state, values.size)
     if event == EV_JOIN:
         memory[0] += 1.0
+        memory[2] += target + 1  # the reference hands -1 at the events other than choose
         return np.int64(1 + (7 * np.int64(memory[0]) + 3 * occupancy + t) % 41)
     if event == EV_OTHERS_JOIN:
         memory[1] += 1.0

@@ -184,6 +184,7 @@ def _run_memory_chunk(kernel, rparams, msize, base_units, shuffled, pseed, first
     memory = np.zeros((robots, max(msize, 1)), np.float64)
     rng = np.empty(1, np.uint64)
     scratch = np.zeros(1, np.uint64)      # the stream handed to events that may not draw
+    no_values = np.empty(0, np.float64)   # what the events other than choose see, as in the reference
     count_draws = out_draws.size > 0
     last = robots - 1 if release_interval == 0 else min(robots - 1, (time_limit - 1) // release_interval)
 
@@ -210,7 +211,7 @@ def _run_memory_chunk(kernel, rparams, msize, base_units, shuffled, pseed, first
             nxt[r] = r * release_interval + s_time - 1 if r <= last else _BIG
             for j in range(memory.shape[1]):
                 memory[r, j] = 0.0
-            kernel(EV_START, 0, memory[r], values, -1, 0, scratch, rparams)
+            kernel(EV_START, 0, memory[r], no_values, -1, 0, scratch, rparams)
 
         result_t = -1
         result_at = -1
@@ -249,7 +250,7 @@ def _run_memory_chunk(kernel, rparams, msize, base_units, shuffled, pseed, first
                     if capacity > 0 and occ[g] >= capacity:
                         st[r] = _B  # full: turn back
                         nxt[r] = t + b_time
-                        kernel(EV_FULL, t, memory[r], values, g, occ[g], scratch, rparams)
+                        kernel(EV_FULL, t, memory[r], no_values, -1, 0, scratch, rparams)
                     else:
                         occ[g] += 1
                         arrivals[g] += 1
@@ -259,14 +260,14 @@ def _run_memory_chunk(kernel, rparams, msize, base_units, shuffled, pseed, first
                             joined[g] = t
                             jl[narr] = g
                             narr += 1
-                        w = kernel(EV_JOIN, t, memory[r], values, g, occ[g], scratch, rparams)
+                        w = kernel(EV_JOIN, t, memory[r], no_values, -1, occ[g], scratch, rparams)
                         if w <= 0:
                             w = w_time
                         wait[r] = min(w, time_limit + 1)  # past the limit: the same, and no overflow
                         nxt[r] = t + wait[r]
                 elif s == _W:  # give up, sensing its object with itself still there
                     g = tgt[r]
-                    kernel(EV_GIVE_UP, t, memory[r], values, g, occ[g], scratch, rparams)
+                    kernel(EV_GIVE_UP, t, memory[r], no_values, -1, occ[g], scratch, rparams)
                     occ[g] -= 1
                     st[r] = _B
                     nxt[r] = t + b_time
@@ -281,7 +282,7 @@ def _run_memory_chunk(kernel, rparams, msize, base_units, shuffled, pseed, first
                             nxt[r] = t + wait[r]
                         if arrivals[tgt[r]] > sensed[r]:
                             sensed[r] = arrivals[tgt[r]]
-                            kernel(EV_OTHERS_JOIN, t, memory[r], values, tgt[r], occ[tgt[r]],
+                            kernel(EV_OTHERS_JOIN, t, memory[r], no_values, -1, occ[tgt[r]],
                                    scratch, rparams)
                 done = -1
                 for a in range(narr):
