@@ -10,7 +10,8 @@ own ratio (load from other work that comes and goes cancels within a round).
 
 Workloads: ``s3``/``rvb``/12 robots at the defaults (the issue's), the other
 three rules on the same point, then what the anchor cannot run: the general
-path (100 robots; 1,000 objects), both cores, and the rules with memory.
+path (100 robots; 1,000 objects), both cores, and the rules with memory (their event path
+against the scan of every robot).
 
 Usage::
 
@@ -64,7 +65,7 @@ def anchor_args(p: wb.Params, seed: int, first: int, count: int) -> list[str]:
     lasts = [min(getattr(p, name), limit + 1) for name in ("s_time", "f_time", "w_time", "b_time")]
     units = ",".join(repr(float(u)) for u in base_units(p))
     values = [RULE_CODES[p.rule], units, int(p.layout == "shuffled"),
-              point_seed(seed, p.canonical_json()), first, count,
+              int(point_seed(seed, p.canonical_json())), first, count,  # its decimal, not its repr
               p.robots, min(p.n0, p.robots + 1), min(p.capacity, p.robots), *lasts,
               min(p.release_interval, limit), limit, repr(float(p.alpha)), repr(float(p.ke_base)),
               int(p.reset_wait), int(p.rvb_on_equal)]
@@ -198,15 +199,28 @@ def main() -> None:
     from weaverbots.rules.memory import memory_of
 
     memory = [name for name in registry.names() if memory_of(registry.get(name)) is not None]
-    print("\nrules with memory (their own waits; engines/_memory.py, not the event kernel), "
-          "s3, 12 robots, one core, median of 3 runs")
+    print("\nrules with memory (their own waits; engines/_memory.py), s3, 12 robots, one core, median of "
+          f"{max(3, args.rounds // 2)} interleaved rounds: the event path (FIFO queues, a heap for the "
+          "give-ups) against the scan of every robot each visited step (outcomes checked identical)")
     if not memory:
         print("none registered")
+    from weaverbots.engines import _memory
+
     for name in memory:
         p = base.replace(rule=name)
-        run_engine(p, 0, 200)
-        rates = [run_engine(p, seed, max(1, args.trials // 4))[1] for seed in (1, 2, 3)]
-        print(f"{name:<34}{statistics.median(rates):>12,.0f} trials/s")
+        trials = max(1, args.trials // 4)
+        rates = {True: [], False: []}
+        for seed in range(1, max(3, args.rounds // 2) + 1):
+            batches = {}
+            for events in (True, False):
+                with mock.patch.object(_memory, "EVENTS", events):
+                    run_engine(p, 0, 200)  # compile or load this path
+                    batches[events], rate, _ = run_engine(p, seed, trials)
+                rates[events].append(rate)
+            if not batches[True].equals(batches[False]):
+                sys.exit(f"error: the memory kernel's two paths differ on {name}, seed {seed}")
+        ev, sc = statistics.median(rates[True]), statistics.median(rates[False])
+        print(f"{name:<34}{ev:>12,.0f} trials/s event path{sc:>12,.0f} trials/s scan: {ev / sc:.2f}x")
     print(f"load average at the end: {os.getloadavg()[0]:.2f} (2 cores; other work skews the rates, "
           "less so the ratios)")
 
