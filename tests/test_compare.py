@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 
 import pytest
 
@@ -87,3 +88,25 @@ def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
         lines = err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0]
         assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("rates,why", [([0.5], "1 environment, at least 2 needed"),
+                                       ([0.5, 0.7], "every difference is zero")])
+def test_an_uncomputed_wilcoxon_p_is_reported_as_not_tested(rates, why):
+    # Constructed rows: rvb-wait equal to rvb in every environment, or only one environment.
+    import pandas as pd
+
+    from weaverbots.compare.study import TUNED, _summary, headline
+
+    rows = []
+    for i, rate in enumerate(rates):
+        for rule, r in (("rvb", rate), (TUNED, rate + 0.1), ("rvb-wait", rate)):
+            rows.append({"group": "generated", "environment": f"g{i}/12", "rule": rule, "rate": r,
+                         "time_mean": 100.0, "restricted_time": 200.0, "regret": rate + 0.1 - r,
+                         "vs_rvb_low": -0.05, "vs_rvb_high": 0.05})
+    summary = _summary(pd.DataFrame(rows))
+    wait = summary[(summary.group == "generated") & (summary.rule == "rvb-wait")].iloc[0]
+    assert math.isnan(wait.wilcoxon_p) and wait.wilcoxon_untested == why
+    text = " ".join(headline(summary))
+    assert f"rvb-wait was not tested (Wilcoxon: {why}) against rvb at its defaults in generated" in text
+    assert "p >= 0.05" not in text

@@ -193,9 +193,19 @@ def _t_interval(x) -> tuple[float, float, float]:
     return m, float(lo), float(hi)
 
 
-def _summary(res: pd.DataFrame) -> pd.DataFrame:
+def wilcoxon(diff) -> tuple[float, str]:
+    """Two-sided Wilcoxon signed-rank p of paired differences, or NaN and why it was not computed."""
     from scipy import stats
 
+    diff = [float(d) for d in diff]
+    if len(diff) < 2:
+        return math.nan, f"{len(diff)} environment{'' if len(diff) == 1 else 's'}, at least 2 needed"
+    if not any(diff):
+        return math.nan, "every difference is zero"
+    return float(stats.wilcoxon(diff, zero_method="zsplit").pvalue), ""
+
+
+def _summary(res: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for group in [g for g in GROUPS if g in set(res["group"])] + ["all"]:
         part = res if group == "all" else res[res["group"] == group]
@@ -204,15 +214,14 @@ def _summary(res: pd.DataFrame) -> pd.DataFrame:
             sub = part[part["rule"] == rule]
             m, lo, hi = _t_interval(sub["regret"])
             diff = sub.set_index("environment")["rate"] - base
-            p = math.nan
-            if rule != "rvb" and len(diff) >= 2 and (diff != 0).any():
-                p = float(stats.wilcoxon(diff.to_numpy(), zero_method="zsplit").pvalue)
+            p, why = (math.nan, "rvb itself") if rule == "rvb" else wilcoxon(diff)
             rows.append({"group": group, "rule": rule, "environments": len(sub),
                          "rate": float(sub["rate"].mean()), "time": float(sub["time_mean"].mean()),
                          "restricted_time": float(sub["restricted_time"].mean()),
                          "regret": m, "regret_low": lo, "regret_high": hi,
                          "vs_rvb": float(diff.mean()), "better": int((sub["vs_rvb_low"] > 0).sum()),
-                         "worse": int((sub["vs_rvb_high"] < 0).sum()), "wilcoxon_p": p})
+                         "worse": int((sub["vs_rvb_high"] < 0).sum()), "wilcoxon_p": p,
+                         "wilcoxon_untested": why})
     return pd.DataFrame(rows)
 
 
@@ -246,8 +255,11 @@ def headline(summary: pd.DataFrame, results: pd.DataFrame | None = None) -> list
                 continue
             r = row.iloc[0]
             sig = not math.isnan(r.wilcoxon_p) and r.wilcoxon_p < LEVEL
-            verdict = ("helps" if sig and r.vs_rvb > 0 else "hurts" if sig and r.vs_rvb < 0
-                       else "neither clearly helps nor hurts (Wilcoxon p >= 0.05)")
+            if math.isnan(r.wilcoxon_p):
+                verdict = f"was not tested (Wilcoxon: {r.wilcoxon_untested})"
+            else:
+                verdict = ("helps" if sig and r.vs_rvb > 0 else "hurts" if sig and r.vs_rvb < 0
+                           else "neither clearly helps nor hurts (Wilcoxon p >= 0.05)")
             p = "" if math.isnan(r.wilcoxon_p) else f", Wilcoxon p = {r.wilcoxon_p:.3g}"
             out.append(f"{rule} {verdict} against rvb at its defaults in {group}: mean rate difference "
                        f"{r.vs_rvb:+.3f}, significantly better in {r.better} and worse in {r.worse} of "
@@ -258,8 +270,6 @@ def headline(summary: pd.DataFrame, results: pd.DataFrame | None = None) -> list
 
 def _control(res: pd.DataFrame) -> list[str]:
     """rvb-wait against rvb with the same fixed short wait: is it the dependence on the scan, or the length?"""
-    from scipy import stats
-
     if SHORT not in set(res["rule"]):
         return []
     out = []
@@ -271,9 +281,8 @@ def _control(res: pd.DataFrame) -> list[str]:
             if rule not in set(part["rule"]):
                 continue
             diff = part[part["rule"] == rule].set_index("environment")["rate"] - short
-            p = float(stats.wilcoxon(diff.to_numpy(), zero_method="zsplit").pvalue) if len(diff) >= 2 and (
-                diff != 0).any() else math.nan
-            ptext = "" if math.isnan(p) else f", Wilcoxon p = {p:.3g}"
+            p, why = wilcoxon(diff)
+            ptext = f", Wilcoxon not tested ({why})" if math.isnan(p) else f", Wilcoxon p = {p:.3g}"
             out.append(f"In {group}, {rule}'s rate minus that of rvb with the same fixed short wait "
                        f"({SHORT}, no memory) is {diff.mean():+.3f} on average{ptext}; {SHORT} itself is "
                        f"{(short - base).mean():+.3f} against rvb with w_time as given.")
@@ -368,7 +377,7 @@ def report(res: CompareResult, plan: ComparePlan, seed: int) -> str:
               "| group | rule | envs | rate | time (successes) | restricted time | regret [95% CI] | vs rvb | better | worse | Wilcoxon p |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in s.itertuples():
-        p = "" if math.isnan(r.wilcoxon_p) else f"{r.wilcoxon_p:.3g}"
+        p = f"{r.wilcoxon_p:.3g}" if not math.isnan(r.wilcoxon_p) else "" if r.rule == "rvb" else "not tested"
         ci = "" if math.isnan(r.regret_low) else f" [{r.regret_low:+.3f}, {r.regret_high:+.3f}]"
         lines.append(f"| {r.group} | {r.rule} | {r.environments} | {r.rate:.3f} | {r.time:.1f} | {r.restricted_time:.1f} | "
                      f"{r.regret:+.3f}{ci} | {r.vs_rvb:+.3f} | {r.better} | {r.worse} | {p} |")
