@@ -7,6 +7,7 @@ which checks it belongs to the point instead of hashing again.
 
 from __future__ import annotations
 
+import json
 import pickle
 
 import numpy as np
@@ -107,6 +108,8 @@ def test_a_point_seed_travels_to_processes_and_workers_with_where_it_came_from()
     assert type(back) is rng.PointSeed and int(back) == int(own)
     assert (back.root, back.identity) == (3, p.canonical_json())
     assert rng.resolve_point_seed(p, 3, back) is back
+    # as text it is the number (kernels' sources, JSON and messages write it so)
+    assert str(own) == f"{own}" == json.dumps(own) == str(int(own))
 
 
 def test_the_engines_checks_are_those_of_checks_py():

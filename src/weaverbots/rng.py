@@ -75,6 +75,9 @@ class PointSeed(int):
     def __repr__(self) -> str:
         return f"PointSeed(0x{int(self):016x}, root={self.root})"
 
+    def __str__(self) -> str:  # as text (str, f-strings, JSON by hand) it is just the number
+        return int.__repr__(self)
+
 
 def point_seed(seed: int, identity: str) -> PointSeed:
     """64-bit seed material of a point from the root seed and the point's identity.
