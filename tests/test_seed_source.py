@@ -44,10 +44,10 @@ def test_a_sweeps_rows_carry_the_seed_the_engine_ran_with_and_no_chunk_hashes_ag
 
     assert hashes == []
     assert len(calls) == 2 * 3  # 9 trials in chunks of at most 4: three per point
-    by_identity = {json: f"{int(ps):016x}" for json, _, _, ps in calls}
+    by_identity = {ident: f"{int(ps):016x}" for ident, _, _, ps in calls}
     assert len(by_identity) == 2
-    for json, _, _, ps in calls:
-        assert isinstance(ps, rng.PointSeed) and ps.root == 5 and ps.identity == json
+    for ident, _, _, ps in calls:
+        assert isinstance(ps, rng.PointSeed) and ps.root == 5 and ps.identity == ident
     for _, p in _points():
         row = df[(df.robots == p.robots)].iloc[0]
         assert row["point_seed"] == by_identity[p.canonical_json()] == f"{real_hash(5, p.canonical_json()):016x}"
