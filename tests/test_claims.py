@@ -91,6 +91,58 @@ def test_every_claim_is_not_tested_without_its_rows():
 
 
 
+def _no_successes(df: pd.DataFrame, mask) -> pd.DataFrame:
+    """Rows where no trial succeeded, as a store holds them (no time mean or sd)."""
+    df = df.copy()
+    df.loc[mask, "successes"] = 0
+    df.loc[mask, ["time_mean", "time_std"]] = np.nan
+    return df
+
+
+def _curve_keys():
+    return [k for k in paper_like() if isinstance(k, tuple)]
+
+
+@pytest.mark.parametrize("which", ["everything", *[f"{s}/{r}" for s, r in _curve_keys()], "alpha", "ke"])
+def test_no_successes_never_crash_a_claim(which):
+    # a curve (or a whole study) with no successes: every claim still gets a
+    # verdict, every sentence prints n/a for what is missing, never None or nan
+    df = table(paper_like())
+    if which == "everything":
+        mask = np.ones(len(df), bool)
+    elif "/" in which:
+        s, r = which.split("/")
+        mask = (df.part == "curve") & (df.scenario == s) & (df.rule == r)
+    else:
+        mask = df.part == which
+    got = {v.claim: v for v in C.evaluate(_no_successes(df, mask))}
+    assert [c for c in got] == [c.id for c in C.CLAIMS]
+    for v in got.values():
+        assert v.verdict in C.VERDICTS
+        assert "None" not in v.summary and "nan" not in v.summary.lower(), (v.claim, v.summary)
+    if which == "everything":
+        # no success time anywhere: the spread of success times cannot be tested
+        assert got["rvb-smaller-spread"].verdict == C.UNTESTED
+        assert "successes only: n/a steps on average" in got["s4-more-time"].summary
+        assert "successes only: n/a vs n/a" in got["rvb-less-time"].summary
+
+
+def test_the_cli_reports_a_study_without_successes(tmp_path, monkeypatch, capsys):
+    # the reviewer's case: time_limit too short for any success
+    from weaverbots.cli import main
+    from weaverbots.reproduce import study as ST
+
+    tiny = ST.StudyPlan(full=ST.Grid((6, 12), (1.0, 3.0), (30.0, 180.0)),
+                        coarse=ST.Grid((6, 12), (1.0, 3.0), (30.0, 180.0)), orders=1, seeds=1,
+                        perturbations=(), alt_sensitivity_robots=None, vector=False)
+    monkeypatch.setattr(ST.StudyPlan, "quick", classmethod(lambda cls: tiny))
+    code = main(["reproduce", "--out", str(tmp_path / "r"), "--quick", "--trials", "3", "--set", "time_limit=5"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert "successes only: n/a" in text and "None" not in text
+
+
 def _set(**changes):
     """A modifier of the knobs: ``key=value`` where key is ``scenario__rule`` for
     a curve, or a knob name (dict knobs are updated, not replaced)."""

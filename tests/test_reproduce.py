@@ -174,8 +174,19 @@ def test_the_matrix_sentences_follow_the_verdicts():
                             fraction_holds=0.25) for i, c in enumerate(CLAIMS)]
 
     a, b = matrix_sentences(acr(2), 4), matrix_sentences(acr(5), 4)
-    assert "Under leaf: 2 holds, 16 does not hold" in a[0] and "Under leaf: 5 holds, 13 does not hold" in b[0]
-    assert a[-1].startswith("2 of the 2 claims") and b[-1].startswith("5 of the 5 claims")
+    assert "Under leaf: 2 hold, 16 do not hold (of 18 claims)" in a[0]
+    assert "Under leaf: 5 hold, 13 do not hold" in b[0] and "Under shuffled: 18 do not hold" in b[1]
+    assert a[-1].startswith("Of the 2 claims that hold under leaf, under the fixed orders taken together 2 do not hold: ")
+    assert b[-1].startswith("Of the 5 claims that hold under leaf, under the fixed orders taken together 5 do not hold: ")
+    one = matrix_sentences(acr(1), 4)
+    assert "Under leaf: 1 holds, 17 do not hold" in one[0] and one[-1].startswith("Of the 1 claim that holds under leaf")
+    # grouped by the ensemble's verdict: a claim that partly holds is not said not to hold
+    mixed = acr(3)
+    mixed[0].ensemble_verdict, mixed[0].fraction_holds = C.PARTLY, 0.5
+    last = matrix_sentences(mixed, 4)[-1]
+    assert (f"1 partly holds: {CLAIMS[0].id} (holds under 50% of the orders); 2 do not hold: "
+            f"{CLAIMS[1].id} (holds under 25% of the orders), {CLAIMS[2].id} (holds under 25% of the orders).") in last
+    assert "Under 4 fixed random orders per scenario: 1 partly holds, 17 do not hold" in matrix_sentences(mixed, 4)[2]
     adv = pd.DataFrame({"context": ["leaf/coarse", "shuffled", "fixed:0", "fixed:1"], "scenario": "s1",
                         "advantage": [0.2, -0.1, -0.05, 0.1]})
     text = advantage_sentence(adv)

@@ -211,6 +211,14 @@ def _r(x, d=3):
     return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(float(x), d)
 
 
+def _mean(x) -> float:
+    """Mean over the values there are (NaN where a count had no successes);
+    NaN, without numpy's warning, when there are none."""
+    x = np.asarray(x, float)
+    x = x[~np.isnan(x)]
+    return float(x.mean()) if x.size else math.nan
+
+
 def _direction(p_yes: float, p_no: float) -> str:
     return SUPPORTED if p_yes < S.ALPHA else CONTRADICTED if p_no < S.ALPHA else INCONCLUSIVE
 
@@ -295,7 +303,7 @@ def check_fig4_rate(t: Tables) -> Verdict:
     cmp = _rate_comparison(t, [("leaf2", "exploring", "leaf2", "local"), ("leaf2", "exploring", "leaf2", "random")],
                            "fig4-rate", lambda k: f"vs {k[3]}")
     parts = {"near-perfect": near, **cmp.parts}
-    summary = (f"exploring's best rate {best:.3f} [{lo:.3f}, {hi:.3f}] "
+    summary = (f"exploring's best rate {S.fmt(best, '.3f')} [{S.fmt(lo, '.3f')}, {S.fmt(hi, '.3f')}] "
                f"({'reaches' if near == SUPPORTED else 'does not reach'} {NEAR_PERFECT}); " + cmp.summary)
     return Verdict("fig4-rate", _grade(parts), summary, parts,
                    {"best": {"rate": _r(best), "low": _r(lo), "high": _r(hi)}, **cmp.numbers})
@@ -318,7 +326,8 @@ def _fewer(claim: str, pairs: list[tuple[str, str, str, str]], t: Tables, label)
     if not parts:
         return _untested(claim, "curves missing")
     summary = "; ".join(f"{k}: {v['a'][0]} [{v['a'][1]}, {v['a'][2]}] vs {v['b'][0]} [{v['b'][1]}, {v['b'][2]}] "
-                        f"robots (fewer in {v['p_fewer']:.0%} of bootstrap draws)" for k, v in numbers.items())
+                        f"robots (fewer in {S.fmt(v['p_fewer'], '.0%')} of bootstrap draws)"
+                        for k, v in numbers.items())
     return Verdict(claim, _grade(parts), summary, parts, numbers)
 
 
@@ -343,7 +352,8 @@ def check_exploring_falls(t: Tables) -> Verdict:
     }
     d, lo, hi = (float(x[0]) for x in S.diff_ci([r1.successes], [r1.trials], [r3.successes], [r3.trials]))
     parts["falls from s1 to s3"] = SUPPORTED if lo > 0 else CONTRADICTED if hi < 0 else INCONCLUSIVE
-    summary = (f"exploring's best rate s1 {b1:.3f} [{lo1:.3f}, {hi1:.3f}], s3 {b3:.3f} [{lo3:.3f}, {hi3:.3f}]; "
+    summary = (f"exploring's best rate s1 {S.fmt(b1, '.3f')} [{S.fmt(lo1, '.3f')}, {S.fmt(hi1, '.3f')}], "
+               f"s3 {S.fmt(b3, '.3f')} [{S.fmt(lo3, '.3f')}, {S.fmt(hi3, '.3f')}]; "
                f"fall {S.fmt_ci(d, lo, hi)}")
     return Verdict("exploring-falls", _grade(parts), summary, parts,
                    {"s1": [_r(b1), _r(lo1), _r(hi1)], "s3": [_r(b3), _r(lo3), _r(hi3)], "fall": [_r(d), _r(lo), _r(hi)]})
@@ -360,7 +370,8 @@ def check_rvb_near_highest(t: Tables) -> Verdict:
         numbers[s] = [_r(b), _r(lo), _r(hi)]
     if not parts:
         return _untested("rvb-near-highest", "rvb curves missing")
-    summary = "rvb's best rate " + ", ".join(f"{s} {v[0]:.3f} [{v[1]:.3f}, {v[2]:.3f}]" for s, v in numbers.items())
+    summary = "rvb's best rate " + ", ".join(f"{s} {S.fmt(v[0], '.3f')} [{S.fmt(v[1], '.3f')}, {S.fmt(v[2], '.3f')}]"
+                                             for s, v in numbers.items())
     return Verdict("rvb-near-highest", _grade(parts), summary + f" (near-perfect: interval reaches {NEAR_PERFECT})",
                    parts, numbers)
 
@@ -396,8 +407,9 @@ def check_rvb_smaller_spread(t: Tables) -> Verdict:
         parts[s] = _majority(sm, lg)
         numbers[s] = {"robots": m.robots.astype(int).tolist(), "sd_rvb": np.round(m.time_std_a, 1).tolist(),
                       "sd_exploring": np.round(m.time_std_b, 1).tolist(), "smaller_at": int(sm.sum()),
-                      "larger_at": int(lg.sum()), "mean_sd": [_r(np.nanmean(m.time_std_a), 1), _r(np.nanmean(m.time_std_b), 1)]}
-    summary = "; ".join(f"{s}: sd of time (successes) rvb {v['mean_sd'][0]} vs exploring {v['mean_sd'][1]} on average, "
+                      "larger_at": int(lg.sum()), "mean_sd": [_r(_mean(m.time_std_a), 1), _r(_mean(m.time_std_b), 1)]}
+    summary = "; ".join(f"{s}: sd of time (successes) rvb {S.fmt(v['mean_sd'][0])} vs exploring "
+                        f"{S.fmt(v['mean_sd'][1])} on average, "
                         f"smaller at {v['smaller_at']}, larger at {v['larger_at']} of {len(v['robots'])} counts"
                         for s, v in numbers.items())
     return Verdict("rvb-smaller-spread", _grade(parts), summary, parts, numbers)
@@ -432,9 +444,10 @@ def check_rvb_less_time(t: Tables) -> Verdict:
                       "less_at": int(less.sum()), "more_at": int(more.sum()),
                       "successes_only_less_at": int((S.holm(w) < S.ALPHA).sum())}
     summary = "; ".join(
-        f"{s} (from {v['from_robots']} robots): restricted mean time rvb {np.mean(v['rmst_rvb']):.0f} vs exploring "
-        f"{np.mean(v['rmst_exploring']):.0f} steps, less at {v['less_at']}, more at {v['more_at']} of "
-        f"{len(v['robots'])} counts (successes only: {np.nanmean(v['mean_rvb']):.0f} vs {np.nanmean(v['mean_exploring']):.0f}, "
+        f"{s} (from {v['from_robots']} robots): restricted mean time rvb {S.fmt(_mean(v['rmst_rvb']), '.0f')} vs "
+        f"exploring {S.fmt(_mean(v['rmst_exploring']), '.0f')} steps, less at {v['less_at']}, more at {v['more_at']} "
+        f"of {len(v['robots'])} counts (successes only: {S.fmt(_mean(v['mean_rvb']), '.0f')} vs "
+        f"{S.fmt(_mean(v['mean_exploring']), '.0f')}, "
         f"less at {v['successes_only_less_at']})" for s, v in numbers.items())
     return Verdict("rvb-less-time", _grade(parts), summary, parts, numbers)
 
@@ -465,12 +478,12 @@ def check_s4_more_time(t: Tables) -> Verdict:
         e, e_se = ds - dl, math.sqrt(ses ** 2 + sel_ ** 2)
         parts["especially small groups"] = _direction(S.p_mean_smaller(0, 0, e, e_se)[0], S.p_mean_smaller(e, e_se, 0, 0)[0])
         numbers["small_minus_large"] = [_r(e, 1), _r(e - S.Z * e_se, 1), _r(e + S.Z * e_se, 1)]
-    numbers["successes_only_average"] = _r(float(np.nanmean(m.time_mean_a - m.time_mean_b)), 1)
+    numbers["successes_only_average"] = _r(_mean(m.time_mean_a - m.time_mean_b), 1)
     summary = (f"restricted mean time, rvb minus exploring, averaged over {len(m)} counts: "
                f"{S.fmt_ci(*numbers['average'], digits=1)} steps")
     if "small_minus_large" in numbers:
         summary += (f"; at <= {SMALL_GROUP} robots minus above: {S.fmt_ci(*numbers['small_minus_large'], digits=1)}")
-    summary += f"; successes only: {numbers['successes_only_average']:+.1f} steps on average"
+    summary += f"; successes only: {S.fmt(numbers['successes_only_average'], '+.1f')} steps on average"
     return Verdict("s4-more-time", _grade(parts), summary, parts, numbers)
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from .claims import CLAIMS, FAILS, HOLDS, PARTLY, UNTESTED, VERDICTS, Verdict
+from .stats import fmt
 
 #: The ensemble of fixed orders gives one verdict when more than this fraction
 #: of its orders agree on holds / does not hold / not tested; otherwise "partly
@@ -111,25 +112,46 @@ def rvb_advantage(long: pd.DataFrame, robots=None) -> pd.DataFrame:
     return adv.rename("advantage").reset_index()
 
 
+#: A verdict as the verb of a plural subject ("5 do not hold").
+_PLURAL = {HOLDS: "hold", PARTLY: "partly hold", FAILS: "do not hold", UNTESTED: "not tested"}
+
+
+def counted(n: int, verdict: str) -> str:
+    """``n`` claims and their verdict as a grammatical phrase: "1 holds",
+    "5 do not hold"."""
+    return f"{n} {verdict if n == 1 else _PLURAL[verdict]}"
+
+
+def _counts(c: Counter) -> str:
+    return ", ".join(counted(c[v], v) for v in VERDICTS if c[v])
+
+
 def matrix_sentences(acr: list[ClaimAcross], orders: int) -> list[str]:
     """What the claims x readings matrix shows, in numbers."""
     out = []
     for reading in ("leaf", "shuffled"):
         c = Counter(a.readings.get(reading, UNTESTED) for a in acr)
-        out.append(f"Under {reading}: " + ", ".join(f"{c[v]} {v}" for v in VERDICTS if c[v]) + f" (of {len(acr)} claims).")
+        out.append(f"Under {reading}: " + _counts(c) + f" (of {len(acr)} claims).")
     c = Counter(a.ensemble_verdict for a in acr)
     fr = np.array([a.fraction_holds for a in acr], float)
     fr = fr[~np.isnan(fr)]
     if fr.size:
-        out.append(f"Under {orders} fixed random orders per scenario: " + ", ".join(
-            f"{c[v]} {v}" for v in VERDICTS if c[v]) + f"; a claim holds under a median {np.median(fr):.0%} "
-            f"of the orders (from {fr.min():.0%} to {fr.max():.0%}).")
+        out.append(f"Under {orders} fixed random orders per scenario: " + _counts(c)
+                   + f"; a claim holds under a median {np.median(fr):.0%} "
+                   f"of the orders (from {fr.min():.0%} to {fr.max():.0%}).")
     flips = [a for a in acr if a.readings.get("leaf") == HOLDS and a.ensemble and a.ensemble_verdict != HOLDS]
     if flips:
-        out.append(f"{len(flips)} of the {sum(a.readings.get('leaf') == HOLDS for a in acr)} claims that hold under "
-                   "leaf do not hold under the fixed orders taken together: " + ", ".join(
-                       f"{a.claim} ({a.ensemble_verdict}; holds under {a.fraction_holds:.0%} of the orders)"
-                       for a in flips) + ".")
+        # grouped by the ensemble's verdict: "partly holds" is not "does not hold"
+        groups = []
+        for v in VERDICTS:
+            these = [a for a in flips if a.ensemble_verdict == v]
+            if these:
+                groups.append(f"{counted(len(these), v)}: " + ", ".join(
+                    f"{a.claim} (holds under {fmt(a.fraction_holds, '.0%')} of the orders)" for a in these))
+        held = sum(a.readings.get("leaf") == HOLDS for a in acr)
+        those = "claim that holds" if held == 1 else "claims that hold"
+        out.append(f"Of the {held} {those} under leaf, under the fixed orders taken together "
+                   + "; ".join(groups) + ".")
     return out
 
 
@@ -140,7 +162,7 @@ def advantage_sentence(adv: pd.DataFrame) -> str:
         by = dict(zip(g.context, g.advantage))
         fixed = g[g.context.str.startswith("fixed:")].advantage.to_numpy()
         leaf = by.get("leaf/coarse", by.get("leaf", float("nan")))
-        text = f"{s}: leaf {leaf:+.3f}, shuffled {by.get('shuffled', float('nan')):+.3f}"
+        text = f"{s}: leaf {fmt(leaf, '+.3f')}, shuffled {fmt(by.get('shuffled', float('nan')), '+.3f')}"
         if fixed.size:
             text += (f", fixed orders median {np.median(fixed):+.3f} (from {fixed.min():+.3f} to {fixed.max():+.3f}; "
                      f"positive in {int((fixed > 0).sum())} of {fixed.size})")

@@ -20,7 +20,7 @@ from .. import __version__
 from .._io import write_bytes, write_text
 from ..scenarios import load_scenario
 from .claims import CLAIMS, VERDICTS
-from .readings import ENSEMBLE_MAJORITY, advantage_sentence, matrix_sentences, rvb_advantage
+from .readings import ENSEMBLE_MAJORITY, advantage_sentence, counted, matrix_sentences, rvb_advantage
 
 #: Figure id -> (file stem, caption).
 FIGURES = {
@@ -151,7 +151,7 @@ def _fmt_frac(x) -> str:
 
 
 def _ensemble_text(a) -> str:
-    counts = ", ".join(f"{n} {v}" for v, n in a.ensemble.items())
+    counts = ", ".join(counted(n, v) for v, n in a.ensemble.items())
     return f"**{a.ensemble_verdict}** ({_fmt_frac(a.fraction_holds)} hold; {counts})" if a.ensemble else "not run"
 
 

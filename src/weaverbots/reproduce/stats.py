@@ -179,8 +179,19 @@ def near_best(successes, trials) -> np.ndarray:
     return keep
 
 
-def fmt_ci(d: float, lo: float, hi: float, digits: int = 2) -> str:
-    """``+0.12 [+0.08, +0.16]``."""
-    if any(isinstance(x, float) and math.isnan(x) for x in (d, lo, hi)):
+def missing(x) -> bool:
+    """No number: ``None`` (how :func:`claims._r` stores NaN) or NaN."""
+    return x is None or (isinstance(x, (float, np.floating)) and math.isnan(x))
+
+
+def fmt(x, spec: str = "") -> str:
+    """``format(x, spec)``, or ``n/a`` where there is no number (:func:`missing`),
+    e.g. a mean over successes where there were none."""
+    return "n/a" if missing(x) else format(x, spec)
+
+
+def fmt_ci(d, lo, hi, digits: int = 2) -> str:
+    """``+0.12 [+0.08, +0.16]``; ``n/a`` when any of the three is missing."""
+    if any(missing(x) for x in (d, lo, hi)):
         return "n/a"
     return f"{d:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]"
