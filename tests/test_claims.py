@@ -241,5 +241,32 @@ def test_robots_needed_and_its_interval():
     k = np.array([0, 50, 200, 470, 480, 485, 490, 488, 489])
     est, lo, hi, _ = S.robots_needed(k, np.full(9, 500), robots, 0.05)
     assert est == 10 and lo <= 10 <= hi <= 12
-    # a curve whose last point falls below its best never "stays": the last count
-    assert S.plateau(np.array([0.1, 0.9, 0.5]), np.array([3, 4, 5]), 0.05)[0] == 5
+    # a curve that falls after its best reaches its highest rate at the best, not at its last count
+    assert S.plateau(np.array([0.1, 0.9, 0.5]), np.array([3, 4, 5]), 0.05)[0] == 4
+
+
+def test_robots_needed_for_a_curve_that_rises_and_falls():
+    # the reviewer's case: highest at 6 robots (within tol of the best from there), falling after 10
+    robots = np.arange(2, 15, 2)
+    rates = np.array([0.3, 0.6, 0.9, 0.9, 0.85, 0.8, 0.7])
+    assert S.plateau(rates, robots, 0.04)[0] == 6
+    assert S.plateau(np.array([[0.3, 0.6, 0.9, 0.9, 0.85, 0.8, 0.7], [0.3, 0.88, 0.9, 0.5, 0.5, 0.5, 0.5]]),
+                     robots, 0.04).tolist() == [6, 4]
+    est, lo, hi, _ = S.robots_needed(np.round(rates * 500), np.full(7, 500), robots, 0.04, seed=1)
+    assert (est, lo, hi) == (6, 6, 6)
+
+
+def test_each_curve_is_bootstrapped_from_its_own_stream():
+    k, n, robots = np.array([100, 430, 450, 460]), np.full(4, 500), np.array([4, 8, 12, 16])
+    a = S.robots_needed(k, n, robots, 0.05, seed=S.curve_seed("s1", "rvb"))[3]
+    b = S.robots_needed(k, n, robots, 0.05, seed=S.curve_seed("s1", "exploring"))[3]
+    again = S.robots_needed(k, n, robots, 0.05, seed=S.curve_seed("s1", "rvb"))[3]
+    assert (a == again).all()  # the same curve, the same numbers every run
+    # the same data under two curves' seeds: independent draws, so they differ in
+    # some draws (a shared seed made them equal in every one)
+    assert (a != b).any()
+    # the claims' Tables seed by curve
+    t = C.Tables.from_frame(table(paper_like()))
+    c = t.curve("s2", "rvb")
+    assert np.array_equal(t.needed("s2", "rvb")[3], S.robots_needed(
+        c.successes, c.trials, c.robots, C.PLATEAU_TOLERANCE, seed=S.curve_seed("s2", "rvb"))[3])

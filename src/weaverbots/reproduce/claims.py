@@ -173,11 +173,17 @@ class Tables:
         return self._sorted("curve", scenario, rule, "robots")
 
     def needed(self, scenario: str, rule: str):
-        """:func:`~weaverbots.reproduce.stats.robots_needed` of a curve (several claims use it)."""
+        """:func:`~weaverbots.reproduce.stats.robots_needed` of a curve (several claims use it).
+
+        Seeded by the curve's scenario and rule (:func:`~weaverbots.reproduce.stats.curve_seed`):
+        the two curves a claim compares are bootstrapped independently. The
+        reading needs no part in the seed: each reading's verdicts are judged
+        on their own and never compared draw by draw."""
         key = ("needed", scenario, rule)
         if key not in self._cache:
             c = self.curve(scenario, rule)
-            self._cache[key] = S.robots_needed(c.successes, c.trials, c.robots, PLATEAU_TOLERANCE)
+            self._cache[key] = S.robots_needed(c.successes, c.trials, c.robots, PLATEAU_TOLERANCE,
+                                               seed=S.curve_seed(scenario, rule))
         return self._cache[key]
 
     def alpha(self, scenario: str) -> tuple[Curve, Curve]:
@@ -670,7 +676,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("fig4-robots", "Fig. 4",
           "Another advantage of that algorithm is that it reduces the minimum required number of robots, "
           "which are enough to achieve the maximum completion rate", 290,
-          "leaf2: robots needed to reach each rule's highest rate (plateau), exploring vs local and random",
+          "leaf2: robots needed to reach each rule's highest rate (the fewest robots within PLATEAU_TOLERANCE "
+          "of its best), exploring vs local and random",
           "parametric bootstrap (400 draws) of the robots needed; a part holds when exploring needs fewer in "
           ">= 95% of draws",
           {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "about the half-width of a 95% interval at 500 trials")},
@@ -694,7 +701,8 @@ CLAIMS: tuple[Claim, ...] = (
           "the minimum number of robots which can achieve the maximum completion rate is reduced. While the "
           "exploring rule often requires from 15 to 18 robots ..., the new algorithm only needs 12 robots in "
           "the first case and just 10 robots in the next 2 cases", 751,
-          "robots needed to reach the highest rate, rvb vs exploring, s1-s3",
+          "robots needed to reach the highest rate (the fewest within PLATEAU_TOLERANCE of the best), rvb vs "
+          "exploring, s1-s3",
           "parametric bootstrap (400 draws); a scenario holds when rvb needs fewer in >= 95% of draws",
           {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "about the half-width of a 95% interval at 500 trials")},
           check_rvb_fewer_robots),
@@ -709,7 +717,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("rvb-less-time", "Figs. 10-12",
           "the new rule also slightly reduces the time which the robot swarm needs to complete the tasks, "
           "especially when the swarm has enough robots to reach the highest completion rate", 761,
-          "restricted mean time with failures at time_limit (successes-only mean beside it), from rvb's plateau on",
+          "restricted mean time with failures at time_limit (successes-only mean beside it), from the robots "
+          "rvb needs for its highest rate on",
           "one-sided z test of the restricted means per count, Holm across the claim; " + _MAJ,
           {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "where 'enough robots' starts")}, check_rvb_less_time),
     Claim("s4-rate", "Fig. 13",

@@ -25,7 +25,8 @@ from .. import statistics as _stats
 #: Level of every interval and test (95% intervals, one-sided tests at 5%).
 ALPHA = _stats.ALPHA
 Z = NormalDist().inv_cdf(1 - ALPHA / 2)
-#: Parametric bootstrap draws for "robots needed" (seeded: the same numbers every run).
+#: Parametric bootstrap draws for "robots needed" (seeded: the same numbers every
+#: run; each curve draws from its own stream, :func:`curve_seed`).
 BOOTSTRAP_DRAWS = 400
 BOOTSTRAP_SEED = 20110
 
@@ -127,29 +128,44 @@ def p_var_smaller(s1, k1, s2, k2):
 
 
 def plateau(rates: np.ndarray, robots: np.ndarray, tol: float) -> np.ndarray:
-    """Fewest robots from which the rate stays within ``tol`` of the curve's best.
+    """Robots needed to reach the highest rate: the fewest robots whose rate is
+    within ``tol`` of the curve's best (not below it by more than sampling error).
 
-    ``rates`` has the robot counts on its last axis (any leading axes are
-    bootstrap draws); returns one robot count per curve."""
+    What comes after does not matter: a curve that rises and then falls
+    (crowding) reaches its highest rate where it first comes within ``tol`` of
+    it, not at the last count measured. ``rates`` has the robot counts (in
+    ascending order) on its last axis (any leading axes are bootstrap draws);
+    returns one robot count per curve."""
     rates = np.atleast_2d(rates)
     ok = rates >= rates.max(axis=-1, keepdims=True) - tol
-    # stays ok from index i on: reverse cumulative "all"
-    stays = np.flip(np.cumprod(np.flip(ok, -1), axis=-1), -1).astype(bool)
-    # a curve whose last point has fallen below its best - tol never "stays":
-    # it reaches its highest rate, if at all, at the last count measured
-    first = np.where(stays.any(axis=-1), np.argmax(stays, axis=-1), rates.shape[-1] - 1)
-    return np.asarray(robots)[first]
+    return np.asarray(robots)[np.argmax(ok, axis=-1)]
+
+
+def curve_seed(*names: str) -> np.random.SeedSequence:
+    """The bootstrap seed of one curve: :data:`BOOTSTRAP_SEED` with a stable
+    digest (SHA-256, not Python's salted ``hash``) of the curve's names, e.g.
+    ``curve_seed("s1", "rvb")``.
+
+    Each curve has its own stream, so two curves' draws are independent, as the
+    curves are: comparing them draw by draw (``p_fewer``) is then a comparison
+    of two independent bootstraps, not one under a shared coupling of their
+    binomial draws. The same names give the same numbers every run."""
+    import hashlib
+
+    digest = hashlib.sha256("\x00".join(names).encode()).digest()
+    return np.random.SeedSequence([BOOTSTRAP_SEED, int.from_bytes(digest[:8], "little")])
 
 
 def robots_needed(successes, trials, robots, tol: float, draws: int = BOOTSTRAP_DRAWS,
-                  seed: int = BOOTSTRAP_SEED):
+                  seed=BOOTSTRAP_SEED):
     """Robots needed to reach the highest rate, with a parametric bootstrap.
 
     The estimate is :func:`plateau` of the measured rates; its uncertainty
     comes from redrawing every point's successes from its binomial
     (``numpy.random.default_rng(seed)``, so the same inputs give the same
-    interval). Returns ``(estimate, low, high, samples)``: a 95% percentile
-    interval and the ``draws`` bootstrap estimates."""
+    interval; give each curve its own :func:`curve_seed`). Returns
+    ``(estimate, low, high, samples)``: a 95% percentile interval and the
+    ``draws`` bootstrap estimates."""
     k = np.asarray(successes, float)
     n = np.asarray(trials, float)
     robots = np.asarray(robots)
