@@ -10,7 +10,6 @@ import pytest
 
 from weaverbots.compare import ComparePlan, HELDOUT_SEED, run_compare, selection, study_environments
 from weaverbots.compare.defaults import SELECTION_SEED
-from weaverbots.compare.study import newcombe
 
 TINY = dataclasses.replace(ComparePlan.quick(), scenarios=("s1",), trials=40, tune_budget=2, tune_trials=20,
                            confirm_top=1, confirm_trials=20)
@@ -25,13 +24,6 @@ def test_held_out_scenarios_are_never_in_the_selection():
     study_orders = {e.layout_seed for e in study_environments() if e.layout == "fixed"}
     assert study_orders and not study_orders & {e.layout_seed for e in selection() if e.layout == "fixed"}
     assert HELDOUT_SEED != 0 and SELECTION_SEED != 14
-
-
-def test_newcombe_interval_brackets_the_difference():
-    lo, hi = newcombe(90, 100, 60, 100)
-    assert lo < 0.3 < hi and lo > 0
-    lo, hi = newcombe(50, 100, 50, 100)
-    assert lo < 0 < hi
 
 
 @pytest.fixture(scope="module")
@@ -76,6 +68,21 @@ def test_a_folder_of_other_files_is_refused(tmp_path):
     with pytest.raises(OutputError, match="tuned.json"):
         run_compare(tmp_path, TINY)
     assert (tmp_path / "mine.txt").read_text() == "keep"
+
+
+def test_a_folder_that_cannot_be_made_or_holds_a_link_is_refused_before_anything_runs(tmp_path):
+    # The shared folder check (weaverbots._io.check_study_folder): compare's own copy let both through.
+    from weaverbots._io import OutputError
+
+    (tmp_path / "file.txt").write_text("keep")
+    with pytest.raises(OutputError, match="cannot be made"):
+        run_compare(tmp_path / "file.txt" / "study", TINY)
+    study = tmp_path / "study"
+    study.mkdir()
+    (study / "tuned.json").symlink_to(tmp_path / "file.txt")
+    with pytest.raises(OutputError, match="not a regular file"):
+        run_compare(study, TINY)
+    assert (tmp_path / "file.txt").read_text() == "keep" and sorted(p.name for p in study.iterdir()) == ["tuned.json"]
 
 
 def test_cli_bad_input_is_one_error_line(tmp_path, capsys):

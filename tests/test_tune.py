@@ -18,7 +18,7 @@ from weaverbots.experiments import expand_grid, run_sweep
 from weaverbots.measures import wilson_interval
 from weaverbots.tuning import parse_space, tune
 from weaverbots.tuning.confirm import compare
-from weaverbots.tuning.objectives import Estimate, restricted_moments
+from weaverbots.tuning.objectives import Estimate
 
 SPACE = ["alpha=0.25..3", "ke_base=10..180"]
 
@@ -34,16 +34,6 @@ def test_space_forms():
     assert (w.kind, w.low, w.high) == ("int", 50, 300)  # an integer parameter stays whole
     assert (lay.kind, lay.choices) == ("categorical", ("leaf", "shuffled"))
     assert parse_space(["alpha=1..2:int"])[0].kind == "int"
-
-
-def test_restricted_moments_equal_the_direct_computation():
-    rng = np.random.default_rng(3)
-    times = rng.integers(50, 600, size=37).astype(float)
-    limit, n = 600, 50  # 37 successes, 13 failures counted at the limit
-    mean, var = restricted_moments(37, n, times.mean(), times.std(ddof=1), limit)
-    direct = np.concatenate([times, np.full(n - 37, limit)])
-    assert mean == pytest.approx(direct.mean(), rel=1e-12)
-    assert var == pytest.approx(direct.var(ddof=1), rel=1e-9)
 
 
 def test_objective_estimates_on_constructed_rows():

@@ -30,7 +30,7 @@ import pandas as pd
 
 from ..experiments import run_sweep
 from ..params import defaults as _defaults
-from ..tuning.objectives import restricted_moments
+from ..statistics import restricted_moments
 from .environments import selection
 
 #: Seed of the selection's trials (the study uses another).

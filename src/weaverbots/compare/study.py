@@ -30,10 +30,10 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from .._io import OutputError, atomic_write_text, ensure_folder
+from .._io import atomic_write_text, check_study_folder, ensure_folder
 from ..experiments import run_sweep
 from ..rules.adaptive import ADAPTIVE, wait_for
-from ..tuning.objectives import restricted_moments
+from ..statistics import newcombe_diff, restricted_moments
 from .environments import GROUPS, Environment, study_environments
 
 PAPER_RULES = ("random", "local", "exploring", "rvb")
@@ -84,20 +84,11 @@ class CompareResult:
 
 
 def check_out(out: str | Path) -> Path:
-    """Refuse, before anything is written, a folder that is not a new, empty or compare folder."""
-    p = Path(out)
-    if p.exists() and not p.is_dir():
-        raise OutputError(f"out: {str(p)!r} is not a folder; allowed: a new or empty folder, or a compare folder")
-    if p.is_dir():
-        entries = {e.name for e in p.iterdir()}
-        if entries and "tuned.json" not in entries:
-            raise OutputError(f"out: {str(p)!r} holds files but no tuned.json; "
-                              "allowed: a new or empty folder, or a folder written by weaverbots compare")
-        for name in OUTPUTS:
-            q = p / name
-            if (q.exists() or q.is_symlink()) and (q.is_symlink() or not q.is_file()):
-                raise OutputError(f"out: {str(q)!r} is not a regular file; allowed: a regular file to replace")
-    return p
+    """Refuse, before anything is written, a folder that is not a new, empty or compare folder.
+
+    :func:`weaverbots._io.check_study_folder`'s rule, with ``tuned.json`` as the marker.
+    """
+    return check_study_folder(out, markers=("tuned.json",), writer="weaverbots compare", outputs=OUTPUTS)
 
 
 def tune_environment(env: Environment, plan: ComparePlan, seed: int, workers: int | None = None) -> dict:
@@ -144,14 +135,6 @@ def _tuned(envs: Sequence[Environment], plan: ComparePlan, seed: int, folder: Pa
     return tuned
 
 
-def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
-    """95% Newcombe (hybrid Wilson) interval of ``k1/n1 - k2/n2`` (statsmodels)."""
-    from statsmodels.stats.proportion import confint_proportions_2indep
-
-    lo, hi = confint_proportions_2indep(k1, n1, k2, n2, method="newcomb", compare="diff", alpha=LEVEL)
-    return float(lo), float(hi)
-
-
 def _results(df: pd.DataFrame, labels: list[tuple[Environment, str]]) -> pd.DataFrame:
     rows = []
     for (env, rule), r in zip(labels, df.itertuples()):
@@ -171,10 +154,10 @@ def _results(df: pd.DataFrame, labels: list[tuple[Environment, str]]) -> pd.Data
     for r in res.itertuples():
         t, b = ref.loc[r.environment], base.loc[r.environment]
         regret.append(t.rate - r.rate)
-        a, c = newcombe(int(t.successes), int(t.trials), r.successes, r.trials)
+        a, c = newcombe_diff(int(t.successes), int(t.trials), r.successes, r.trials, alpha=LEVEL)
         lo.append(a)
         hi.append(c)
-        a, c = newcombe(r.successes, r.trials, int(b.successes), int(b.trials))
+        a, c = newcombe_diff(r.successes, r.trials, int(b.successes), int(b.trials), alpha=LEVEL)
         vs_lo.append(a)
         vs_hi.append(c)
     res["regret"], res["regret_low"], res["regret_high"] = regret, lo, hi

@@ -185,7 +185,7 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
     spec = CalibrationSpec(space(parameters), check_trials(trials), check_seed(seed), orders)
     folder = None
     if out is not None:
-        folder = check_out(out, outputs=OUTPUTS)
+        folder = check_out(out, outputs=OUTPUTS, writer="weaverbots reproduce --calibrate")
         if (folder / STUDY_FILE).is_file():
             Tuner(spec, open_storage(folder), "calibration")
         folder.mkdir(parents=True, exist_ok=True)

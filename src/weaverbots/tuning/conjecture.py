@@ -163,7 +163,7 @@ def run_conjecture(out: str | Path | None, plan: ConjecturePlan | None = None, *
     envs = environments(plan)
     specs = [_spec(plan, s, r, lay, seed) for s, r, lay in envs]
     if out is not None:
-        check_out(out, outputs=OUTPUTS)
+        check_out(out, outputs=OUTPUTS, writer="weaverbots conjecture")
     # Connected before anything is written: an unreachable scheduler leaves no folder behind.
     with cluster_client(scheduler) as client:
         folder = None

@@ -25,6 +25,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 from ..errors import ParameterError
 from ..measures import Z95, wilson_interval
+from ..statistics import restricted_moments
 
 
 @dataclass(frozen=True)
@@ -101,23 +102,6 @@ def _time(rows) -> Estimate:
         m, sd = float(r["time_mean"]), float(r["time_std"])
         parts.append((m if k > 0 else math.nan, sd * sd / k if k > 1 and math.isfinite(sd) else math.nan))
     return _mean_of(parts, *_pooled(rows))
-
-
-def restricted_moments(successes: int, trials: int, time_mean: float, time_std: float,
-                       time_limit: int) -> tuple[float, float]:
-    """Mean and sample variance of the per-trial time with failures counted at ``time_limit``.
-
-    Exact, from the successes' mean and standard deviation: the sum of squares
-    of the successes is ``(k - 1) sd**2 + k mean**2``.
-    """
-    k, n, limit = int(successes), int(trials), float(time_limit)
-    ssum = k * time_mean if k else 0.0
-    ssq = ((k - 1) * time_std ** 2 if k > 1 else 0.0) + (k * time_mean ** 2 if k else 0.0)
-    total = ssum + (n - k) * limit
-    total_sq = ssq + (n - k) * limit * limit
-    mean = total / n
-    var = (total_sq - n * mean * mean) / (n - 1) if n > 1 else math.nan
-    return mean, max(var, 0.0)
 
 
 def _restricted(rows) -> Estimate:

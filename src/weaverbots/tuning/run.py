@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from .._io import OutputError, atomic_write_text
+from .._io import atomic_write_text, check_study_folder
 from .confirm import confirm, select
 from .study import STUDY_FILE, Tuner, confirm_seed, make_spec, open_storage, quiet_optuna, run_tuners
 
@@ -30,39 +29,16 @@ OUTPUT_FILES = ("trials.csv", "confirmed.csv", "result.json",
                   for e in ("png", "svg")))
 
 
-def check_out(out: str | Path, field: str = "out", outputs: Sequence[str] = OUTPUT_FILES) -> Path:
+def check_out(out: str | Path, field: str = "out", outputs: Sequence[str] = OUTPUT_FILES,
+              writer: str = "weaverbots tune") -> Path:
     """Refuse, before anything is written, a folder that is not (or not yet) a study's.
 
-    Allowed: a path that does not exist, an empty folder, or a folder holding
-    a study record; and in it, each output name is free or a regular file.
+    Allowed: a path that does not exist (made in a writable folder), an empty
+    folder, or a folder holding a study record; and in it, the record and each
+    output name free or a regular file. The rule is
+    :func:`weaverbots._io.check_study_folder`'s, with the study record as the marker.
     """
-    p = Path(out)
-    if p.exists() and not p.is_dir():
-        raise OutputError(f"{field}: {str(p)!r} is not a folder; allowed: a new or empty folder, or a tune folder")
-    if p.is_dir():
-        entries = [e.name for e in p.iterdir()]
-        if entries and STUDY_FILE not in entries:
-            raise OutputError(f"{field}: {str(p)!r} holds files but no {STUDY_FILE}; "
-                              "allowed: a new or empty folder, or a folder written by weaverbots tune")
-        rec = p / STUDY_FILE
-        if STUDY_FILE in entries and (rec.is_symlink() or not rec.is_file()):
-            raise OutputError(f"{field}: {str(rec)!r} is not a regular file")
-        for name in outputs:
-            q = p / name
-            if (q.exists() or q.is_symlink()) and (q.is_symlink() or not q.is_file()):
-                raise OutputError(f"{field}: {str(q)!r} is not a regular file; allowed: a regular file to replace")
-        if not os.access(p, os.W_OK):
-            raise OutputError(f"{field}: {str(p)!r} is not writable")
-    else:
-        # Made with its missing parents: the nearest existing ancestor must be a writable folder.
-        parent = p.parent if str(p.parent) else Path(".")
-        while not parent.exists() and parent != parent.parent:
-            parent = parent.parent
-        if not parent.is_dir():
-            raise OutputError(f"{field}: {str(p)!r}: {str(parent)!r} is not a folder")
-        if not os.access(parent, os.W_OK):
-            raise OutputError(f"{field}: {str(p)!r}: folder {str(parent)!r} is not writable")
-    return p
+    return check_study_folder(out, markers=(STUDY_FILE,), writer=writer, outputs=outputs, field=field)
 
 
 @dataclass
