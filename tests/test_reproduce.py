@@ -161,6 +161,36 @@ def test_a_folder_reproduce_wrote_is_accepted_and_marked_first(tmp_path, monkeyp
     assert _io.check_study_folder(out, markers=R.MARKERS, writer="weaverbots reproduce") == out
 
 
+def test_the_shared_folder_check(tmp_path):
+    from weaverbots._io import OutputError, check_study_folder
+
+    def check(p):
+        return check_study_folder(p, markers=("mark.json",), writer="weaverbots x", outputs=("a.md",))
+
+    assert check(tmp_path / "new" / "deeper") == tmp_path / "new" / "deeper"  # made with its parents
+    assert not (tmp_path / "new").exists()  # nothing is created by the check
+    (tmp_path / "empty").mkdir()
+    check(tmp_path / "empty")
+    (tmp_path / "file").write_text("x")
+    for bad, words in [(tmp_path / "file", "is not a folder"), (tmp_path / "file" / "sub", "is not a folder")]:
+        with pytest.raises(OutputError, match=words):
+            check(bad)
+    own = tmp_path / "own"
+    own.mkdir()
+    (own / "mark.json").write_text("{}")
+    (own / "a.md").write_text("old")
+    check(own)
+    (own / "a.md").unlink()
+    (own / "a.md").mkdir()
+    with pytest.raises(OutputError, match="a.md' exists and is not a regular file"):
+        check(own)
+    odd = tmp_path / "odd"
+    odd.mkdir()
+    (odd / "mark.json").mkdir()  # a marker that is no file marks nothing
+    with pytest.raises(OutputError, match="mark.json' exists and is not a regular file"):
+        check(odd)
+
+
 def test_the_matrix_sentences_follow_the_verdicts():
     from collections import Counter
 
