@@ -11,6 +11,12 @@ the general kernel), decisions first on the snapshot of the step's start,
 then the other transitions in robot order, then ``reset_wait``, the
 ``others_join`` events and the completion test.
 
+Up to 64 robots and 64 objects, :func:`_run_memory_events` runs the same
+schema event by event, with the machinery of :mod:`._events`: first-in-first-out
+queues for the decisions and arrivals, whose durations stay fixed, and a
+binary heap for the give-ups, whose waits the rule sets (issue 15).
+:func:`run_trials` picks it (:data:`EVENTS`, :func:`supports`).
+
 A memory kernel is one function for all of a robot's events
 (:data:`MEMORY_KERNEL_SIGNATURE`); :func:`adaptive_kernel` is the built-in
 rules' (:mod:`weaverbots.rules.adaptive`), drawing exactly as their Python.
