@@ -230,19 +230,27 @@ def _temporary(target: Path) -> tuple[int, str]:
             continue
 
 
+def remove_if_orphaned(tmp: Path, pid: str) -> None:
+    """Delete the temporary file ``tmp`` if its writer, process ``pid``, is gone.
+
+    Temporaries carry their writer's process id in their names; a file whose
+    writer is alive (ours, or someone else's) is left alone.
+    """
+    if not pid.isdigit() or int(pid) == os.getpid():
+        return
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        tmp.unlink(missing_ok=True)
+    except PermissionError:  # alive, someone else's
+        pass
+
+
 def _remove_stale(target: Path) -> None:
     """Delete temporaries of ``target`` whose writer process is gone (killed outright)."""
     with contextlib.suppress(OSError):
         for tmp in target.parent.glob(f".{target.name}.*.tmp"):
-            pid = tmp.name[len(target.name) + 2:].split("-")[0]
-            if not pid.isdigit() or int(pid) == os.getpid():
-                continue
-            try:
-                os.kill(int(pid), 0)
-            except ProcessLookupError:
-                tmp.unlink(missing_ok=True)
-            except PermissionError:  # alive, someone else's
-                pass
+            remove_if_orphaned(tmp, tmp.name[len(target.name) + 2:].split("-")[0])
 
 
 def _final_mode(target: Path) -> int:

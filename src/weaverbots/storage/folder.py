@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Mapping
 
 from .. import dynamics as _dynamics
+from .._io import remove_if_orphaned
 from .schema import FORMAT, MANIFEST_FILE, READABLE_VERSIONS, STORE_FILE, STORE_VERSION, TABLES, StoreError
 
 
@@ -158,12 +159,5 @@ def remove_stale_temporaries(folder: Path) -> None:
     writer is still alive is left alone.
     """
     for tmp in [*folder.glob(f".{STORE_FILE}.*.tmp*"), *folder.glob(f".{MANIFEST_FILE}.*.tmp")]:
-        pid = tmp.name.split(".")[-2]  # .results.sqlite.PID.tmp[-wal], .manifest.json.PID.tmp
-        if not pid.isdigit() or int(pid) == os.getpid():
-            continue
-        try:
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            tmp.unlink(missing_ok=True)
-        except PermissionError:  # alive, someone else's
-            pass
+        # .results.sqlite.PID.tmp[-wal], .manifest.json.PID.tmp
+        remove_if_orphaned(tmp, tmp.name.split(".")[-2])
