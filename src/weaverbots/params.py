@@ -8,6 +8,7 @@ Values are validated on construction; nothing is silently clamped.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from dataclasses import dataclass, field, fields
@@ -182,9 +183,19 @@ class Params:
 
     def to_dict(self) -> dict[str, Any]:
         """Every parameter by its MODEL.md name, JSON-ready."""
-        d = dataclasses.asdict(self)
+        # Every field is a scalar but the units: no need for asdict's deep copy,
+        # which cost most of an engine call's overhead (about 40 us a point).
+        d = {name: getattr(self, name) for name in names()}
         d["state_units"] = list(self.state_units)
         return d
+
+    @functools.cached_property
+    def _canonical(self) -> str:
+        d = self.to_dict()
+        for name in ADDED:
+            if d[name] == _DEFAULTS[name]:
+                del d[name]
+        return json.dumps(d, sort_keys=True, separators=(",", ":"))
 
     def canonical_json(self) -> str:
         """A canonical text of the parameters: sorted keys, no spaces.
@@ -193,12 +204,9 @@ class Params:
         as the point's identity in seeds and in the results store. Parameters
         in :data:`ADDED` are left out while at their default (MODEL.md
         section 10: a new parameter at its default stays out of the seed).
+        Computed once per (immutable) parameter set.
         """
-        d = self.to_dict()
-        for name in ADDED:
-            if d[name] == _DEFAULTS[name]:
-                del d[name]
-        return json.dumps(d, sort_keys=True, separators=(",", ":"))
+        return self._canonical
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "Params":
@@ -248,6 +256,7 @@ def check_rule_parameters(rule: str, values: Mapping[str, Any]) -> None:
                 f"(read by {', '.join(readers) or 'no registered rule'})")
 
 
+@functools.cache
 def names() -> tuple[str, ...]:
     """All parameter names, in the order of the dataclass."""
     return tuple(f.name for f in fields(Params))
