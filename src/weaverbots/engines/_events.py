@@ -53,11 +53,12 @@ import math
 import threading
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 from numba import config as _numba_config
 from numba.cpython.unsafe.numbers import trailing_zeros  # cttz; Numba is pinned
 
 from ._kernels import (
+    ENTRY_SIGNATURE, KERNEL_SIGNATURE,
     RULE_EXPLORING, RULE_LOCAL, RULE_RANDOM, RULE_RVB, RULE_USER,
     STATUS_BAD_TARGET, STATUS_OK,
 )
@@ -452,28 +453,6 @@ def _specialised(RULE):
     return _run_events
 
 
-#: Signature of a user rule's kernel (as in :mod:`._kernels`).
-KERNEL_SIGNATURE = types.int64(
-    types.float64[::1], types.uint64[::1], types.float64, types.float64, types.boolean
-)
-
-_EVENTS_SIGNATURE = types.int64(
-    types.int64,                          # rule
-    types.FunctionType(KERNEL_SIGNATURE),  # kernel
-    types.float64[::1],                   # base_units
-    types.boolean,                        # shuffled
-    types.uint64,                         # pseed
-    types.int64, types.int64,             # first, count
-    types.int64, types.int64, types.int64,  # robots, n0, capacity
-    types.int64, types.int64, types.int64, types.int64,  # s, f, w, b times
-    types.int64, types.int64,             # release_interval, time_limit
-    types.float64, types.float64,         # alpha, ke_base
-    types.boolean, types.boolean,         # reset_wait, rvb_on_equal
-    types.int64[::1], types.int64[::1], types.float64[::1],  # outputs
-    types.uint64[::1],                    # out_draws
-    types.int64[::1],                     # err
-)
-
 _lock = threading.Lock()
 _compiled: dict = {}
 
@@ -513,7 +492,7 @@ def events_kernel(rule: int):
     """The compiled kernel for rule code ``rule``: its entry point, built (or loaded from cache) on first call.
 
     Called directly, without the dispatcher's per-call type matching, so its
-    arguments must have exactly the types of ``_EVENTS_SIGNATURE`` (those of
+    arguments must have exactly the types of ``ENTRY_SIGNATURE`` of :mod:`._kernels` (those of
     :func:`weaverbots.engines._kernels.chunk_kernel`'s entry point).
     """
     run = _compiled.get(rule)
@@ -524,7 +503,7 @@ def events_kernel(rule: int):
                 if _numba_config.DISABLE_JIT:
                     run = _specialised(rule)
                 else:
-                    disp = njit(_EVENTS_SIGNATURE, **_KW)(_specialised(rule))
+                    disp = njit(ENTRY_SIGNATURE, **_KW)(_specialised(rule))
                     run = disp.overloads[disp.signatures[0]].entry_point
                 _compiled[rule] = run
     return run

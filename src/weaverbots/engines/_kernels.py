@@ -635,7 +635,9 @@ KERNEL_SIGNATURE = types.int64(
     types.float64[::1], types.uint64[::1], types.float64, types.float64, types.boolean
 )
 
-_CHUNK_SIGNATURE = types.int64(
+#: Signature of a chunk kernel's entry point: the general kernel's and the event
+#: kernel's (:mod:`._events`), which :mod:`.fast` calls with the same arguments.
+ENTRY_SIGNATURE = types.int64(
     types.int64,                          # rule
     types.FunctionType(KERNEL_SIGNATURE),  # kernel
     types.float64[::1],                   # base_units
@@ -663,7 +665,7 @@ def chunk_kernel():
     compiled overload (compiled, or loaded from the disk cache, on first
     call): calling it directly skips the dispatcher's per-call type matching,
     which would cost far more than a small chunk of trials. Its arguments must
-    therefore have exactly the types of ``_CHUNK_SIGNATURE``. ``placeholder``
+    therefore have exactly the types of ``ENTRY_SIGNATURE``. ``placeholder``
     is :func:`no_user_rule` as a C callback, the cheapest value to pass for
     ``kernel`` when a built-in rule runs.
     """
@@ -674,7 +676,7 @@ def chunk_kernel():
             if not _compiled:
                 from numba import cfunc
 
-                disp = njit(_CHUNK_SIGNATURE, **_KW)(_run_chunk)
+                disp = njit(ENTRY_SIGNATURE, **_KW)(_run_chunk)
                 placeholder = cfunc(KERNEL_SIGNATURE, nopython=True, cache=True)(no_user_rule)
                 _compiled["run"] = disp.overloads[disp.signatures[0]].entry_point
                 _compiled["placeholder"] = placeholder
