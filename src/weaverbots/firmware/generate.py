@@ -192,6 +192,18 @@ class FirmwareConfig:
         return max(self.heading_error(2.0 ** (j / 256.0), 1.0) for j in range(0, 16 * 256 + 1))
 
 
+def rule_code(rule: str) -> tuple[int, int]:
+    """The C controller's rule code and feature bits of a rule, or a :class:`FirmwareError`."""
+    if rule in RULE_CODES:
+        return RULE_CODES[rule], 0
+    if rule in ADAPTIVE:
+        a = ADAPTIVE[rule][0]
+        return RULE_CODES["rvb" if a.rvb else "exploring"], (
+            (SELFTUNE if a.selftune else 0) | (FAILURES if a.failures else 0) | (WAIT if a.wait else 0))
+    what = "it has no C form" if rule in registry else "it is not a known rule"
+    raise FirmwareError("rule", rule, f"{what}; allowed (rules with a C form): {', '.join([*RULE_CODES, *ADAPTIVE])}")
+
+
 def configure(params) -> FirmwareConfig:
     """The controller for ``params`` (its rule and the parameters of :data:`CONTROLLER_PARAMETERS`).
 
@@ -201,19 +213,7 @@ def configure(params) -> FirmwareConfig:
         A rule with no C form, or a value the C integers cannot hold; one
         line naming the field, the value and what is allowed.
     """
-    rule = params.rule
-    adaptive = ADAPTIVE[rule][0] if rule in ADAPTIVE else None
-    if rule in RULE_CODES:
-        code = RULE_CODES[rule]
-        features = 0
-    elif adaptive is not None:
-        code = RULE_CODES["rvb" if adaptive.rvb else "exploring"]
-        features = ((SELFTUNE if adaptive.selftune else 0) | (FAILURES if adaptive.failures else 0)
-                    | (WAIT if adaptive.wait else 0))
-    else:
-        known = [*RULE_CODES, *ADAPTIVE]
-        what = "is not a known rule" if rule not in registry else "has no C form"
-        raise FirmwareError("rule", rule, f"{what}; allowed (rules with a C form): {', '.join(known)}")
+    code, features = rule_code(params.rule)
     if params.rvb_on_equal and code == RULE_CODES["rvb"]:
         features |= ON_EQUAL
     if params.reset_wait:
@@ -648,6 +648,15 @@ class Sizes:
     bss: int
     robot_bytes: int
     helpers: list[str] = field(default_factory=list)  # routines it calls from the compiler's runtime
+    linked: int | None = None  # .text of the library linked alone with those routines (libgcc)
+
+    def line(self) -> str:
+        """One line for ``weaverbots firmware --sizes`` and the README."""
+        with_helpers = "" if not self.helpers else (
+            f"; {self.linked} linked with libgcc's {', '.join(self.helpers)}" if self.linked is not None
+            else f"; plus libgcc's {', '.join(self.helpers)}")
+        return (f"{self.target}, {self.flags}: .text {self.text} B, .data {self.data} B, .bss {self.bss} B"
+                f"{with_helpers}; RAM per robot {self.robot_bytes} B (wb_robot)")
 
 
 def _sizes(cc: str, size: str, nm: str, flags: tuple[str, ...], target: str, config: FirmwareConfig) -> Sizes:
@@ -661,7 +670,15 @@ def _sizes(cc: str, size: str, nm: str, flags: tuple[str, ...], target: str, con
         probe = [line.split() for line in _run([nm, "-S", "probe.o"], folder).splitlines()]
         robot = next(int(f[1], 16) for f in probe if f and f[-1] == "wb_robot_probe")
         helpers = sorted(f[-1] for f in (line.split() for line in _run([nm, "-u", "wb.o"], folder).splitlines()) if f)
-    return Sizes(target, " ".join((*flags, "-Os")), text, data, bss, robot, helpers)
+        linked = None
+        if helpers:  # what the library costs in flash with them: linked alone, every function kept
+            try:
+                _run([cc, *flags, "-Os", "-nostdlib", "-nostartfiles", "-Wl,-e,wb_config", "wb.o", "-lgcc",
+                      "-o", "wb.elf"], folder)
+                linked = int(_run([size, "wb.elf"], folder).splitlines()[1].split()[0])
+            except ToolchainError:
+                linked = None
+    return Sizes(target, " ".join((*flags, "-Os")), text, data, bss, robot, helpers, linked)
 
 
 def measure_sizes(config: FirmwareConfig | None = None) -> tuple[list[Sizes], list[str]]:
