@@ -39,7 +39,7 @@ def point(scenario, rule, robots, **kw):
 @pytest.mark.parametrize("rule,sets", [("rvb", {}), ("rvb-adaptive", {"tune_step": 0.5, "reset_wait": True})])
 def test_every_configuration_compiles_warning_free_with_the_strict_flags(tmp_path, rule, sets):
     config = fw.configure(params(rule, **sets))
-    fw._lay_out(tmp_path, config, (fw.HIL_SOURCE,))
+    fw._lay_out(tmp_path, config, (fw.HIL_SOURCE, fw.HIL_HEADER))
     done = subprocess.run([fw.host_compiler(), *fw.STRICT, "-O2", "-c", "weaverbots.c", fw.HIL_SOURCE],
                           cwd=tmp_path, capture_output=True, text=True)
     assert done.returncode == 0 and done.stderr == "", done.stderr
@@ -249,6 +249,14 @@ def test_the_loop_gives_the_same_trials_on_both_engines():
     p = point("s3", "rvb", 8)
     fast = hil.run_trials(p, 30, seed=5, engine="fast")
     ref = hil.run_trials(p, 30, seed=5, engine="reference")
+    assert np.array_equal(fast.time, ref.time) and np.array_equal(fast.finished_at, ref.finished_at)
+
+
+@pytest.mark.slow
+def test_the_loop_gives_the_same_trials_on_both_engines_with_memory():
+    p = point("s1", "rvb-adaptive", 8)
+    fast = hil.run_trials(p, 40, seed=6, engine="fast")
+    ref = hil.run_trials(p, 40, seed=6, engine="reference")
     assert np.array_equal(fast.time, ref.time) and np.array_equal(fast.finished_at, ref.finished_at)
 
 

@@ -49,13 +49,13 @@ def firmware_cmd(
         check_out(out)  # before any work: nothing is written into a folder it may not use
         write_firmware(config, out)
         console.print(f"wrote {out}: weaverbots.h, weaverbots.c, weaverbots_config.h (rule {rule}, {n} sectors), "
-                      "weaverbots_test.c (host harness), weaverbots_robot/ (example sketch)")
+                      "weaverbots_test.c (host harness), weaverbots_robot/ (example sketch)", soft_wrap=True)
         if config.rule_code == RULE_CODES["rvb"]:
             console.print(f"fixed point: the C heading is within {config.max_heading_error():.2g} of a sector "
-                          "of the model's; decisions closer than that to a half-way point may differ")
+                          "of the model's; decisions closer than that to a half-way point may differ", soft_wrap=True)
     if sizes:
         measured, skipped = measure_sizes(config)
         for line in measured:
-            console.print(line.line())
+            console.print(line.line(), soft_wrap=True)
         for line in skipped:
-            console.print(f"not measured: {line}")
+            console.print(f"not measured: {line}", soft_wrap=True)

@@ -30,7 +30,8 @@ import threading
 import cffi
 import numpy as np
 
-from ..firmware.generate import FirmwareConfig, FirmwareError, build_host_library, configure, timer16_rule
+from ..firmware.generate import (FirmwareConfig, FirmwareError, build_host_library, cffi_declarations, configure,
+                                 timer16_rule)
 from ..model import TrialBatch
 from ..rng import PointSeed, TrialRandom, point_seed_of, trial_key
 from ..rules.compiled import kernel_rule
@@ -38,43 +39,13 @@ from ..rules.memory import memory_kernel_rule
 
 __all__ = ["Controller", "controller", "hil_rule", "run_trials", "run_timer16_trials", "library", "check_heights"]
 
-_CDEF = """
-typedef struct wb_params {
-    uint8_t rule; uint8_t features; uint8_t sectors; uint8_t tune_start;
-    uint16_t s_ticks, f_ticks, w_ticks, b_ticks; uint16_t wait_cap;
-    uint32_t alpha_q16; uint32_t ke_q16; uint32_t fail_q24; uint32_t wait_q16; uint32_t gamma_q16;
-    const uint32_t *tune_k; const uint8_t *tune_up; const uint8_t *tune_down;
-} wb_params;
-typedef struct wb_robot {
-    uint8_t state; uint8_t target; uint16_t timer; uint16_t wait; uint16_t next_wait; uint16_t fails;
-    uint8_t tune; uint8_t company;
-} wb_robot;
-typedef struct wb_detail { uint64_t heading; uint64_t wait; } wb_detail;
-typedef uint16_t (*wb_rand16)(void *ctx);
-void wb_start(wb_robot *r, const wb_params *p);
-uint8_t wb_tick(wb_robot *r, const wb_params *p);
-uint8_t wb_decide(wb_robot *r, const wb_params *p, const uint16_t *heights, wb_rand16 rand, void *ctx,
-                  wb_detail *detail);
-uint16_t wb_arrive(wb_robot *r, const wb_params *p, uint16_t occupancy);
-void wb_others_joined(wb_robot *r, const wb_params *p, uint16_t occupancy);
-void wb_give_up(wb_robot *r, const wb_params *p, uint16_t occupancy);
-uint32_t wb_log2_q16(uint16_t h);
-uint32_t wb_exp2_neg_q16(uint32_t f);
-int64_t wb_hil_choose(uint64_t params, const double *values, int64_t n, uint64_t *state, uint64_t *detail);
-int64_t wb_hil_event(uint64_t params, int64_t event, double *memory, const double *values, int64_t n,
-                     int64_t occupancy, uint64_t *state);
-int64_t wb_hil_choose_many(uint64_t params, const double *values, int64_t m, int64_t n, uint64_t *states,
-                           int64_t *targets, uint64_t *details);
-uint16_t wb_hil_rand16(void *ctx);
-int64_t wb_hil_robot_bytes(void);
-"""
 
 #: What the C side returns for a scan that is not whole heights, of another length, or
 #: for a kernel called with other parameters than it was built for.
 NOT_HEIGHTS, OTHER_SECTORS, OTHER_PARAMETERS = -2, -3, -4
 
 _ffi = cffi.FFI()
-_ffi.cdef(_CDEF)
+_ffi.cdef(cffi_declarations())
 _lock = threading.RLock()
 _lib = None
 _controllers: dict[tuple, "Controller"] = {}

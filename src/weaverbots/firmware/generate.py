@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -39,6 +40,7 @@ from ..rules.memory import MemoryRule, memory_rule
 #: The C library (package data), and the host-only hardware-in-the-loop harness.
 LIBRARY = ("weaverbots.h", "weaverbots.c")
 HIL_SOURCE = "weaverbots_hil.c"
+HIL_HEADER = "weaverbots_hil.h"
 CONFIG = "weaverbots_config.h"
 HARNESS = "weaverbots_test.c"
 SKETCH_FOLDER = "weaverbots_robot"
@@ -163,7 +165,9 @@ class FirmwareConfig:
         p = self.params
         alpha, alpha_c = p.alpha, self.alpha_q16 / _Q16
         s, s_c = p.ke_base * self.sectors / 360.0, self.ke_q16 / _Q16
-        dscale = scale * 2.0**-25 + fails * 2.0**-25  # k and fail_growth times 2^24, rounded
+        # k (at most 16) and fail_growth are held times 2^24, rounded: the error of
+        # k (1 + fail_growth f) is at most 2^-25 (1 + fail_growth f) + k f 2^-25
+        dscale = 2.0**-25 * (16.0 * scale + 17.0 * fails + 1.0)
         if vmax == vmin:  # Rv = 1: log2 is exactly 0 and 2^0 exactly 1
             return abs(s_c - s) * scale + s * dscale + 4.0 * scale * 2.0**-32 + 2.0**-31 + 1e-9
         d = math.log2(vmax / vmin)
@@ -613,6 +617,19 @@ def _lay_out(folder: Path, config: FirmwareConfig, extra: tuple[str, ...] = ()) 
     (folder / CONFIG).write_text(config_header(config), encoding="utf-8")
 
 
+def cffi_declarations() -> str:
+    """The declarations of weaverbots.h and weaverbots_hil.h as cffi's ``cdef`` reads them.
+
+    Comments, preprocessor lines and the C++ guard removed: the headers stay
+    the one statement of the API.
+    """
+    text = "\n".join(_source(name) for name in ("weaverbots.h", HIL_HEADER))
+    text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+    lines = [line for line in text.splitlines()
+             if not line.lstrip().startswith("#") and line.strip() not in ('extern "C" {', "}")]
+    return "\n".join(lines)
+
+
 def default_config() -> FirmwareConfig:
     """The controller of the paper's rvb on 15 sectors (what the host library is built with)."""
     from ..params import Params  # late: params sits above the rules this module reads
@@ -631,7 +648,7 @@ def build_host_library(folder: str | os.PathLike) -> Path:
     passed at run time (``wb_params``), so one build serves every point.
     """
     folder = Path(folder)
-    _lay_out(folder, default_config(), (HIL_SOURCE,))
+    _lay_out(folder, default_config(), (HIL_SOURCE, HIL_HEADER))
     lib = folder / "libweaverbots.so"
     _run([host_compiler(), *STRICT, "-O2", "-fPIC", "-shared", "weaverbots.c", HIL_SOURCE, "-o", lib.name], folder)
     return lib

@@ -7,7 +7,7 @@
  * SplitMix64 stream (weaverbots.rng), one 64-bit draw each, so the stream
  * advances exactly as the simulator counts draws.
  */
-#include "weaverbots.h"
+#include "weaverbots_hil.h"
 
 /* The event codes of weaverbots.rules.memory (EV_START ... EV_GIVE_UP). */
 #define EV_START 0
@@ -19,14 +19,6 @@
 
 #define HIL_NOT_HEIGHTS (-2) /* a value that is no height 0..65535 */
 #define HIL_SECTORS (-3)     /* a scan of another length than wb_params.sectors */
-
-int64_t wb_hil_choose(uint64_t params, const double *values, int64_t n, uint64_t *state, uint64_t *detail);
-int64_t wb_hil_event(uint64_t params, int64_t event, double *memory, const double *values, int64_t n,
-                     int64_t occupancy, uint64_t *state);
-int64_t wb_hil_choose_many(uint64_t params, const double *values, int64_t m, int64_t n, uint64_t *states,
-                           int64_t *targets, uint64_t *details);
-uint16_t wb_hil_rand16(void *ctx);
-int64_t wb_hil_robot_bytes(void);
 
 uint16_t wb_hil_rand16(void *ctx)
 {
