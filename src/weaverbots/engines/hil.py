@@ -30,6 +30,7 @@ import threading
 import cffi
 import numpy as np
 
+from ..errors import RuleError
 from ..firmware.generate import (FirmwareConfig, FirmwareError, build_host_library, cffi_declarations, configure,
                                  timer16_rule)
 from ..model import TrialBatch
@@ -164,6 +165,11 @@ def hil_rule(config: FirmwareConfig) -> str:
     key = _key(config)
     if key in _rules:
         return _rules[key]
+    from numba.core import config as numba_config
+
+    if numba_config.DISABLE_JIT:  # run as Python, the kernels would hand cffi untyped buffers
+        raise RuleError("hardware in the loop needs Numba's compiler (the kernels call C in nopython "
+                        "mode); allowed: NUMBA_DISABLE_JIT unset or 0")
     ctl = controller(config)
     digest = hashlib.blake2b(repr(key).encode(), digest_size=4).hexdigest()
     name = f"hil-{config.rule}-{digest}"
