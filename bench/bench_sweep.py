@@ -36,7 +36,7 @@ from pathlib import Path
 
 from weaverbots.engines import DEFAULT_ENGINE, run_trials
 from weaverbots.experiments import expand_grid, run_sweep
-from weaverbots.experiments.execution import default_workers
+from weaverbots.checks import default_workers
 
 
 def _timed(fn) -> float:

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import weaverbots as wb
-from weaverbots.measures import PointMeasures, summarise, wilson_interval
+from weaverbots.measures import PointMeasures, summarise
+from weaverbots.statistics import wilson_interval
 
 
 def plain_summarise(batch) -> PointMeasures:

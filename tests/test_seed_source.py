@@ -130,7 +130,6 @@ def test_the_engines_checks_are_those_of_checks_py():
         assert message(lambda: fast.run_trials(p, 1, first=bad)) == message(lambda: checks.check_first(bad))
     for bad in (-1, True, 2**63, "7"):
         assert message(lambda: rng.point_seed(bad, p.canonical_json())) == message(lambda: checks.check_seed(bad))
-    assert engines.default_workers is checks.default_workers
     # a NumPy integer is a count (trial indices out of arrays), as before
     batch = fast.run_trials(p, np.int64(3), 0, np.int64(2))
     assert batch.first == 2 and len(batch.time) == 3

@@ -15,7 +15,7 @@ import pytest
 
 from weaverbots.cli import main
 from weaverbots.experiments import expand_grid, run_sweep
-from weaverbots.measures import wilson_interval
+from weaverbots.statistics import wilson_interval
 from weaverbots.tuning import parse_space, tune
 from weaverbots.tuning.confirm import compare
 from weaverbots.tuning.objectives import Estimate

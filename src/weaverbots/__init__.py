@@ -26,7 +26,8 @@ except PackageNotFoundError:  # running from a source tree
 from .engines import run_point, run_trials
 from .engines.reference import Trace, run_trial, trace_trial
 from .errors import ParameterError, RuleError, ScenarioError, WeaverbotsError
-from .measures import PointMeasures, summarise, wilson_interval
+from .measures import PointMeasures, summarise
+from .statistics import wilson_interval
 from .model import State, TrialBatch, TrialResult
 from .params import Params
 from .rules import register_rule, registry as rules

@@ -339,11 +339,6 @@ def write_text(path: str | os.PathLike, text: str, field: str = "out", *, protec
     return write_bytes(path, text.encode("utf-8"), field, protect_store=protect_store)
 
 
-#: The names used before this module wrote every output.
-atomic_write_bytes = write_bytes
-atomic_write_text = write_text
-
-
 @contextlib.contextmanager
 def output_file(path: str | os.PathLike, field: str = "out") -> Iterator[Path]:
     """Yield a temporary file name for a writer that insists on a name (matplotlib, ffmpeg).
@@ -470,5 +465,5 @@ def check_study_folder(path: str | os.PathLike, *, markers: Sequence[str], write
 
 
 __all__ = ["OutputError", "Target", "check_output", "check_writable", "write_bytes", "write_text",
-           "atomic_write_bytes", "atomic_write_text", "output_file", "protect", "is_stdout", "ensure_folder",
+           "output_file", "protect", "is_stdout", "ensure_folder",
            "STDOUT", "check_study_folder"]

@@ -8,8 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .model import TrialBatch
-# The Wilson interval's one home is statistics.py; re-exported here, where it always was.
-from .statistics import Z95, wilson_interval  # noqa: F401
+from .statistics import wilson_interval
 
 
 @dataclass(frozen=True)

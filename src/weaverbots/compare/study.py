@@ -30,7 +30,7 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from .._io import atomic_write_text, check_study_folder, ensure_folder
+from .._io import write_text, check_study_folder, ensure_folder
 from ..experiments import run_sweep
 from ..rules.adaptive import ADAPTIVE, wait_for
 from ..statistics import newcombe_diff, restricted_moments
@@ -131,7 +131,7 @@ def _tuned(envs: Sequence[Environment], plan: ComparePlan, seed: int, folder: Pa
             progress(f"tuning rvb for {env.label} ({i + 1}/{len(envs)})")
         tuned[env.label] = tune_environment(env, plan, seed + 1 + i, workers)
         if path is not None:  # kept as it goes: an interrupted study resumes here
-            atomic_write_text(path, json.dumps({"key": key, "tuned": tuned}, indent=1))
+            write_text(path, json.dumps({"key": key, "tuned": tuned}, indent=1))
     return tuned
 
 
@@ -326,14 +326,14 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
     summary = _summary(res)
     result = CompareResult(res, summary, tuned, headline(summary, res), folder)
     if folder is not None:
-        atomic_write_text(folder / "results.csv", res.to_csv(index=False))
-        atomic_write_text(folder / "summary.csv", summary.to_csv(index=False))
+        write_text(folder / "results.csv", res.to_csv(index=False))
+        write_text(folder / "summary.csv", summary.to_csv(index=False))
         if figures:
             from ..plotting import compare as figs
 
             result.figures = figs.save(figs.regret(summary), folder, "regret") + \
                 figs.save(figs.rates(res), folder, "rates")
-        atomic_write_text(folder / "report.md", report(result, plan, seed))
+        write_text(folder / "report.md", report(result, plan, seed))
     return result
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 
-from ..checks import check_first, check_trials, check_workers, default_workers  # noqa: F401 (default_workers: its old home)
+from ..checks import check_first, check_trials, check_workers
 from ..errors import ParameterError
 from ..measures import PointMeasures, summarise
 from ..model import TrialBatch

@@ -28,7 +28,8 @@ Example::
 
 from .execution import CHUNK_TRIALS, SchedulerError, connect, split_trials
 from .grid import Grid, Point, as_points, expand_grid, parse_robots
-from .runner import StaleRowsWarning, SweepPlan, SweepProgress, result_row, rows_to_dataframe, run_sweep, sweep
+from ..results import result_row, rows_to_dataframe
+from .runner import StaleRowsWarning, SweepPlan, SweepProgress, run_sweep, sweep
 
 __all__ = ["Grid", "Point", "expand_grid", "parse_robots", "as_points", "run_sweep", "sweep",
            "SweepProgress", "SweepPlan", "StaleRowsWarning", "result_row", "rows_to_dataframe", "connect",

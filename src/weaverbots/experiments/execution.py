@@ -32,7 +32,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any, Iterator, Sequence
 
-from ..checks import check_chunk_trials, default_workers  # noqa: F401 (default_workers: its old home)
+from ..checks import check_chunk_trials
 from ..errors import WeaverbotsError
 from ..model import TrialBatch
 from ..params import Params

@@ -23,9 +23,7 @@ from .. import dynamics as _dynamics
 from ..checks import check_chunk_trials, check_seed, check_trials, check_workers, default_workers
 from ..measures import summarise
 from ..model import TrialBatch
-# MEASURES, _columns and param_names lived here once: importable from here still.
-from ..results import (MEASURES, columns as _columns, param_names, params_dict, result_row,  # noqa: F401
-                       row_from_stored, rows_to_dataframe, store_record)
+from ..results import params_dict, result_row, row_from_stored, rows_to_dataframe, store_record
 from ..rng import point_seed
 from ..rules.plugins import plugins_for, specs as plugin_specs
 from .. import storage
@@ -34,10 +32,6 @@ from . import keeper as _keeper
 from .execution import (CHUNK_TRIALS, Chunk, check_cluster, choose_backend, connect, pack, run_dask,
                         run_local, send_rules, split_trials)
 from .grid import Grid, as_points
-
-#: The store keeper, under the name it had when it lived here.
-_StoreKeeper = _keeper.StoreKeeper
-
 
 class StaleRowsWarning(UserWarning):
     """Points of a sweep stored under another dynamics version only: computed again."""

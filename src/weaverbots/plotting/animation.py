@@ -261,13 +261,3 @@ def _write_mp4(frames, path: Path, fps: int, ffmpeg: str) -> None:
             proc.wait()
 
 
-def frames_for(steps: int, kind: str = "gif", max_frames: int | None = None) -> int:
-    """How many frames an animation of a ``steps``-step trial has."""
-    return len(frame_steps(steps, MAX_FRAMES[kind] if max_frames is None else max_frames))
-
-
-def duration_seconds(steps: int, kind: str = "gif", max_frames: int | None = None, fps: int | None = None) -> float:
-    """Playing time of the animation, in seconds."""
-    return frames_for(steps, kind, max_frames) / (FPS[kind] if fps is None else fps)
-
-

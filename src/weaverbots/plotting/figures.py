@@ -222,12 +222,12 @@ def fig_heatmap(rows: list[str], cols: list[str], verdicts: list[list[str]], tit
 def save(fig, out_dir: Path, stem: str, vector: bool = True) -> list[Path]:
     """Write ``stem.png`` (150 dpi) and, with ``vector``, ``stem.svg`` (each
     atomically); returns the paths."""
-    from .._io import atomic_write_bytes
+    from .._io import write_bytes
 
     paths = []
     formats = (("png", {"dpi": 150}), ("svg", {"metadata": {"Date": None}}))
     for ext, kw in formats if vector else formats[:1]:
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, **kw)
-        paths.append(atomic_write_bytes(Path(out_dir) / f"{stem}.{ext}", buf.getvalue()))
+        paths.append(write_bytes(Path(out_dir) / f"{stem}.{ext}", buf.getvalue()))
     return paths

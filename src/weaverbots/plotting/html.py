@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from .._io import atomic_write_text
+from .._io import write_text
 from . import style
 from .trace_view import (LANE_OFFSET, SCAN_RADIUS, WAIT_RADIUS, behaviour_segments, best_objects,
                          completion, memory_columns, outcome_text, slot_spacing, wait_slots)
@@ -111,4 +111,4 @@ def view_html(trace, scenario: str | None = None) -> str:
 
 def save_html(trace, path: str | Path, scenario: str | None = None) -> Path:
     """Write the animated view of ``trace`` to ``path``, atomically."""
-    return atomic_write_text(path, view_html(trace, scenario), field="out")
+    return write_text(path, view_html(trace, scenario), field="out")

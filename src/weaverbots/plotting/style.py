@@ -22,10 +22,6 @@ TAB20 = (
     "#17becf", "#9edae5",
 )
 
-#: How each robot state is drawn where the colour already names the robot.
-STATE_NAMES = {"-": "off the field", "S": "scan (at the centre)", "F": "forward (to the object)",
-               "W": "wait/work at the object", "B": "backward (to the centre)"}
-
 #: Colour that marks the best object(s) and the moment of completion.
 BEST_COLOR = "#d4a000"
 COMPLETE_COLOR = "#c00000"

@@ -175,12 +175,12 @@ def optimum_vs_ratio(table, *, x: str = "ratio", y: str = "ke_base", low: str = 
 
 def save(fig, out_dir: str | Path, stem: str) -> list[Path]:
     """Write ``stem.png`` (150 dpi) and ``stem.svg`` atomically; returns the paths."""
-    from .._io import atomic_write_bytes
+    from .._io import write_bytes
 
     paths = []
     with _rc():
         for ext, kw in (("png", {"dpi": 150}), ("svg", {})):
             buf = io.BytesIO()
             fig.savefig(buf, format=ext, **kw)
-            paths.append(atomic_write_bytes(Path(out_dir) / f"{stem}.{ext}", buf.getvalue()))
+            paths.append(write_bytes(Path(out_dir) / f"{stem}.{ext}", buf.getvalue()))
     return paths

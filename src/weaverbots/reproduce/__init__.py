@@ -159,8 +159,8 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
         Draw the figures (the report needs them; False for a numbers-only run).
     """
     from .. import __version__
-    from .._io import OutputError, atomic_write_text, check_study_folder
-    from ..experiments.runner import check_seed, check_trials
+    from .._io import OutputError, write_text, check_study_folder
+    from ..checks import check_seed, check_trials
     from . import readings, report
     from .study import check_overrides
 
@@ -178,7 +178,7 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
         raise OutputError(f"out: {str(out)!r} cannot be created: {exc.strerror}") from None
     if not (out / MARKER).exists():
         # written first, so that a run interrupted before its report is recognised on resume
-        atomic_write_text(out / MARKER, json.dumps({"written_by": "weaverbots reproduce",
+        write_text(out / MARKER, json.dumps({"written_by": "weaverbots reproduce",
                                                     "version": __version__}, indent=1) + "\n")
     sp = study_points(plan, overrides)
     timings = {}

@@ -6,7 +6,7 @@ import io
 import json
 from pathlib import Path
 
-from .._io import atomic_write_bytes, atomic_write_text
+from .._io import write_bytes, write_text
 
 
 def export_table(df, csv: str | Path | None = None, parquet: str | Path | None = None) -> list[Path]:
@@ -26,12 +26,12 @@ def export_table(df, csv: str | Path | None = None, parquet: str | Path | None =
         out = flat.copy()
         if "state_units" in out.columns:
             out["state_units"] = [json.dumps(list(v)) for v in out["state_units"]]
-        written.append(atomic_write_text(csv, out.to_csv(index=False), "csv"))
+        written.append(write_text(csv, out.to_csv(index=False), "csv"))
     if parquet is not None:
         buf = io.BytesIO()
         out = flat.copy()
         if "state_units" in out.columns:
             out["state_units"] = [list(map(float, v)) for v in out["state_units"]]
         out.to_parquet(buf, index=False)
-        written.append(atomic_write_bytes(parquet, buf.getvalue(), "parquet"))
+        written.append(write_bytes(parquet, buf.getvalue(), "parquet"))
     return written

@@ -247,11 +247,11 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
                 "best": best, "defaults": d, "gained": gained, "lost": lost, "never": res.never,
                 "distance": distance, "candidates": table.to_dict(orient="records")}
     if folder is not None:
-        from .._io import atomic_write_text
+        from .._io import write_text
 
-        atomic_write_text(folder / "candidates.csv", table.drop(columns=["verdicts"]).to_csv(index=False))
-        atomic_write_text(folder / "calibration.json", json_text(res.json) + "\n")
-        atomic_write_text(folder / "calibration.md", report(res))
+        write_text(folder / "candidates.csv", table.drop(columns=["verdicts"]).to_csv(index=False))
+        write_text(folder / "calibration.json", json_text(res.json) + "\n")
+        write_text(folder / "calibration.md", report(res))
     return res
 
 

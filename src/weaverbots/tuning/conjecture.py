@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from .._io import atomic_write_text
+from .._io import write_text
 from ..scenarios import Scenario, load_scenario
 from ..scenarios.generate import generate_scenarios, ratio_of
 from .confirm import confirm
@@ -208,8 +208,8 @@ def run_conjecture(out: str | Path | None, plan: ConjecturePlan | None = None, *
 
 
 def _write(res: ConjectureResult, plan: ConjecturePlan, seed: int, folder: Path, figures: bool) -> None:
-    atomic_write_text(folder / "optima.csv", res.optima.drop(columns=["state_units"]).to_csv(index=False))
-    atomic_write_text(folder / "optima.json", json_text({
+    write_text(folder / "optima.csv", res.optima.drop(columns=["state_units"]).to_csv(index=False))
+    write_text(folder / "optima.json", json_text({
         "plan": asdict(plan), "seed": seed, "space": list(SPACE),
         "optima": res.optima.to_dict(orient="records"), "tests": res.tests}) + "\n")
     if figures:
@@ -222,7 +222,7 @@ def _write(res: ConjectureResult, plan: ConjecturePlan, seed: int, folder: Path,
         res.figures += fig.save(fig.optimum_vs_ratio(
             res.optima, y="alpha", low="alpha_low", high="alpha_high",
             title="Optimal alpha of rvb against the best-to-hardest ratio"), folder, "alpha_vs_ratio")
-    atomic_write_text(folder / "report.md", report(res, plan, seed))
+    write_text(folder / "report.md", report(res, plan, seed))
 
 
 def describe(t: dict[str, Any]) -> str:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 from ..errors import ParameterError
-from ..measures import Z95, wilson_interval
+from ..statistics import Z95, wilson_interval
 from ..statistics import restricted_moments
 
 

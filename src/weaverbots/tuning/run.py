@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from .._io import atomic_write_text, check_study_folder
+from .._io import write_text, check_study_folder
 from .confirm import confirm, select
 from .study import STUDY_FILE, Tuner, confirm_seed, make_spec, open_storage, quiet_optuna, run_tuners
 
@@ -246,11 +246,11 @@ def tune(scenario, rule: str, robots, space: Sequence[str], *, sets: Mapping[str
 
 
 def _write(res: TuneResult, tuner: Tuner, folder: Path, figures: bool) -> None:
-    atomic_write_text(folder / "trials.csv", res.trials.to_csv(index=False))
-    atomic_write_text(folder / "confirmed.csv", res.confirmed.to_csv(index=False))
+    write_text(folder / "trials.csv", res.trials.to_csv(index=False))
+    write_text(folder / "confirmed.csv", res.confirmed.to_csv(index=False))
     if figures:
         res.figures = draw(res, tuner, folder)
-    atomic_write_text(folder / "result.json", json_text(res.to_json()) + "\n")
+    write_text(folder / "result.json", json_text(res.to_json()) + "\n")
 
 
 def draw(res: TuneResult, tuner: Tuner, folder: Path) -> list[Path]:
