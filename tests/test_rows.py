@@ -12,7 +12,6 @@ from weaverbots.experiments.grid import identity
 from weaverbots.params import ADDED, defaults, names
 from weaverbots.results import (MEASURES, columns, params_dict, result_row, row_from_stored, rows_to_dataframe,
                                 store_record)
-from weaverbots.rng import point_seed
 from weaverbots.storage import open_store
 
 
@@ -53,13 +52,24 @@ def test_a_computed_row_and_its_stored_copy_are_the_same_row(tmp_path):
     assert {k: record[k] for k in record} == {k: stored[k] for k in record}
 
 
-def test_a_row_carries_the_one_point_seed():
+def test_a_row_carries_the_one_point_seed(tmp_path):
+    """The row's ``point_seed`` is the frozen seed of the point, as 16 hex digits.
+
+    The expected values are written out, not recomputed: a point's seed is
+    part of its outcomes (MODEL.md section 10; ``check_outcomes.py`` holds the
+    same). Mutations tried: the hash's personalisation changed, the runner
+    handing the rows another root seed's point seed, ``{pseed:x}`` without
+    the zero padding: each fails here.
+    """
     p = _point()
-    ident = identity(p)
+    for seed, expected in ((0, "f3b37b083e30416c"), (3, "a2b339d6af0a61da")):
+        df = run_sweep([("s2", p)], 5, seed, engine="reference", workers=1, store=tmp_path / f"s{seed}")
+        assert df["point_seed"].tolist() == [expected]
+        with open_store(tmp_path / f"s{seed}") as st:
+            assert st.to_dataframe()["point_seed"].tolist() == [expected]
     m = run_point(p, 5, 0, engine="reference")
-    row = result_row("s2", ident, m, trials=5, seed=0, pseed=point_seed(0, ident), engine="reference",
-                     version="x")
-    assert row["point_seed"] == f"{point_seed(0, p.canonical_json()):016x}" and row["dynamics"] == 1
+    row = result_row("s2", identity(p), m, trials=5, seed=0, pseed=0xAB, engine="reference", version="x")
+    assert row["point_seed"] == "00000000000000ab" and row["dynamics"] == 1
     frame = rows_to_dataframe([row])
     assert list(frame.columns) == columns() and list(frame["state_units"][0]) == list(p.state_units)
 

@@ -19,8 +19,26 @@ def test_wilson_interval_matches_statsmodels():
         assert lo == pytest.approx(elo, abs=1e-12) and hi == pytest.approx(ehi, abs=1e-12)
     assert statistics.wilson_interval(0, 10)[0] == 0.0 and statistics.wilson_interval(10, 10)[1] == 1.0
     assert all(math.isnan(x) for x in statistics.wilson_interval(0, 0))
-    # one home: measures re-exports the same function
-    assert measures.wilson_interval is statistics.wilson_interval
+
+
+@pytest.mark.parametrize("k, n", [(0, 7), (3, 7), (137, 500), (500, 500)])
+def test_a_points_interval_is_the_wilson_interval_of_its_successes(k, n):
+    """What a sweep row's ci_low/ci_high hold: statsmodels' Wilson interval of
+    the point's successes (mutation tried: summarise with z=1.645, or with the
+    normal approximation: this fails)."""
+    from statsmodels.stats.proportion import proportion_confint
+
+    from weaverbots.model import TrialBatch
+
+    batch = TrialBatch.empty(n)
+    batch.success[:k] = True
+    batch.time[:k] = np.arange(k) % 50 + 10
+    batch.finished_at[:k] = 0
+    batch.finished_unit[:k] = 1.0
+    m = measures.summarise(batch)
+    lo, hi = proportion_confint(k, n, alpha=0.05, method="wilson")
+    assert (m.successes, m.trials) == (k, n)
+    assert m.ci_low == pytest.approx(max(lo, 0.0), abs=1e-12) and m.ci_high == pytest.approx(min(hi, 1.0), abs=1e-12)
 
 
 def test_newcombe_diff_scalar_and_array():

@@ -263,18 +263,23 @@ def test_directory_as_output(tmp_path, capsys):
     _one_error(*run(VIEW + ["--out", str(tmp_path)], capsys), "out:", "is a directory")
 
 
-def test_unwritable_folder(tmp_path, capsys):
-    import os
-
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
+def test_an_output_that_cannot_be_written_is_refused_as_root_too(tmp_path, capsys):
+    """A read-only chart (mode 0444) is refused before the run and left as it was,
+    whoever runs it: for root, ``access()`` says yes to every file, so the
+    check must read the mode (mutation tried: dropping the mode test from
+    ``_io.check_output``, which lets root replace it: this fails). A path
+    under a regular file cannot be written by anybody."""
+    chart = tmp_path / "c.png"
+    chart.write_bytes(b"my old chart")
+    chart.chmod(0o444)
     try:
-        if os.access(ro, os.W_OK):
-            pytest.skip("running as root: a read-only folder is still writable")
-        _one_error(*run(VIEW + ["--out", str(ro / "c.png")], capsys), "out:", "not writable")
+        _one_error(*run(VIEW + ["--out", str(chart)], capsys), "out:", "c.png", "is read-only")
+        assert chart.read_bytes() == b"my old chart"
     finally:
-        ro.chmod(0o755)
+        chart.chmod(0o644)
+    _one_error(*run(VIEW + ["--out", str(chart / "c.png")], capsys), "out:", "cannot be used", "Not a directory")
+    assert chart.read_bytes() == b"my old chart"
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["c.png"]  # no temporary left behind
 
 
 def test_trace_and_scenario_together(tmp_path, capsys):
