@@ -91,7 +91,8 @@ def check_out(out: str | Path) -> Path:
     return check_study_folder(out, markers=("tuned.json",), writer="weaverbots compare", outputs=OUTPUTS)
 
 
-def tune_environment(env: Environment, plan: ComparePlan, seed: int, workers: int | None = None) -> dict:
+def tune_environment(env: Environment, plan: ComparePlan, seed: int, workers: int | None = None,
+                     engine: str | None = None) -> dict:
     """rvb's best ``alpha`` and ``ke_base`` for one environment (TPE, then confirmed on fresh trials)."""
     from ..tuning import tune
 
@@ -103,10 +104,11 @@ def tune_environment(env: Environment, plan: ComparePlan, seed: int, workers: in
 
     res = tune(env.scenario, "rvb", env.robots, list(SPACE), sets=sets, budget=plan.tune_budget,
                trials=plan.tune_trials, seed=seed, confirm_top=plan.confirm_top,
-               confirm_trials=plan.confirm_trials, figures=False, workers=workers)
+               confirm_trials=plan.confirm_trials, figures=False, workers=workers, engine=engine)
     # the defaults are a candidate too: a short search may miss them, and a
     # yardstick worse than the defaults would flatter every rule
-    default = run_point(env.params("rvb"), plan.confirm_trials, confirm_seed(seed), workers=workers)
+    default = run_point(env.params("rvb"), plan.confirm_trials, confirm_seed(seed), workers=workers,
+                        **({} if engine is None else {"engine": engine}))
     if default.completion_rate > float(res.best["rate"]):
         return {"alpha": 1.0, "ke_base": 180.0, "rate_confirmed": float(default.completion_rate),
                 "from": "defaults"}
@@ -115,7 +117,7 @@ def tune_environment(env: Environment, plan: ComparePlan, seed: int, workers: in
 
 
 def _tuned(envs: Sequence[Environment], plan: ComparePlan, seed: int, folder: Path | None,
-           workers: int | None, progress: Callable[[str], None] | None) -> dict:
+           workers: int | None, progress: Callable[[str], None] | None, engine: str | None = None) -> dict:
     """Every environment's tuned rvb, reusing ``tuned.json`` entries of the same plan and seed."""
     path = None if folder is None else folder / "tuned.json"
     key = {"plan": asdict(plan), "seed": seed, "space": list(SPACE), "candidates": "search and defaults"}
@@ -129,7 +131,7 @@ def _tuned(envs: Sequence[Environment], plan: ComparePlan, seed: int, folder: Pa
             continue
         if progress:
             progress(f"tuning rvb for {env.label} ({i + 1}/{len(envs)})")
-        tuned[env.label] = tune_environment(env, plan, seed + 1 + i, workers)
+        tuned[env.label] = tune_environment(env, plan, seed + 1 + i, workers, engine)
         if path is not None:  # kept as it goes: an interrupted study resumes here
             write_text(path, json.dumps({"key": key, "tuned": tuned}, indent=1))
     return tuned
@@ -274,7 +276,8 @@ def _control(res: pd.DataFrame) -> list[str]:
 
 def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed: int = 14,
                 rules: Sequence[str] | None = None, workers: int | None = None,
-                progress: Callable[[str], None] | None = None, figures: bool = True) -> CompareResult:
+                progress: Callable[[str], None] | None = None, figures: bool = True,
+                engine: str | None = None) -> CompareResult:
     """Run the study (see the module docstring); with ``out``, write its folder and resume from it.
 
     Parameters
@@ -288,6 +291,8 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
         environment ``i``, so the tuned rvb is re-run on fresh trials.
     rules : sequence of str, optional
         The rules besides ``rvb-tuned`` (default: the paper's four and the adaptive ones).
+    engine : str, optional
+        ``fast`` or ``reference`` (default: the package's default); outcomes are the same.
     """
     plan = plan or ComparePlan()
     rules = list(rules) if rules is not None else list(PAPER_RULES + NEW_RULES)
@@ -298,7 +303,7 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
         folder = check_out(out)
         ensure_folder(folder)
     envs = study_environments(plan.robots, plan.orders, plan.generated, plan.scenarios)
-    tuned = _tuned(envs, plan, seed, folder, workers, progress)
+    tuned = _tuned(envs, plan, seed, folder, workers, progress, engine)
     labels, points = [], []
     for env in envs:
         for rule in rules:
@@ -318,7 +323,8 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
     for point in points:
         if index.setdefault(point[1].canonical_json(), len(unique)) == len(unique):
             unique.append(point)
-    df = run_sweep(unique, plan.trials, seed, store=None if folder is None else folder / "store", workers=workers)
+    df = run_sweep(unique, plan.trials, seed, store=None if folder is None else folder / "store", workers=workers,
+                   engine=engine)
     if len(df) != len(unique):
         raise RuntimeError(f"the sweep returned {len(df)} rows for {len(unique)} points")
     df = df.iloc[[index[p.canonical_json()] for _, p in points]].reset_index(drop=True)
