@@ -65,6 +65,32 @@ def test_simulate_trace_file(tmp_path, capsys):
     assert (back.state == tr.state).all() and back.result.time == tr.result.time
 
 
+def test_a_trace_shows_the_engines_outcome_checked(tmp_path, capsys, monkeypatch):
+    """The reference engine records the steps; the outcome is also --engine's (fast
+    by default) and must be the trace's, or nothing is written (mutation tried:
+    traced_trial without the comparison: the second half fails)."""
+    import weaverbots.engines as engines
+
+    path = tmp_path / "trace.json"
+    code, out, _ = run(SIM + ["--trace", str(path), "--json"], capsys)
+    assert code == 0 and json.loads(out)["engine"] == "fast" and path.is_file()
+    real = engines.run_trials
+
+    def off_by_one(*args, **kw):
+        batch = real(*args, **kw)
+        batch.time[0] += 1
+        return batch
+
+    monkeypatch.setattr(engines, "run_trials", off_by_one)
+    other = tmp_path / "other.json"
+    code, out, err = run(SIM + ["--trace", str(other)], capsys)
+    assert code == 1 and out == "" and not other.exists()
+    assert err.startswith("error: internal error (RuntimeError: the fast engine's outcome (True, 214, 7) differs "
+                          "from the reference engine's trace (True, 213, 7)")
+    code, out, _ = run(SIM + ["--trace", str(other), "--engine", "reference", "--json"], capsys)
+    assert code == 0 and json.loads(out)["engine"] == "reference"  # nothing else run, nothing to compare
+
+
 def test_scenarios_list_and_show(capsys):
     code, out, _ = run(["scenarios"], capsys)
     assert code == 0

@@ -50,7 +50,7 @@ WARM_UP = [
     ["view", "--trace", "/nonexistent-folder/t.json", "--out", "/nonexistent-folder/v.png"],
     ["export", "/nonexistent-folder", "--csv", "/dev/full"],
     ["scenarios", "frob"],
-    ["reproduce", "--trials", "0"],
+    ["reproduce", "--trials", "0", "--out", "/nonexistent-folder/r"],
     ["tune", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--space", "alpha=0..2", "--trials", "0"],
 ]
 

@@ -213,12 +213,12 @@ def test_progress_bar_on_a_terminal_only():
 
 
 def test_json_mode_shows_no_progress_even_on_a_terminal(monkeypatch, capsys):
-    from weaverbots.cli import sweep as sweep_cli
+    from weaverbots.cli import _progress
 
     monkeypatch.setattr(sys.stdout, "isatty", lambda: True, raising=False)
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
-    assert sweep_cli._show_progress(json_out=False) is True
-    assert sweep_cli._show_progress(json_out=True) is False
+    assert _progress.show_progress(json_out=False) is True
+    assert _progress.show_progress(json_out=True) is False
 
 
 def test_reference_engine_on_a_process_pool_gives_the_same_numbers():

@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     args = sys.argv[1:] if argv is None else list(argv)
     _common.state.debug = _debug_requested(args)
+    _common.state.quiet = False  # set by --quiet while the command line is parsed
     previous = _install_sigterm()
     try:
         # Warnings (e.g. a plain Python rule falling back to the reference

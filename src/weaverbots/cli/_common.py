@@ -1,12 +1,59 @@
-"""Shared pieces of the command line: the app, option parsing, output."""
+"""Shared pieces of the command line: the app, the shared options, option parsing, output.
+
+The shared options
+------------------
+Every command spells an option that several commands have through one
+definition here, so that its name, metavar, help text, checks and error line
+are the same everywhere (``tests/test_cli_conventions.py`` walks every
+command's ``--help`` and holds them to it). A command declares each with one
+line; the value it receives is already checked and converted::
+
+    from ._common import Engine, Json, OutFolder, Quiet, Rules, Seed, Workers, app, emit_json
+
+    @app.command("robustness")
+    def robustness_cmd(
+        out: OutFolder = ...,          # --out DIR, required (refused by the library if not this command's)
+        rule: Rules = [],              # --rule, repeatable and comma lists: a list of known rule names
+        seed: Seed = "0",              # an int in 0..2**63-1 (the default is the command's own)
+        workers: Workers = None,       # an int in 1..MAX_WORKERS, or None: all cores
+        engine: Engine = None,         # "fast" or "reference", or None: the package's default (fast)
+        json_out: Json = False,        # --json
+        quiet: Quiet = False,          # --quiet: no progress on standard error
+    ) -> None:
+        ...
+        with trial_progress("robustness", json_out) as bar:   # from ._progress
+            res = run_robustness(out, ..., progress=bar)
+        if json_out:
+            emit_json(res.to_json())
+
+A required option (``OutFolder``, or a required ``Rules``) takes ``...`` as its default.
+``OneRule`` is ``--rule`` for a command that runs one rule (``simulate``,
+``view``, ``tune``): the same parsing, two names are refused, and the
+command receives a list of at most one name. ``Scheduler``
+is ``--scheduler ADDRESS`` (checked at once, without the network);
+``StudyFolder`` an optional ``--out DIR`` that a rerun resumes from (``sweep``,
+``tune``). A command whose ``--out`` is a folder it always writes uses
+``OutFolder``: ``--out`` is then required, never a folder in the current
+directory the user did not name.
+
+The rest of the convention:
+
+* ``--json`` output goes through :func:`emit_json` only: one encoder, UTF-8
+  (non-ASCII characters as they are, whatever the locale), NaN as ``null``.
+* Progress goes to standard error, never to standard output, and only for a
+  person at a terminal (:mod:`weaverbots.cli._progress`); ``--quiet`` turns it
+  off, with the notes a command prints on standard error (``note``); errors
+  and warnings are always printed.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import re
+import sys
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Optional
 
 import typer
 from rich.console import Console
@@ -28,9 +75,10 @@ err_console = Console(stderr=True, markup=False, highlight=False)
 
 
 class _State:
-    """Settings of this invocation that every command shares."""
+    """Settings of this invocation that every command shares (reset by :func:`weaverbots.cli.main`)."""
 
     debug: bool = False
+    quiet: bool = False
 
 
 state = _State()
@@ -53,6 +101,122 @@ def _root(
     state.debug = state.debug or debug
     for path in plugin:
         load_plugin(path)
+
+
+# --- the shared options ------------------------------------------------------------------
+
+#: Most local workers a command accepts: more threads or processes than this
+#: only cost memory on any machine this runs on.
+MAX_WORKERS = 4096
+
+JSON_HELP = "Print the result as JSON on standard output (UTF-8) instead of text."
+QUIET_HELP = "No progress bar and no notes on standard error (errors and warnings are still printed)."
+WORKERS_HELP = f"Local workers: threads, or processes for the reference engine (default: all cores; at most {MAX_WORKERS})."
+ENGINE_HELP = "Engine: fast or reference (default: fast). Outcomes are identical, trial for trial."
+SCHEDULER_HELP = "Run on a Dask cluster, e.g. tcp://127.0.0.1:8786 (the same numbers as locally)."
+SEED_HELP = "Root seed: an integer from 0 to 2**63 - 1."
+RULES_HELP = ("Decision rules: random, local, exploring, rvb, the adaptive ones or a registered rule; "
+              "repeatable or comma-separated (--rule exploring,rvb).")
+RULE_HELP = "Decision rule: random, local, exploring, rvb, the adaptive ones or a registered rule (one)."
+OUT_FOLDER_HELP = ("Output folder (required); an existing folder that holds files but none this command "
+                   "wrote is refused.")
+STUDY_FOLDER_HELP = "Folder to keep the work in; a rerun with the same folder reuses it (without it, nothing is written)."
+
+
+def _quiet(value: bool) -> bool:
+    state.quiet = bool(value)
+    return value
+
+
+def _workers(value: Optional[str]) -> Optional[int]:
+    return None if value is None else int_option("workers", value, 1, MAX_WORKERS)
+
+
+def _engine(value: Optional[str]) -> Optional[str]:
+    if value is None:
+        return None
+    from ..engines import check_engine
+
+    return check_engine(value)
+
+
+def _scheduler(value: Optional[str]) -> Optional[str]:
+    if value is not None:
+        from ..experiments.execution import check_address
+
+        check_address(value)  # no Dask, no network: a bad address is refused before any work
+    return value
+
+
+def _seed(value: str) -> int:
+    return int_option("seed", value, 0)
+
+
+def _rules(values: list[str]) -> list[str]:
+    return parse_rules(values)
+
+
+def _one_rule(ctx: typer.Context, values: list[str]) -> list[str]:
+    # Declared as a list so that a repeated --rule is seen (and refused) rather
+    # than the last one silently winning; typer hands a list on as a list.
+    rules = parse_rules(values)
+    if len(rules) > 1:
+        raise ParameterError("rule", ",".join(rules), f"{len(rules)} rules; allowed: one rule, "
+                                                      f"{ctx.info_name} runs one (weaverbots sweep runs several)")
+    return rules
+
+
+Json = Annotated[bool, typer.Option("--json", help=JSON_HELP)]
+Quiet = Annotated[bool, typer.Option("--quiet", help=QUIET_HELP, callback=_quiet)]
+Workers = Annotated[Optional[str], typer.Option("--workers", metavar="N", help=WORKERS_HELP, callback=_workers)]
+Engine = Annotated[Optional[str], typer.Option("--engine", metavar="fast|reference", help=ENGINE_HELP,
+                                               callback=_engine)]
+Scheduler = Annotated[Optional[str], typer.Option("--scheduler", metavar="ADDRESS", help=SCHEDULER_HELP,
+                                                  callback=_scheduler)]
+Seed = Annotated[str, typer.Option("--seed", metavar="N", help=SEED_HELP, callback=_seed)]
+Rules = Annotated[list[str], typer.Option("--rule", metavar="RULE", help=RULES_HELP, callback=_rules)]
+OneRule = Annotated[list[str], typer.Option("--rule", metavar="RULE", help=RULE_HELP, callback=_one_rule)]
+OutFolder = Annotated[Path, typer.Option("--out", metavar="DIR", help=OUT_FOLDER_HELP)]
+StudyFolder = Annotated[Optional[Path], typer.Option("--out", metavar="DIR", help=STUDY_FOLDER_HELP)]
+
+
+def parse_rules(values: list[str]) -> list[str]:
+    """``--rule`` values (repeated, comma lists) -> known rule names, in order, each once.
+
+    Plugins are loaded before a command's options are parsed, so their rules are known here.
+    """
+    from ..rules import registry
+
+    out: list[str] = []
+    for v in values:
+        for part in v.split(","):
+            name = part.strip()
+            if not name:
+                raise ParameterError("rule", v, "an empty name; allowed: names separated by commas, "
+                                                "e.g. exploring,rvb")
+            registry.get(name)  # an unknown rule: one error line naming it and the known ones
+            if name not in out:
+                out.append(name)
+    return out
+
+
+def emit_json(obj: Any) -> None:
+    """Print ``obj`` as the command's JSON output: :func:`to_json`, in UTF-8, on standard output."""
+    text = to_json(obj) + "\n"
+    out = sys.stdout
+    buffer = getattr(out, "buffer", None)
+    if buffer is None:  # a text-only stream (an embedding application's)
+        out.write(text)
+        return
+    out.flush()  # what was printed before goes first
+    buffer.write(text.encode("utf-8"))
+    buffer.flush()
+
+
+def note(message: str) -> None:
+    """A note for the person running the command, on standard error (not with ``--quiet``)."""
+    if not state.quiet:
+        err_console.print(message, soft_wrap=True)
 
 
 def check_outputs(csv, parquet, json_out: bool, store=None) -> None:
@@ -157,8 +321,8 @@ def parse_set_lists(items: list[str]) -> dict[str, list[Any]]:
 
 
 def to_json(obj: Any) -> str:
-    """JSON with NaN written as null (JSON has no NaN)."""
-    return json.dumps(_clean(obj), indent=2)
+    """The JSON text of every ``--json`` output: indented, non-ASCII as it is, NaN and infinities as null."""
+    return json.dumps(_clean(obj), indent=2, ensure_ascii=False, allow_nan=False)
 
 
 def _clean(obj: Any) -> Any:

@@ -2,31 +2,28 @@
 
 from __future__ import annotations
 
-import contextlib
-from pathlib import Path
 from typing import Optional
 
 import typer
 from rich.table import Table
 
-from ._common import app, console, int_option, parse_sets, to_json
+from ._common import (Engine, Json, OutFolder, Quiet, Scheduler, Seed, Workers, app, console, emit_json,
+                      int_option, parse_sets)
+from ._progress import trial_progress
 
 
 @app.command("reproduce")
 def reproduce_cmd(
-    out: Path = typer.Option(Path("reproduction"), "--out", metavar="DIR",
-                             help="Folder for figures, report.md, report.html, claims.json, points.csv and the "
-                                  "results stores."),
-    trials: Optional[str] = typer.Option(None, "--trials",
+    out: OutFolder = ...,
+    trials: Optional[str] = typer.Option(None, "--trials", metavar="N",
                                          help="Trials per point (default 500, as the paper; 40 with --quick)."),
-    seed: str = typer.Option("0", "--seed", help="Root seed (the stability study also runs the next two)."),
+    seed: Seed = "0",
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
                                    help="What-if: apply a parameter to every point, e.g. --set capacity=0. "
                                         "Repeatable."),
-    workers: Optional[str] = typer.Option(None, "--workers", help="Local threads (default: all cores)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
-                                            help="Run on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
-    engine: Optional[str] = typer.Option(None, "--engine", help="fast (default) or reference."),
+    workers: Workers = None,
+    scheduler: Scheduler = None,
+    engine: Engine = None,
     quick: bool = typer.Option(False, "--quick",
                                help="A small plan and 40 trials per point: a first look or a test (seconds)."),
     calibrate: bool = typer.Option(False, "--calibrate",
@@ -35,18 +32,18 @@ def reproduce_cmd(
                                         "(writes OUT/calibration)."),
     budget: Optional[str] = typer.Option(None, "--budget", metavar="N",
                                          help="With --calibrate: candidates evaluated (default 40; 8 with --quick)."),
-    json_out: bool = typer.Option(False, "--json", help="Print the verdicts as JSON."),
+    json_out: Json = False,
+    quiet: Quiet = False,
 ) -> None:
     """Run the paper's whole study: every claim judged under every reading of the layout.
 
     Leaf, shuffled and an ensemble of fixed random orders; each reconstructed
-    parameter moved; three root seeds. Writes report.md, report.html,
-    claims.json, points.csv and the figures.
+    parameter moved; three root seeds (--seed and the next two). Writes
+    report.md, report.html, claims.json, points.csv, the figures and the
+    results stores into --out. --json prints the verdicts.
     """
-    from ..engines import check_engine
     from ..reproduce import reproduce
     from ..reproduce.study import check_overrides
-    from .sweep import _Bar, _show_progress
 
     if calibrate or budget is not None:
         from .tune import run_calibration
@@ -55,26 +52,21 @@ def reproduce_cmd(
                         engine=engine, quick=quick, sets=set_, scheduler=scheduler, json_out=json_out)
         return
     trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "500"), 1)
-    seed_n = int_option("seed", seed, 0)
-    workers_n = None if workers is None else int_option("workers", workers, 1)
     overrides = check_overrides(parse_sets(set_))  # all bad input refused before anything is written
-    if engine is not None:
-        check_engine(engine)
-    bar = _Bar() if _show_progress(json_out) else None
-    with bar if bar is not None else contextlib.nullcontext():
-        res = reproduce(out, trials_n, seed_n, quick=quick, overrides=overrides, workers=workers_n,
+    with trial_progress("reproduce", json_out) as bar:
+        res = reproduce(out, trials_n, seed, quick=quick, overrides=overrides, workers=workers,
                         scheduler=scheduler, engine=engine, progress=bar)
     leaf = {v.claim: v for v in res.verdicts["leaf"]}
     if json_out:
-        console.print_json(to_json({
+        emit_json({
             "out": str(res.out), "wall_time": res.wall_time, "points": len(res.points),
-            "computed": res.computed, "reused": res.reused, "trials": trials_n, "seed": seed_n,
+            "computed": res.computed, "reused": res.reused, "trials": trials_n, "seed": seed,
             "overrides": overrides,
             "claims": [{"claim": a.claim, "leaf": a.readings.get("leaf"), "shuffled": a.readings.get("shuffled"),
                         "fixed_orders": a.ensemble_verdict, "fraction_holds": a.fraction_holds,
                         "stable": a.stable, "summary": leaf[a.claim].summary} for a in res.across],
             "figures": {k: [str(p) for p in v] for k, v in res.figures.items()},
-        }))
+        })
         return
     orders = sum(c.kind == "ensemble" for c in res.contexts)
     table = Table(title="The paper's claims under every reading" + (

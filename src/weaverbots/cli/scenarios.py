@@ -8,23 +8,21 @@ import typer
 from rich.table import Table
 
 from .. import scenarios as scen
-from ._common import app, console, fmt_units, to_json
+from ._common import Json, app, console, emit_json, fmt_units
 
 
 @app.command("scenarios")
 def scenarios_cmd(
     action: Optional[str] = typer.Argument(None, metavar="[show]", help="'show' to print one scenario"),
     name: Optional[str] = typer.Argument(None, metavar="[NAME_OR_FILE]"),
-    json_out: bool = typer.Option(False, "--json", help="Print JSON."),
+    json_out: Json = False,
 ) -> None:
     """List the built-in scenarios; `scenarios show NAME` prints one with its resolved parameters."""
     if action is None:
         items = scen.builtin_scenarios()
         if json_out:
-            console.print_json(to_json([
-                {"name": s.name, "title": s.title, "paper": s.paper, "state_units": s.overrides["state_units"]}
-                for s in items
-            ]))
+            emit_json([{"name": s.name, "title": s.title, "paper": s.paper, "state_units": s.overrides["state_units"]}
+                       for s in items])
             return
         table = Table(title="Built-in scenarios")
         for col in ("name", "paper", "objects", "state units", "title"):
@@ -45,8 +43,7 @@ def scenarios_cmd(
     s = scen.load_scenario(name)
     resolved = s.resolved()
     if json_out:
-        console.print_json(to_json({"name": s.name, "title": s.title, "paper": s.paper,
-                                    "source": s.source, "params": resolved}))
+        emit_json({"name": s.name, "title": s.title, "paper": s.paper, "source": s.source, "params": resolved})
         return
     console.print(f"{s.name}: {s.title}" + (f" ({s.paper})" if s.paper else ""))
     console.print(f"source: {s.source}")

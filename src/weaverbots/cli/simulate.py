@@ -8,56 +8,37 @@ from typing import Optional
 import typer
 
 from .. import __version__
-from ..engines import DEFAULT_ENGINE, check_engine, run_trials
-from ..engines.reference import trace_trial
-from ..scenarios import load_scenario
-from ._common import app, console, fmt_units, int_option, parse_sets, protect_inputs, to_json
-
-
-def resolve_params(scenario: str, rule: str, robots: int, sets: list[str]):
-    """The scenario's parameters with --rule, --robots and --set applied.
-
-    ``--set rule=...`` or ``--set robots=...`` is an error: the option of the
-    same name says it, and silently preferring one of two values would hide
-    a mistake.
-    """
-    from ..errors import ParameterError
-
-    protect_inputs(scenario)
-    scen = load_scenario(scenario)
-    changes = parse_sets(sets)
-    for name in ("rule", "robots"):
-        if name in changes:
-            raise ParameterError(name, changes[name], f"set with --{name}, not with --set {name}=...; "
-                                 f"allowed: --{name} alone")
-    changes["rule"] = rule
-    changes["robots"] = robots
-    return scen, scen.params(**changes)
+from ._common import Engine, Json, OneRule, Seed, app, console, emit_json, fmt_units, int_option
+from ._trial import resolve_params, traced_trial
 
 
 @app.command("simulate")
 def simulate_cmd(
     scenario: str = typer.Option(..., "--scenario", metavar="NAME_OR_FILE", help="Built-in scenario or a .toml file."),
-    rule: str = typer.Option(..., "--rule", help="random, local, exploring, rvb, or a registered rule."),
-    robots: str = typer.Option(..., "--robots", help="Number of robots."),
-    seed: str = typer.Option("0", "--seed", help="Root seed (>= 0)."),
-    trial: str = typer.Option("0", "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
+    rule: OneRule = ...,
+    robots: str = typer.Option(..., "--robots", metavar="N", help="Number of robots."),
+    seed: Seed = "0",
+    trial: str = typer.Option("0", "--trial", metavar="I", help="Which trial of the point (trial i of a sweep point with the same seed)."),
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE", help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
     trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE",
                                          help="Write the step-by-step trace as JSON (- for standard output)."),
-    json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
-    engine: str = typer.Option(DEFAULT_ENGINE, "--engine", help="fast or reference."),
+    json_out: Json = False,
+    engine: Engine = None,
 ) -> None:
-    """Run one trial and print its outcome: success, time consumption, where it finished."""
+    """Run one trial and print its outcome: success, time consumption, where it finished.
+
+    With --json, one object: the outcome, the layout, the parameters. A trace
+    is recorded by the reference engine; the outcome is also that of
+    --engine (checked to be the same).
+    """
     from .._io import check_output, is_stdout
+    from ..engines import DEFAULT_ENGINE, run_trials
     from ..limits import MAX_TRIAL, check_robots
     from ..tracefile import write_trace
 
-    check_engine(engine)
-    seed = int_option("seed", seed, 0)
     trial = int_option("trial", trial, 0, MAX_TRIAL)
     robots = int_option("robots", robots, 1)
-    scen, params = resolve_params(scenario, rule, robots, set_)
+    scen, params = resolve_params(scenario, rule[0], robots, set_)
     if trace is not None:
         check_output(trace, "trace")  # before the run, so a bad path costs nothing
         if json_out and is_stdout(trace):
@@ -66,14 +47,14 @@ def simulate_cmd(
             raise OutputError("trace: '-' cannot share standard output with --json; "
                               "allowed: --trace FILE with --json, or --trace - alone")
         check_robots(params.robots, "robots", steps=params.time_limit)
-        tr = trace_trial(params, seed, trial)
+        tr, used_engine = traced_trial(params, seed, trial, engine)
         result = tr.result
         write_trace(tr, trace)
         if is_stdout(trace):
             return  # the trace is this command's output
-        used_engine = "reference"  # the trace is recorded by the reference engine
     else:
-        batch = run_trials(params, 1, seed, first=trial, engine=engine)
+        used_engine = DEFAULT_ENGINE if engine is None else engine
+        batch = run_trials(params, 1, seed, first=trial, engine=used_engine)
         from ..engines.reference import trial_stream
         from ..model import TrialResult, lay_out
 
@@ -83,7 +64,6 @@ def simulate_cmd(
         ok = bool(batch.success[0])
         result = TrialResult(ok, int(batch.time[0]) if ok else None,
                              int(batch.finished_at[0]), units)
-        used_engine = engine
 
     out = result.to_dict()
     out.update({
@@ -100,7 +80,7 @@ def simulate_cmd(
     if trace is not None:
         out["trace"] = str(trace)
     if json_out:
-        console.print_json(to_json(out))
+        emit_json(out)
         return
     console.print(f"scenario {scen.name}, rule {params.rule}, {params.robots} robots, "
                   f"seed {seed}, trial {trial}, engine {used_engine}")

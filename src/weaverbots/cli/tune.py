@@ -19,7 +19,9 @@ from typing import Optional
 
 import typer
 
-from ._common import app, console, int_option, parse_sets, to_json
+from ._common import (Engine, Json, OneRule, OutFolder, Quiet, Scheduler, Seed, StudyFolder, Workers, app, console,
+                      emit_json, int_option, parse_sets, to_json)
+from ._progress import count_progress
 
 
 def _fmt(v, spec=".3f") -> str:
@@ -87,38 +89,10 @@ def _summary(res) -> list[str]:
     return lines
 
 
-class _Progress:
-    """A Rich progress bar of recorded evaluations, for a person at a terminal only."""
-
-    def __init__(self, what: str) -> None:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-        from ._common import err_console
-
-        self.on = sys.stdout.isatty() and sys.stderr.isatty()
-        self.progress = Progress(TextColumn(what), BarColumn(), MofNCompleteColumn(), TextColumn("evaluations"),
-                                 TimeElapsedColumn(), console=err_console, transient=True)
-        self.task = None
-
-    def __enter__(self):
-        if self.on:
-            self.progress.__enter__()
-        return self if self.on else None
-
-    def __exit__(self, *exc) -> None:
-        if self.on:
-            self.progress.__exit__(*exc)
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.task is None:
-            self.task = self.progress.add_task("", total=total)
-        self.progress.update(self.task, completed=done, total=total)
-
-
 @app.command("tune")
 def tune_cmd(
     scenario: str = typer.Option(..., "--scenario", metavar="NAME_OR_FILE", help="Built-in scenario or a .toml file."),
-    rule: str = typer.Option(..., "--rule", metavar="RULE", help="Decision rule."),
+    rule: OneRule = ...,
     robots: list[str] = typer.Option(..., "--robots", metavar="SPEC",
                                      help="Robot count(s); with several, a candidate scores its mean over them."),
     space: list[str] = typer.Option(..., "--space", metavar="NAME=LO..HI[:log|:int] | NAME=A,B",
@@ -128,42 +102,40 @@ def tune_cmd(
                                         help="What to optimise; two or more give a Pareto front. Repeatable."),
     budget: str = typer.Option("40", "--budget", metavar="N", help="Evaluations (a rerun with more continues)."),
     trials: str = typer.Option("500", "--trials", metavar="N", help="Trials per evaluation."),
-    seed: str = typer.Option("0", "--seed", metavar="N", help="Root seed."),
-    out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
-                                       help="Study folder: record, results stores, tables, figures; a rerun continues."),
-    workers: Optional[str] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
-                                            help="Run the evaluations on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
-    engine: Optional[str] = typer.Option(None, "--engine", metavar="fast|reference", help="Engine (default fast)."),
+    seed: Seed = "0",
+    out: StudyFolder = None,
+    workers: Workers = None,
+    scheduler: Scheduler = None,
+    engine: Engine = None,
     batch: str = typer.Option("8", "--batch", metavar="N", help="Evaluations asked and run together (part of the study)."),
     confirm_top: str = typer.Option("5", "--confirm-top", metavar="N", help="Candidates re-evaluated on fresh trials."),
     confirm_trials: Optional[str] = typer.Option(None, "--confirm-trials", metavar="N",
                                                  help="Trials per re-evaluation (default 4 x --trials)."),
     no_figures: bool = typer.Option(False, "--no-figures", help="Skip the figures (tables and result.json only)."),
-    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    json_out: Json = False,
+    quiet: Quiet = False,
 ) -> None:
-    """Find the best parameters for a goal by Bayesian optimisation (Optuna TPE) on the sweep engine."""
-    from ..engines import check_engine
+    """Find the best parameters for a goal by Bayesian optimisation (Optuna TPE) on the sweep engine.
+
+    --out holds the study: its record, the results stores, the tables and
+    the figures; a rerun continues it. --json prints result.json.
+    """
     from ..tuning import tune
 
-    if engine is not None:
-        check_engine(engine)
     budget_n = int_option("budget", budget, 1)
     trials_n = int_option("trials", trials, 1)
-    seed_n = int_option("seed", seed, 0)
-    workers_n = None if workers is None else int_option("workers", workers, 1)
     batch_n = int_option("batch", batch, 1)
     top_n = int_option("confirm-top", confirm_top, 1)
     ctrials = None if confirm_trials is None else int_option("confirm-trials", confirm_trials, 1)
     fixed = parse_sets(set_)
     command = shlex.join(["weaverbots", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
-    with _Progress("tune") as bar:
-        res = tune(scenario, rule, ",".join(robots), space, sets=fixed, objectives=objective, budget=budget_n,
-                   trials=trials_n, seed=seed_n, out=out, workers=workers_n, scheduler=scheduler, engine=engine,
+    with count_progress("tune", json_out) as bar:
+        res = tune(scenario, rule[0], ",".join(robots), space, sets=fixed, objectives=objective, budget=budget_n,
+                   trials=trials_n, seed=seed, out=out, workers=workers, scheduler=scheduler, engine=engine,
                    batch=batch_n, confirm_top=top_n, confirm_trials=ctrials, figures=not no_figures,
                    command=command, progress=bar)
     if json_out:
-        sys.stdout.write(to_json(res.to_json()) + "\n")
+        emit_json(res.to_json())
         return
     from rich.console import Console
 
@@ -178,30 +150,28 @@ def tune_cmd(
 
 @app.command("conjecture")
 def conjecture_cmd(
-    out: Path = typer.Option(Path("conjecture"), "--out", metavar="DIR",
-                             help="Folder for the record, stores, optima.csv/json, figures and report.md."),
+    out: OutFolder = ...,
     quick: bool = typer.Option(False, "--quick", help="A small plan: a first look or a test, not a result."),
-    seed: str = typer.Option("0", "--seed", metavar="N", help="Root seed."),
-    workers: Optional[str] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
-                                            help="Run the evaluations on a Dask cluster."),
-    engine: Optional[str] = typer.Option(None, "--engine", metavar="fast|reference", help="Engine (default fast)."),
-    json_out: bool = typer.Option(False, "--json", help="Print the optima and the tests as JSON."),
+    seed: Seed = "0",
+    workers: Workers = None,
+    scheduler: Scheduler = None,
+    engine: Engine = None,
+    json_out: Json = False,
+    quiet: Quiet = False,
 ) -> None:
-    """The paper's conjecture: rvb's best alpha and KeBase per environment, and KeBase against the ratio."""
-    from ..engines import check_engine
+    """The paper's conjecture: rvb's best alpha and KeBase per environment, and KeBase against the ratio.
+
+    --out holds the record, the stores, optima.csv/json, the figures and
+    report.md. --json prints the optima and the tests.
+    """
     from ..tuning.conjecture import ConjecturePlan, run_conjecture
 
-    if engine is not None:
-        check_engine(engine)
-    seed_n = int_option("seed", seed, 0)
-    workers_n = None if workers is None else int_option("workers", workers, 1)
     plan = ConjecturePlan.quick() if quick else ConjecturePlan()
-    with _Progress("conjecture") as bar:
-        res = run_conjecture(out, plan, seed=seed_n, workers=workers_n, scheduler=scheduler, engine=engine,
+    with count_progress("conjecture", json_out) as bar:
+        res = run_conjecture(out, plan, seed=seed, workers=workers, scheduler=scheduler, engine=engine,
                              progress=bar)
     if json_out:
-        sys.stdout.write(to_json({"optima": res.optima.to_dict(orient="records"), "tests": res.tests}) + "\n")
+        emit_json({"optima": res.optima.to_dict(orient="records"), "tests": res.tests})
         return
     from ..tuning.conjecture import describe
 

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ._common import app, console, int_option
+from ._common import Engine, OneRule, Seed, app, console, int_option
 
 #: Most frames an animation may have (each is an image held while it is encoded).
 MAX_FRAMES = 5_000
@@ -20,10 +20,11 @@ def view_cmd(
                                   "(Fig. 9), .html animated view (standalone, offline), .gif/.mp4 animation."),
     scenario: Optional[str] = typer.Option(None, "--scenario", metavar="NAME_OR_FILE",
                                            help="Built-in scenario or a .toml file."),
-    rule: Optional[str] = typer.Option(None, "--rule", help="random, local, exploring, rvb, or a registered rule."),
-    robots: Optional[str] = typer.Option(None, "--robots", help="Number of robots."),
-    seed: str = typer.Option("0", "--seed", help="Root seed (>= 0)."),
-    trial: str = typer.Option("0", "--trial", help="Which trial of the point (trial i of a sweep point with the same seed)."),
+    rule: OneRule = [],
+    robots: Optional[str] = typer.Option(None, "--robots", metavar="N", help="Number of robots."),
+    seed: Seed = "0",
+    trial: str = typer.Option("0", "--trial", metavar="I",
+                              help="Which trial of the point (trial i of a sweep point with the same seed)."),
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
                                    help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
     trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE.json",
@@ -32,9 +33,13 @@ def view_cmd(
                                              help="Animations: at most this many frames (default 240 gif, 900 mp4); "
                                                   "longer trials are subsampled evenly."),
     fps: Optional[str] = typer.Option(None, "--fps", help="Animations: frames per second (default 12 gif, 30 mp4)."),
+    engine: Engine = None,
 ) -> None:
-    """Render one trial as a behaviour chart (png/svg/pdf, as the paper's Fig. 9) or an animation (html/gif/mp4)."""
-    from ..engines.reference import trace_trial
+    """Render one trial as a behaviour chart (png/svg/pdf, as the paper's Fig. 9) or an animation (html/gif/mp4).
+
+    The steps are recorded by the reference engine; the outcome is also that
+    of --engine (checked to be the same).
+    """
     from ..errors import WeaverbotsError
     from ..limits import MAX_TRIAL, check_robots
     from ..plotting import check_view_path, render_view
@@ -46,8 +51,8 @@ def view_cmd(
     if fps is not None:
         fps = int_option("fps", fps, 1, 1000)
     if trace is not None:
-        given = [name for name, v in (("--scenario", scenario), ("--rule", rule), ("--robots", robots),
-                                      ("--set", set_ or None)) if v is not None]
+        given = [name for name, v in (("--scenario", scenario), ("--rule", rule or None), ("--robots", robots),
+                                      ("--set", set_ or None), ("--engine", engine)) if v is not None]
         if given:
             raise WeaverbotsError(f"trace: {str(trace)!r} cannot be combined with {', '.join(given)}; "
                                   "allowed: --trace alone (a trace file holds its own parameters)")
@@ -56,18 +61,17 @@ def view_cmd(
         tr = read_trace(trace)
         name = trace.stem
     else:
-        for field, v in (("scenario", scenario), ("rule", rule), ("robots", robots)):
+        for field, v in (("scenario", scenario), ("rule", rule or None), ("robots", robots)):
             if v is None:
                 raise WeaverbotsError(f"{field}: missing; allowed: --{field} VALUE, "
                                       "or --trace FILE.json instead of --scenario/--rule/--robots")
-        seed = int_option("seed", seed, 0)
         trial = int_option("trial", trial, 0, MAX_TRIAL)
         robots = int_option("robots", robots, 1)
-        from .simulate import resolve_params
+        from ._trial import resolve_params, traced_trial
 
-        scen, params = resolve_params(scenario, rule, robots, set_)
+        scen, params = resolve_params(scenario, rule[0], robots, set_)
         check_robots(params.robots, "robots", steps=params.time_limit)  # the trace is held whole to draw it
-        tr = trace_trial(params, seed, trial)
+        tr, _ = traced_trial(params, seed, trial, engine)
         name = scen.name
     render_view(tr, out, name, max_frames=max_frames, fps=fps)
     res = tr.result
