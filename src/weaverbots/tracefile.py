@@ -102,13 +102,15 @@ def write_trace(trace: Trace, path: str | Path) -> Path:
     return write_text(path, json.dumps(trace_to_dict(trace), separators=(",", ":")), field="trace")
 
 
+_ALLOWED = "allowed: a file written by `weaverbots simulate --trace`"
+
+
 class TraceFileError(WeaverbotsError):
     """A file that is not a valid trace; the message names the first problem."""
 
 
 def _bad(path, where: str, problem: str) -> TraceFileError:
-    return TraceFileError(f"trace: {str(path)!r} is not a valid trace file: {where} {problem}; "
-                          "allowed: a file written by `weaverbots simulate --trace`")
+    return TraceFileError(f"trace: {str(path)!r} is not a valid trace file: {where} {problem}; {_ALLOWED}")
 
 
 def _no_constants(name: str):
@@ -167,14 +169,34 @@ def read_trace(path: str | Path) -> Trace:
         message names the first problem (a missing key, a size that does not
         match, an unknown state letter, a NaN...).
     """
+    d = _load(path)
+    params = _header(path, d)
+    R, N, T = _sizes(path, d, params)
+    # In the order of the format, so that the first problem is the one named.
+    seed = _int(path, "'seed'", d["seed"], 0, none_ok=True)
+    trial = _int(path, "'trial'", d["trial"], 0)
+    units = _laid_out_units(path, d, params, N)
+    state = _states(path, d["state"], T, R)
+    most = 2**31 - 1  # the arrays are int32, as the engine records them
+    timer = _table(path, d, "timer", T, R, "int", 0, min(params.time_limit, most))
+    target = _table(path, d, "target", T, R, "int", -1, N - 1)
+    occupancy = _table(path, d, "occupancy", T, N, "int", 0, min(R, most))
+    value = _table(path, d, "value", T, N, "float", 0)
+    result = _result(path, d["result"], params, units)
+    decisions = _decisions(path, d["decisions"], T, R, N)
+    memory = None if "memory" not in d else _memory(path, d["memory"], T, R)
+    return Trace(params=params, state_units=units, state=state, timer=timer, target=target, occupancy=occupancy,
+                 value=value, decisions=decisions, result=result, seed=seed, trial=trial, memory=memory)
+
+
+def _load(path) -> dict:
+    """The file's JSON object, or why it cannot be one: not a regular file, too big, unreadable, not JSON."""
     from ._io import protect
-    from .errors import ParameterError
     from .limits import check_memory
 
     p = Path(path)
     if p.exists() and not p.is_file():  # a directory, or a device that never ends (/dev/zero)
-        raise TraceFileError(f"trace: {str(path)!r} is not a regular file; "
-                             "allowed: a file written by `weaverbots simulate --trace`")
+        raise TraceFileError(f"trace: {str(path)!r} is not a regular file; {_ALLOWED}")
     try:
         size = p.stat().st_size if p.is_file() else 0
         # json holds each number as a Python object: ~20 times the text.
@@ -182,15 +204,22 @@ def read_trace(path: str | Path) -> Trace:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise TraceFileError(f"trace: cannot read {str(path)!r}: {getattr(exc, 'strerror', None) or exc}; "
-                             "allowed: a file written by `weaverbots simulate --trace`") from None
+                             f"{_ALLOWED}") from None
     protect(p)
     try:
         d = json.loads(text, parse_constant=_no_constants)
     except (ValueError, RecursionError) as exc:
         raise TraceFileError(f"trace: {str(path)!r} is not JSON ({' '.join(str(exc).split())[:120]}); "
-                             "allowed: a file written by `weaverbots simulate --trace`") from None
+                             f"{_ALLOWED}") from None
     if not isinstance(d, dict):
         raise _bad(path, "the file", f"holds {type(d).__name__ if d is not None else 'null'}, not a JSON object")
+    return d
+
+
+def _header(path, d: dict) -> Params:
+    """The format, the keys every trace has, the version, and the parameters."""
+    from .errors import ParameterError
+
     if d.get("format") != FORMAT:
         raise _bad(path, "'format'", f"is {_show(d.get('format'))}, not {FORMAT!r}")
     missing = [k for k in REQUIRED if k not in d]
@@ -201,9 +230,13 @@ def read_trace(path: str | Path) -> Trace:
     if not isinstance(d["params"], dict):
         raise _bad(path, "'params'", f"is {_show(d['params'])}, not an object")
     try:
-        params = Params.from_mapping(d["params"])
+        return Params.from_mapping(d["params"])
     except ParameterError as exc:
         raise _bad(path, "'params'", f"are not valid ({exc})") from None
+
+
+def _sizes(path, d: dict, params: Params) -> tuple[int, int, int]:
+    """Robots, objects and steps, each checked against the parameters."""
     R = _int(path, "'robots'", d["robots"], 1)
     N = _int(path, "'objects'", d["objects"], 1)
     T = _int(path, "'steps'", d["steps"], 0, params.time_limit)
@@ -211,15 +244,21 @@ def read_trace(path: str | Path) -> Trace:
         raise _bad(path, "'robots'", f"is {R}, but its params have robots={params.robots}")
     if N != params.n_objects:
         raise _bad(path, "'objects'", f"is {N}, but its params have {params.n_objects} state units")
-    seed = _int(path, "'seed'", d["seed"], 0, none_ok=True)
-    trial = _int(path, "'trial'", d["trial"], 0)
+    return R, N, T
+
+
+def _laid_out_units(path, d: dict, params: Params, N: int) -> np.ndarray:
+    """The state units as laid out: the parameters' units in some order."""
     units_list = d["state_units"]
     if not isinstance(units_list, list) or len(units_list) != N:
         raise _bad(path, "'state_units'", f"is {_show(units_list)}, not a list of {N} numbers")
     if sorted(map(_sortable, units_list)) != sorted(map(_sortable, params.state_units)):
         raise _bad(path, "'state_units'", "are not its params' state units in some order")
-    units = np.asarray(units_list, dtype=np.float64)
-    states = d["state"]
+    return np.asarray(units_list, dtype=np.float64)
+
+
+def _states(path, states, T: int, R: int) -> np.ndarray:
+    """The ``state`` rows (one letter per robot) as state codes."""
     if not isinstance(states, list) or len(states) != T:
         got = f"has {len(states)} rows" if isinstance(states, list) else f"is {_show(states)}"
         raise _bad(path, "'state'", f"{got}, but 'steps' is {T}")
@@ -232,26 +271,27 @@ def read_trace(path: str | Path) -> Trace:
             codes.append([letters[c] for c in row])
         except KeyError as exc:
             raise _bad(path, f"'state' row {t}", f"has the letter {exc.args[0]!r}, not one of {' '.join(STATE_LETTERS)}") from None
-    most = 2**31 - 1  # the arrays are int32, as the engine records them
-    timer = _table(path, d, "timer", T, R, "int", 0, min(params.time_limit, most))
-    target = _table(path, d, "target", T, R, "int", -1, N - 1)
-    occupancy = _table(path, d, "occupancy", T, N, "int", 0, min(R, most))
-    value = _table(path, d, "value", T, N, "float", 0)
-    r = d["result"]
+    return np.asarray(codes, dtype=np.uint8).reshape(T, R)
+
+
+def _result(path, r, params: Params, units: np.ndarray) -> TrialResult | None:
+    """The recorded outcome (null for none)."""
     if r is None:
-        result = None
-    else:
-        if not isinstance(r, dict):
-            raise _bad(path, "'result'", f"is {_show(r)}, not an object or null")
-        for key in ("success", "time", "finished_at"):
-            if key not in r:
-                raise _bad(path, f"'result' key {key!r}", "is missing")
-        if not isinstance(r["success"], bool):
-            raise _bad(path, "'result' 'success'", f"is {_show(r['success'])}, not true or false")
-        time = _int(path, "'result' 'time'", r["time"], 0, params.time_limit, none_ok=True)
-        at = _int(path, "'result' 'finished_at'", r["finished_at"], 0, N - 1, none_ok=True)
-        result = TrialResult(r["success"], time, -1 if at is None else at, tuple(units.tolist()))
-    decisions = d["decisions"]
+        return None
+    if not isinstance(r, dict):
+        raise _bad(path, "'result'", f"is {_show(r)}, not an object or null")
+    for key in ("success", "time", "finished_at"):
+        if key not in r:
+            raise _bad(path, f"'result' key {key!r}", "is missing")
+    if not isinstance(r["success"], bool):
+        raise _bad(path, "'result' 'success'", f"is {_show(r['success'])}, not true or false")
+    time = _int(path, "'result' 'time'", r["time"], 0, params.time_limit, none_ok=True)
+    at = _int(path, "'result' 'finished_at'", r["finished_at"], 0, units.size - 1, none_ok=True)
+    return TrialResult(r["success"], time, -1 if at is None else at, tuple(units.tolist()))
+
+
+def _decisions(path, decisions, T: int, R: int, N: int) -> list[tuple]:
+    """The ``[step, robot, object]`` entries, each within the trace."""
     if not isinstance(decisions, list):
         raise _bad(path, "'decisions'", f"is {_show(decisions)}, not a list")
     for k, dec in enumerate(decisions):
@@ -260,20 +300,7 @@ def read_trace(path: str | Path) -> Trace:
         _int(path, f"'decisions' entry {k} step", dec[0], 0, max(T - 1, 0))
         _int(path, f"'decisions' entry {k} robot", dec[1], 0, R - 1)
         _int(path, f"'decisions' entry {k} object", dec[2], 0, N - 1)
-    return Trace(
-        params=params,
-        state_units=units,
-        state=np.asarray(codes, dtype=np.uint8).reshape(T, R),
-        timer=timer,
-        target=target,
-        occupancy=occupancy,
-        value=value,
-        decisions=[tuple(x) for x in decisions],
-        result=result,
-        seed=seed,
-        trial=trial,
-        memory=None if "memory" not in d else _memory(path, d["memory"], T, R),
-    )
+    return [tuple(x) for x in decisions]
 
 
 def _sortable(u) -> float:
