@@ -156,7 +156,7 @@ class Params:
                 f"allowed: 0 (unlimited) or at least n0={self.n0}, "
                 "or the task could never finish",
             )
-        from .rules import registry  # late: rules import this module
+        from .rules import registry  # only the rule check needs the registry
 
         if self.rule not in registry:
             raise ParameterError(
@@ -241,7 +241,7 @@ def check_rule_parameters(rule: str, values: Mapping[str, Any]) -> None:
     ParameterError
         Naming the parameter, the value and the rules that read it.
     """
-    from .rules import registry  # late: rules import this module
+    from .rules import registry  # only the rule checks need the registry
     from .rules.memory import parameters_read
 
     read = parameters_read(registry.get(rule))

@@ -2,7 +2,7 @@
 
 A thin layer over :func:`weaverbots.compare.run_compare`. Example::
 
-    weaverbots compare --out compare            # the study (RUN_TIME on 2 cores)
+    weaverbots compare --out compare            # the study (under 1.5 minutes of CPU; see the README)
     weaverbots compare --out compare-q --quick  # a first look in seconds, not a result
 """
 

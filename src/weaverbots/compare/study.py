@@ -52,7 +52,7 @@ LEVEL = 0.05
 
 @dataclass(frozen=True)
 class ComparePlan:
-    """What the study runs (the default: about ten minutes on 2 cores)."""
+    """What the study runs (the default: under 1.5 minutes of CPU, as the README says)."""
 
     robots: tuple[int, ...] = (8, 12, 16)
     orders: int = 2
