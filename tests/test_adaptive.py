@@ -238,6 +238,7 @@ def fast_with_draws(p, trials, seed, first=0):
     return batch, draws
 
 
+@pytest.mark.slow
 def test_identical_outcomes_and_draws_on_240_random_configurations():
     trials, successes, total = 3, 0, 0
     for i in range(240):

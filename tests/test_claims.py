@@ -78,6 +78,7 @@ def verdicts(k, drop=()):
     return {v.claim: v for v in C.evaluate(table(k, drop))}
 
 
+@pytest.mark.slow
 def test_every_claim_holds_on_paper_like_results():
     got = verdicts(paper_like())
     assert {c: v.verdict for c, v in got.items() if v.verdict != C.HOLDS} == {}
@@ -127,6 +128,7 @@ def test_no_successes_never_crash_a_claim(which):
         assert "successes only: n/a vs n/a" in got["rvb-less-time"].summary
 
 
+@pytest.mark.slow
 def test_the_cli_reports_a_study_without_successes(tmp_path, monkeypatch, capsys):
     # the reviewer's case: time_limit too short for any success
     from weaverbots.cli import main

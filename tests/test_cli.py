@@ -217,6 +217,7 @@ def test_unwritable_trace_path(capsys, tmp_path):
     assert code == 2 and err.startswith("error: trace") and "does not exist" in err
 
 
+@pytest.mark.slow
 def test_console_script_end_to_end(tmp_path):
     """The installed `weaverbots` script: exit status and stderr as a user sees them."""
     exe = Path(sys.executable).with_name("weaverbots")

@@ -15,6 +15,7 @@ import time
 import pytest
 
 distributed = pytest.importorskip("distributed")
+pytestmark = pytest.mark.slow  # every test starts a local Dask cluster
 
 from weaverbots.cli import main  # noqa: E402
 from weaverbots.experiments import SchedulerError, connect, expand_grid, run_sweep  # noqa: E402

@@ -356,6 +356,7 @@ def user_rules():
         wb.rules.unregister(name)
 
 
+@pytest.mark.slow
 def test_compiled_user_rule_agrees_across_engines(user_rules):
     user_rules("test-lowest", _lowest_lifted_or_explore)
     user_rules("test-near-best", _near_best)
@@ -491,6 +492,7 @@ print(after.alloc - before.alloc, after.free - before.free, rss[1], rss[-1])
 """
 
 
+@pytest.mark.slow
 def test_memory_is_flat_however_many_trials_run():
     env = {**os.environ, "NUMBA_NRT_STATS": "1"}
     out = subprocess.run([sys.executable, "-c", _MEMORY_PROBE], capture_output=True,

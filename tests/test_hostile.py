@@ -650,6 +650,7 @@ def test_corpus_is_large_and_unique():
     assert len(ids) == len(set(ids)) and len(ids) >= 150
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cid, args, names, store_case", CASES, ids=[c[0] for c in CASES])
 def test_hostile_input_is_one_error_line(corpus, world, cid, args, names, store_case):
     if not os.path.exists("/dev/full") and any("full" in a for a in args):
@@ -671,6 +672,7 @@ def test_hostile_input_is_one_error_line(corpus, world, cid, args, names, store_
 # -- cases that need a real console script, or that check what a success leaves ---------
 
 
+@pytest.mark.slow
 def test_sigterm_mid_sweep_keeps_points_and_says_so(world):
     """SIGTERM takes Ctrl-C's path: exit 143, one line, finished points kept, the run marked interrupted."""
     out = world / "term_store"
@@ -705,6 +707,7 @@ def test_sigterm_mid_sweep_keeps_points_and_says_so(world):
     assert status == "interrupted" and 1 <= points < 38
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_one_line(world):
     """Something that accepts connections but is no scheduler: one line, without Dask's own lines."""
     srv = socket.socket()
@@ -720,6 +723,7 @@ def test_unreachable_scheduler_is_one_line(world):
     assert lines[0].startswith("error: scheduler:") and "within 5 s" in lines[0]
 
 
+@pytest.mark.slow
 def test_pipes_and_stdout_are_written_in_place(world, corpus):
     """A FIFO stays a FIFO; - and /dev/stdout (a pipe here, a file in the driver) are standard output."""
     fifo = world / "out.fifo"
@@ -739,12 +743,14 @@ def test_pipes_and_stdout_are_written_in_place(world, corpus):
     assert json.loads(results["ok-trace-dash"]["out"])["format"] == "weaverbots-trace"
 
 
+@pytest.mark.slow
 def test_a_debug_flag_shows_the_traceback(corpus):
     r = corpus[0]["debug-traceback"]
     assert r["code"] == 2 and "Traceback" in r["err"] and "ZeroDivisionError" in r["err"]
     assert r["err"].splitlines()[-1].startswith("error: rule 'boom' (p_rules.py, line 6)")
 
 
+@pytest.mark.slow
 def test_a_stale_temporary_of_a_killed_writer_is_removed(world, corpus):
     r = corpus[0]["ok-stale-temporary"]
     d = world / "cases" / "ok-stale-temporary"

@@ -139,6 +139,7 @@ def patient(event, t, memory, values, target, occupancy, state, rule_params):
 from weaverbots.engines.fast import below  # noqa: E402  (the compiled draw, used above)
 
 
+@pytest.mark.slow
 def test_a_compiled_memory_rule_runs_alike_in_both_engines():
     memory_kernel_rule("test-patient", patient, size=1, fields=("w_time",), replace=True)
     try:

@@ -35,6 +35,7 @@ def test_study_contexts_cover_every_reading_perturbation_and_seed():
     assert {e.params.alpha for e in alpha15 if e.part == "alpha"} == set(plan.coarse.alphas)
 
 
+@pytest.mark.slow
 def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
     import matplotlib
 

@@ -246,6 +246,7 @@ def _wait_for(proc, db, points: int = 0, runs: int = 0) -> None:
         time.sleep(0.002)
 
 
+@pytest.mark.slow
 def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tmp_path):
     """SIGKILL a real sweep process at several moments, then finish it; compare row for row."""
     trials = 20
@@ -294,6 +295,7 @@ def test_kill_9_at_any_moment_then_rerun_gives_exactly_the_uninterrupted_rows(tm
     assert not list(out.glob(".*.tmp*"))  # nothing half-written left behind
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_ctrl_c_or_sigterm_keeps_finished_points_and_marks_the_run_interrupted(tmp_path, signum, status):
     out = tmp_path / "run"
@@ -316,6 +318,7 @@ def test_ctrl_c_or_sigterm_keeps_finished_points_and_marks_the_run_interrupted(t
     assert 2 <= kept < 12 and run["points_computed"] == kept
 
 
+@pytest.mark.slow
 def test_kill_9_of_a_threaded_fast_sweep_then_rerun_gives_the_same_rows(tmp_path):
     """The default path: fast engine on a thread pool, points committed in groups."""
     trials, seed = 3000, 6

@@ -148,6 +148,7 @@ def test_cli_matches_python_api(capsys):
     assert [r["time_mean"] for r in rows] == [None if math.isnan(x) else x for x in df["time_mean"]]
 
 
+@pytest.mark.slow
 def test_cli_table_and_no_progress_bar_when_piped():
     proc = subprocess.run([*CLI, "sweep", "--scenario", "s1", "--rule", "rvb",
                            "--robots", "5", "--trials", "4"], capture_output=True, text=True, timeout=120)
@@ -186,6 +187,7 @@ def test_cli_bad_input_is_one_error_line(capsys, args, field):
     assert "allowed" in lines[0] or "required" in lines[0]
 
 
+@pytest.mark.slow
 def test_progress_bar_on_a_terminal_only():
     """On a (pseudo-)terminal the sweep shows a Rich progress bar; piped it shows none (above)."""
     import os
@@ -221,6 +223,7 @@ def test_json_mode_shows_no_progress_even_on_a_terminal(monkeypatch, capsys):
     assert _progress.show_progress(json_out=True) is False
 
 
+@pytest.mark.slow
 def test_reference_engine_on_a_process_pool_gives_the_same_numbers():
     grid = {"scenarios": "s1", "rules": ["exploring", "rvb"], "robots": "5,6"}
     serial = sweep(grid, trials=TRIALS, engine="reference", workers=1)
@@ -255,6 +258,7 @@ PLUGIN = (
 )
 
 
+@pytest.mark.slow
 def test_a_plugin_files_rule_runs_in_spawned_processes(tmp_path):
     from weaverbots.experiments.execution import choose_backend
     from weaverbots.rules import plugins

@@ -130,6 +130,7 @@ def test_answer_does_not_depend_on_workers():
     assert _key(one) == _key(two)
 
 
+@pytest.mark.slow
 def test_pareto_study_writes_its_front_and_a_rerun_reuses_everything(tmp_path):
     out = tmp_path / "pareto"
     kw = dict(objectives=["rate", "restricted-time"], budget=10, trials=60, seed=1, batch=5, confirm_top=4,
@@ -168,6 +169,7 @@ def _count(db, state: str) -> int:
         return 0
 
 
+@pytest.mark.slow
 def test_kill_9_then_rerun_ends_as_an_uninterrupted_run(tmp_path):
     # The slow reference engine, so that the study is still running when it
     # is killed, triggered by its own record: after the first batch is in it.
@@ -196,6 +198,7 @@ def test_kill_9_then_rerun_ends_as_an_uninterrupted_run(tmp_path):
     assert (out / "trials.csv").read_text() == (tmp_path / "whole" / "trials.csv").read_text()
 
 
+@pytest.mark.slow
 def test_tune_on_dask_equals_local():
     distributed = pytest.importorskip("distributed")
     kw = dict(budget=8, trials=40, seed=3, batch=4, confirm_top=2, confirm_trials=40)
@@ -324,6 +327,7 @@ def test_conjecture_slope_interval_counts_a_scenario_once_whatever_its_robot_cou
     assert fit(pd.concat([two, two]), "x")["verdict"] == "not testable"
 
 
+@pytest.mark.slow
 def test_conjecture_study_writes_optima_report_and_figure(tmp_path):
     from weaverbots.tuning.conjecture import ConjecturePlan, run_conjecture
 
@@ -340,6 +344,7 @@ def test_conjecture_study_writes_optima_report_and_figure(tmp_path):
     assert (tmp_path / "cj" / "ke_vs_ratio.svg").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_calibration_search_and_confirmation_with_a_scoring_hook(tmp_path):
     # A constructed scoring hook with a known answer: claim "wait" holds when
     # w_time >= 200, "reset" when reset_wait is on, "never" never.
