@@ -141,6 +141,21 @@ def test_rules_are_repeatable_and_comma_lists_and_one_rule_commands_refuse_two(c
                            "(weaverbots sweep runs several)\n"), err
 
 
+def test_no_command_module_imports_another_commands_private_names():
+    """Shared pieces live in the cli's own private modules (_common, _progress,
+    _trial); reproduce once borrowed sweep's _Bar (mutation tried: that import
+    back: this fails)."""
+    import ast
+
+    folder = Path(_common.__file__).parent
+    commands = {p.stem for p in folder.glob("*.py") if not p.stem.startswith("_")}
+    for path in folder.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module in commands:
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, f"{path.name} imports {private} from {node.module}"
+
+
 def test_every_json_output_goes_through_the_one_encoder():
     """--json is written by emit_json alone (mutation tried: a command printing
     through Rich's print_json or json.dumps again: this fails)."""
