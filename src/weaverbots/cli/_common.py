@@ -36,6 +36,11 @@ is ``--scheduler ADDRESS`` (checked at once, without the network);
 ``OutFolder``: ``--out`` is then required, never a folder in the current
 directory the user did not name.
 
+A new command's module goes into ``_COMMAND_MODULES`` (``cli/__init__.py``),
+and the conventions test holds it to all of this at once; a command that
+runs no trials, or one that always writes a folder, is named in that test's
+``NO_TRIALS`` or ``WRITE_A_FOLDER``.
+
 The rest of the convention:
 
 * ``--json`` output goes through :func:`emit_json` only: one encoder, UTF-8
