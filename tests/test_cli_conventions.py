@@ -33,7 +33,7 @@ SHARED = {
 METAVAR = {"--workers": "N", "--engine": "fast|reference", "--scheduler": "ADDRESS", "--seed": "N",
            "--rule": "RULE"}
 #: Commands that run no trial, and so have no --engine.
-NO_TRIALS = {"scenarios", "export"}
+NO_TRIALS = {"scenarios", "export", "firmware"}
 #: Commands that always write a folder: their --out is required.
 WRITE_A_FOLDER = {"reproduce", "conjecture", "compare"}
 
@@ -132,7 +132,7 @@ def test_rules_are_repeatable_and_comma_lists_and_one_rule_commands_refuse_two(c
     assert _common.parse_rules(["exploring,rvb", "local", "rvb"]) == ["exploring", "rvb", "local"]
     one = [name for name, cmd in _commands().items()
            if _option(cmd, "--rule") is not None and _option(cmd, "--rule").help == _common.RULE_HELP]
-    assert sorted(one) == ["simulate", "tune", "view"]
+    assert sorted(one) == ["firmware", "simulate", "tune", "view"]
     for name in one:
         for args in (["--rule", "rvb,local"], ["--rule", "rvb", "--rule", "local"]):
             assert main([name, *args]) == 2

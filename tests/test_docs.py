@@ -84,7 +84,7 @@ def test_every_file_a_page_names_exists(doc):
 # --- modules and their attributes ----------------------------------------------------------
 
 _FILE_SUFFIXES = {"py", "md", "toml", "json", "csv", "png", "svg", "pdf", "gif", "mp4", "html", "sqlite",
-                  "sqlite3", "parquet", "c", "txt"}
+                  "sqlite3", "parquet", "c", "h", "ino", "txt"}
 
 
 def _resolves(dotted: str, modules: dict[str, list[str]]) -> bool | None:

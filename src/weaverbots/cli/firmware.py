@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Optional
 
 import typer
 from ..errors import ParameterError, WeaverbotsError
-from ._common import app, console, int_option, parse_sets
+from ._common import OneRule, StudyFolder, app, console, int_option, parse_sets
 
 
 def controller_config(rule: str, sectors: int, sets: list[str]):
@@ -26,19 +24,22 @@ def controller_config(rule: str, sectors: int, sets: list[str]):
 
 @app.command("firmware")
 def firmware_cmd(
-    rule: str = typer.Option("rvb", "--rule",
-                             help="random, local, exploring, rvb, or an adaptive rule with a C form."),
+    rule: OneRule = ["rvb"],
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
                                    help="A parameter of the controller (alpha, ke_base, w_time, ...). Repeatable."),
     sectors: str = typer.Option("15", "--sectors", help="Objects around the border (the scan's sectors), 1..254."),
-    out: Optional[Path] = typer.Option(None, "--out", metavar="DIR",
-                                       help="Write the C library, weaverbots_config.h, a host test harness and "
-                                            "an example sketch into this folder (new, or one it wrote)."),
+    out: StudyFolder = None,
     sizes: bool = typer.Option(False, "--sizes",
                                help="Compile the library and print its sizes (host -Os; Cortex-M0+ where "
                                     "arm-none-eabi-gcc is installed)."),
 ) -> None:
-    """The decision rule as C99 for a robot's microcontroller, proven equal to the simulator (docs/firmware.md)."""
+    """The decision rule as C99 for a robot's microcontroller, proven equal to the simulator (docs/firmware.md).
+
+    --rule is random, local, exploring, rvb or an adaptive rule with a C form
+    (default rvb). --out DIR writes the C library, weaverbots_config.h, a host
+    test harness and an example sketch into the folder (new, or one it wrote).
+    """
+    rule = rule[0] if rule else "rvb"
     from ..firmware.generate import RULE_CODES, check_out, measure_sizes, write_firmware
 
     if out is None and not sizes:
