@@ -14,8 +14,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from weaverbots.reproduce import checks as K
 from weaverbots.reproduce import claims as C
+from weaverbots.reproduce import grades as G
 from weaverbots.reproduce import stats as S
+from weaverbots.reproduce import tables as T
 
 ROBOTS = list(range(4, 21, 2))
 ALPHAS = (0.25, 0.5, 1.0, 1.5, 2.0, 3.0)
@@ -80,13 +83,13 @@ def verdicts(k, drop=()):
 
 def test_every_claim_holds_on_paper_like_results():
     got = verdicts(paper_like())
-    assert {c: v.verdict for c, v in got.items() if v.verdict != C.HOLDS} == {}
+    assert {c: v.verdict for c, v in got.items() if v.verdict != G.HOLDS} == {}
     assert [v.claim for v in got.values()] == [c.id for c in C.CLAIMS]
 
 
 def test_every_claim_is_not_tested_without_its_rows():
     got = verdicts(paper_like(), drop=[("curve", None), ("alpha", None), ("ke", None)])
-    assert {v.verdict for v in got.values()} == {C.UNTESTED}
+    assert {v.verdict for v in got.values()} == {G.UNTESTED}
     assert all(v.summary.startswith("not tested") for v in got.values())
 
 
@@ -118,11 +121,11 @@ def test_no_successes_never_crash_a_claim(which):
     got = {v.claim: v for v in C.evaluate(_no_successes(df, mask))}
     assert [c for c in got] == [c.id for c in C.CLAIMS]
     for v in got.values():
-        assert v.verdict in C.VERDICTS
+        assert v.verdict in G.VERDICTS
         assert "None" not in v.summary and "nan" not in v.summary.lower(), (v.claim, v.summary)
     if which == "everything":
         # no success time anywhere: the spread of success times cannot be tested
-        assert got["rvb-smaller-spread"].verdict == C.UNTESTED
+        assert got["rvb-smaller-spread"].verdict == G.UNTESTED
         assert "successes only: n/a steps on average" in got["s4-more-time"].summary
         assert "successes only: n/a vs n/a" in got["rvb-less-time"].summary
 
@@ -160,42 +163,42 @@ def _set(**changes):
 
 same = ramp(0.3, 18)
 CASES = [
-    ("fig4-rate", C.PARTLY, _set(leaf2__local=ramp(0.99, 8))),
-    ("fig4-rate", C.FAILS, _set(leaf2__exploring=same, leaf2__local=same, leaf2__random=same)),
-    ("fig4-robots", C.PARTLY, _set(leaf2__local=ramp(0.5, 8))),
-    ("fig4-robots", C.FAILS, _set(leaf2__local=ramp(0.99, 8), leaf2__random=ramp(0.99, 8))),
-    ("rvb-improves", C.PARTLY, _set(s3__rvb=ramp(0.5, 18))),
-    ("rvb-improves", C.FAILS, _set(s1__rvb=ramp(0.86, 18), s2__rvb=ramp(0.7, 18), s3__rvb=ramp(0.5, 18))),
-    ("exploring-falls", C.PARTLY, _set(s3__exploring=ramp(0.7, 18))),
-    ("exploring-falls", C.FAILS, _set(s1__exploring=ramp(0.7, 18), s3__exploring=ramp(0.7, 18))),
-    ("rvb-near-highest", C.PARTLY, _set(s3__rvb=ramp(0.7, 10))),
-    ("rvb-near-highest", C.FAILS, _set(s1__rvb=ramp(0.7, 10), s2__rvb=ramp(0.7, 10), s3__rvb=ramp(0.7, 10))),
-    ("rvb-fewer-robots", C.PARTLY, _set(s3__rvb=ramp(0.99, 18))),
-    ("rvb-fewer-robots", C.FAILS, _set(s1__rvb=ramp(0.99, 18), s2__rvb=ramp(0.99, 18), s3__rvb=ramp(0.99, 18))),
-    ("rvb-smaller-spread", C.PARTLY, _set(std={("s3", "rvb"): 140.0})),
-    ("rvb-smaller-spread", C.FAILS, _set(std={"rvb": 140.0})),
-    ("rvb-less-time", C.PARTLY, _set(time={("s3", "rvb"): 600})),
-    ("rvb-less-time", C.FAILS, _set(time={("s1", "rvb"): 600, ("s2", "rvb"): 600, ("s3", "rvb"): 600})),
-    ("s4-rate", C.FAILS, _set(s4__rvb=ramp(0.7, 12))),
-    ("s4-more-time", C.PARTLY, _set(s4_time=lambda r, rule: 280 if rule == "rvb" else 60)),
-    ("s4-more-time", C.FAILS, _set(s4__rvb=ramp(0.7, 12), s4_time=lambda r, rule: 60)),
-    ("s4-more-robots", C.PARTLY, _set(s4__rvb=ramp(0.97, 20))),
-    ("s4-more-robots", C.FAILS, _set(s4__rvb=ramp(0.97, 10))),
-    ("alpha-small", C.PARTLY, _set(alpha_drop={"s4": 0.0})),
-    ("alpha-small", C.FAILS, _set(alpha_drop=0.0)),
-    ("alpha-large", C.PARTLY, _set(alpha_drop={"s4": 0.0})),
-    ("alpha-large", C.FAILS, _set(alpha_drop=0.0)),
-    ("alpha-optimum", C.PARTLY, _set(alpha_peak={"s4": 3.0})),
-    ("alpha-optimum", C.FAILS, _set(alpha_peak={"s1": 3.0, "s2": 3.0, "s3": 3.0, "s4": 3.0})),
-    ("ke-s3", C.PARTLY, _set(ke_best={"s1": 180.0})),
-    ("ke-s3", C.FAILS, _set(ke_best={"s3": 90.0})),
-    ("ke-s4", C.PARTLY, _set(ke_best={"s1": 30.0})),
-    ("ke-s4", C.FAILS, _set(ke_best={"s4": 90.0})),
-    ("ke-s1-s2", C.PARTLY, _set(ke_best={"s2": 180.0})),
+    ("fig4-rate", G.PARTLY, _set(leaf2__local=ramp(0.99, 8))),
+    ("fig4-rate", G.FAILS, _set(leaf2__exploring=same, leaf2__local=same, leaf2__random=same)),
+    ("fig4-robots", G.PARTLY, _set(leaf2__local=ramp(0.5, 8))),
+    ("fig4-robots", G.FAILS, _set(leaf2__local=ramp(0.99, 8), leaf2__random=ramp(0.99, 8))),
+    ("rvb-improves", G.PARTLY, _set(s3__rvb=ramp(0.5, 18))),
+    ("rvb-improves", G.FAILS, _set(s1__rvb=ramp(0.86, 18), s2__rvb=ramp(0.7, 18), s3__rvb=ramp(0.5, 18))),
+    ("exploring-falls", G.PARTLY, _set(s3__exploring=ramp(0.7, 18))),
+    ("exploring-falls", G.FAILS, _set(s1__exploring=ramp(0.7, 18), s3__exploring=ramp(0.7, 18))),
+    ("rvb-near-highest", G.PARTLY, _set(s3__rvb=ramp(0.7, 10))),
+    ("rvb-near-highest", G.FAILS, _set(s1__rvb=ramp(0.7, 10), s2__rvb=ramp(0.7, 10), s3__rvb=ramp(0.7, 10))),
+    ("rvb-fewer-robots", G.PARTLY, _set(s3__rvb=ramp(0.99, 18))),
+    ("rvb-fewer-robots", G.FAILS, _set(s1__rvb=ramp(0.99, 18), s2__rvb=ramp(0.99, 18), s3__rvb=ramp(0.99, 18))),
+    ("rvb-smaller-spread", G.PARTLY, _set(std={("s3", "rvb"): 140.0})),
+    ("rvb-smaller-spread", G.FAILS, _set(std={"rvb": 140.0})),
+    ("rvb-less-time", G.PARTLY, _set(time={("s3", "rvb"): 600})),
+    ("rvb-less-time", G.FAILS, _set(time={("s1", "rvb"): 600, ("s2", "rvb"): 600, ("s3", "rvb"): 600})),
+    ("s4-rate", G.FAILS, _set(s4__rvb=ramp(0.7, 12))),
+    ("s4-more-time", G.PARTLY, _set(s4_time=lambda r, rule: 280 if rule == "rvb" else 60)),
+    ("s4-more-time", G.FAILS, _set(s4__rvb=ramp(0.7, 12), s4_time=lambda r, rule: 60)),
+    ("s4-more-robots", G.PARTLY, _set(s4__rvb=ramp(0.97, 20))),
+    ("s4-more-robots", G.FAILS, _set(s4__rvb=ramp(0.97, 10))),
+    ("alpha-small", G.PARTLY, _set(alpha_drop={"s4": 0.0})),
+    ("alpha-small", G.FAILS, _set(alpha_drop=0.0)),
+    ("alpha-large", G.PARTLY, _set(alpha_drop={"s4": 0.0})),
+    ("alpha-large", G.FAILS, _set(alpha_drop=0.0)),
+    ("alpha-optimum", G.PARTLY, _set(alpha_peak={"s4": 3.0})),
+    ("alpha-optimum", G.FAILS, _set(alpha_peak={"s1": 3.0, "s2": 3.0, "s3": 3.0, "s4": 3.0})),
+    ("ke-s3", G.PARTLY, _set(ke_best={"s1": 180.0})),
+    ("ke-s3", G.FAILS, _set(ke_best={"s3": 90.0})),
+    ("ke-s4", G.PARTLY, _set(ke_best={"s1": 30.0})),
+    ("ke-s4", G.FAILS, _set(ke_best={"s4": 90.0})),
+    ("ke-s1-s2", G.PARTLY, _set(ke_best={"s2": 180.0})),
     # flat curves measured at disjoint KeBase values: neither similar nor distinguished
-    ("ke-s1-s2", C.FAILS, _set(ke_slope={"s1": 0.0, "s2": 0.0}, ke_grid={"s1": KES[:3], "s2": KES[3:]})),
-    ("ke-ratio", C.PARTLY, _set(ke_best={"s3": 90.0})),
-    ("ke-ratio", C.FAILS, _set(ke_best={"s3": 90.0, "s4": 90.0})),
+    ("ke-s1-s2", G.FAILS, _set(ke_slope={"s1": 0.0, "s2": 0.0}, ke_grid={"s1": KES[:3], "s2": KES[3:]})),
+    ("ke-ratio", G.PARTLY, _set(ke_best={"s3": 90.0})),
+    ("ke-ratio", G.FAILS, _set(ke_best={"s3": 90.0, "s4": 90.0})),
 ]
 
 
@@ -209,8 +212,8 @@ def test_every_multi_part_claim_has_a_partly_case():
     single = {"s4-rate"}  # one part: holds or not, nothing between
     covered = {(c, v) for c, v, _ in CASES}
     for c in C.CLAIMS:
-        assert (c.id, C.FAILS) in covered
-        assert (c.id, C.PARTLY) in covered or c.id in single
+        assert (c.id, G.FAILS) in covered
+        assert (c.id, G.PARTLY) in covered or c.id in single
 
 
 def test_summary_follows_the_numbers():
@@ -266,7 +269,7 @@ def test_each_curve_is_bootstrapped_from_its_own_stream():
     # some draws (a shared seed made them equal in every one)
     assert (a != b).any()
     # the claims' Tables seed by curve
-    t = C.Tables.from_frame(table(paper_like()))
+    t = T.Tables.from_frame(table(paper_like()))
     c = t.curve("s2", "rvb")
-    assert np.array_equal(t.needed("s2", "rvb")[3], S.robots_needed(
-        c.successes, c.trials, c.robots, C.PLATEAU_TOLERANCE, seed=S.curve_seed("s2", "rvb"))[3])
+    assert np.array_equal(K.needed(t, "s2", "rvb")[3], S.robots_needed(
+        c.successes, c.trials, c.robots, K.PLATEAU_TOLERANCE, seed=S.curve_seed("s2", "rvb"))[3])

@@ -10,7 +10,7 @@ import pytest
 
 from weaverbots.cli import main
 from weaverbots.reproduce import CLAIMS, claim_score, evaluate_claims, reproduce
-from weaverbots.reproduce import claims as C
+from weaverbots.reproduce import grades as G
 from weaverbots.reproduce.report import FIGURES, output_names
 from weaverbots.reproduce.study import Grid, StudyPlan, contexts, study_points
 
@@ -57,7 +57,7 @@ def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
     assert [c["id"] for c in data["claims"]] == [c.id for c in CLAIMS]
     one = data["claims"][0]
     assert set(one["readings"]) == {"leaf", "shuffled"} and len(one["fixed_orders"]["orders"]) == 2
-    assert one["readings"]["leaf"]["verdict"] in C.VERDICTS and one["test"]
+    assert one["readings"]["leaf"]["verdict"] in G.VERDICTS and one["test"]
     assert set(one["seeds"]) == {"0", "1"}
     csv = (out / "points.csv").read_text().splitlines()
     assert len(csv) == len(res.points) + 1 and "layout_seed" in csv[0]
@@ -75,8 +75,8 @@ def test_what_if_alpha_zero_breaks_the_rvb_claims():
     base = {v.claim: v for v in evaluate_claims(seed=1, trials=300)}
     zero = {v.claim: v for v in evaluate_claims({"alpha": 0}, seed=1, trials=300)}
     for claim in ("rvb-improves", "rvb-near-highest"):
-        assert base[claim].verdict == C.HOLDS, base[claim].summary
-        assert zero[claim].verdict == C.FAILS, zero[claim].summary
+        assert base[claim].verdict == G.HOLDS, base[claim].summary
+        assert zero[claim].verdict == G.FAILS, zero[claim].summary
         assert zero[claim].summary != base[claim].summary
     assert claim_score(list(zero.values())) < claim_score(list(base.values()))
 
@@ -199,8 +199,8 @@ def test_the_matrix_sentences_follow_the_verdicts():
     import pandas as pd
 
     def acr(leaf_holds):
-        return [ClaimAcross(c.id, readings={"leaf": C.HOLDS if i < leaf_holds else C.FAILS, "shuffled": C.FAILS},
-                            ensemble=dict(Counter({C.FAILS: 3, C.HOLDS: 1})), ensemble_verdict=C.FAILS,
+        return [ClaimAcross(c.id, readings={"leaf": G.HOLDS if i < leaf_holds else G.FAILS, "shuffled": G.FAILS},
+                            ensemble=dict(Counter({G.FAILS: 3, G.HOLDS: 1})), ensemble_verdict=G.FAILS,
                             fraction_holds=0.25) for i, c in enumerate(CLAIMS)]
 
     a, b = matrix_sentences(acr(2), 4), matrix_sentences(acr(5), 4)
@@ -212,7 +212,7 @@ def test_the_matrix_sentences_follow_the_verdicts():
     assert "Under leaf: 1 holds, 17 do not hold" in one[0] and one[-1].startswith("Of the 1 claim that holds under leaf")
     # grouped by the ensemble's verdict: a claim that partly holds is not said not to hold
     mixed = acr(3)
-    mixed[0].ensemble_verdict, mixed[0].fraction_holds = C.PARTLY, 0.5
+    mixed[0].ensemble_verdict, mixed[0].fraction_holds = G.PARTLY, 0.5
     last = matrix_sentences(mixed, 4)[-1]
     assert (f"1 partly holds: {CLAIMS[0].id} (holds under 50% of the orders); 2 do not hold: "
             f"{CLAIMS[1].id} (holds under 25% of the orders), {CLAIMS[2].id} (holds under 25% of the orders).") in last

@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from .claims import CLAIMS, HOLDS, Verdict
+from .claims import CLAIMS
+from .grades import HOLDS, Verdict
 from .study import Context, StudyPlan, study_points
 
 __all__ = ["reproduce", "evaluate_claims", "claim_score", "StudyResult", "StudyPlan", "CLAIMS"]
@@ -98,7 +99,8 @@ def run_entries(entries_by_seed: dict, trials: int, seed: int, out: Path | None,
 
 def evaluate_contexts(long) -> dict[str, list[Verdict]]:
     """Every claim's verdict in every context of a long table."""
-    from .claims import by_context, evaluate
+    from .claims import evaluate
+    from .tables import by_context
 
     return {key: evaluate(t) for key, t in by_context(long).items()}
 
@@ -110,11 +112,12 @@ def digest(long) -> str:
 
     import pandas as pd
 
-    from .claims import COLUMNS
+    from .tables import COLUMNS
 
     h = hashlib.sha256()
     here = Path(__file__).parent
-    for path in (here / "claims.py", here / "stats.py", here.parent / "statistics.py"):
+    for path in (*(here / f"{m}.py" for m in ("claims", "checks", "grades", "tables", "stats")),
+                 here.parent / "statistics.py"):
         h.update(path.read_bytes())
     cols = ["context", "part", "scenario", "rule", *COLUMNS]
     h.update(pd.util.hash_pandas_object(long[cols], index=False).to_numpy().tobytes())
@@ -240,6 +243,6 @@ def evaluate_claims(overrides: dict[str, Any] | None = None, seed: int = 0, tria
 
 def claim_score(verdicts: list[Verdict], partly: float = 0.5) -> float:
     """Claims that hold, plus ``partly`` for each that partly holds."""
-    from .claims import PARTLY
+    from .grades import PARTLY
 
     return sum(1.0 if v.verdict == HOLDS else partly if v.verdict == PARTLY else 0.0 for v in verdicts)

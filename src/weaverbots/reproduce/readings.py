@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .claims import CLAIMS, FAILS, HOLDS, PARTLY, UNTESTED, VERDICTS, Verdict
+from .claims import CLAIMS
+from .grades import FAILS, HOLDS, PARTLY, UNTESTED, VERDICTS, Verdict
 from .stats import fmt
 
 #: The ensemble of fixed orders gives one verdict when more than this fraction

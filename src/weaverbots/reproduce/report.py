@@ -19,7 +19,8 @@ from pathlib import Path
 from .. import __version__
 from .._io import write_bytes, write_text
 from ..scenarios import load_scenario
-from .claims import CLAIMS, VERDICTS
+from .claims import CLAIMS
+from .grades import VERDICTS
 from .readings import ENSEMBLE_MAJORITY, advantage_sentence, counted, matrix_sentences, rvb_advantage
 
 #: Figure id -> (file stem, caption).
