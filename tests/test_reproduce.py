@@ -25,8 +25,14 @@ def test_study_contexts_cover_every_reading_perturbation_and_seed():
     keys = [c.key for c in contexts(plan)]
     assert keys[:2] == ["leaf", "shuffled"] and len(keys) == len(set(keys))
     assert sum(k.startswith("fixed:") for k in keys) == 32 >= 32
-    assert sum(k.startswith("seed:") for k in keys) + 1 == 3
+    # stability where the headline is: both readings on their full grid at every root seed
+    seeds = [c for c in contexts(plan) if c.kind == "seed"]
+    assert sorted(c.key for c in seeds) == ["leaf/seed+1", "leaf/seed+2", "shuffled/seed+1", "shuffled/seed+2"]
+    assert {c.grid for c in seeds} == {"full"} and {c.layout for c in seeds} == {"leaf", "shuffled"}
     sp = study_points(plan)
+    full_leaf = {(e.part, e.scenario, e.params.rule, e.params.robots) for e in sp.entries if e.context == "leaf"}
+    assert full_leaf == {(e.part, e.scenario, e.params.rule, e.params.robots) for e in sp.entries
+                         if e.context == "leaf/seed+2"}
     fixed = {e.params.layout_seed for e in sp.entries if e.params.layout == "fixed"}
     assert fixed == set(range(32))
     # alpha and ke_base perturbations move only Figs. 10-13's curves
@@ -58,7 +64,8 @@ def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
     one = data["claims"][0]
     assert set(one["readings"]) == {"leaf", "shuffled"} and len(one["fixed_orders"]["orders"]) == 2
     assert one["readings"]["leaf"]["verdict"] in G.VERDICTS and one["test"]
-    assert set(one["seeds"]) == {"0", "1"}
+    assert {r: set(v) for r, v in one["seeds"].items()} == {"leaf": {"0", "1"}, "shuffled": {"0", "1"}}
+    check_the_verdicts_a_referee_reads(data)
     csv = (out / "points.csv").read_text().splitlines()
     assert len(csv) == len(res.points) + 1 and "layout_seed" in csv[0]
     # a rerun takes every point from the stores and draws nothing again
@@ -67,6 +74,39 @@ def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
     assert again.computed == 0 and again.reused == len(again.points)
     assert os.stat(out / "fig12_s3.png").st_mtime_ns == mtime
     assert [v.summary for v in again.verdicts["leaf"]] == [v.summary for v in res.verdicts["leaf"]]
+
+
+def check_the_verdicts_a_referee_reads(data: dict) -> None:
+    """What claims.json must show in every context (issue 18): no "does not hold"
+    without a contradicted part, no "inconclusive" with one; every part with a p
+    has its Benjamini-Hochberg q; every bootstrap's Monte Carlo error within
+    0.005; each ensemble grade as its fractions say."""
+    for key, vs in data["contexts"].items():
+        for v in vs:
+            contradicted = G.CONTRADICTED in v["parts"].values()
+            assert contradicted or v["verdict"] != G.FAILS, (key, v["claim"])
+            assert not contradicted or v["verdict"] != G.INCONCLUSIVE, (key, v["claim"])
+            for part, t in v["tests"].items():
+                assert (t["p"] is None) == (t.get("q") is None), (key, v["claim"], part)
+                assert t.get("mc_error", 0.0) <= 0.005
+    for c in data["claims"]:
+        f, grade = c["fixed_orders"]["fractions"], c["fixed_orders"]["verdict"]
+        assert grade != G.HOLDS or f.get(G.HOLDS, 0) >= 0.8
+        assert grade != G.PARTLY or f.get(G.HOLDS, 0) > 0 or f.get(G.PARTLY, 0) > 0.5
+        assert grade not in (G.FAILS, G.INCONCLUSIVE) or f.get(G.HOLDS, 0) == 0 or f.get(G.FAILS, 0) > 0.5
+        moved = c["parts_that_move"]
+        assert c["stable"] == (not moved and all(len(set(v.values())) == 1 for v in c["seeds"].values()))
+
+
+def test_a_claim_is_unstable_when_a_part_moves_with_the_seed():
+    from weaverbots.reproduce.readings import ClaimAcross
+
+    a = ClaimAcross("x", seeds={"leaf": {0: G.PARTLY, 1: G.PARTLY}},
+                    seed_parts={"leaf": {0: {"s1": G.SUPPORTED, "s2": G.INCONCLUSIVE},
+                                         1: {"s1": G.SUPPORTED, "s2": G.CONTRADICTED}}})
+    assert a.moved() == {"leaf": {"s2": {0: G.INCONCLUSIVE, 1: G.CONTRADICTED}}}
+    assert a.stability_sentence() == ("Unstable: under leaf partly holds at seed 0, 1 (parts that move: s2: "
+                                      "inconclusive at 0, contradicted at 1).")
 
 
 def test_what_if_alpha_zero_breaks_the_rvb_claims():

@@ -26,8 +26,9 @@ RULE_STYLE = {
     "rvb": dict(color="#d62728", marker="D", label="relative-value-based (rvb)"),
 }
 SCENARIO_COLOR = {"s1": TAB10[0], "s2": TAB10[2], "s3": TAB10[3], "s4": TAB10[4]}
-VERDICT_COLOR = {"holds": "#4daf4a", "partly holds": "#f0c419", "does not hold": "#e41a1c", "not tested": "#bbbbbb"}
-VERDICT_SHORT = {"holds": "H", "partly holds": "P", "does not hold": "N", "not tested": "-"}
+VERDICT_COLOR = {"holds": "#4daf4a", "partly holds": "#f0c419", "does not hold": "#e41a1c",
+                 "inconclusive": "#9ecae1", "not tested": "#bbbbbb"}
+VERDICT_SHORT = {"holds": "H", "partly holds": "P", "does not hold": "N", "inconclusive": "I", "not tested": "-"}
 
 
 def _units_text(units) -> str:
@@ -194,7 +195,7 @@ def fig_orders(adv, robots):
 
 def fig_heatmap(rows: list[str], cols: list[str], verdicts: list[list[str]], title: str, highlight: int | None = None):
     """A claims x columns grid of verdicts (colour and letter: H holds, P partly,
-    N does not hold, - not tested); ``highlight`` outlines one column (the baseline)."""
+    N does not hold, I inconclusive, - not tested); ``highlight`` outlines one column (the baseline)."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch, Rectangle
 
@@ -215,7 +216,7 @@ def fig_heatmap(rows: list[str], cols: list[str], verdicts: list[list[str]], tit
     ax.set_yticks(range(len(rows)), rows, fontsize=FONT["tick"])
     ax.set_title(title, fontsize=FONT["annotation"] + 1)
     fig.legend(handles=[Patch(color=VERDICT_COLOR[v], label=v) for v in order], loc="outside lower center",
-               ncols=4, fontsize=FONT["legend"], frameon=False)
+               ncols=len(order), fontsize=FONT["legend"], frameon=False)
     return fig
 
 

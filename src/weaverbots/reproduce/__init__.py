@@ -116,7 +116,7 @@ def digest(long) -> str:
 
     h = hashlib.sha256()
     here = Path(__file__).parent
-    for path in (*(here / f"{m}.py" for m in ("claims", "checks", "grades", "tables", "stats")),
+    for path in (*(here / f"{m}.py" for m in ("claims", "checks", "grades", "tables", "stats", "bootstrap")),
                  here.parent / "statistics.py"):
         h.update(path.read_bytes())
     cols = ["context", "part", "scenario", "rule", *COLUMNS]
@@ -228,7 +228,7 @@ def evaluate_claims(overrides: dict[str, Any] | None = None, seed: int = 0, tria
     -------
     list of Verdict
         In the order of :data:`~weaverbots.reproduce.claims.CLAIMS`; each has
-        ``verdict`` (holds / partly holds / does not hold / not tested),
+        ``verdict`` (holds / partly holds / does not hold / inconclusive / not tested),
         ``summary`` and ``numbers`` (the estimates with their intervals).
         :func:`claim_score` turns it into a number.
     """
@@ -242,7 +242,9 @@ def evaluate_claims(overrides: dict[str, Any] | None = None, seed: int = 0, tria
 
 
 def claim_score(verdicts: list[Verdict], partly: float = 0.5) -> float:
-    """Claims that hold, plus ``partly`` for each that partly holds."""
+    """Claims that hold, plus ``partly`` for each that partly holds (an
+    inconclusive claim, like one that does not hold, scores nothing: the
+    data did not show it)."""
     from .grades import PARTLY
 
     return sum(1.0 if v.verdict == HOLDS else partly if v.verdict == PARTLY else 0.0 for v in verdicts)

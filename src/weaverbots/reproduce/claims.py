@@ -17,13 +17,13 @@ from typing import Callable
 import pandas as pd
 
 from . import stats as S
-from .checks import (ABOVE, ALPHA_OPT, BELOW, NEAR_PERFECT, PLATEAU_TOLERANCE, S4_ROBOTS, S4_ROBOTS_SLACK,
+from .checks import (ABOVE, ALPHA_OPT, BELOW, KE_BASE_MAX, NEAR_PERFECT, PLATEAU_TOLERANCE, S4_ROBOTS, S4_ROBOTS_SLACK,
                      SMALL_GROUP, STRONG_DROP, check_alpha_large, check_alpha_optimum, check_alpha_small,
                      check_exploring_falls, check_fig4_rate, check_fig4_robots, check_ke_ratio, check_ke_s1_s2,
                      check_ke_s3, check_ke_s4, check_rvb_fewer_robots, check_rvb_improves, check_rvb_less_time,
                      check_rvb_near_highest, check_rvb_smaller_spread, check_s4_more_robots, check_s4_more_time,
                      check_s4_rate)
-from .grades import Verdict
+from .grades import Verdict, with_q
 from .tables import Tables
 
 
@@ -59,10 +59,11 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("fig4-robots", "Fig. 4",
           "Another advantage of that algorithm is that it reduces the minimum required number of robots, "
           "which are enough to achieve the maximum completion rate", 290,
-          "leaf2: robots needed to reach each rule's highest rate (the fewest robots within PLATEAU_TOLERANCE "
-          "of its best), exploring vs local and random",
-          "parametric bootstrap (400 draws) of the robots needed; a part holds when exploring needs fewer in "
-          ">= 95% of draws",
+          "leaf2: robots each rule needs to reach a level both reach (the smaller of the two best rates, within "
+          "PLATEAU_TOLERANCE), exploring vs local and random",
+          "parametric bootstrap of the robots needed, computed exactly (the level redrawn with the curves); a "
+          "part holds when exploring needs fewer with probability >= 95%; not testable where the rule with the "
+          "lower best never rises more than PLATEAU_TOLERANCE above its rate at the fewest robots",
           {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "about the half-width of a 95% interval at 500 trials")},
           check_fig4_robots),
     Claim("rvb-improves", "Figs. 10-12",
@@ -84,9 +85,9 @@ CLAIMS: tuple[Claim, ...] = (
           "the minimum number of robots which can achieve the maximum completion rate is reduced. While the "
           "exploring rule often requires from 15 to 18 robots ..., the new algorithm only needs 12 robots in "
           "the first case and just 10 robots in the next 2 cases", 751,
-          "robots needed to reach the highest rate (the fewest within PLATEAU_TOLERANCE of the best), rvb vs "
-          "exploring, s1-s3",
-          "parametric bootstrap (400 draws); a scenario holds when rvb needs fewer in >= 95% of draws",
+          "robots each rule needs to reach a level both reach (the smaller of the two best rates, within "
+          "PLATEAU_TOLERANCE), rvb vs exploring, s1-s3",
+          "parametric bootstrap, computed exactly; a scenario holds when rvb needs fewer with probability >= 95%",
           {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "about the half-width of a 95% interval at 500 trials")},
           check_rvb_fewer_robots),
     Claim("rvb-smaller-spread", "Figs. 10-12",
@@ -100,9 +101,10 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("rvb-less-time", "Figs. 10-12",
           "the new rule also slightly reduces the time which the robot swarm needs to complete the tasks, "
           "especially when the swarm has enough robots to reach the highest completion rate", 761,
-          "restricted mean time with failures at time_limit (successes-only mean beside it), from the robots "
-          "rvb needs for its highest rate on",
-          "one-sided z test of the restricted means per count, Holm across the claim; " + _MAJ,
+          "mean time over successful trials (the paper's measure), from the robots rvb needs for its highest "
+          "rate on; the restricted mean (failures at time_limit) beside it",
+          "one-sided Welch t test of the means over successes per count, Holm across the claim; " + _MAJ
+          + "; the restricted mean's z tests, graded alike, are reported beside and a disagreement said",
           {"PLATEAU_TOLERANCE": (PLATEAU_TOLERANCE, "where 'enough robots' starts")}, check_rvb_less_time),
     Claim("s4-rate", "Fig. 13",
           "the relative-value algorithm is also able to improve the completion rate of the swarm in this case",
@@ -110,19 +112,24 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("s4-more-time", "Fig. 13",
           "it requires the robots to spend longer time on average to finish the task, especially with small "
           "sized groups of robots", 777,
-          "restricted mean time, rvb minus exploring, averaged over robot counts; and small groups minus large",
-          "z tests of the averaged differences (independent points); both parts must be significant",
+          "mean time over successful trials (the paper's measure), rvb minus exploring, averaged over robot "
+          "counts; and small groups minus large; the restricted mean (failures at time_limit) beside it",
+          "one-sided Welch t tests of the averaged differences (Welch-Satterthwaite degrees of freedom, "
+          "independent points); 'especially small groups' counts only where 'on average' holds; the restricted "
+          "mean's z tests are reported beside and a disagreement said",
           {"SMALL_GROUP": (SMALL_GROUP, "'small sized groups': at most 10 robots")}, check_s4_more_time),
     Claim("s4-more-robots", "Fig. 13",
           "it needs quite a large number of robots to guarantee a stable high completion rate (from 16 robots)",
           797, "robots rvb needs to reach its highest rate in s4, against s1-s3 and against 16",
-          "bootstrap: s4 needs more than each of s1-s3 in >= 95% of draws; 16 within its interval +- slack",
+          "exact parametric bootstrap: s4 needs more than each of s1-s3 to reach a level both reach with "
+          "probability >= 95%; 16 within the interval of the robots s4 needs for its own best +- slack",
           {"S4_ROBOTS": (S4_ROBOTS, "the paper's 16"), "S4_ROBOTS_SLACK": (S4_ROBOTS_SLACK, "one robot-grid step either side")},
           check_s4_more_robots),
     Claim("alpha-small", "Fig. 14",
           "with small values (<1), alpha reduces strongly the completion rate of the robot swarm", 822,
           "rvb's rate at alpha 1 minus at the smallest alpha, per scenario (Newcomb interval)",
-          "one-sided score test, Holm across scenarios, and a drop of at least STRONG_DROP",
+          "one-sided score test of a drop larger than STRONG_DROP (statsmodels, the margin as null), Holm across "
+          "scenarios; contradicted where the drop's interval lies below STRONG_DROP",
           {"STRONG_DROP": (STRONG_DROP, "'strongly': a tenth of the rate scale")}, check_alpha_small),
     Claim("alpha-large", "Fig. 14",
           "On the other hand, if alpha is large, the performance of the robots is also negatively affected", 828,
@@ -137,13 +144,19 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("ke-s3", "Fig. 15",
           "the optimal value of Kebase in the scenario 3 should be larger, relatively to other cases", 860,
           "the KeBase values not significantly below the best one's (the optimal range), s3 vs s1 and s2",
-          "score tests against the best, Holm; a pair holds when s3's range lies wholly above the other's",
-          {"ALPHA": (S.ALPHA, "5% family-wise error per curve")}, check_ke_s3),
+          "score tests against the best, Holm; a pair holds when s3's range lies wholly above the other's; "
+          "inconclusive at the boundary where the other's range reaches KE_BASE_MAX",
+          {"ALPHA": (S.ALPHA, "5% family-wise error per curve"),
+           "KE_BASE_MAX": (KE_BASE_MAX, "KeBase's allowed maximum: a range reaching it may go on beyond")},
+          check_ke_s3),
     Claim("ke-s4", "Fig. 15",
           "The optimal value of this coefficient in scenario 4 (with many \"best\" objects) is slightly shifted "
           "to the left side", 866, "the optimal KeBase range, s4 vs s1 and s2",
-          "as ke-s3; a pair holds when s4's range lies wholly below the other's",
-          {"ALPHA": (S.ALPHA, "5% family-wise error per curve")}, check_ke_s4),
+          "as ke-s3; a pair holds when s4's range lies wholly below the other's; inconclusive at the boundary "
+          "where both overlapping ranges reach KE_BASE_MAX",
+          {"ALPHA": (S.ALPHA, "5% family-wise error per curve"),
+           "KE_BASE_MAX": (KE_BASE_MAX, "KeBase's allowed maximum: a range reaching it may go on beyond")},
+          check_ke_s4),
     Claim("ke-s1-s2", "Fig. 15",
           "In the first 2 scenarios, the optimal range of Kebase is similar and clearly distinguished", 865,
           "the optimal KeBase ranges of s1 and s2",
@@ -153,13 +166,16 @@ CLAIMS: tuple[Claim, ...] = (
           "the optimal value of KeBase should be proportionally depend on the ratio between state units of the "
           "\"best\" and the \"hardest\" objects", 511,
           "the optimal KeBase range of s3 (18:1) against those of s1, s2, s4 (8:1)",
-          "a pair holds when the two ranges share no value", {"ALPHA": (S.ALPHA, "5% family-wise error per curve")},
+          "a pair holds when the two ranges share no value; inconclusive at the boundary where both reach "
+          "KE_BASE_MAX", {"ALPHA": (S.ALPHA, "5% family-wise error per curve"),
+                          "KE_BASE_MAX": (KE_BASE_MAX, "KeBase's allowed maximum: a range reaching it may go on beyond")},
           check_ke_ratio),
 )
 CLAIM_BY_ID = {c.id: c for c in CLAIMS}
 
 
 def evaluate(tables: "Tables | pd.DataFrame") -> list[Verdict]:
-    """Every claim's verdict on the rows of one context (see :class:`Tables`)."""
+    """Every claim's verdict on the rows of one context (see :class:`Tables`),
+    with the Benjamini-Hochberg ``q`` of every part's test across the claims."""
     t = tables if isinstance(tables, Tables) else Tables.from_frame(tables)
-    return [c.check(t) for c in CLAIMS]
+    return with_q([c.check(t) for c in CLAIMS])

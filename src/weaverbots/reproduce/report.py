@@ -20,14 +20,17 @@ from .. import __version__
 from .._io import write_bytes, write_text
 from ..scenarios import load_scenario
 from .claims import CLAIMS
-from .grades import VERDICTS
-from .readings import ENSEMBLE_MAJORITY, advantage_sentence, counted, matrix_sentences, rvb_advantage
+from .grades import ENSEMBLE_HOLDS, ENSEMBLE_MOST, OUTCOMES, VERDICTS
+from .readings import (absence_sentence, advantage_sentence, fractions_text, matrix_sentences, multiplicity,
+                       multiplicity_sentence, rvb_advantage)
+from .study import READINGS
 
 #: Figure id -> (file stem, caption).
 FIGURES = {
-    "readings": ("claims_by_reading", "Every claim under leaf, shuffled and each fixed random order"),
+    "readings": ("claims_by_reading", "Every claim under leaf and shuffled at each root seed, and under each fixed "
+                 "random order"),
     "orders": ("rvb_advantage_orders", "rvb's advantage under each fixed random order, leaf and shuffled"),
-    "sensitivity": ("sensitivity", "Verdicts as each reconstructed parameter moves, and at other root seeds"),
+    "sensitivity": ("sensitivity", "Verdicts as each reconstructed parameter moves"),
     "fig4": ("fig04_leaf2", "Fig. 4: leaf2 (14 hard, 1 soft), random vs local vs exploring"),
     "fig10": ("fig10_s1", "Fig. 10: scenario 1, 3 levels, 8:1"),
     "fig11": ("fig11_s2", "Fig. 11: scenario 2, 4 levels, 8:1"),
@@ -99,18 +102,21 @@ def draw_figures(result, plan) -> dict:
     leaf = long[long.context == "leaf"]
     leaf = leaf.assign(rmst=rmst(leaf.successes, leaf.trials, leaf.time_mean, leaf.time_std, leaf.time_limit)[0])
     ids = [c.id for c in CLAIMS]
-    cols = [k for k in result.verdicts if k in ("leaf", "shuffled") or k.startswith("fixed:")]
+    kinds = {c.key: c.kind for c in result.contexts}
+    cols = [k for r in READINGS for k in result.verdicts if k == r or (kinds[k] == "seed" and k.startswith(r + "/"))]
+    cols += [k for k in result.verdicts if kinds[k] == "ensemble"]
     grid = [[result.verdicts[k][i].verdict for k in cols] for i in range(len(ids))]
     draw("readings", _key("readings", ids, cols, grid), lambda: F.fig_heatmap(
-        ids, cols, grid, "Claims x readings: leaf and shuffled (full grid), each fixed random order (coarse grid)"))
+        ids, cols, grid, "Claims x readings: leaf and shuffled at each root seed (full grid), each fixed random "
+        "order (coarse grid)"))
     adv = rvb_advantage(long, plan.coarse.robots)
     draw("orders", _key("orders", adv, plan.coarse.robots), lambda: F.fig_orders(adv, plan.coarse.robots))
-    scols = [k for k in result.verdicts if k == "leaf/coarse" or k.startswith(("set:", "seed:"))]
+    scols = [k for k in result.verdicts if kinds[k] in ("baseline", "sensitivity")]
     sgrid = [[result.verdicts[k][i].verdict for k in scols] for i in range(len(ids))]
     labels = ["defaults" if k == "leaf/coarse" else _short(k) for k in scols]
     draw("sensitivity", _key("sensitivity", ids, labels, sgrid), lambda: F.fig_heatmap(
-        ids, labels, sgrid, "Sensitivity (leaf, coarse grid): each reconstructed parameter moved alone; "
-        "other root seeds", highlight=0))
+        ids, labels, sgrid, "Sensitivity (leaf, coarse grid): each reconstructed parameter moved alone",
+        highlight=0))
     data = leaf[_FIG_COLS]
     params = json.dumps(leaf.params.iloc[0], sort_keys=True) if len(leaf) else ""
     draw("fig4", _key("fig4", data[data.scenario == "leaf2"], params), lambda: F.fig4(leaf))
@@ -147,13 +153,8 @@ def _alpha_advantage(leaf, diff_ci):
 # -- blocks --------------------------------------------------------------------
 
 
-def _fmt_frac(x) -> str:
-    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.0%}"
-
-
 def _ensemble_text(a) -> str:
-    counts = ", ".join(counted(n, v) for v, n in a.ensemble.items())
-    return f"**{a.ensemble_verdict}** ({_fmt_frac(a.fraction_holds)} hold; {counts})" if a.ensemble else "not run"
+    return f"**{a.ensemble_verdict}** ({fractions_text(a)} of the orders)" if a.ensemble else "not run"
 
 
 def _overrides_text(overrides: dict) -> str:
@@ -162,10 +163,11 @@ def _overrides_text(overrides: dict) -> str:
     return ", ".join(f"{k}={json.dumps(v)}" for k, v in overrides.items())
 
 
-def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
-    acr = {a.claim: a for a in result.across}
-    leaf = {v.claim: v for v in result.verdicts.get("leaf", [])}
-    shuf = {v.claim: v for v in result.verdicts.get("shuffled", [])}
+def _verdicts_of(result, key) -> dict:
+    return {v.claim: v for v in result.verdicts.get(key, [])}
+
+
+def _header_blocks(result, plan, trials, seed, quick) -> list[tuple]:
     B: list[tuple] = [("h1", "weaverbots: reproduction of the paper's study")]
     B.append(("p", "This report judges each claim of Phan & Russell's relative-value-based randomness paper "
                    "against this implementation of MODEL.md, with intervals and tests, under every reading of "
@@ -180,92 +182,153 @@ def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
                       "points take the study's value instead." if varied else "")))
     if quick:
         B.append(("p", "> Quick plan: few trials, robot counts and orders. A smoke test, not findings."))
-    B.append(("h2", "Claims x readings"))
+    return B
+
+
+def _grades_text() -> str:
+    return ("A claim's parts each come out supported, contradicted, inconclusive or not testable; the claim "
+            "**holds** when every part is supported, **partly holds** when some are, **does not hold** when none "
+            "is and at least one is contradicted, is **inconclusive** when none is supported and none "
+            "contradicted, and is **not tested** when no part could be. The ensemble of fixed orders, from the "
+            f"fractions of its orders: holds where the claim holds under at least {ENSEMBLE_HOLDS:.0%} of them; "
+            f"else does not hold where it does not hold under more than {ENSEMBLE_MOST:.0%}; else partly holds "
+            "where it holds under some or partly holds under most; else does not hold where most contradict a "
+            "part; else inconclusive. The fraction of orders under each grade is shown beside it.")
+
+
+def _matrix_blocks(result, plan) -> list[tuple]:
+    acr = {a.claim: a for a in result.across}
+    B: list[tuple] = [("h2", "Claims x readings")]
     B.append(("p", f"Each claim under `leaf` (the default layout), `shuffled` (a fresh order per trial) and an "
                    f"ensemble of {plan.orders} fixed random orders per scenario (`layout=fixed`, `layout_seed` "
-                   f"0..{plan.orders - 1}; the paper's figures each came from one order). The ensemble's verdict "
-                   f"is the one more than {ENSEMBLE_MAJORITY:.0%} of its orders give, else partly holds. "
-                   "Sensitivity and seeds: leaf on the coarse grid."))
+                   f"0..{plan.orders - 1}; the paper's figures each came from one order). " + _grades_text()
+                   + f" Root seeds: leaf and shuffled on their full grid at {plan.seeds} seeds; sensitivity: "
+                   "leaf on the coarse grid."))
     rows = []
     for c in CLAIMS:
         a = acr[c.id]
-        n_ch = len(a.changes())
         rows.append([c.id, c.figure, f"**{a.readings.get('leaf', 'not run')}**",
                      f"**{a.readings.get('shuffled', 'not run')}**", _ensemble_text(a),
-                     f"{n_ch} of {len(a.sensitivity)}" if a.sensitivity else "not run",
-                     ("stable" if a.stable else "**unstable**") + f" ({len(a.seeds)} seeds)"])
+                     f"{len(a.changes())} of {len(a.sensitivity)}" if a.sensitivity else "not run",
+                     ("stable" if a.stable else "**unstable**") + f" ({max(map(len, a.seeds.values()), default=0)} seeds)"])
     B.append(("table", ["claim", "figure", "leaf", "shuffled", f"{plan.orders} fixed orders",
                         "perturbations that change it", "root seeds"], rows))
-    for s in matrix_sentences(result.across, plan.orders):
-        B.append(("p", s))
+    B += [("p", s) for s in matrix_sentences(result.across, plan.orders)]
     adv = rvb_advantage(result.long, plan.coarse.robots)
     B.append(("p", advantage_sentence(adv) + f" (robot counts {', '.join(map(str, plan.coarse.robots))})."))
-    B.append(("fig", "readings"))
-    B.append(("fig", "orders"))
+    B += [("fig", "readings"), ("fig", "orders")]
+    return B
 
-    B.append(("h2", "The claims, one by one"))
+
+def _evidence_blocks(result) -> list[tuple]:
+    """Multiplicity across claims, and the grades decided by absence of evidence."""
+    B: list[tuple] = [("h2", "Multiplicity and absence of evidence")]
+    B.append(("p", "Holm's correction holds each claim's own tests together. Across claims, every part's test "
+                   "(the one-sided p-value of its claimed direction) gets a Benjamini-Hochberg q over all the "
+                   "parts of a reading (in `claims.json`, with each part)."))
+    for reading in READINGS:
+        if reading in result.verdicts:
+            B.append(("p", multiplicity_sentence(reading, multiplicity(result.verdicts[reading]))))
+    B.append(("p", "A part can be supported without a significant test in its favour: a best rate whose interval "
+                   "reaches 95%, an alpha not significantly worse than the best. Such a part rests on absence of "
+                   "evidence, and so does a part inconclusive where a parameter's range ends (KeBase 180)."))
+    for reading in READINGS:
+        if reading in result.verdicts:
+            B.append(("p", absence_sentence(reading, result.verdicts[reading])))
+    return B
+
+
+def _tests_text(v) -> str:
+    return "; ".join(f"{k} p = {t['p']:.2g}, q = {t['q']:.2g}" for k, t in v.tests.items()
+                     if t.get("p") is not None and t.get("q") is not None)
+
+
+def _claim_blocks(result, plan) -> list[tuple]:
+    acr = {a.claim: a for a in result.across}
+    got = {r: _verdicts_of(result, r) for r in READINGS}
+    B: list[tuple] = [("h2", "The claims, one by one")]
     for c in CLAIMS:
         a = acr[c.id]
         B.append(("h3", f"{c.id} ({c.figure})"))
         B.append(("p", f"> \"{c.words}\" (seed text, line {c.line})"))
         thr = "; ".join(f"`{k}` = {v[0]}: {v[1]}" for k, v in c.thresholds.items())
         B.append(("p", f"**Measured:** {c.quantity}. **Test:** {c.test}. **Thresholds:** {thr}."))
-        for name, got in (("leaf", leaf), ("shuffled", shuf)):
-            if c.id in got:
-                v = got[c.id]
-                B.append(("p", f"**{name}: {v.verdict}.** {v.summary}." + (f" Parts: {v.parts_text()}." if v.parts
-                                                                          else "")))
+        for name, vs in got.items():
+            if c.id in vs:
+                v = vs[c.id]
+                B.append(("p", f"**{name}: {v.verdict}.** {v.summary}."
+                               + (f" Parts: {v.parts_text()}." if v.parts else "")
+                               + (f" Tests: {_tests_text(v)}." if _tests_text(v) else "")))
         B.append(("p", f"**{plan.orders} fixed orders:** {_ensemble_text(a)}. **Sensitivity:** "
                        f"{a.sensitivity_sentence()} **Seeds:** {a.stability_sentence()}"))
+    return B
 
-    B.append(("h2", "Provenance: what the paper states and what is reconstructed"))
+
+def _provenance_blocks(result, plan) -> list[tuple]:
     from .provenance import sources
 
     rows = [[s.name, s.value, "stated" if s.stated else "reconstructed",
              (f"\"{s.quote}\"" + (f" (line {s.line})" if s.line else "")) if s.quote else "",
              f"MODEL.md section {s.model}" if s.model else ""]
             for s in sources(result.overrides, plan.full.sensitivity_robots)]
-    B.append(("table", ["setting", "value used", "source", "the paper", "reconstruction"], rows))
+    return [("h2", "Provenance: what the paper states and what is reconstructed"),
+            ("table", ["setting", "value used", "source", "the paper", "reconstruction"], rows)]
 
-    B.append(("h2", "Sensitivity to the reconstruction"))
+
+def _sensitivity_blocks(result) -> list[tuple]:
+    B: list[tuple] = [("h2", "Sensitivity to the reconstruction")]
     B.append(("p", "Each reconstructed parameter moved alone to a plausible value around its default, all else "
                    "at the defaults (leaf, coarse grid); `alpha` and `ke_base` are those of Figs. 10-13's curves."))
     B.append(("fig", "sensitivity"))
-    rows = [[c.id, acr[c.id].sensitivity_sentence()] for c in CLAIMS]
-    B.append(("table", ["claim", "depends on"], rows))
+    acr = {a.claim: a for a in result.across}
+    B.append(("table", ["claim", "depends on"], [[c.id, acr[c.id].sensitivity_sentence()] for c in CLAIMS]))
     dep = sorted({k.split("=")[0] for a in result.across for k in a.changes()})
     if dep:
         B.append(("p", "Verdicts move with: " + ", ".join(
             f"`{n}` ({sum(any(k.split('=')[0] == n for k in a.changes()) for a in result.across)} claims)"
             for n in dep) + "."))
-
-    B.append(("h2", "Stability across root seeds"))
-    seeds = sorted({s for a in result.across for s in a.seeds})
-    rows = [[c.id] + [acr[c.id].seeds.get(s, "") for s in seeds] + ["stable" if acr[c.id].stable else "**unstable**"]
-            for c in CLAIMS]
-    B.append(("table", ["claim"] + [f"seed {s}" for s in seeds] + [""], rows))
-    unstable = [a.claim for a in result.across if not a.stable]
-    B.append(("p", f"{len(unstable)} of {len(CLAIMS)} verdicts change with the root seed"
-                   + (": " + ", ".join(unstable) + "." if unstable else ".")))
-
-    alt = [k for k in result.verdicts if k.startswith("leaf@")]
-    if alt:
-        k = alt[0]
-        ids = [c.id for c in CLAIMS if c.figure in ("Fig. 14", "Fig. 15")]
-        alt_v = {v.claim: v for v in result.verdicts[k]}
-        diff = [i for i in ids if alt_v[i].verdict != leaf[i].verdict]
-        at, base = k.split("@")[1], plan.full.sensitivity_robots
-        B.append(("h2", f"Figs. 14-15 at {at} robots"))
-        B.append(("p", f"The paper does not say at how many robots it measured Figs. 14-15. At {at} robots "
-                       f"instead of {base}, {len(diff)} of their {len(ids)} verdicts "
-                       + ("changes" if len(diff) == 1 else "change")
-                       + (": " + ", ".join(f"{i} ({leaf[i].verdict} at {base}, {alt_v[i].verdict} at {at})"
-                                           for i in diff) if diff else "") + "."))
-
-    B.append(("h2", "The paper's figures (leaf)"))
-    for fid in ("fig4", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15"):
-        B.append(("fig", fid))
     return B
+
+
+def _stability_blocks(result) -> list[tuple]:
+    B: list[tuple] = [("h2", "Stability across root seeds")]
+    B.append(("p", "The headline readings, leaf and shuffled on their full grid, at each root seed. A claim is "
+                   "unstable when its grade or any of its parts changes with the seed."))
+    cols = [(r, s) for r in READINGS for s in sorted({s for a in result.across for s in a.seeds.get(r, {})})]
+    rows = [[a.claim] + [a.seeds.get(r, {}).get(s, "") for r, s in cols] + ["stable" if a.stable else "**unstable**"]
+            for a in result.across]
+    B.append(("table", ["claim"] + [f"{r}, seed {s}" for r, s in cols] + [""], rows))
+    unstable = [a for a in result.across if not a.stable]
+    B.append(("p", f"{len(unstable)} of {len(CLAIMS)} claims change with the root seed"
+                   + (": " + " ".join(f"{a.claim}: {a.stability_sentence()}" for a in unstable) if unstable
+                      else ", in grade or in any part.")))
+    return B
+
+
+def _alt_blocks(result, plan) -> list[tuple]:
+    alt = [k for k in result.verdicts if k.startswith("leaf@")]
+    if not alt:
+        return []
+    k, leaf = alt[0], _verdicts_of(result, "leaf")
+    ids = [c.id for c in CLAIMS if c.figure in ("Fig. 14", "Fig. 15")]
+    alt_v = _verdicts_of(result, k)
+    diff = [i for i in ids if alt_v[i].verdict != leaf[i].verdict]
+    at, base = k.split("@")[1], plan.full.sensitivity_robots
+    return [("h2", f"Figs. 14-15 at {at} robots"),
+            ("p", f"The paper does not say at how many robots it measured Figs. 14-15. At {at} robots "
+                  f"instead of {base}, {len(diff)} of their {len(ids)} verdicts "
+                  + ("changes" if len(diff) == 1 else "change")
+                  + (": " + ", ".join(f"{i} ({leaf[i].verdict} at {base}, {alt_v[i].verdict} at {at})"
+                                      for i in diff) if diff else "") + ".")]
+
+
+def build_blocks(result, plan, *, trials, seed, quick) -> list[tuple]:
+    """The report, section by section, as blocks (rendered by :func:`render_md` and :func:`render_html`)."""
+    return (_header_blocks(result, plan, trials, seed, quick) + _matrix_blocks(result, plan)
+            + _evidence_blocks(result) + _claim_blocks(result, plan) + _provenance_blocks(result, plan)
+            + _sensitivity_blocks(result) + _stability_blocks(result) + _alt_blocks(result, plan)
+            + [("h2", "The paper's figures (leaf)")]
+            + [("fig", fid) for fid in ("fig4", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15")])
 
 
 def _facts(result, plan, trials, seed, quick) -> list[tuple[str, str]]:
@@ -359,9 +422,11 @@ figure{{margin:1.5em 0}}img{{max-width:100%;border:1px solid #eee}}figcaption{{f
 
 
 def claims_json(result, plan, *, trials, seed, quick) -> dict:
-    """Every claim under every reading: verdict, numbers with intervals, the test."""
+    """Every claim under every reading: grade, parts with their tests (p, Benjamini-Hochberg q,
+    Monte Carlo error of a bootstrap), numbers with intervals, the test."""
     def vd(v):
-        return {"verdict": v.verdict, "summary": v.summary, "parts": v.parts, "numbers": v.numbers}
+        return {"verdict": v.verdict, "summary": v.summary, "parts": v.parts, "numbers": v.numbers,
+                "tests": v.tests, "absence": v.absence}
 
     ctx = {c.key: c for c in result.contexts}
     claims = []
@@ -373,18 +438,28 @@ def claims_json(result, plan, *, trials, seed, quick) -> dict:
             "readings": {k: vd(result.verdicts[k][i]) for k in result.verdicts if ctx[k].kind == "reading"},
             "fixed_orders": {
                 "verdict": a.ensemble_verdict, "fraction_holds": None if math.isnan(a.fraction_holds) else a.fraction_holds,
-                "counts": a.ensemble,
+                "fractions": a.fractions(), "counts": a.ensemble,
                 "orders": [{"layout_seed": ctx[k].layout_seed, **vd(result.verdicts[k][i])}
                            for k in result.verdicts if ctx[k].kind == "ensemble"]},
             "sensitivity": {"defaults": a.baseline, **a.sensitivity},
             "sensitivity_summary": a.sensitivity_sentence(),
-            "seeds": {str(s): v for s, v in a.seeds.items()}, "stable": a.stable,
+            "seeds": {r: {str(s): v for s, v in by.items()} for r, by in a.seeds.items()}, "stable": a.stable,
+            "parts_that_move": {r: {k: {str(s): o for s, o in v.items()} for k, v in m.items()}
+                                for r, m in a.moved().items()},
+            "stability_summary": a.stability_sentence(),
             "other": {k: vd(result.verdicts[k][i]) for k in result.verdicts if ctx[k].kind == "alt"},
         })
     return {"weaverbots": __version__, "trials": trials, "seed": seed, "quick": quick,
             "overrides": result.overrides, "orders": plan.orders, "points": len(result.points),
             "computed": result.computed, "reused": result.reused, "trials_in_all": int(result.points.trials.sum()),
-            "timings": result.timings, "verdicts": list(VERDICTS), "claims": claims,
+            "timings": result.timings, "verdicts": list(VERDICTS), "outcomes": list(OUTCOMES),
+            "ensemble_rule": {"holds_at_least": ENSEMBLE_HOLDS, "most": ENSEMBLE_MOST,
+                              "rule": _grades_text().split("The ensemble of fixed orders, ")[1]},
+            "multiplicity": {r: {**multiplicity(result.verdicts[r]),
+                                 "sentence": multiplicity_sentence(r, multiplicity(result.verdicts[r]))}
+                             for r in READINGS if r in result.verdicts},
+            "absence": {r: absence_sentence(r, result.verdicts[r]) for r in READINGS if r in result.verdicts},
+            "claims": claims,
             # every context's verdicts, and the digest of what they were judged on
             "digest": result.digest,
             "contexts": {k: [{"claim": v.claim, **vd(v)} for v in vs] for k, vs in result.verdicts.items()}}

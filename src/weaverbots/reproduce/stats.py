@@ -1,5 +1,5 @@
 """The statistics behind the verdicts: differences of proportions, restricted
-mean time, robots needed to reach the highest rate, family-wise correction.
+mean time, means over successes, family-wise and false-discovery corrections.
 
 Everything works on the per-point summaries a sweep stores (``successes``,
 ``trials``, ``time_mean`` and ``time_std`` over successes): the study never
@@ -11,6 +11,8 @@ in :mod:`weaverbots.statistics`; this module uses them. Two RMSTs are compared
 with a z test (``n = 500``: the normal approximation of a mean is sound). A rule
 that fails more often cannot look faster: each failure costs the whole
 ``time_limit``.
+
+The robots needed to reach a rate, and their bootstrap, are in :mod:`.bootstrap`.
 """
 
 from __future__ import annotations
@@ -25,10 +27,6 @@ from .. import statistics as _stats
 #: Level of every interval and test (95% intervals, one-sided tests at 5%).
 ALPHA = _stats.ALPHA
 Z = NormalDist().inv_cdf(1 - ALPHA / 2)
-#: Parametric bootstrap draws for "robots needed" (seeded: the same numbers every
-#: run; each curve draws from its own stream, :func:`curve_seed`).
-BOOTSTRAP_DRAWS = 400
-BOOTSTRAP_SEED = 20110
 
 
 def diff_ci(k1, n1, k2, n2):
@@ -41,20 +39,54 @@ def diff_ci(k1, n1, k2, n2):
     return k1 / n1 - k2 / n2, np.asarray(low, float), np.asarray(high, float)
 
 
-def p_larger(k1, n1, k2, n2):
-    """One-sided p-value of ``p1 > p2``: the score test of statsmodels
-    ``test_proportions_2indep(method="score", alternative="larger")``.
+def p_larger(k1, n1, k2, n2, margin: float = 0.0):
+    """One-sided p-value of ``p1 - p2 > margin``: the score test of statsmodels
+    ``test_proportions_2indep(method="score", alternative="larger", value=margin)``.
 
+    At ``margin = 0`` (nearly every call) the test's pooled form is computed
+    here, the same numbers as statsmodels (a test checks it to 1e-12) without
+    its per-call overhead, which the thousands of calls of a study would pay.
     Where both rates are 0 (or both 1) there is nothing to test: p = 1."""
-    from statsmodels.stats.proportion import test_proportions_2indep
+    from scipy.special import ndtr
 
     k1, n1, k2, n2 = (np.atleast_1d(np.asarray(x, float)) for x in (k1, n1, k2, n2))
-    with np.errstate(all="ignore"):
-        p = test_proportions_2indep(k1, n1, k2, n2, method="score", alternative="larger").pvalue
+    if margin:
+        from statsmodels.stats.proportion import test_proportions_2indep
+
+        with np.errstate(all="ignore"):
+            p = test_proportions_2indep(k1, n1, k2, n2, value=margin, method="score", alternative="larger").pvalue
+    else:
+        with np.errstate(all="ignore"):
+            pooled = (k1 + k2) / (n1 + n2)
+            var = pooled * (1 - pooled) * (1 / n1 + 1 / n2) * (n1 + n2) / (n1 + n2 - 1)
+            p = ndtr(-(k1 / n1 - k2 / n2) / np.sqrt(var))
     p = np.nan_to_num(np.atleast_1d(np.asarray(p, float)), nan=1.0)
-    same = (k1 / n1 == k2 / n2)
-    p[same] = np.maximum(p[same], 0.5)  # equal rates are never evidence either way
+    same = (k1 / n1 - k2 / n2 == margin)
+    p[same] = np.maximum(p[same], 0.5)  # a difference at the margin is never evidence either way
     return p
+
+
+def p_rate_above(k, n, rate):
+    """One-sided exact binomial p-value of "the rate is above ``rate``": ``P(X >= k)``
+    for ``X ~ Binomial(n, rate)`` (SciPy's ``bdtrc``, ``P(X > k - 1)``)."""
+    from scipy.special import bdtrc
+
+    return np.atleast_1d(bdtrc(np.asarray(k, float) - 1, np.asarray(n, float).astype(np.int64), rate))
+
+
+def p_rate_below(k, n, rate):
+    """One-sided exact binomial p-value of "the rate is below ``rate``": ``P(X <= k)`` (SciPy's ``bdtr``)."""
+    from scipy.special import bdtr
+
+    return np.atleast_1d(bdtr(np.asarray(k, float), np.asarray(n, float).astype(np.int64), rate))
+
+
+def any_of(p) -> float:
+    """One p-value for "significant at some of these tests" (Bonferroni: the
+    smallest times their number), how a part made of one test per robot
+    count enters the false-discovery correction across claims."""
+    p = np.asarray(p, float)
+    return float(min(1.0, p.min() * p.size)) if p.size else 1.0
 
 
 def holm(pvalues) -> np.ndarray:
@@ -73,6 +105,24 @@ def holm(pvalues) -> np.ndarray:
     adj = np.minimum(1.0, np.maximum.accumulate(p[order] * (m - np.arange(m))))
     out = np.empty(m)
     out[order] = adj
+    return out
+
+
+def bh(pvalues) -> np.ndarray:
+    """Benjamini-Hochberg q-values: the same numbers as statsmodels
+    ``multipletests(method="fdr_bh")`` (a test checks it), computed here for the
+    reason :func:`holm` is.
+
+    Sorted ascending, the ``i``-th p-value (1-based) of ``m`` is multiplied by
+    ``m / i``; the running minimum from the top keeps the q-values monotone."""
+    p = np.asarray(pvalues, float)
+    m = p.size
+    if m == 0:
+        return p
+    order = np.argsort(p, kind="stable")
+    q = np.minimum(1.0, np.minimum.accumulate((p[order] * m / np.arange(1, m + 1))[::-1])[::-1])
+    out = np.empty(m)
+    out[order] = q
     return out
 
 
@@ -113,6 +163,41 @@ def p_welch_smaller(m1, s1, k1, m2, s2, k2):
     return p
 
 
+def welch_contrast(d, v, df_parts, w) -> tuple:
+    """A weighted sum ``sum(w * d)`` of independent differences of means, its
+    standard error and its Welch-Satterthwaite degrees of freedom.
+
+    ``v`` is each difference's variance (``s_a**2 / k_a + s_b**2 / k_b``) and
+    ``df_parts`` its Satterthwaite denominator (``(s_a**2 / k_a)**2 / (k_a - 1)
+    + (s_b**2 / k_b)**2 / (k_b - 1)``; 0 for a normal approximation, which
+    gives infinite degrees of freedom). Returns ``(estimate, se, df)``."""
+    d, v, df_parts, w = (np.asarray(x, float) for x in (d, v, df_parts, w))
+    if d.size == 0:
+        return math.nan, math.nan, math.nan
+    var = float((w ** 2 * v).sum())
+    den = float((w ** 4 * df_parts).sum())
+    return float((w * d).sum()), math.sqrt(var), var ** 2 / den if den > 0 else math.inf
+
+
+def p_t_larger(est, se, df, null: float = 0.0) -> float:
+    """One-sided p-value of ``est > null`` from a t statistic with ``df`` degrees of freedom."""
+    from scipy.stats import t
+
+    if not (se > 0) or math.isnan(est):
+        return 1.0 if math.isnan(est) or est <= null else 0.0
+    return float(t.sf((est - null) / se, df))
+
+
+def t_interval(est, se, df) -> tuple:
+    """95% interval ``est +- t(df) se``."""
+    from scipy.stats import t
+
+    if not (se > 0):
+        return est, est
+    h = float(t.ppf(1 - ALPHA / 2, df)) * se
+    return est - h, est + h
+
+
 def p_var_smaller(s1, k1, s2, k2):
     """One-sided F-test p-value of ``sd1 < sd2`` over successes (SciPy ``f``).
 
@@ -127,72 +212,23 @@ def p_var_smaller(s1, k1, s2, k2):
     return p
 
 
-def plateau(rates: np.ndarray, robots: np.ndarray, tol: float) -> np.ndarray:
-    """Robots needed to reach the highest rate: the fewest robots whose rate is
-    within ``tol`` of the curve's best (not below it by more than sampling error).
-
-    What comes after does not matter: a curve that rises and then falls
-    (crowding) reaches its highest rate where it first comes within ``tol`` of
-    it, not at the last count measured. ``rates`` has the robot counts (in
-    ascending order) on its last axis (any leading axes are bootstrap draws);
-    returns one robot count per curve."""
-    rates = np.atleast_2d(rates)
-    ok = rates >= rates.max(axis=-1, keepdims=True) - tol
-    return np.asarray(robots)[np.argmax(ok, axis=-1)]
-
-
-def curve_seed(*names: str) -> np.random.SeedSequence:
-    """The bootstrap seed of one curve: :data:`BOOTSTRAP_SEED` with a stable
-    digest (SHA-256, not Python's salted ``hash``) of the curve's names, e.g.
-    ``curve_seed("s1", "rvb")``.
-
-    Each curve has its own stream, so two curves' draws are independent, as the
-    curves are: comparing them draw by draw (``p_fewer``) is then a comparison
-    of two independent bootstraps, not one under a shared coupling of their
-    binomial draws. The same names give the same numbers every run."""
-    import hashlib
-
-    digest = hashlib.sha256("\x00".join(names).encode()).digest()
-    return np.random.SeedSequence([BOOTSTRAP_SEED, int.from_bytes(digest[:8], "little")])
-
-
-def robots_needed(successes, trials, robots, tol: float, draws: int = BOOTSTRAP_DRAWS,
-                  seed=BOOTSTRAP_SEED):
-    """Robots needed to reach the highest rate, with a parametric bootstrap.
-
-    The estimate is :func:`plateau` of the measured rates; its uncertainty
-    comes from redrawing every point's successes from its binomial
-    (``numpy.random.default_rng(seed)``, so the same inputs give the same
-    interval; give each curve its own :func:`curve_seed`). Returns
-    ``(estimate, low, high, samples)``: a 95% percentile interval and the
-    ``draws`` bootstrap estimates."""
-    k = np.asarray(successes, float)
-    n = np.asarray(trials, float)
-    robots = np.asarray(robots)
-    est = int(plateau(k / n, robots, tol)[0])
-    rng = np.random.default_rng(seed)
-    sim = rng.binomial(n.astype(np.int64), k / n, size=(draws, k.size)) / n
-    samples = plateau(sim, robots, tol)
-    lo, hi = np.percentile(samples, [100 * ALPHA / 2, 100 * (1 - ALPHA / 2)], method="lower")
-    return est, int(lo), int(hi), samples
-
-
-def near_best(successes, trials) -> np.ndarray:
+def near_best(successes, trials) -> tuple[np.ndarray, np.ndarray]:
     """Which points are not significantly worse than the best of their curve.
 
     Each point is tested against the best one (one-sided score test), Holm
-    across the curve's points: the "optimal range" with its uncertainty."""
+    across the curve's points: the "optimal range" with its uncertainty.
+    Returns the mask and the Holm-adjusted p-values (1 at the best)."""
     k = np.asarray(successes, float)
     n = np.asarray(trials, float)
     if k.size == 0:
-        return np.zeros(0, bool)
+        return np.zeros(0, bool), np.zeros(0)
     i = int(np.argmax(k / n))
     p = p_larger(np.full(k.size, k[i]), np.full(k.size, n[i]), k, n)
     others = np.arange(k.size) != i
-    keep = np.ones(k.size, bool)
+    adj = np.ones(k.size)
     if others.any():
-        keep[others] = holm(p[others]) >= ALPHA
-    return keep
+        adj[others] = holm(p[others])
+    return adj >= ALPHA, adj
 
 
 def missing(x) -> bool:

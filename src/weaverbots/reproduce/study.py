@@ -9,13 +9,15 @@ one set of parameters. The study is many contexts:
   (robots 3..20, every alpha and KeBase);
 * ``fixed:K``: the paper's own reading, one fixed random order per scenario
   (``layout="fixed"``, ``layout_seed=K``), an ensemble of ``orders`` of them;
-* ``leaf/coarse``: leaf on the coarse grid, the baseline the sensitivity and
-  stability contexts are compared with (a subset of ``leaf``'s points);
+* ``leaf/coarse``: leaf on the coarse grid, the baseline the sensitivity
+  contexts are compared with (a subset of ``leaf``'s points);
 * ``set:NAME=VALUE``: one reconstructed parameter moved (leaf, coarse grid);
-* ``seed:S``: leaf on the coarse grid at another root seed;
+* ``leaf/seed+K`` and ``shuffled/seed+K``: the headline readings on their own
+  full grid at another root seed, so that stability is measured where the
+  headline verdicts are;
 * ``leaf@16``: Figs. 14-15 at 16 robots (the paper does not say how many).
 
-The ensemble, sensitivity and seed contexts use the coarse grid so that the
+The ensemble and sensitivity contexts use the coarse grid so that the
 whole study fits its time budget (see ``bench/bench_reproduce.py``). A point
 shared by several contexts is run once; every point goes through the
 results store, so a rerun is instant and an interrupted run resumes.
@@ -44,8 +46,10 @@ COARSE_ALPHAS = (0.25, 0.5, 1.0, 1.5, 2.0, 3.0)
 COARSE_KE_BASES = (10.0, 30.0, 60.0, 90.0, 120.0, 180.0)
 #: Fixed random orders per scenario in the ensemble (the issue asks for >= 32).
 ORDERS = 32
-#: Root seeds of the stability study: the run's seed and the next ones.
+#: Root seeds of the stability study: the run's seed and the next ones (the issue asks for >= 3).
 SEEDS = 3
+#: The headline readings, each run at every root seed of the stability study.
+READINGS = ("leaf", "shuffled")
 #: Each reconstructed parameter (MODEL.md) at a few plausible values around its
 #: default. ``alpha`` and ``ke_base`` here are those of Figs. 10-13's curves
 #: (Figs. 14-15 sweep them anyway).
@@ -107,7 +111,7 @@ class Context:
 
     key: str  #: e.g. ``leaf``, ``fixed:7``, ``set:capacity=0``, ``seed:1``
     kind: str  #: ``reading``, ``ensemble``, ``baseline``, ``sensitivity``, ``seed``, ``alt``
-    layout: str
+    layout: str  #: ``leaf``, ``shuffled`` or ``fixed``; a ``reading`` or ``seed`` context's reading
     layout_seed: int = 0
     seed_offset: int = 0
     change: tuple | None = None  #: (name, value) moved from its default
@@ -127,11 +131,12 @@ class Entry:
 
 def contexts(plan: StudyPlan) -> list[Context]:
     """Every context of the study, the headline readings first."""
-    out = [Context("leaf", "reading", "leaf", grid="full"), Context("shuffled", "reading", "shuffled", grid="full")]
+    out = [Context(r, "reading", r, grid="full") for r in READINGS]
     out += [Context(f"fixed:{k}", "ensemble", "fixed", layout_seed=k) for k in range(plan.orders)]
     out.append(Context("leaf/coarse", "baseline", "leaf"))
     out += [Context(f"set:{n}={_fmt(v)}", "sensitivity", "leaf", change=(n, v)) for n, v in plan.perturbations]
-    out += [Context(f"seed:+{k}", "seed", "leaf", seed_offset=k) for k in range(1, plan.seeds)]
+    out += [Context(f"{r}/seed+{k}", "seed", r, seed_offset=k, grid="full") for k in range(1, plan.seeds)
+            for r in READINGS]
     if plan.alt_sensitivity_robots:
         out.append(Context(f"leaf@{plan.alt_sensitivity_robots}", "alt", "leaf", grid="full",
                            sensitivity_robots=plan.alt_sensitivity_robots))
