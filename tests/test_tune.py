@@ -347,7 +347,7 @@ def test_calibration_search_and_confirmation_with_a_scoring_hook(tmp_path):
 
     def hook(overrides, seed, trials, layout_seed):
         v = {"wait": "holds" if overrides["w_time"] >= 200 else "does not hold",
-             "reset": "holds" if overrides["reset_wait"] else "partly holds", "never": "does not hold"}
+             "reset": "holds" if overrides["reset_wait"] else "partly holds", "never": "inconclusive"}
         return sum({"holds": 1, "partly holds": 0.5}.get(x, 0) for x in v.values()), v
 
     res = calibrate(tmp_path / "cal", hook, ["capacity", "w_time", "alpha", "reset_wait"], budget=16, trials=10,
@@ -356,16 +356,48 @@ def test_calibration_search_and_confirmation_with_a_scoring_hook(tmp_path):
     assert res.json["defaults"]["score"] == 0.5  # w_time 150, reset_wait off
     assert res.best["score"] == 2.0 and set(res.gained) == {"wait", "reset"}
     assert res.distance["w_time"]["changed"] and res.best["w_time"] >= 200
-    assert "wait, reset" in (tmp_path / "cal" / "calibration.md").read_text() or \
-        "reset, wait" in (tmp_path / "cal" / "calibration.md").read_text()
+    text = (tmp_path / "cal" / "calibration.md").read_text()
+    assert "wait, reset" in text or "reset, wait" in text
+    assert "score (selection)" in text and "score (confirmation)" in text and "(chosen)" in text
+
+
+def test_calibration_chooses_on_selection_data_never_on_the_confirmation(tmp_path):
+    # A hook whose claim "x" holds for the largest w_time on the search and the
+    # selection data, but for the smallest on the confirmation's fresh orders:
+    # the candidate best only on the confirmation must not be chosen.
+    from weaverbots.tuning.calibration import calibrate
+    from weaverbots.tuning.study import confirm_seed
+
+    calls = []
+
+    def hook(overrides, seed, trials, layout_seed):
+        calls.append((seed, layout_seed, overrides["w_time"]))
+        w = overrides["w_time"]
+        fresh = seed == confirm_seed(0)
+        good = (300 - w if fresh else w) / 240  # 0..1 over the plausible range 60..300
+        return good, {"x": "holds" if good > 0.5 else "does not hold"}
+
+    res = calibrate(None, hook, ["w_time"], budget=12, trials=10, orders=1, confirm_top=4, confirm_trials=10)
+    table = res.candidates[res.candidates.number.notna()]
+    assert len(table) == 4
+    chosen = table[table.chosen].iloc[0]
+    assert chosen.score_select == table.score_select.max()  # the best on the selection data
+    # the confirmation's seed scored only the chosen candidate and the defaults, once each
+    fresh = [c for c in calls if c[0] == confirm_seed(0) and c[1] == 3]
+    assert sorted(w for _, _, w in fresh) == sorted([150, chosen.w_time])
+    assert {(s, o) for s, o, _ in calls} == {(0, 1), (res.json["selection"]["seed"], 2), (confirm_seed(0), 3)}
+    # had the confirmation chosen, it would have taken the smallest w_time: the hook says so
+    assert chosen.w_time == table.w_time.max() and table.w_time.min() < chosen.w_time
+    assert hook({"w_time": table.w_time.min()}, confirm_seed(0), 10, 3)[0] > res.best["score"]
 
 
 def test_calibration_hook_scores_the_reproductions_verdicts():
-    from weaverbots.cli.tune import claims_hook
+    from weaverbots.calibrate import claims_hook
     from weaverbots.reproduce.claims import CLAIMS
 
     score, verdicts = claims_hook(workers=1)({"w_time": 120}, 0, 10, 3)
     assert set(verdicts) == {c.id for c in CLAIMS}
+    # an inconclusive claim, like one that does not hold, scores nothing
     assert score == sum({"holds": 1.0, "partly holds": 0.5}.get(v, 0.0) for v in verdicts.values())
 
 

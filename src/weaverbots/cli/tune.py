@@ -214,22 +214,6 @@ def conjecture_cmd(
                   f"report: {out / 'report.md'}; optima: {out / 'optima.csv'} and {out / 'optima.json'}")
 
 
-def claims_hook(workers: int | None = None, engine: str | None = None):
-    """The calibration's scoring hook, built from the reproduction (the command line may import both).
-
-    ``(overrides, seed, trials, layout_seed) -> (claim_score, {claim: verdict})``:
-    the reproduction's verdicts on its coarse plan under one fixed random order.
-    """
-    from ..reproduce import claim_score, evaluate_claims
-
-    def hook(overrides, seed, trials, layout_seed):
-        verdicts = evaluate_claims(overrides, seed=seed, trials=trials, layout="fixed", layout_seed=layout_seed,
-                                   quick=True, workers=workers, engine=engine)
-        return claim_score(verdicts), {v.claim: v.verdict for v in verdicts}
-
-    return hook
-
-
 def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: str | None, seed: str,
                     workers: str | None, engine: str | None, quick: bool, sets: list[str], scheduler: str | None,
                     json_out: bool) -> None:
@@ -239,9 +223,9 @@ def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: s
     anything is written. Defaults: 40 candidates of 100 trials per point (8
     of 40 with ``--quick``).
     """
+    from ..calibrate import calibrate_reconstruction
     from ..errors import ParameterError
-    from ..reproduce.provenance import sources
-    from ..tuning.calibration import calibrate as run, reconstructed_parameters, summary
+    from ..tuning.calibration import summary
 
     if not calibrate:
         raise ParameterError("budget", budget, "allowed only with --calibrate")
@@ -258,8 +242,7 @@ def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: s
     seed_n = int_option("seed", seed, 0)
     workers_n = None if workers is None else int_option("workers", workers, 1)
     folder = out / "calibration"
-    res = run(folder, claims_hook(workers_n, engine), reconstructed_parameters(sources()), budget_n,
-              trials=trials_n, seed=seed_n, confirm_trials=3 * trials_n)
+    res = calibrate_reconstruction(folder, budget_n, trials=trials_n, seed=seed_n, workers=workers_n, engine=engine)
     if json_out:
         sys.stdout.write(to_json(res.json) + "\n")
         return

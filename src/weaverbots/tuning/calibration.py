@@ -10,25 +10,31 @@ objects in random order (the ``fixed`` layout: one random order per point,
 
 * Score of a candidate: the reproduction's score of its statistical
   verdicts (:func:`weaverbots.reproduce.claim_score`: claims that hold, plus
-  half of each that partly holds, from
-  :func:`weaverbots.reproduce.evaluate_claims` on its coarse plan), averaged
-  over the ``orders`` random orders. The reproduction and tuning are sibling
-  layers that do not import each other, so the scoring comes in as a hook,
+  half of each that partly holds; an inconclusive claim scores nothing, as
+  one that does not hold, from :func:`weaverbots.reproduce.evaluate_claims` on
+  its coarse plan), averaged over the ``orders`` random orders. The
+  reproduction and tuning are sibling layers that do not import each other,
+  so the scoring comes in as a hook,
   ``evaluate(overrides, seed, trials, layout_seed) -> (score, {claim: verdict})``,
-  which the command line builds from the reproduction
-  (:func:`weaverbots.cli.tune.claims_hook`), as it passes the provenance
-  table's reconstructed parameters.
+  which :mod:`weaverbots.calibrate` builds from the reproduction, as it passes
+  the provenance table's reconstructed parameters.
 * Search: Optuna TPE, asked and recorded as in :mod:`.study` (batches, a
   sampler seeded per trial, a SQLite record), so a killed run resumes with
   the same answer. Evaluations are not points of a results store (the
   verdicts need the whole study's points per candidate); a rerun recomputes
   only the evaluations that were not recorded.
-* Guard against overfitting: the top ``confirm_top`` candidates and MODEL.md's
-  defaults are scored again on a fresh root seed
-  (:func:`~weaverbots.tuning.study.confirm_seed`) and a fresh set of random
-  orders (``layout_seed`` ``orders + 1`` .. ``2 * orders``), with
-  ``confirm_trials`` trials per point. The best is the candidate with the
-  highest confirmed score.
+* Choosing, on selection data only: the best of many noisy evaluations is
+  biased upward, so the top ``confirm_top`` candidates of the search (and
+  MODEL.md's defaults, for comparison) are scored again on the *selection*
+  seed (:func:`select_seed`) and orders (``layout_seed`` ``orders + 1`` ..
+  ``2 * orders``), with ``confirm_trials`` trials per point; the best is the
+  candidate with the highest selection score.
+* Confirming, on data that played no part in choosing: the best and the
+  defaults are scored once more on a fresh root seed
+  (:func:`~weaverbots.tuning.study.confirm_seed`) and fresh orders
+  (``2 * orders + 1`` .. ``3 * orders``). The report shows the search, the
+  selection and the confirmation scores; only the last is an unbiased
+  estimate of what the best makes hold.
 
 The report says which claims the best makes hold that the defaults do not
 (on the confirmation), which claims no evaluated setting made hold in any
@@ -47,7 +53,7 @@ from ..params import defaults
 from .objectives import Estimate, Objective
 from .run import check_out, json_text
 from .space import Dimension, parse_space
-from .study import STUDY_FILE, Tuner, confirm_seed, open_storage
+from .study import STUDY_FILE, Tuner, confirm_seed, derived_seed, open_storage
 
 #: Plausible ranges of the reconstructed settings: around MODEL.md's default,
 #: wide enough to change the dynamics, never past what the paper's words
@@ -139,11 +145,28 @@ def score(evaluate: Callable, overrides: dict[str, Any], seed: int, trials: int,
     return out
 
 
+def select_seed(seed: int) -> int:
+    """The root seed the top candidates are scored again on, to choose the best
+    (neither the search's seed nor the confirmation's)."""
+    return derived_seed("calibration-select", seed)
+
+
+def _holds_in_all(rows) -> list[str]:
+    return sorted(c for c in rows[0]["verdicts"] if all(r["verdicts"][c] == "holds" for r in rows)) if rows else []
+
+
+def _held(rows_list) -> tuple[set, set]:
+    """The claims evaluated, and those that held, in any order of any of ``rows_list``."""
+    every = {c for rows in rows_list for vs in rows for c in vs}
+    held = {c for rows in rows_list for vs in rows for c, v in vs.items() if v == "holds"}
+    return every, held
+
+
 @dataclass
 class CalibrationResult:
     """What the calibration found (see :func:`calibrate`)."""
 
-    candidates: Any  #: DataFrame: the confirmed candidates and the defaults
+    candidates: Any  #: DataFrame: the defaults and the top candidates with their search, selection and confirmation scores
     best: dict
     gained: list  #: claims holding (in every fresh order) under the best but not the defaults
     never: list  #: claims that held under no evaluated setting in any order
@@ -151,6 +174,34 @@ class CalibrationResult:
     budget: int
     spec: dict
     json: dict = field(default_factory=dict)
+
+
+def _check_counts(**counts) -> None:
+    for name, v in counts.items():
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ParameterError(name, v, "allowed: a positive integer")
+
+
+def _search(tuner: Tuner, evaluate: Callable, budget: int, seed: int, trials: int, orders: list[int]) -> list:
+    """Ask and tell the search's candidates; returns the recorded trials with values."""
+    while True:
+        batch = tuner.next_batch(budget)
+        if not batch:
+            break
+        for cand in batch:
+            rows = score(evaluate, cand.values, seed, trials, orders)
+            tuner.tell(cand, rows, extra={"verdicts": [r["verdicts"] for r in rows]})
+    return [t for t in tuner.recorded() if t.values is not None]
+
+
+def _distance(space_: Sequence[Dimension], best: dict, base: dict) -> dict:
+    out = {}
+    for dim in space_:
+        v, b = best.get(dim.name), base[dim.name]
+        out[dim.name] = {"default": b, "best": v, "changed": v != b}
+        if dim.kind != "categorical":
+            out[dim.name]["share_of_range"] = abs(float(v) - float(b)) / (dim.high - dim.low)
+    return out
 
 
 def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[str], budget: int = 40, *,
@@ -168,7 +219,9 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
     trials, seed, orders : int
         Trials per point of each evaluation, root seed, random orders per candidate.
     confirm_top, confirm_trials : int
-        Candidates confirmed on a fresh seed and fresh orders, and their trials per point.
+        Candidates scored again on the selection seed and orders (the best of
+        them is chosen there, then confirmed on a fresh seed and fresh orders),
+        and the trials per point of both.
     evaluate : callable
         The scoring hook, ``(overrides, seed, trials, layout_seed) -> (score, {claim: verdict})``.
     parameters : list of str
@@ -178,10 +231,7 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
 
     from ..checks import check_seed, check_trials
 
-    for name, v in (("budget", budget), ("orders", orders), ("confirm_top", confirm_top),
-                    ("confirm_trials", confirm_trials)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise ParameterError(name, v, "allowed: a positive integer")
+    _check_counts(budget=budget, orders=orders, confirm_top=confirm_top, confirm_trials=confirm_trials)
     spec = CalibrationSpec(space(parameters), check_trials(trials), check_seed(seed), orders)
     folder = None
     if out is not None:
@@ -190,69 +240,60 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
             Tuner(spec, open_storage(folder), "calibration")
         folder.mkdir(parents=True, exist_ok=True)
     tuner = Tuner(spec, open_storage(folder), "calibration")
-    tune_orders = list(range(1, orders + 1))
-    while True:
-        batch = tuner.next_batch(budget)
-        if not batch:
-            break
-        for cand in batch:
-            rows = score(evaluate, cand.values, seed, trials, tune_orders)
-            tuner.tell(cand, rows, extra={"verdicts": [r["verdicts"] for r in rows]})
-
-    done = [t for t in tuner.recorded() if t.values is not None]
-    never_set = None
-    for t in done:
-        held = {c for vs in t.user_attrs.get("verdicts", []) for c, v in vs.items() if v == "holds"}
-        all_claims = {c for vs in t.user_attrs.get("verdicts", []) for c in vs}
-        never_set = (all_claims if never_set is None else never_set) - held
+    done = _search(tuner, evaluate, budget, seed, trials, list(range(1, orders + 1)))
     from .confirm import select
 
-    picks = select(tuner, confirm_top)
     dflt = defaults()
     base = {d.name: dflt[d.name] for d in spec.space}
-    fresh_seed = confirm_seed(seed)
-    fresh_orders = list(range(orders + 1, 2 * orders + 1))
-    recs = []
-    for label, values, number in [("defaults", base, None)] + [(f"trial {c['number']}", c["values"], c["number"])
-                                                               for c in picks]:
-        rows = score(evaluate, values, fresh_seed, confirm_trials, fresh_orders)
-        est = _claims_estimate(rows)
-        tuned = next((t.values[0] for t in done if t.number == number), math.nan)
-        holds_all = sorted(c for c in rows[0]["verdicts"] if all(r["verdicts"][c] == "holds" for r in rows))
-        recs.append({"candidate": label, "number": number, **values, "score_tuned": tuned, "score": est.value,
-                     "scores": [r["score"] for r in rows], "holds": holds_all,
-                     "verdicts": [r["verdicts"] for r in rows]})
-    for r in recs:  # the confirmation's verdicts count too: "never" means in no evaluation at all
-        held = {c for vs in r["verdicts"] for c, v in vs.items() if v == "holds"}
-        never_set = ({c for vs in r["verdicts"] for c in vs} if never_set is None else never_set) - held
-    n_claims = len(recs[0]["verdicts"][0]) if recs and recs[0]["verdicts"] else 0
-    table = pd.DataFrame(recs)
-    cands = table[table.candidate != "defaults"]
-    best = (cands.sort_values(["score", "number"], ascending=[False, True]).iloc[0].to_dict()
-            if len(cands) else {})
-    d = table.iloc[0].to_dict()
+    recs = [{"candidate": "defaults", "number": None, **base, "score_tuned": math.nan}]
+    recs += [{"candidate": f"trial {c['number']}", "number": c["number"], **c["values"],
+              "score_tuned": next(t.values[0] for t in done if t.number == c["number"])}
+             for c in select(tuner, confirm_top)]
+    names = [d.name for d in spec.space]
+    selection = (select_seed(seed), list(range(orders + 1, 2 * orders + 1)))
+    confirmation = (confirm_seed(seed), list(range(2 * orders + 1, 3 * orders + 1)))
+    # choose on the selection data: the top candidates and the defaults scored again there
+    for r in recs:
+        r.update({f"{k}_select": v for k, v in _scored(evaluate, r, names, *selection, confirm_trials).items()})
+    cands = [r for r in recs if r["number"] is not None]
+    best = max(cands, key=lambda r: (r["score_select"], r["score_tuned"], -r["number"])) if cands else None
+    # confirm the choice, and the defaults, on data that played no part in it
+    for r in recs:
+        r["chosen"] = r is best
+        r.update(_scored(evaluate, r, names, *confirmation, confirm_trials) if r is best or r is recs[0]
+                 else {"score": math.nan, "scores": [], "holds": [], "verdicts": []})
+    every, held = _held([t.user_attrs.get("verdicts", []) for t in done]
+                        + [r["verdicts_select"] + r["verdicts"] for r in recs])
+    d, best = recs[0], dict(best) if best else {}
     gained = sorted(set(best.get("holds", [])) - set(d["holds"])) if best else []
     lost = sorted(set(d["holds"]) - set(best.get("holds", []))) if best else []
-    distance = {}
-    for dim in spec.space:
-        v, b = best.get(dim.name), base[dim.name]
-        if dim.kind == "categorical":
-            distance[dim.name] = {"default": b, "best": v, "changed": v != b}
-        else:
-            distance[dim.name] = {"default": b, "best": v, "changed": v != b,
-                                  "share_of_range": abs(float(v) - float(b)) / (dim.high - dim.low)}
-    res = CalibrationResult(table, best, gained, sorted(never_set or []), distance, budget, spec.record())
-    res.json = {"spec": spec.record(), "budget": budget, "claims": n_claims, "confirm": {"seed": fresh_seed, "orders": fresh_orders,
-                                                                     "trials": confirm_trials},
+    distance = _distance(spec.space, best, base) if best else {}
+    table = pd.DataFrame(recs)
+    res = CalibrationResult(table, best, gained, sorted(every - held), distance, budget, spec.record())
+    res.json = {"spec": spec.record(), "budget": budget, "claims": len(d["verdicts"][0]) if d["verdicts"] else 0,
+                "selection": {"seed": selection[0], "orders": selection[1], "trials": confirm_trials},
+                "confirm": {"seed": confirmation[0], "orders": confirmation[1], "trials": confirm_trials},
                 "best": best, "defaults": d, "gained": gained, "lost": lost, "never": res.never,
                 "distance": distance, "candidates": table.to_dict(orient="records")}
     if folder is not None:
-        from .._io import atomic_write_text
-
-        atomic_write_text(folder / "candidates.csv", table.drop(columns=["verdicts"]).to_csv(index=False))
-        atomic_write_text(folder / "calibration.json", json_text(res.json) + "\n")
-        atomic_write_text(folder / "calibration.md", report(res))
+        _write(folder, res)
     return res
+
+
+def _scored(evaluate: Callable, r: dict, names: list[str], seed: int, orders: list[int], trials: int) -> dict:
+    """A candidate's score, per-order scores, claims holding in every order, and verdicts, on one seed and orders."""
+    rows = score(evaluate, {n: r[n] for n in names}, seed, trials, orders)
+    return {"score": _claims_estimate(rows).value, "scores": [x["score"] for x in rows],
+            "holds": _holds_in_all(rows), "verdicts": [x["verdicts"] for x in rows]}
+
+
+def _write(folder: Path, res: CalibrationResult) -> None:
+    from .._io import atomic_write_text
+
+    atomic_write_text(folder / "candidates.csv", res.candidates.drop(columns=["verdicts", "verdicts_select"])
+                      .to_csv(index=False))
+    atomic_write_text(folder / "calibration.json", json_text(res.json) + "\n")
+    atomic_write_text(folder / "calibration.md", report(res))
 
 
 def summary(res: CalibrationResult) -> str:
@@ -261,17 +302,20 @@ def summary(res: CalibrationResult) -> str:
         return "No candidate was evaluated."
     d = res.json["defaults"]
     changed = [n for n, v in res.distance.items() if v["changed"]]
-    conf = res.json["confirm"]
-    s = (f"Under random orders, the best reconstruction found ({res.budget} candidates searched) scores "
-         f"{res.best['score']:.2f} of {res.json['claims']} claims (a claim that partly holds counts 1/2) on a fresh seed and {len(conf['orders'])} fresh orders "
-         f"({conf['trials']} trials per point; per order {', '.join(f'{x:g}' for x in res.best['scores'])}), "
+    conf, sel = res.json["confirm"], res.json["selection"]
+    s = (f"Under random orders, the best reconstruction found ({res.budget} candidates searched, the best of "
+         f"the top {len(res.candidates) - 1} chosen on a selection seed and {len(sel['orders'])} selection orders, "
+         f"where it scores {res.best['score_select']:.2f} against {d['score_select']:.2f} for the defaults) "
+         f"scores {res.best['score']:.2f} of {res.json['claims']} claims (a claim that partly holds counts 1/2; "
+         f"inconclusive, nothing) on a fresh seed and {len(conf['orders'])} fresh orders that played no part in "
+         f"choosing it ({conf['trials']} trials per point; per order {', '.join(f'{x:g}' for x in res.best['scores'])}), "
          f"against {d['score']:.2f} for MODEL.md's defaults (per order {', '.join(f'{x:g}' for x in d['scores'])}); "
-         f"it changes "
-         f"{len(changed)} of {len(res.distance)} settings ({', '.join(f'{n}={_v(res.best[n])}' for n in changed) or 'none'}). ")
+         f"it changes {len(changed)} of {len(res.distance)} settings "
+         f"({', '.join(f'{n}={_v(res.best[n])}' for n in changed) or 'none'}). ")
     s += (f"Claims it makes hold in every fresh order that the defaults do not: {', '.join(res.gained)}. "
           if res.gained else "It makes no claim hold in every fresh order that the defaults do not. ")
-    s += (f"Claims that held under no evaluated setting in any order, search or confirmation: {', '.join(res.never)}."
-          if res.never else "Every claim held under some evaluated setting in some order.")
+    s += (f"Claims that held under no evaluated setting in any order, search, selection or confirmation: "
+          f"{', '.join(res.never)}." if res.never else "Every claim held under some evaluated setting in some order.")
     return s
 
 
@@ -279,16 +323,27 @@ def _v(x):
     return str(x).lower() if isinstance(x, bool) else f"{x:.3g}" if isinstance(x, float) else str(x)
 
 
+def _score(x, xs=None) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    return f"{x:.2f}" + (f" ({', '.join(f'{s:g}' for s in xs)})" if xs else "")
+
+
 def report(res: CalibrationResult) -> str:
     """``calibration.md``."""
+    names = [d["name"] for d in res.spec["space"]]
     lines = ["# Calibration of the reconstruction under random orders", "", summary(res), "",
-             "| candidate | " + " | ".join(d["name"] for d in res.spec["space"]) + " | score (search) | score (fresh) |",
-             "|---|" + "---|" * (len(res.spec["space"]) + 2)]
+             "| candidate | " + " | ".join(names) + " | score (search) | score (selection) | score (confirmation) |",
+             "|---|" + "---|" * (len(names) + 3)]
     for r in res.candidates.to_dict(orient="records"):
-        lines.append(f"| {r['candidate']} | " + " | ".join(_v(r[d['name']]) for d in res.spec["space"])
-                     + f" | {'-' if r['number'] is None or (isinstance(r['number'], float) and math.isnan(r['number'])) else _v(r['score_tuned'])}"
-                     f" | {r['score']:.2f} ({', '.join(f'{s:g}' for s in r['scores'])}) |")
-    lines += ["", "Distance from MODEL.md's defaults (numeric: share of the searched range):", ""]
+        label = r["candidate"] + (" (chosen)" if r["chosen"] else "")
+        lines.append(f"| {label} | " + " | ".join(_v(r[n]) for n in names)
+                     + f" | {_score(r['score_tuned'])} | {_score(r['score_select'], r['scores_select'])}"
+                     f" | {_score(r['score'], r['scores'])} |")
+    lines += ["", "Search: the study's own seed and orders. Selection: the top candidates scored again, and the "
+              "best chosen, on another seed and other orders. Confirmation: the chosen candidate and the defaults "
+              "on a third seed and third orders, which played no part in choosing.", "",
+              "Distance from MODEL.md's defaults (numeric: share of the searched range):", ""]
     for n, v in res.distance.items():
         extra = f", {v['share_of_range']:.2f} of the range" if "share_of_range" in v else ""
         lines.append(f"- `{n}`: default {_v(v['default'])}, best {_v(v['best'])}{extra}")
