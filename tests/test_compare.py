@@ -37,8 +37,7 @@ def test_the_study_computes_regret_from_its_rows(tiny):
     r = res.results
     assert set(r["group"]) == {"paper", "random orders", "generated"}
     assert set(r["rule"]) == {"exploring", "rvb", "rvb-wait", "rvb-tuned", "rvb-shortwait"}
-    short = r[r["rule"] == "rvb-shortwait"]
-    assert (short["rate"] >= 0).all() and any("fixed short wait" in h for h in res.headline)
+    assert any("fixed short wait" in h for h in res.headline)
     for env, part in r.groupby("environment"):
         tuned = part[part["rule"] == "rvb-tuned"].iloc[0]
         for row in part.itertuples():
@@ -52,6 +51,23 @@ def test_the_study_computes_regret_from_its_rows(tiny):
         assert row.ke_base == pytest.approx(saved[row.environment]["ke_base"])
     assert (out / "report.md").read_text().count("held-out") >= 1
     assert any("smallest regret" in h for h in res.headline)
+
+
+def test_the_short_wait_control_is_rvb_with_the_short_fixed_wait(tiny):
+    # rvb-shortwait must be rvb itself with w_time = round(w_time * wait_base), here
+    # round(150 * 0.05) = 8 steps, run on the study's trials: recompute each of its rows
+    from weaverbots.engines import run_point
+
+    _, res = tiny
+    envs = {e.label: e for e in study_environments(TINY.robots, TINY.orders, TINY.generated, TINY.scenarios)}
+    short = res.results[res.results["rule"] == "rvb-shortwait"]
+    assert len(short) == len(envs)
+    for row in short.itertuples():
+        p = envs[row.environment].params("rvb-wait")
+        wait = math.floor(p.w_time * p.wait_base + 0.5)
+        assert wait == 8
+        expected = run_point(envs[row.environment].params("rvb", w_time=wait), TINY.trials, 14)
+        assert row.successes == expected.successes and row.time_mean == pytest.approx(expected.time_mean, nan_ok=True)
 
 
 def test_a_rerun_reuses_the_tuning_and_the_store(tiny):
@@ -97,23 +113,53 @@ def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
         assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("rates,why", [([0.5], "1 environment, at least 2 needed"),
-                                       ([0.5, 0.7], "every difference is zero")])
-def test_an_uncomputed_wilcoxon_p_is_reported_as_not_tested(rates, why):
-    # Constructed rows: rvb-wait equal to rvb in every environment, or only one environment.
+@pytest.mark.parametrize("rates,why", [([0.5], "1 cluster, at least 2 needed"),
+                                       ([0.5, 0.7], "every cluster's mean difference is the same")])
+def test_an_uncomputed_clustered_test_is_reported_as_not_tested(rates, why):
+    # Constructed rows: rvb-wait equal to rvb in every environment, or only one scenario.
     import pandas as pd
 
-    from weaverbots.compare.study import TUNED, _summary, headline
+    from weaverbots.compare.findings import headline
+    from weaverbots.compare.measures import group_summary
+    from weaverbots.compare.plan import TUNED
 
     rows = []
     for i, rate in enumerate(rates):
         for rule, r in (("rvb", rate), (TUNED, rate + 0.1), ("rvb-wait", rate)):
-            rows.append({"group": "generated", "environment": f"g{i}/12", "rule": rule, "rate": r,
-                         "time_mean": 100.0, "restricted_time": 200.0, "regret": rate + 0.1 - r,
+            rows.append({"group": "generated", "environment": f"g{i}/12", "cluster": f"g{i}", "rule": rule,
+                         "rate": r, "time_mean": 100.0, "restricted_time": 200.0, "regret": rate + 0.1 - r,
                          "vs_rvb_low": -0.05, "vs_rvb_high": 0.05})
-    summary = _summary(pd.DataFrame(rows))
+    summary = group_summary(pd.DataFrame(rows))
     wait = summary[(summary.group == "generated") & (summary.rule == "rvb-wait")].iloc[0]
-    assert math.isnan(wait.wilcoxon_p) and wait.wilcoxon_untested == why
-    text = " ".join(headline(summary))
-    assert f"rvb-wait was not tested (Wilcoxon: {why}) against rvb at its defaults in generated" in text
-    assert "p >= 0.05" not in text
+    assert math.isnan(wait.p) and wait.untested == why
+    text = " ".join(headline(summary, pd.DataFrame(rows)))
+    assert f"rvb-wait against rvb at its defaults (held out): rate difference +0.000 (not tested: {why})" in text
+
+
+def test_the_clustered_test_counts_a_scenario_once_and_matches_a_mixed_model():
+    # Three robot counts per scenario move together: the test's unit is the scenario.
+    import numpy as np
+    import pandas as pd
+    import statsmodels.formula.api as smf
+
+    from weaverbots.compare.stats import clustered
+
+    rng = np.random.default_rng(5)
+    clusters = pd.Series([f"g{i}" for i in range(6) for _ in range(3)], index=[f"e{j}" for j in range(18)])
+    diff = pd.Series(np.repeat(rng.normal(0.02, 0.05, 6), 3) + rng.normal(0, 0.01, 18), index=clusters.index)
+    got = clustered(diff, clusters)
+    means = diff.groupby(clusters).mean()
+    assert got["clusters"] == 6 and got["mean"] == pytest.approx(diff.mean())
+    from scipy import stats
+
+    assert got["p"] == pytest.approx(stats.ttest_1samp(means, 0).pvalue)
+    # 18 environments taken as independent would claim far more certainty
+    assert got["p"] > stats.ttest_1samp(diff, 0).pvalue
+    # the same standard error as a random-intercept mixed model (REML) on the balanced design
+    import warnings
+
+    with warnings.catch_warnings():  # statsmodels' boundary check is spurious here: the SEs agree below
+        warnings.simplefilter("ignore")
+        fit = smf.mixedlm("d ~ 1", pd.DataFrame({"d": diff, "g": clusters}), groups="g").fit(reml=True)
+    se = (got["high"] - got["mean"]) / stats.t(5).ppf(0.975)
+    assert fit.bse["Intercept"] == pytest.approx(se, rel=1e-4)

@@ -3,7 +3,13 @@
 * :mod:`.environments`: the environments (s1-s4, random orders, held-out
   generated scenarios) and the ones defaults may be chosen on;
 * :mod:`.defaults`: how the adaptive rules' defaults were chosen;
-* :mod:`.study`: :func:`run_compare`, the measures, regrets, tests and report.
+* :mod:`.plan`: what the study runs (:class:`ComparePlan`, the rules);
+* :mod:`.tuned`: the yardstick, rvb tuned for each environment;
+* :mod:`.measures`: rates, times and regrets per environment and per group;
+* :mod:`.stats`: the paired difference clustered by scenario, its interval and test;
+* :mod:`.findings`: the headline sentences (held-out environments first);
+* :mod:`.report`: ``report.md``;
+* :mod:`.study`: :func:`run_compare`, which runs the study and writes its folder.
 
 Example::
 
@@ -14,7 +20,8 @@ Example::
 """
 
 from .environments import HELDOUT_SEED, Environment, selection, study_environments
-from .study import ComparePlan, CompareResult, run_compare
+from .plan import ComparePlan
+from .study import CompareResult, run_compare
 
 __all__ = ["run_compare", "ComparePlan", "CompareResult", "Environment", "study_environments", "selection",
            "HELDOUT_SEED"]

@@ -1,0 +1,87 @@
+"""The study's findings, each sentence computed from its tables.
+
+The headline is on the held-out environments alone (the generated scenarios,
+never used to choose any default), each effect with its 95% interval and
+p-value clustered by scenario (:mod:`.stats`). Pooled results over every
+environment, including those the defaults were chosen on, come after it,
+labelled as secondary.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from .plan import HELD_OUT, LEVEL, NEW_RULES, SHORT, TUNED
+from .stats import n_clusters, rule_vs
+
+
+def ci(low: float, high: float, clusters: int | None = None) -> str:
+    """``[+0.011, +0.070]``, or why there is no interval."""
+    if math.isnan(low):
+        return "no interval" + (f" ({clusters} cluster{'' if clusters == 1 else 's'})" if clusters is not None else "")
+    return f"[{low:+.3f}, {high:+.3f}]"
+
+
+def _effect(r: dict, what: str) -> str:
+    """``+0.118 (95% CI [...], p = ..., 6 clusters): helps``."""
+    if r["untested"]:
+        return f"{r['mean']:+.3f} (not tested: {r['untested']})"
+    sig = r["p"] < LEVEL
+    verdict = (f"{what} helps" if sig and r["mean"] > 0 else f"{what} hurts" if sig and r["mean"] < 0
+               else f"neither clearly helps nor hurts (p >= {LEVEL:g})")
+    return (f"{r['mean']:+.3f} (95% CI {ci(r['low'], r['high'])}, p = {r['p']:.2g}, {r['clusters']} clusters): "
+            f"{verdict}")
+
+
+def _tag(group: str) -> str:
+    return "held out" if group == HELD_OUT else "secondary: pooled over every environment"
+
+
+def _regret_sentence(summary: pd.DataFrame, part: pd.DataFrame, group: str) -> str:
+    rows = summary[(summary["group"] == group) & (summary["rule"] != TUNED)]
+    best = rows.sort_values("regret").iloc[0]
+    rvb = rows[rows["rule"] == "rvb"].iloc[0]
+    tuned = summary[(summary["group"] == group) & (summary["rule"] == TUNED)].iloc[0]
+    where = (f"the held-out generated environments ({part['environment'].nunique()} environments, "
+             f"{n_clusters(part)} scenarios as clusters; never used to choose a default)" if group == HELD_OUT else
+             f"every environment, pooled (secondary: {part['environment'].nunique()} environments in "
+             f"{n_clusters(part)} clusters of scenario and order, including those the defaults were chosen on)")
+    return (f"Over {where}, rvb tuned for each environment completes {tuned.rate:.3f} of its "
+            f"trials on average; of the rules that know nothing of their environment, {best.rule} has the "
+            f"smallest regret (the tuned rvb's rate minus its own): {best.regret:+.3f} (95% CI "
+            f"{ci(best.regret_low, best.regret_high, int(best.clusters))}; mean rate {best.rate:.3f}); rvb at its "
+            f"defaults: {rvb.regret:+.3f} (95% CI {ci(rvb.regret_low, rvb.regret_high, int(rvb.clusters))}).")
+
+
+def _rule_sentences(part: pd.DataFrame, group: str) -> list[str]:
+    return [f"{rule} against rvb at its defaults ({_tag(group)}): rate difference "
+            + _effect(rule_vs(part, rule, "rvb"), "it") + "."
+            for rule in NEW_RULES if rule in set(part["rule"])]
+
+
+def _control_sentences(part: pd.DataFrame, group: str) -> list[str]:
+    """The value-dependent waits against rvb with the same fixed short wait: the scan, or the length?"""
+    if SHORT not in set(part["rule"]):
+        return []
+    out = [f"{rule} against {SHORT} (rvb with the same fixed short wait, no memory; {_tag(group)}): rate "
+           "difference " + _effect(rule_vs(part, rule, SHORT), "the value-dependent wait") + "."
+           for rule in ("rvb-wait", "exploring-wait", "rvb-adaptive") if rule in set(part["rule"])]
+    short = rule_vs(part, SHORT, "rvb")
+    out.append(f"{SHORT} itself against rvb with w_time as given ({_tag(group)}): {short['mean']:+.3f} (95% CI "
+               f"{ci(short['low'], short['high'], short['clusters'])}).")
+    return out
+
+
+def headline(summary: pd.DataFrame, results: pd.DataFrame) -> list[str]:
+    """The report's findings: the held-out environments first, then, labelled, the pooled ones."""
+    out = []
+    held = results[results["group"] == HELD_OUT]
+    if len(held):
+        out.append(_regret_sentence(summary, held, HELD_OUT))
+        out += _rule_sentences(held, HELD_OUT) + _control_sentences(held, HELD_OUT)
+    if results["group"].nunique() > 1 or not len(held):
+        out.append(_regret_sentence(summary, results, "all"))
+        out += _control_sentences(results, "all")
+    return out

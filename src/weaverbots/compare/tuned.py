@@ -1,0 +1,54 @@
+"""The yardstick: rvb tuned for each environment (TPE, confirmed on fresh trials)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Callable, Sequence
+
+from .._io import atomic_write_text
+from .environments import Environment
+from .plan import SPACE, ComparePlan
+
+
+def tune_environment(env: Environment, plan: ComparePlan, seed: int, workers: int | None = None) -> dict:
+    """rvb's best ``alpha`` and ``ke_base`` for one environment (TPE, then confirmed on fresh trials)."""
+    from ..engines import run_point
+    from ..tuning import confirm_seed, tune
+
+    sets = {"layout": env.layout}
+    if env.layout == "fixed":
+        sets["layout_seed"] = env.layout_seed
+    res = tune(env.scenario, "rvb", env.robots, list(SPACE), sets=sets, budget=plan.tune_budget,
+               trials=plan.tune_trials, seed=seed, confirm_top=plan.confirm_top,
+               confirm_trials=plan.confirm_trials, figures=False, workers=workers)
+    # the defaults are a candidate too: a short search may miss them, and a
+    # yardstick worse than the defaults would flatter every rule
+    default = run_point(env.params("rvb"), plan.confirm_trials, confirm_seed(seed), workers=workers)
+    if default.completion_rate > float(res.best["rate"]):
+        return {"alpha": 1.0, "ke_base": 180.0, "rate_confirmed": float(default.completion_rate),
+                "from": "defaults"}
+    return {"alpha": float(res.best["alpha"]), "ke_base": float(res.best["ke_base"]),
+            "rate_confirmed": float(res.best["rate"]), "from": "search"}
+
+
+def tuned_for(envs: Sequence[Environment], plan: ComparePlan, seed: int, folder: Path | None,
+              workers: int | None, progress: Callable[[str], None] | None) -> dict:
+    """Every environment's tuned rvb, reusing ``tuned.json`` entries of the same plan and seed."""
+    path = None if folder is None else folder / "tuned.json"
+    key = {"plan": asdict(plan), "seed": seed, "space": list(SPACE), "candidates": "search and defaults"}
+    tuned: dict = {}
+    if path is not None and path.is_file():
+        saved = json.loads(path.read_text())
+        if saved.get("key") == json.loads(json.dumps(key)):
+            tuned = saved["tuned"]
+    for i, env in enumerate(envs):
+        if env.label in tuned:
+            continue
+        if progress:
+            progress(f"tuning rvb for {env.label} ({i + 1}/{len(envs)})")
+        tuned[env.label] = tune_environment(env, plan, seed + 1 + i, workers)
+        if path is not None:  # kept as it goes: an interrupted study resumes here
+            atomic_write_text(path, json.dumps({"key": key, "tuned": tuned}, indent=1))
+    return tuned
