@@ -11,7 +11,8 @@ import pytest
 from weaverbots.cli import main
 from weaverbots.reproduce import CLAIMS, claim_score, evaluate_claims, reproduce
 from weaverbots.reproduce import grades as G
-from weaverbots.reproduce.report import FIGURES, output_names
+from weaverbots.reproduce.figures import FIGURES
+from weaverbots.reproduce.report import output_names
 from weaverbots.reproduce.study import Grid, StudyPlan, contexts, study_points
 
 #: A plan small enough for a test: every context kind, few points.
@@ -126,7 +127,7 @@ def test_cli_what_if_header_and_json(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(R.StudyPlan, "quick", classmethod(lambda cls: TINY))
     # the figures are the end-to-end test's; here only the header and the JSON matter
-    monkeypatch.setattr("weaverbots.reproduce.report.draw_figures", lambda result, plan: {})
+    monkeypatch.setattr("weaverbots.reproduce.figures.draw_figures", lambda result, plan: {})
     out = tmp_path / "w"
     code = main(["reproduce", "--out", str(out), "--quick", "--trials", "20", "--seed", "3",
                  "--set", "capacity=0", "--set", "w_time=120", "--json"])

@@ -164,7 +164,7 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     from .. import __version__
     from .._io import OutputError, atomic_write_text, check_study_folder
     from ..experiments.runner import check_seed, check_trials
-    from . import readings, report
+    from . import figures, readings, report
     from .study import check_overrides
 
     t0 = time.perf_counter()
@@ -197,7 +197,7 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
                          computed=int((~points.reused).sum()), reused=int(points.reused.sum()), digest=key)
     t = time.perf_counter()
     if draw:
-        result.figures = report.draw_figures(result, plan)
+        result.figures = figures.draw_figures(result, plan)
     timings["figures"] = time.perf_counter() - t
     t = time.perf_counter()
     result.wall_time = time.perf_counter() - t0
