@@ -6,7 +6,10 @@ compilation-cache loading count, as they do for a user):
 * ``full``: the default study into an empty folder (every reading, the 32
   fixed orders, every perturbation, 3 root seeds, 500 trials a point, figures);
 * ``rerun``: the same command again on that folder (every point from the stores);
-* ``quick``: ``--quick`` into an empty folder.
+* ``quick``: ``--quick`` into an empty folder;
+* ``cold`` (only when asked for): ``full`` with an empty Numba cache
+  (``NUMBA_CACHE_DIR`` a new folder), as a newcomer's first run, which
+  compiles the kernels.
 
 Each round runs every variant once (interleaved, so load from other
 processes falls on all alike); the figures printed are the median and the
@@ -15,7 +18,7 @@ time on a busy machine says little on its own), the load average, and where
 the time went (simulation, claims, figures, report; from ``claims.json``).
 Run::
 
-    python bench/bench_reproduce.py [--repeats 3] [--only full,rerun,quick]
+    python bench/bench_reproduce.py [--repeats 3] [--only full,rerun,quick,cold]
 
 Not a test: it prints figures and asserts nothing.
 """
@@ -40,11 +43,11 @@ def _cli() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "weaverbots"]
 
 
-def run(out: Path, *extra: str) -> dict:
+def run(out: Path, *extra: str, env: dict | None = None) -> dict:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([*_cli(), "reproduce", "--out", str(out), *extra], check=True, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
+                   stderr=subprocess.DEVNULL, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -73,6 +76,10 @@ def main() -> None:
                     res["rerun"].append(run(out))
             if "quick" in want:
                 res["quick"].append(run(root / f"quick{i}", "--quick"))
+            if "cold" in want:
+                cache = root / f"numba-cache{i}"
+                cache.mkdir()
+                res["cold"].append(run(root / f"cold{i}", env={**os.environ, "NUMBA_CACHE_DIR": str(cache)}))
             print(f"round {i + 1}: " + ", ".join(f"{k} {v[-1]['wall']:.1f} s" for k, v in res.items() if v),
                   flush=True)
     finally:
