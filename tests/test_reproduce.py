@@ -10,8 +10,9 @@ import pytest
 
 from weaverbots.cli import main
 from weaverbots.reproduce import CLAIMS, claim_score, evaluate_claims, reproduce
-from weaverbots.reproduce import claims as C
-from weaverbots.reproduce.report import FIGURES, output_names
+from weaverbots.reproduce import grades as G
+from weaverbots.reproduce.figures import FIGURES
+from weaverbots.reproduce.report import output_names
 from weaverbots.reproduce.study import Grid, StudyPlan, contexts, study_points
 
 #: A plan small enough for a test: every context kind, few points.
@@ -25,8 +26,14 @@ def test_study_contexts_cover_every_reading_perturbation_and_seed():
     keys = [c.key for c in contexts(plan)]
     assert keys[:2] == ["leaf", "shuffled"] and len(keys) == len(set(keys))
     assert sum(k.startswith("fixed:") for k in keys) == 32 >= 32
-    assert sum(k.startswith("seed:") for k in keys) + 1 == 3
+    # stability where the headline is: both readings on their full grid at every root seed
+    seeds = [c for c in contexts(plan) if c.kind == "seed"]
+    assert sorted(c.key for c in seeds) == ["leaf/seed+1", "leaf/seed+2", "shuffled/seed+1", "shuffled/seed+2"]
+    assert {c.grid for c in seeds} == {"full"} and {c.layout for c in seeds} == {"leaf", "shuffled"}
     sp = study_points(plan)
+    full_leaf = {(e.part, e.scenario, e.params.rule, e.params.robots) for e in sp.entries if e.context == "leaf"}
+    assert full_leaf == {(e.part, e.scenario, e.params.rule, e.params.robots) for e in sp.entries
+                         if e.context == "leaf/seed+2"}
     fixed = {e.params.layout_seed for e in sp.entries if e.params.layout == "fixed"}
     assert fixed == set(range(32))
     # alpha and ke_base perturbations move only Figs. 10-13's curves
@@ -58,8 +65,9 @@ def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
     assert [c["id"] for c in data["claims"]] == [c.id for c in CLAIMS]
     one = data["claims"][0]
     assert set(one["readings"]) == {"leaf", "shuffled"} and len(one["fixed_orders"]["orders"]) == 2
-    assert one["readings"]["leaf"]["verdict"] in C.VERDICTS and one["test"]
-    assert set(one["seeds"]) == {"0", "1"}
+    assert one["readings"]["leaf"]["verdict"] in G.VERDICTS and one["test"]
+    assert {r: set(v) for r, v in one["seeds"].items()} == {"leaf": {"0", "1"}, "shuffled": {"0", "1"}}
+    check_the_verdicts_a_referee_reads(data)
     csv = (out / "points.csv").read_text().splitlines()
     assert len(csv) == len(res.points) + 1 and "layout_seed" in csv[0]
     # a rerun takes every point from the stores and draws nothing again
@@ -70,14 +78,47 @@ def test_reproduction_end_to_end_and_rerun(tmp_path, capsys):
     assert [v.summary for v in again.verdicts["leaf"]] == [v.summary for v in res.verdicts["leaf"]]
 
 
+def check_the_verdicts_a_referee_reads(data: dict) -> None:
+    """What claims.json must show in every context (issue 18): no "does not hold"
+    without a contradicted part, no "inconclusive" with one; every part with a p
+    has its Benjamini-Hochberg q; every bootstrap's Monte Carlo error within
+    0.005; each ensemble grade as its fractions say."""
+    for key, vs in data["contexts"].items():
+        for v in vs:
+            contradicted = G.CONTRADICTED in v["parts"].values()
+            assert contradicted or v["verdict"] != G.FAILS, (key, v["claim"])
+            assert not contradicted or v["verdict"] != G.INCONCLUSIVE, (key, v["claim"])
+            for part, t in v["tests"].items():
+                assert (t["p"] is None) == (t.get("q") is None), (key, v["claim"], part)
+                assert t.get("mc_error", 0.0) <= 0.005
+    for c in data["claims"]:
+        f, grade = c["fixed_orders"]["fractions"], c["fixed_orders"]["verdict"]
+        assert grade != G.HOLDS or f.get(G.HOLDS, 0) >= 0.8
+        assert grade != G.PARTLY or f.get(G.HOLDS, 0) > 0 or f.get(G.PARTLY, 0) > 0.5
+        assert grade not in (G.FAILS, G.INCONCLUSIVE) or f.get(G.HOLDS, 0) == 0 or f.get(G.FAILS, 0) > 0.5
+        moved = c["parts_that_move"]
+        assert c["stable"] == (not moved and all(len(set(v.values())) == 1 for v in c["seeds"].values()))
+
+
+def test_a_claim_is_unstable_when_a_part_moves_with_the_seed():
+    from weaverbots.reproduce.readings import ClaimAcross
+
+    a = ClaimAcross("x", seeds={"leaf": {0: G.PARTLY, 1: G.PARTLY}},
+                    seed_parts={"leaf": {0: {"s1": G.SUPPORTED, "s2": G.INCONCLUSIVE},
+                                         1: {"s1": G.SUPPORTED, "s2": G.CONTRADICTED}}})
+    assert a.moved() == {"leaf": {"s2": {0: G.INCONCLUSIVE, 1: G.CONTRADICTED}}}
+    assert a.stability_sentence() == ("Unstable: under leaf partly holds at seed 0, 1 (parts that move: s2: "
+                                      "inconclusive at 0, contradicted at 1).")
+
+
 def test_what_if_alpha_zero_breaks_the_rvb_claims():
     # alpha = 0: Ke = KeBase = 180 always, so rvb explores the whole circle and
     # is no better than exploring; its claims must not hold, the report must say so.
     base = {v.claim: v for v in evaluate_claims(seed=1, trials=300)}
     zero = {v.claim: v for v in evaluate_claims({"alpha": 0}, seed=1, trials=300)}
     for claim in ("rvb-improves", "rvb-near-highest"):
-        assert base[claim].verdict == C.HOLDS, base[claim].summary
-        assert zero[claim].verdict == C.FAILS, zero[claim].summary
+        assert base[claim].verdict == G.HOLDS, base[claim].summary
+        assert zero[claim].verdict == G.FAILS, zero[claim].summary
         assert zero[claim].summary != base[claim].summary
     assert claim_score(list(zero.values())) < claim_score(list(base.values()))
 
@@ -87,7 +128,7 @@ def test_cli_what_if_header_and_json(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(R.StudyPlan, "quick", classmethod(lambda cls: TINY))
     # the figures are the end-to-end test's; here only the header and the JSON matter
-    monkeypatch.setattr("weaverbots.reproduce.report.draw_figures", lambda result, plan: {})
+    monkeypatch.setattr("weaverbots.reproduce.figures.draw_figures", lambda result, plan: {})
     out = tmp_path / "w"
     code = main(["reproduce", "--out", str(out), "--quick", "--trials", "20", "--seed", "3",
                  "--set", "capacity=0", "--set", "w_time=120", "--json"])
@@ -200,8 +241,8 @@ def test_the_matrix_sentences_follow_the_verdicts():
     import pandas as pd
 
     def acr(leaf_holds):
-        return [ClaimAcross(c.id, readings={"leaf": C.HOLDS if i < leaf_holds else C.FAILS, "shuffled": C.FAILS},
-                            ensemble=dict(Counter({C.FAILS: 3, C.HOLDS: 1})), ensemble_verdict=C.FAILS,
+        return [ClaimAcross(c.id, readings={"leaf": G.HOLDS if i < leaf_holds else G.FAILS, "shuffled": G.FAILS},
+                            ensemble=dict(Counter({G.FAILS: 3, G.HOLDS: 1})), ensemble_verdict=G.FAILS,
                             fraction_holds=0.25) for i, c in enumerate(CLAIMS)]
 
     a, b = matrix_sentences(acr(2), 4), matrix_sentences(acr(5), 4)
@@ -213,7 +254,7 @@ def test_the_matrix_sentences_follow_the_verdicts():
     assert "Under leaf: 1 holds, 17 do not hold" in one[0] and one[-1].startswith("Of the 1 claim that holds under leaf")
     # grouped by the ensemble's verdict: a claim that partly holds is not said not to hold
     mixed = acr(3)
-    mixed[0].ensemble_verdict, mixed[0].fraction_holds = C.PARTLY, 0.5
+    mixed[0].ensemble_verdict, mixed[0].fraction_holds = G.PARTLY, 0.5
     last = matrix_sentences(mixed, 4)[-1]
     assert (f"1 partly holds: {CLAIMS[0].id} (holds under 50% of the orders); 2 do not hold: "
             f"{CLAIMS[1].id} (holds under 25% of the orders), {CLAIMS[2].id} (holds under 25% of the orders).") in last

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Optional
 
 import typer
@@ -46,8 +47,6 @@ def reproduce_cmd(
     from ..reproduce.study import check_overrides
 
     if calibrate or budget is not None:
-        from .tune import run_calibration
-
         run_calibration(out, calibrate=calibrate, budget=budget, trials=trials, seed=seed, workers=workers,
                         engine=engine, quick=quick, sets=set_, scheduler=scheduler, json_out=json_out)
         return
@@ -82,3 +81,40 @@ def reproduce_cmd(
                   f"{int(res.points.trials.sum()):,} trials, wall time {res.wall_time:.1f} s")
     console.print(f"report: {res.out / 'report.md'} and {res.out / 'report.html'}; claims.json, points.csv "
                   f"and figures in {res.out}")
+
+
+def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: str | None, seed: int,
+                    workers: int | None, engine: str | None, quick: bool, sets: list[str], scheduler: str | None,
+                    json_out: bool) -> None:
+    """``weaverbots reproduce --calibrate [--budget N]``: the calibration into ``OUT/calibration``.
+
+    Takes ``reproduce``'s options as typed; every bad one is refused before
+    anything is written. Defaults: 40 candidates of 100 trials per point (8
+    of 40 with ``--quick``).
+    """
+    from ..calibrate import calibrate_reconstruction
+    from ..errors import ParameterError
+    from ..tuning.calibration import summary
+
+    if not calibrate:
+        raise ParameterError("budget", budget, "allowed only with --calibrate")
+    if sets:
+        raise ParameterError("set", sets, "not allowed with --calibrate: the calibration searches the settings itself")
+    if scheduler is not None:
+        raise ParameterError("scheduler", scheduler, "not allowed with --calibrate: it runs locally")
+    if engine is not None:
+        from ..engines import check_engine
+
+        check_engine(engine)
+    budget_n = int_option("budget", budget if budget is not None else ("8" if quick else "40"), 1)
+    trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "100"), 1)
+    folder = out / "calibration"
+    res = calibrate_reconstruction(folder, budget_n, trials=trials_n, seed=seed, workers=workers, engine=engine)
+    if json_out:
+        emit_json(res.json)
+        return
+    from rich.console import Console
+
+    wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
+    wide.print(summary(res))
+    wide.print(f"report: {folder / 'calibration.md'}; candidates: {folder / 'candidates.csv'}")

@@ -14,13 +14,12 @@ from __future__ import annotations
 import math
 import shlex
 import sys
-from pathlib import Path
 from typing import Optional
 
 import typer
 
 from ._common import (Engine, Json, OneRule, OutFolder, Quiet, Scheduler, Seed, StudyFolder, Workers, app, console,
-                      emit_json, int_option, parse_sets, to_json)
+                      emit_json, int_option, parse_sets)
 from ._progress import count_progress
 
 
@@ -182,59 +181,3 @@ def conjecture_cmd(
         wide.print(f"layout {t['layout']}: the claim {t['verdict']}. {describe(t)}")
     wide.print(f"{len(res.optima)} environments ({res.computed_now} evaluations computed now); "
                   f"report: {out / 'report.md'}; optima: {out / 'optima.csv'} and {out / 'optima.json'}")
-
-
-def claims_hook(workers: int | None = None, engine: str | None = None):
-    """The calibration's scoring hook, built from the reproduction (the command line may import both).
-
-    ``(overrides, seed, trials, layout_seed) -> (claim_score, {claim: verdict})``:
-    the reproduction's verdicts on its coarse plan under one fixed random order.
-    """
-    from ..reproduce import claim_score, evaluate_claims
-
-    def hook(overrides, seed, trials, layout_seed):
-        verdicts = evaluate_claims(overrides, seed=seed, trials=trials, layout="fixed", layout_seed=layout_seed,
-                                   quick=True, workers=workers, engine=engine)
-        return claim_score(verdicts), {v.claim: v.verdict for v in verdicts}
-
-    return hook
-
-
-def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: str | None, seed: str,
-                    workers: str | None, engine: str | None, quick: bool, sets: list[str], scheduler: str | None,
-                    json_out: bool) -> None:
-    """``weaverbots reproduce --calibrate [--budget N]``: the calibration into ``OUT/calibration``.
-
-    Takes ``reproduce``'s options as typed; every bad one is refused before
-    anything is written. Defaults: 40 candidates of 100 trials per point (8
-    of 40 with ``--quick``).
-    """
-    from ..errors import ParameterError
-    from ..reproduce.provenance import sources
-    from ..tuning.calibration import calibrate as run, reconstructed_parameters, summary
-
-    if not calibrate:
-        raise ParameterError("budget", budget, "allowed only with --calibrate")
-    if sets:
-        raise ParameterError("set", sets, "not allowed with --calibrate: the calibration searches the settings itself")
-    if scheduler is not None:
-        raise ParameterError("scheduler", scheduler, "not allowed with --calibrate: it runs locally")
-    if engine is not None:
-        from ..engines import check_engine
-
-        check_engine(engine)
-    budget_n = int_option("budget", budget if budget is not None else ("8" if quick else "40"), 1)
-    trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "100"), 1)
-    seed_n = int_option("seed", seed, 0)
-    workers_n = None if workers is None else int_option("workers", workers, 1)
-    folder = out / "calibration"
-    res = run(folder, claims_hook(workers_n, engine), reconstructed_parameters(sources()), budget_n,
-              trials=trials_n, seed=seed_n, confirm_trials=3 * trials_n)
-    if json_out:
-        sys.stdout.write(to_json(res.json) + "\n")
-        return
-    from rich.console import Console
-
-    wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
-    wide.print(summary(res))
-    wide.print(f"report: {folder / 'calibration.md'}; candidates: {folder / 'candidates.csv'}")
