@@ -30,11 +30,40 @@ DEFAULT_ENGINE = "fast"
 #: Fewer trials than this are not worth a thread of their own.
 MIN_PIECE = 64
 
+#: Engine families beyond the model's (``weaverbots.embodied``), registered by
+#: their package when it is imported: name -> (its parameters' type, run_trials).
+#: A family sits above this layer, so it is called through here, never imported.
+FAMILIES: dict[str, tuple[type, object]] = {}
+
+
+def register_engine(name: str, params_type: type, run_trials) -> None:
+    """Make ``name`` an engine for parameter sets of ``params_type`` (a :class:`Params` subclass).
+
+    ``run_trials(params, trials, seed, first, *, point_seed)`` gives a
+    :class:`~weaverbots.model.TrialBatch`. Such an engine holds the GIL (a
+    sweep gives it processes, not threads), runs only its own type of
+    parameters, and the model's engines do not run those.
+    """
+    FAMILIES[name] = (params_type, run_trials)
+
 
 def check_engine(engine: str) -> str:
-    if engine not in ENGINES:
-        raise ParameterError("engine", engine, f"allowed: {', '.join(ENGINES)}")
+    if engine not in ENGINES and engine not in FAMILIES:
+        raise ParameterError("engine", engine, f"allowed: {', '.join((*ENGINES, *FAMILIES))}")
     return engine
+
+
+def holds_gil(engine: str) -> bool:
+    """True for an engine whose trials run as Python (processes, not threads, run them side by side)."""
+    return engine == "reference" or engine in FAMILIES
+
+
+def _check_family(params: Params, engine: str) -> None:
+    """An engine family's parameters run on its engine only, and it runs nothing else."""
+    for name, (kind, _) in FAMILIES.items():
+        if isinstance(params, kind) != (engine == name):
+            raise ParameterError("engine", engine, f"allowed: {name} for {kind.__name__} parameters, "
+                                 f"and {name} for those only")
 
 
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
@@ -63,8 +92,12 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         a :class:`~weaverbots.errors.ParameterError`.
     """
     check_engine(engine)
+    if FAMILIES:
+        _check_family(params, engine)
     trials, first, workers = check_trials(trials), check_first(first), check_workers(workers)
     pseed = resolve_point_seed(params, seed, point_seed)
+    if engine in FAMILIES:
+        return FAMILIES[engine][1](params, trials, seed, first, point_seed=pseed)
     if engine == "reference":
         from . import reference
 

@@ -138,7 +138,8 @@ def _specs(task: Sequence[Chunk]) -> list[tuple[Params, int, int, int, PointSeed
 def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[str] = ()) -> str:
     """The backend for a sweep: ``dask`` with a scheduler, else by engine and workers.
 
-    The reference engine holds the GIL, so it gets processes, but only when
+    The reference engine (and an engine family such as the embodied world's)
+    holds the GIL, so it gets processes, but only when
     every rule is built in or comes from a plugin file (which the processes
     load too): a rule registered in this process only would be unknown in a
     freshly spawned one.
@@ -147,7 +148,9 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
         return "dask"
     if workers <= 1:
         return "serial"
-    if engine == "reference":
+    from ..engines import holds_gil
+
+    if holds_gil(engine):
         from ..rules.plugins import plugins_for
 
         if not plugins_for(rules)[1]:  # every rule built in, or from a plugin file the processes load too
@@ -166,7 +169,9 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
     """
     if backend == "serial" or workers <= 1 or len(tasks) <= 1:
         chunks = [c for task in tasks for c in task]
-        if engine == "reference" or len(chunks) <= 1:
+        from ..engines import holds_gil
+
+        if holds_gil(engine) or len(chunks) <= 1:
             for c in chunks:
                 yield [(c, run_chunk(c.params, c.trials, c.seed, c.first, engine, c.point_seed))]
             return
