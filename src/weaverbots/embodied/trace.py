@@ -74,6 +74,8 @@ class EmbodiedTrace:
     seed: int = 0
     trial: int = 0
     physics_steps: int = 0
+    #: the leaf's geometry (:class:`weaverbots.embodied.geometry.Leaf`), for the views
+    leaf: object = None
 
     @property
     def steps(self) -> int:
@@ -129,7 +131,7 @@ class Recorder:
             heading=np.asarray(cols[5], dtype=np.float64).reshape(shape(R)),
             occupancy=np.asarray(cols[6], dtype=np.int32).reshape(shape(K)),
             value=np.asarray(cols[7], dtype=np.float64).reshape(shape(K)),
-            events=self.events, result=result, physics_steps=run.physics_steps)
+            events=self.events, result=result, physics_steps=run.physics_steps, leaf=run.leaf)
 
 
 def scan_heading(start: float, started: int, tick: int, scan_ticks: int) -> float:
