@@ -32,6 +32,9 @@ def view_cmd(
                                              help="Animations: at most this many frames (default 240 gif, 900 mp4); "
                                                   "longer trials are subsampled evenly."),
     fps: Optional[str] = typer.Option(None, "--fps", help="Animations: frames per second (default 12 gif, 30 mp4)."),
+    embodied: bool = typer.Option(False, "--embodied",
+                                  help="The trial in the embodied world (2-D physics): .html, .gif or .mp4, top "
+                                       "down; --set takes the physical parameters too (robot_radius=0.04 ...)."),
 ) -> None:
     """Render one trial as a behaviour chart (png/svg/pdf, as the paper's Fig. 9) or an animation (html/gif/mp4)."""
     from ..engines.reference import trace_trial
@@ -39,6 +42,10 @@ def view_cmd(
     from ..limits import MAX_TRIAL, check_robots
     from ..plotting import check_view_path, render_view
 
+    if embodied:
+        from .embodied import view_embodied
+
+        return view_embodied(out, scenario, rule, robots, seed, trial, set_, trace, max_frames, fps, MAX_FRAMES)
     # Everything that can be wrong is checked before the (possibly long) run.
     check_view_path(out)
     if max_frames is not None:

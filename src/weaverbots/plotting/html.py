@@ -95,12 +95,12 @@ def _memory(trace):
     return {"names": names, "values": _b64(values, "f4")}
 
 
-def view_html(trace, scenario: str | None = None) -> str:
-    """The standalone HTML page of ``trace`` as a string."""
+def view_html(trace, scenario: str | None = None, data: dict | None = None) -> str:
+    """The standalone HTML page of ``trace`` as a string (``data``: the page's data, if made elsewhere)."""
     pkg = resources.files(__package__)
     template = pkg.joinpath("view.html").read_text(encoding="utf-8")
     script = pkg.joinpath("view.js").read_text(encoding="utf-8")
-    data = view_data(trace, scenario)
+    data = view_data(trace, scenario) if data is None else data
     # In a <script> element only "</" (and "<!--") can end it early; \u003c is
     # the same character to the JSON parser.
     payload = json.dumps(data, separators=(",", ":")).replace("<", "\\u003c")
@@ -109,6 +109,6 @@ def view_html(trace, scenario: str | None = None) -> str:
     return re.sub(r"__(TITLE|DATA|SCRIPT)__", lambda m: parts[m.group(1)], template)
 
 
-def save_html(trace, path: str | Path, scenario: str | None = None) -> Path:
+def save_html(trace, path: str | Path, scenario: str | None = None, data: dict | None = None) -> Path:
     """Write the animated view of ``trace`` to ``path``, atomically."""
-    return atomic_write_text(path, view_html(trace, scenario), field="out")
+    return atomic_write_text(path, view_html(trace, scenario, data), field="out")

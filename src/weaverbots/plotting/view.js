@@ -33,8 +33,20 @@
   const objAngle = new Float64Array(N);
   for (let i = 0; i < N; i++) objAngle[i] = -Math.PI / 2 + 2 * Math.PI * i / Math.max(N, 1);
   const lane = G.lane_offset * Math.PI / Math.max(N, 1);
-  const X = new Float32Array(T * R), Y = new Float32Array(T * R);
-  for (let k = 0; k < T * R; k++) {
+  // An embodied trial (weaverbots.plotting.embodied_view) brings its robots' real positions,
+  // its leaf's outline and where its sectors are; the model's trials are laid out here.
+  const E = D.embodied || null;
+  const X = E ? new Float32Array(bytes(E.x).buffer) : new Float32Array(T * R);
+  const Y = E ? new Float32Array(bytes(E.y).buffer) : new Float32Array(T * R);
+  const EH = E ? new Float32Array(bytes(E.heading).buffer) : null;
+  const objX = new Float64Array(N), objY = new Float64Array(N);
+  for (let i = 0; i < N; i++) {
+    objX[i] = E ? E.objects[i][0] : Math.cos(objAngle[i]);
+    objY[i] = E ? E.objects[i][1] : Math.sin(objAngle[i]);
+  }
+  // Frame t's name: its step, or (embodied) its time in seconds.
+  const when = function (t) { return E ? "t = " + E.times[t].toFixed(1) + " s" : "step " + t; };
+  for (let k = 0; !E && k < T * R; k++) {
     const s = state[k], r = k % R, g = target[k];
     let rad = NaN, th = 0;
     if (s === 1) { rad = G.scan_radius; th = 2 * Math.PI * r / Math.max(R, 1); }
@@ -149,15 +161,21 @@
     const px = function (x) { return cx + rz * x; }, py = function (y) { return cy - rz * y; };
     ctx.clearRect(0, 0, w, h);
     ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, w, h);
-    // working zone
-    ctx.beginPath(); ctx.arc(cx, cy, rz, 0, 2 * Math.PI);
+    // working zone (embodied: the leaf's outline, with its sectors' boundaries)
+    ctx.beginPath();
+    if (E) { E.outline.forEach(function (q, k) { if (k) ctx.lineTo(px(q[0]), py(q[1])); else ctx.moveTo(px(q[0]), py(q[1])); }); ctx.closePath(); }
+    else ctx.arc(cx, cy, rz, 0, 2 * Math.PI);
     ctx.fillStyle = "#f4f7fb"; ctx.fill(); ctx.strokeStyle = "#b8c4d6"; ctx.lineWidth = 1.5; ctx.stroke();
+    if (E) {
+      ctx.strokeStyle = "#b8c4d6"; ctx.lineWidth = 1;
+      E.boundaries.forEach(function (q) { ctx.beginPath(); ctx.moveTo(px(0.93 * q[0]), py(0.93 * q[1])); ctx.lineTo(px(q[0]), py(q[1])); ctx.stroke(); });
+    }
     ctx.beginPath(); ctx.arc(cx, cy, rz * G.scan_radius * 1.6, 0, 2 * Math.PI);
     ctx.strokeStyle = "#d5dde8"; ctx.lineWidth = 1; ctx.stroke();
     // objects, their lifted value (radial bar) and labels
     const barMax = rz * 0.26, objMax = Math.max(6, Math.min(16, rz * Math.PI / Math.max(N, 1) * 0.55));
     for (let i = 0; i < N; i++) {
-      const th = objAngle[i], c = Math.cos(th), s = Math.sin(th);
+      const c = objX[i], s = objY[i];
       const v = value[t0 * N + i];
       const ro = objMax * Math.sqrt(D.units[i] / umax);
       if (v > 0) {
@@ -181,7 +199,7 @@
       }
     }
     // robots, interpolated between the end of step t0 and the end of step t0 + 1
-    const big = R <= 40, rr = big ? 7 : 4.5;
+    const big = R <= 40, rr = E ? Math.max(3, rz * E.robot_radius) : big ? 7 : 4.5;
     ctx.font = "bold 9px sans-serif"; ctx.textAlign = "center"; ctx.textBaseline = "middle";
     for (let r = 0; r < R; r++) {
       const k0 = t0 * R + r, k1 = t1 * R + r;
@@ -192,17 +210,21 @@
       ctx.beginPath(); ctx.arc(px(x), py(y), rr, 0, 2 * Math.PI);
       ctx.fillStyle = D.robot_colors[r]; ctx.fill();
       ctx.lineWidth = s === 3 ? 2 : 1; ctx.strokeStyle = s === 3 ? "#222" : "#fff"; ctx.stroke();
-      if (big) { ctx.fillStyle = D.robot_text[r]; ctx.fillText(LETTERS[s], px(x), py(y) + 0.5); }
+      if (E) {  // its heading: a tick from the centre to the rim
+        const h = EH[k0];
+        ctx.beginPath(); ctx.moveTo(px(x), py(y)); ctx.lineTo(px(x) + rr * Math.cos(h), py(y) - rr * Math.sin(h));
+        ctx.strokeStyle = "#222"; ctx.lineWidth = 1.5; ctx.stroke();
+      } else if (big) { ctx.fillStyle = D.robot_text[r]; ctx.fillText(LETTERS[s], px(x), py(y) + 0.5); }
     }
     // head-up text
     ctx.textAlign = "left"; ctx.textBaseline = "top"; ctx.fillStyle = "#333"; ctx.font = "13px sans-serif";
-    ctx.fillText("step " + t0 + " / " + (T - 1), 10, 10);
+    ctx.fillText(when(t0) + " / " + when(T - 1).replace("t = ", "").replace("step ", ""), 10, 10);
     let waiting = 0;
     for (let r = 0; r < R; r++) if (state[t0 * R + r] === 0) waiting++;
     if (waiting) { ctx.fillStyle = "#888"; ctx.fillText(waiting + " robot(s) not yet released", 10, 28); }
     if (done && t0 >= done.step) {
       ctx.fillStyle = D.complete_color; ctx.font = "bold 14px sans-serif"; ctx.textAlign = "right";
-      ctx.fillText("complete at step " + done.step + " (time " + done.time + ")", w - 10, 10);
+      ctx.fillText("complete at " + when(done.step) + " (time " + done.time + ")", w - 10, 10);
     }
   }
 
@@ -222,7 +244,7 @@
     if (t === shown) return;
     shown = t;
     scrub.value = String(t);
-    stepLabel.textContent = "step " + t + " of " + (T - 1);
+    stepLabel.textContent = when(t) + " of " + when(T - 1).replace("t = ", "").replace("step ", "");
     const counts = { "-": 0, S: 0, F: 0, W: 0, B: 0 };
     const fin = done && t >= done.step;
     for (let r = 0; r < R; r++) {
@@ -245,9 +267,9 @@
     if (!done) { doneLabel.textContent = "not completed within " + D.time_limit + " steps"; }
     else if (t >= done.step) {
       doneLabel.className = "";
-      doneLabel.textContent = "complete at step " + done.step + " (time " + done.time + "): robots " +
+      doneLabel.textContent = "complete at " + when(done.step) + " (time " + done.time + "): robots " +
         done.robots.join(", ") + " at object " + done.target;
-    } else { doneLabel.className = "pending"; doneLabel.textContent = "completes at step " + done.step; }
+    } else { doneLabel.className = "pending"; doneLabel.textContent = "completes at " + when(done.step); }
   }
 
   function render() {

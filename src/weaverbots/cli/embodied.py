@@ -1,0 +1,151 @@
+"""``weaverbots embodied``: the paper's section-5 experiment, in the embodied world and the discrete model.
+
+A thin layer over :func:`weaverbots.embodied.study.run_embodied`. Examples::
+
+    weaverbots embodied --out embodied              # the study (about a quarter of an hour on 2 cores)
+    weaverbots embodied --out embodied-q --quick    # a first look in well under a minute, not a result
+    weaverbots embodied --out e --units [1,1,2,8] --set robot_radius=0.04 --rule rvb
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ._common import app, console, int_option, parse_value, to_json
+
+
+def _sets(items: list[str], units_option: bool = True) -> dict:
+    """``--set name=value`` for a model or a physical parameter (checked when the points are built).
+
+    ``units_option``: the command has ``--units`` for the state units (the study), which ``--set`` leaves to it.
+    """
+    from ..embodied.config import TIMED_IN_MODEL, all_names
+    from ..errors import ParameterError
+    from ..params import names as model_names
+
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError("--set", item, "allowed: name=value, e.g. --set robot_radius=0.04")
+        name, text = (part.strip() for part in item.split("=", 1))
+        if name not in all_names():
+            raise ParameterError(name, text, f"unknown parameter; known: {', '.join(all_names())}")
+        if name in ("rule", "robots") or (name == "state_units" and units_option):
+            raise ParameterError(name, text, f"allowed: --{'units' if name == 'state_units' else name} instead "
+                                 "of --set")
+        # a physical value stays text: EmbodiedParams converts and checks it, naming the field
+        out[name] = parse_value(name, text) if name in model_names() else text
+    timed = [n for n in TIMED_IN_MODEL if n in out]
+    if timed and str(out.get("ideal", "false")).strip().lower() not in ("true", "1"):
+        n = timed[0]
+        raise ParameterError(n, out[n], "allowed: only with --set ideal=true; in the embodied world it emerges "
+                             "(the scan, the trips, the room on the edge)")
+    return out
+
+
+@app.command("embodied")
+def embodied_cmd(
+    out: Path = typer.Option(Path("embodied"), "--out", metavar="DIR",
+                             help="Folder for the two stores, embodied.json/.csv, timings.json, figures and report.md."),
+    quick: bool = typer.Option(False, "--quick", help="A small plan: a first look or a test, not a result."),
+    trials: Optional[str] = typer.Option(None, "--trials", metavar="N",
+                                         help="Embodied trials per point (default 60; 4 with --quick)."),
+    seed: str = typer.Option("5", "--seed", metavar="N", help="Root seed of every sweep and of the timing trials."),
+    robots: Optional[str] = typer.Option(None, "--robots", metavar="SPEC",
+                                         help="Robot counts, e.g. 4..16 or 4..16:2 (default 4..16:2)."),
+    rule: list[str] = typer.Option([], "--rule", metavar="RULE",
+                                   help="A rule (repeatable; default exploring, rvb, local and rvb-wait)."),
+    units: Optional[str] = typer.Option(None, "--units", metavar="[U,...]",
+                                        help="One stiffness set of your own instead of the three built in, "
+                                             "e.g. [1,1,4,8] (its length is the number of sectors)."),
+    set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
+                                   help="A parameter at every point: a model one (both worlds) or a physical one "
+                                        "(robot_radius=0.04, wheel_speed=0.2, leaf_a=1.2 ...). Repeatable."),
+    workers: Optional[str] = typer.Option(None, "--workers", metavar="N", help="Local workers (default: all cores)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                            help="Run the sweeps on a Dask cluster, e.g. tcp://127.0.0.1:8786."),
+    no_figures: bool = typer.Option(False, "--no-figures", help="Skip the figures."),
+    json_out: bool = typer.Option(False, "--json", help="Print the findings and the mapping as JSON."),
+) -> None:
+    """Run the paper's section-5 experiment embodied (12-sector leaf, robots 4..16) beside the discrete model."""
+    import dataclasses
+
+    from ..embodied.plan import EmbodiedPlan
+    from ..embodied.study import run_embodied
+    from ..experiments import parse_robots
+    from ..experiments.execution import check_address
+
+    seed_n = int_option("seed", seed, 0)
+    workers_n = None if workers is None else int_option("workers", workers, 1)
+    if scheduler is not None:
+        check_address(scheduler)
+    plan = EmbodiedPlan.quick() if quick else EmbodiedPlan()
+    changes: dict = {}
+    if trials is not None:
+        changes["trials"] = int_option("trials", trials, 1)
+    if robots is not None:
+        changes["robots"] = tuple(dict.fromkeys(parse_robots(robots)))
+    if rule:
+        changes["rules"] = tuple(dict.fromkeys(rule))
+    if units is not None:
+        parsed = parse_value("state_units", units)
+        changes["sets"] = (("custom", tuple(parsed)),)
+        changes["variation_sets"] = ("custom",)
+    if set_:
+        changes["changes"] = tuple(_sets(set_).items())
+    plan = dataclasses.replace(plan, **changes)
+    progress = None if json_out else (lambda msg: console.print(msg))
+    res = run_embodied(out, plan, seed=seed_n, workers=workers_n, scheduler=scheduler, progress=progress,
+                       figures=not no_figures)
+    if json_out:
+        sys.stdout.write(to_json({"findings": res.findings, "mapping": res.mapping.to_dict()["best"],
+                                  "points": len(res.points), "out": str(out)}) + "\n")
+        return
+    for line in res.findings:
+        console.print(line, soft_wrap=True)
+    console.print(f"report: {out / 'report.md'}; tables: {out / 'embodied.csv'}, {out / 'embodied.json'}",
+                  soft_wrap=True)
+
+
+def view_embodied(out: Path, scenario, rule, robots, seed, trial, set_, trace, max_frames, fps,
+                  frames_limit: int) -> None:
+    """``weaverbots view --embodied``: one embodied trial, top down, as .html, .gif or .mp4."""
+    from ..embodied import EmbodiedParams, trace_trial
+    from ..embodied.config import names as physical
+    from ..errors import WeaverbotsError
+    from ..limits import MAX_TRIAL
+    from ..plotting.embodied_view import check_embodied_path, render_embodied
+    from .simulate import resolve_params
+
+    check_embodied_path(out)
+    if trace is not None:
+        raise WeaverbotsError(f"trace: {str(trace)!r} cannot be shown with --embodied; allowed: --scenario, "
+                              "--rule and --robots (an embodied trial is run, not read)")
+    for field, v in (("scenario", scenario), ("rule", rule), ("robots", robots)):
+        if v is None:
+            raise WeaverbotsError(f"{field}: missing; allowed: --{field} VALUE")
+    if max_frames is not None:
+        max_frames = int_option("max-frames", max_frames, 1, frames_limit)
+    if fps is not None:
+        fps = int_option("fps", fps, 1, 1000)
+    seed_n, trial_n = int_option("seed", seed, 0), int_option("trial", trial, 0, MAX_TRIAL)
+    robots_n = int_option("robots", robots, 1, 200)
+    sets = _sets(set_, units_option=False)
+    model = [x for x in set_ if x.split("=", 1)[0].strip() not in physical()]
+    scen, params = resolve_params(scenario, rule, robots_n, model)
+    given = {k: getattr(params, k) for k in sets if k not in physical()}  # the model's durations, if ideal
+    p = EmbodiedParams.from_model(params, **given, **{k: v for k, v in sets.items() if k in physical()})
+    tr = trace_trial(p, seed_n, trial_n)
+    render_embodied(tr, out, scen.name, max_frames=max_frames, fps=fps)
+    res = tr.result
+    outcome = (f"success at time {res.time} steps ({tr.times[-1]:.1f} s), sector {res.finished_at}"
+               if res.success else "not finished")
+    console.print(f"{'animated view' if out.suffix.lower() == '.html' else 'animation'} written to {out}",
+                  soft_wrap=True)
+    console.print(f"{scen.name}, embodied, rule {p.rule}, {p.robots} robots, seed {seed_n}, trial {trial_n}: "
+                  f"{tr.steps} frames, {tr.physics_steps} physics steps of {p.dt:g} s, {outcome}", soft_wrap=True)
+
