@@ -50,7 +50,7 @@ CLEARANCE = 0.01
 #: Degrees (between its way and an obstacle's direction) under which a robot passes on its right.
 SIDE_ANGLE_DEG = 5.0
 _COS_CONE = math.cos(math.radians(CONE))
-SIDE_ANGLE = math.radians(SIDE_ANGLE_DEG)
+_SIN_SIDE = math.sin(math.radians(SIDE_ANGLE_DEG))
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 
 
@@ -71,11 +71,14 @@ class Drive:
     half: float  #: wheel_base / 2
     contact: float  #: 2 robot_radius: centre distance at contact
     avoid: float  #: avoid_range
+    reach: float  #: contact + avoid_range: the obstacle sensor's reach, from centre to centre
+    clear: float  #: contact + CLEARANCE: how close a robot passes another, from centre to centre
 
     @classmethod
     def of(cls, p) -> "Drive":
+        contact = 2.0 * p.robot_radius
         return cls(p.wheel_speed, p.dt, 2.0 * p.wheel_accel, p.wheel_accel * p.dt, p.wheel_turn_rate,
-                   0.5 * p.wheel_base, 2.0 * p.robot_radius, p.avoid_range)
+                   0.5 * p.wheel_base, contact, p.avoid_range, contact + p.avoid_range, contact + CLEARANCE)
 
 
 def wheel_speeds(c: Drive, x: float, y: float, th: float, gx: float, gy: float, reverse: bool,
@@ -110,18 +113,24 @@ def wheel_speeds(c: Drive, x: float, y: float, th: float, gx: float, gy: float, 
     """
     dx, dy = gx - x, gy - y
     d = math.hypot(dx, dy)
-    back = _PI if reverse else 0.0
-    move = th + back  # the direction it drives in
-    want = math.atan2(dy, dx)  # the direction it wants to drive in
-    speed = min(c.vmax, math.sqrt(c.accel2 * d), d / c.dt)
+    move = th + _PI if reverse else th  # the direction it drives in
+    mx, my = math.cos(move), math.sin(move)
+    if d > 0.0:  # the direction it wants to drive in
+        wx, wy = dx / d, dy / d
+    else:
+        wx, wy = mx, my
+    speed = c.vmax
+    brake = math.sqrt(c.accel2 * d)
+    if brake < speed:
+        speed = brake
+    if d / c.dt < speed:
+        speed = d / c.dt
 
     # the obstacle sensor: robots within reach on the side it drives to
-    mx, my = math.cos(move), math.sin(move)
-    wx, wy = math.cos(want), math.sin(want)
-    reach = c.contact + c.avoid
+    reach, contact, clear = c.reach, c.contact, c.clear
     front = way = math.inf  # the nearest gap ahead, and to the nearest robot in its way
     seen = False
-    way_dir = 0.0
+    ux = uy = way_d = 0.0
     j = -1
     for ojx, ojy in zip(ox, oy):
         j += 1
@@ -129,27 +138,33 @@ def wheel_speeds(c: Drive, x: float, y: float, th: float, gx: float, gy: float, 
         if not -reach < rx < reach:  # (NaN, a robot not yet on the field, fails too)
             continue
         ry = ojy - y
-        if not -reach < ry < reach or j in skip or rx * mx + ry * my <= 0.0:
+        if not -reach < ry < reach or j in skip:
+            continue
+        ahead = rx * mx + ry * my
+        if ahead <= 0.0:
             continue
         dist = math.hypot(rx, ry)
         if dist >= reach:
             continue
         seen = True
-        g = dist - c.contact
-        if g < front and rx * mx + ry * my >= _COS_CONE * dist:
+        g = dist - contact
+        if g < front and ahead >= _COS_CONE * dist:
             front = g
         # in its way: the way to the goal passes closer than contact (plus CLEARANCE) to it
-        if g < way and rx * wx + ry * wy > 0.0 and abs(rx * wy - ry * wx) < c.contact + CLEARANCE:
-            way, way_dir, way_dist = g, math.atan2(ry, rx), dist
-    if way < math.inf:  # pass it along the tangent, on the side nearer its way
-        off = (want - way_dir + _PI) % _TWO_PI - _PI
-        tangent = math.asin(min(1.0, (c.contact + CLEARANCE) / way_dist))
-        want = way_dir + (tangent if off > SIDE_ANGLE else -tangent)  # (head on: keep right)
+        if g < way and rx * wx + ry * wy > 0.0 and abs(rx * wy - ry * wx) < clear:
+            way, ux, uy, way_d = g, rx / dist, ry / dist, dist
+    if way < math.inf:
+        # pass it along the tangent (at clear from its centre), on the side nearer its way; head on, keep right
+        st = clear / way_d if way_d > clear else 1.0
+        ct = math.sqrt(1.0 - st * st)
+        if ux * wy - uy * wx <= _SIN_SIDE:
+            st = -st
+        wx, wy = ux * ct - uy * st, uy * ct + ux * st
     if front < math.inf:  # a robot in front: slow down, and stop at contact
         speed *= front / c.avoid if front > 0.0 else 0.0
 
-    err = (want - move + _PI) % _TWO_PI - _PI
-    cos_err = math.cos(err)
+    cos_err = mx * wx + my * wy
+    err = math.atan2(mx * wy - my * wx, cos_err)
     v = speed * cos_err if cos_err > 0.0 else 0.0
     if reverse:
         v = -v
@@ -157,9 +172,10 @@ def wheel_speeds(c: Drive, x: float, y: float, th: float, gx: float, gy: float, 
     w = c.wmax if w > c.wmax else -c.wmax if w < -c.wmax else w
 
     wl, wr = v - w * c.half, v + w * c.half
-    over = max(abs(wl), abs(wr)) / c.vmax
-    if over > 1.0:
-        wl, wr = wl / over, wr / over
+    al, ar = abs(wl), abs(wr)
+    over = al if al > ar else ar
+    if over > c.vmax:
+        wl, wr = wl * c.vmax / over, wr * c.vmax / over
     s = c.step
     dl, dr = wl - vl, wr - vr
     vl += s if dl > s else -s if dl < -s else dl

@@ -35,7 +35,7 @@ from __future__ import annotations
 import pymunk
 from pymunk._chipmunk_cffi import lib as _cp
 
-#: Chipmunk solver iterations per step (its default; enough for a few discs in contact).
+#: Chipmunk solver iterations per step (its default; half as many leaves pressed robots overlapping for longer).
 ITERATIONS = 10
 #: Overlap of two discs Chipmunk lets be (m).
 SLOP = 0.001
