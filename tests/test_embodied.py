@@ -208,3 +208,22 @@ def test_a_rule_that_returns_no_sector_is_an_error():
     wb.register_rule("test-none", lambda values, rng, params: None, replace=True)
     with pytest.raises(RuleError, match="returned None"):
         run_trial(real(rule="test-none", robots=2, time_limit=20))
+
+
+def test_embodied_sweeps_never_run_in_threads():
+    from weaverbots.experiments.execution import choose_backend
+
+    assert choose_backend("embodied", 2, None, ["rvb", "rvb-wait"]) == "processes"  # a packaged rule is known there
+    wb.register_rule("test-in-process", lambda values, rng, params: 0, replace=True)
+    assert choose_backend("embodied", 2, None, ["test-in-process"]) == "serial"
+    assert choose_backend("reference", 2, None, ["test-in-process"]) == "threads"  # the reference engine, as before
+
+
+def test_trials_run_from_several_threads_take_turns_and_give_the_same_outcomes():
+    import concurrent.futures as cf
+
+    p = real(robots=5, time_limit=60)
+    alone = [run_trials(p, 2, seed=s) for s in range(4)]
+    with cf.ThreadPoolExecutor(2) as pool:
+        together = list(pool.map(lambda s: run_trials(p, 2, seed=s), range(4)))
+    assert all(a.equals(b) for a, b in zip(alone, together))

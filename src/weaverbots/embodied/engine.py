@@ -45,6 +45,7 @@ same trajectory, bit for bit.
 from __future__ import annotations
 
 import math
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -592,13 +593,20 @@ class Trial:
         return TrialResult(False, None, -1, units, self.rng.draws), self.limit
 
 
+#: One embodied trial at a time in a process: pymunk is not safe to step from several threads at once
+#: (a sweep never asks it to; a Dask worker with several threads might), and the GIL would serialise them anyway.
+_ONE_AT_A_TIME = threading.Lock()
+
+
 def simulate_trial(params: EmbodiedParams, rng: TrialRandom, recorder: tr.Recorder | None = None) -> Trial:
     """Run one embodied trial on a given random stream; the finished :class:`Trial` (``.result``, ``.last``)."""
     if not isinstance(params, EmbodiedParams):
         raise ParameterError("params", type(params).__name__,
                              "allowed: EmbodiedParams (weaverbots.embodied.EmbodiedParams.from_model(params))")
-    run = Trial(params, rng, recorder)
-    run.result, run.last = run.run()
+    with _ONE_AT_A_TIME:
+        run = Trial(params, rng, recorder)
+        run.result, run.last = run.run()
+        run.world = None  # its pymunk objects go now, in this thread, while no other steps
     return run
 
 

@@ -148,14 +148,32 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
         return "dask"
     if workers <= 1:
         return "serial"
-    from ..engines import holds_gil
+    from ..engines import FAMILIES, holds_gil
 
     if holds_gil(engine):
         from ..rules.plugins import plugins_for
 
-        if not plugins_for(rules)[1]:  # every rule built in, or from a plugin file the processes load too
+        unsendable = plugins_for(rules)[1]
+        if engine in FAMILIES:
+            # An engine family never runs in threads (the embodied world's physics is not
+            # thread-safe, and holds the GIL anyway). A rule of the package itself (an adaptive
+            # one) is known in a spawned process as it is here; a rule registered in this process
+            # only is not: then one worker, here.
+            unsendable = [r for r in unsendable if not _packaged(r)]
+            if unsendable:
+                return "serial"
+        if not unsendable:  # every rule built in, or from a plugin file the processes load too
             return "processes"
     return "threads"
+
+
+def _packaged(rule: str) -> bool:
+    """A rule that weaverbots' own modules register (on import, in every process)."""
+    from ..rules import registry
+
+    choose = registry.get(rule).choose
+    module = getattr(choose, "__module__", None) or type(choose).__module__
+    return module.startswith("weaverbots.")
 
 
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
