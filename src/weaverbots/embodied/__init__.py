@@ -13,9 +13,11 @@ sectors with an infra-red sensor. The world is an engine family of its own:
 * :mod:`.world`: the pymunk space (**the only module of weaverbots that imports pymunk**);
 * :mod:`.engine`: the state machine made physical, event by event;
 * :mod:`.trace`: a trial's events and frames, for the views;
+* :mod:`.validation`: the ideal configuration held against the discrete model;
 * :mod:`.timings`, :mod:`.mapping`: trip times measured in the world, and
   the discrete parameters that reproduce its completion curve;
-* :mod:`.study`, :mod:`.report`: ``weaverbots embodied``, the section-5 experiment.
+* :mod:`.plan`, :mod:`.study`, :mod:`.report`: ``weaverbots embodied``, the
+  section-5 experiment (``docs/embodied.md``).
 
 An embodied point runs wherever a discrete one does: ``engine="embodied"``
 in :func:`weaverbots.run_trials` and in sweeps (stored, resumable, on Dask),

@@ -54,6 +54,10 @@ class EmbodiedResult:
     figures: list = field(default_factory=list)
 
 
+#: Trials in one task of the embodied sweep (a point's trials split so; its outcomes do not depend on it).
+EMBODIED_CHUNK = 20
+
+
 def check_out(out: str | Path) -> Path:
     """Refuse, before anything is written, a folder that is not new, empty or an embodied study's."""
     return check_study_folder(out, markers=("embodied.json", "timings.json"), writer="weaverbots embodied",
@@ -143,8 +147,10 @@ def run_embodied(out: str | Path | None, plan: EmbodiedPlan | None = None, *, se
     def sweep(points, trials, engine, what):
         if progress:
             progress(f"{what}: {len(points)} points of {trials} trials")
+        # an embodied trial is dear: small tasks, so that points are stored (and shown) as they finish
+        chunk = {"chunk_trials": EMBODIED_CHUNK} if engine == ENGINE else {}
         return run_sweep(points, trials, seed, store=store("store-embodied" if engine == ENGINE else "store-discrete"),
-                         workers=workers, scheduler=scheduler, engine=engine)
+                         workers=workers, scheduler=scheduler, engine=engine, **chunk)
 
     # the trip times first: timings.json marks the folder as this study's from the start
     timings = _timings(plan, seed, folder, progress)

@@ -187,7 +187,7 @@ def render_frames(trace, scenario: str | None = None, max_frames: int = MAX_FRAM
 
 
 def save_animation(trace, path: str | Path, scenario: str | None = None, max_frames: int | None = None,
-                   fps: int | None = None) -> Path:
+                   fps: int | None = None, render=None) -> Path:
     """Write the animation of ``trace`` to ``path`` (.gif or .mp4), atomically.
 
     Parameters
@@ -197,6 +197,9 @@ def save_animation(trace, path: str | Path, scenario: str | None = None, max_fra
         longer trials are subsampled evenly, keeping the last step.
     fps : int, optional
         Frames per second (default :data:`FPS` for the format).
+    render : callable, optional
+        ``render(trace, scenario, max_frames)`` yielding the frames (default
+        :func:`render_frames`; the embodied trial's view has its own).
     """
     p = Path(path)
     kind = p.suffix.lower().lstrip(".")
@@ -209,7 +212,7 @@ def save_animation(trace, path: str | Path, scenario: str | None = None, max_fra
         raise PlottingError(f"max_frames: {max_frames!r} is not allowed; allowed: an integer >= 1")
     if isinstance(fps, bool) or not isinstance(fps, int) or fps < 1:
         raise PlottingError(f"fps: {fps!r} is not allowed; allowed: an integer >= 1")
-    frames = render_frames(trace, scenario, max_frames)
+    frames = (render or render_frames)(trace, scenario, max_frames)
     with output_file(p) as tmp:
         if kind == "gif":
             _write_gif(frames, tmp, fps)

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from . import style
-from ._mpl import PlottingError, figure, output_file
-from .html import _b64, _packed, save_html
+from ._mpl import PlottingError, figure
+from .html import _b64, _packed, player_data, save_html
 
 EMBODIED_FORMATS = (".html", ".gif", ".mp4")
 
@@ -75,7 +75,7 @@ def view_data(trace, scenario: str | None = None) -> dict:
     g = geometry(trace)
     head = f"{scenario} · " if scenario else ""
     return {
-        "format": "weaverbots-view", "version": 1, "weaverbots": _version(),
+        **player_data(p, T, R, units),
         "meta": {
             "title": f"{head}embodied, rule {p.rule}, {p.robots} robots, seed {trace.seed}, trial {trace.trial}",
             "params": (f"leaf {p.leaf_a:g} x {p.leaf_b:g} m · robot radius {p.robot_radius:g} m · "
@@ -83,14 +83,6 @@ def view_data(trace, scenario: str | None = None) -> dict:
                        f"{p.step_seconds:g} s · physics step {p.dt:g} s"),
             "outcome": outcome_text(trace),
         },
-        "steps": int(T), "robots": int(R), "objects": len(units),
-        "s_time": p.s_time, "f_time": p.f_time, "w_time": p.w_time, "b_time": p.b_time,
-        "n0": p.n0, "capacity": p.capacity, "time_limit": p.time_limit,
-        "units": units, "unit_labels": [style.fmt_unit(u) for u in units],
-        "unit_colors": style.unit_colors(units) if units else [],
-        "robot_colors": style.robot_colors(R),
-        "robot_text": [style.text_on(c) for c in style.robot_colors(R)],
-        "best_color": style.BEST_COLOR, "complete_color": style.COMPLETE_COLOR,
         "best": [int(i) for i in np.flatnonzero(np.asarray(units) == max(units))] if units else [],
         "completion": _completion(trace),
         "geometry": {"wait_radius": 0.86, "spacing": 0.075, "scan_radius": g["home_radius"], "lane_offset": 0.0},
@@ -108,12 +100,6 @@ def view_data(trace, scenario: str | None = None) -> dict:
             "objects": np.round(g["objects"], 4).tolist(), "robot_radius": g["robot_radius"],
         },
     }
-
-
-def _version() -> str:
-    from .. import __version__
-
-    return __version__
 
 
 def check_embodied_path(path: str | Path) -> Path:
@@ -134,19 +120,9 @@ def render_embodied(trace, path: str | Path, scenario: str | None = None, *, max
     p = check_embodied_path(path)
     if p.suffix.lower() == ".html":
         return save_html(trace, p, scenario, data=view_data(trace, scenario))
-    from .animation import FPS, MAX_FRAMES, _write_gif, _write_mp4, check_ffmpeg
+    from .animation import save_animation
 
-    kind = p.suffix.lower().lstrip(".")
-    ffmpeg = check_ffmpeg(p) if kind == "mp4" else None
-    max_frames = MAX_FRAMES[kind] if max_frames is None else max_frames
-    fps = FPS[kind] if fps is None else fps
-    frames = render_frames(trace, scenario, max_frames)
-    with output_file(p) as tmp:
-        if kind == "gif":
-            _write_gif(frames, tmp, fps)
-        else:
-            _write_mp4(frames, tmp, fps, ffmpeg)
-    return p
+    return save_animation(trace, p, scenario, max_frames=max_frames, fps=fps, render=render_frames)
 
 
 def render_frames(trace, scenario: str | None = None, max_frames: int = 240):

@@ -43,6 +43,21 @@ def _packed(array) -> dict:
     return {"dtype": "i4", "b64": _b64(a, "i4")}
 
 
+def player_data(p, steps: int, robots: int, units: list) -> dict:
+    """What every trial's page holds alike: its size, the parameters the player reads, the colours."""
+    return {
+        "format": "weaverbots-view", "version": 1, "weaverbots": __version__,
+        "steps": int(steps), "robots": int(robots), "objects": len(units),
+        "s_time": p.s_time, "f_time": p.f_time, "w_time": p.w_time, "b_time": p.b_time,
+        "n0": p.n0, "capacity": p.capacity, "time_limit": p.time_limit,
+        "units": units, "unit_labels": [style.fmt_unit(u) for u in units],
+        "unit_colors": style.unit_colors(units) if units else [],
+        "robot_colors": style.robot_colors(robots),
+        "robot_text": [style.text_on(c) for c in style.robot_colors(robots)],
+        "best_color": style.BEST_COLOR, "complete_color": style.COMPLETE_COLOR,
+    }
+
+
 def view_data(trace, scenario: str | None = None) -> dict:
     """The page's data: parameters, colours, completion and the trace's arrays."""
     p = trace.params
@@ -55,7 +70,7 @@ def view_data(trace, scenario: str | None = None) -> dict:
     done = completion(trace)
     head = f"{scenario} · " if scenario else ""
     return {
-        "format": "weaverbots-view", "version": 1, "weaverbots": __version__,
+        **player_data(p, T, R, units),
         "meta": {
             "title": f"{head}rule {p.rule}, {p.robots} robots, seed {trace.seed}, trial {trace.trial}",
             "params": (f"layout {p.layout} · n0 {p.n0} · capacity {p.capacity} · "
@@ -63,14 +78,6 @@ def view_data(trace, scenario: str | None = None) -> dict:
                        f"time_limit {p.time_limit}"),
             "outcome": outcome_text(trace),
         },
-        "steps": int(T), "robots": int(R), "objects": len(units),
-        "s_time": p.s_time, "f_time": p.f_time, "w_time": p.w_time, "b_time": p.b_time,
-        "n0": p.n0, "capacity": p.capacity, "time_limit": p.time_limit,
-        "units": units, "unit_labels": [style.fmt_unit(u) for u in units],
-        "unit_colors": style.unit_colors(units) if units else [],
-        "robot_colors": style.robot_colors(R),
-        "robot_text": [style.text_on(c) for c in style.robot_colors(R)],
-        "best_color": style.BEST_COLOR, "complete_color": style.COMPLETE_COLOR,
         "best": best_objects(trace),
         "completion": None if done is None else {
             "step": done.step, "time": done.time, "target": done.target, "robots": list(done.robots)},
