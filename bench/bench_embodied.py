@@ -6,10 +6,12 @@ every physical parameter at its default (physics step 0.25 s, 8 a model step),
 rules ``rvb`` and ``exploring``; and the ideal configuration of the same point.
 
 Prints, as medians of ``--repeats`` runs of ``--trials`` trials (seeds 1, 2,
-...): trials per second of wall clock and per CPU-second of this process (the
-figure to hold against the 10 trials/s/core target: it is not inflated by
-other work on the machine), physics steps per trial, simulated seconds per
-trial, and where the time goes (a profile of one run, by part).
+...): trials per second of wall clock and per CPU-second of this process,
+physics steps per trial, simulated seconds per trial; the same measured in
+turns with the reference engine on the README's workload, whose quiet speed is
+known, so that the ratio gives the embodied world's speed on a quiet machine
+whatever else the machine is doing; and where the time goes (a profile of one
+run, by part).
 
 Usage::
 
@@ -73,6 +75,33 @@ def profile(params, trials: int) -> list[tuple[str, float]]:
     return sorted(((k, v / total) for k, v in shares.items()), key=lambda kv: -kv[1])
 
 
+def interleaved(params, trials: int, repeats: int, ref_trials: int) -> tuple[float, float]:
+    """Medians of embodied and reference-engine trials per CPU-second, measured in turns.
+
+    The reference engine (plain Python, s3, rvb, 12 robots: the README's
+    yardstick, 387 trials/s on this project's 2-core machine when quiet) runs
+    beside the embodied world, in turns, so a busy machine slows both alike
+    and their ratio stands.
+    """
+    from weaverbots.engines import reference
+
+    ref = wb.load_scenario("s3").params(rule="rvb", robots=12)
+    emb, yard = [], []
+    for seed in range(1, repeats + 1):
+        c0 = time.process_time()
+        for i in range(trials):
+            simulate_trial(params, trial_stream(params, seed, i))
+        emb.append(trials / (time.process_time() - c0))
+        c0 = time.process_time()
+        reference.run_trials(ref, ref_trials, seed)
+        yard.append(ref_trials / (time.process_time() - c0))
+    return statistics.median(emb), statistics.median(yard)
+
+
+#: The reference engine's trials/s on the README's workload, measured there on a quiet machine.
+REFERENCE_QUIET = 387.0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--trials", type=int, default=40, help="trials per run")
@@ -89,6 +118,11 @@ def main() -> None:
         print(f"{label:11s}: {m['cpu']:5.1f} trials per CPU-second ({m['wall']:5.1f} per wall second); "
               f"median {m['steps']:.0f} physics steps and {m['seconds']:.0f} simulated s per trial; "
               f"completion rate {m['success']:.2f}")
+    for label, params in (("rvb", p), ("exploring", workload("exploring"))):
+        e, r = interleaved(params, args.trials, args.repeats, 4 * args.trials)
+        print(f"{label:11s}: in turns with the reference engine (s3, rvb, 12 robots): {e:.1f} against "
+              f"{r:.0f} trials per CPU-second, ratio {e / r:.4f}; at the reference engine's quiet "
+              f"{REFERENCE_QUIET:g} trials/s (README) that is {e / r * REFERENCE_QUIET:.1f} embodied trials/s")
     if args.profile:
         print("where the time goes (rvb, a profile of one run; profiling inflates the share of small calls):")
         for part, share in profile(p, args.trials):

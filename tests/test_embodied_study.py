@@ -197,3 +197,21 @@ def test_timings_merge():
     a, b = Timings(scan=[1.0], trials=1, choices=2), Timings(scan=[2.0], trials=2, choices=3, slots=(3,))
     m = a.merge(b)
     assert m.scan == [1.0, 2.0] and m.trials == 3 and m.choices == 5 and m.slots == (3,)
+
+
+@pytest.mark.slow
+def test_embodied_rows_are_the_same_on_two_processes_and_on_dask():
+    """A sweep's rows depend on nothing but the points and the seed: not on workers, chunks or where."""
+    distributed = pytest.importorskip("distributed")
+    from weaverbots.experiments import run_sweep
+
+    pts = [("leaf12", EmbodiedParams(state_units=(1.0,) * 6 + (4.0,) * 5 + (8.0,), rule=r, robots=4,
+                                     time_limit=60)) for r in ("rvb", "rvb-wait")]
+    cols = ["successes", "completion_rate", "time_mean", "finish_counts", "point_seed"]
+    serial = run_sweep(pts, 6, 3, workers=1, engine="embodied")[cols]
+    spread = run_sweep(pts, 6, 3, workers=2, engine="embodied", chunk_trials=4)[cols]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=2, processes=True, host="127.0.0.1",
+                                  dashboard_address="127.0.0.1:0", silence_logs=40) as cluster:
+        remote = run_sweep(pts, 6, 3, scheduler=cluster.scheduler_address, engine="embodied", chunk_trials=2)[cols]
+    pd.testing.assert_frame_equal(serial, spread)
+    pd.testing.assert_frame_equal(serial, remote)

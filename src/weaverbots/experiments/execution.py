@@ -417,6 +417,7 @@ def send_rules(client, rules: Sequence[str]) -> None:
     from ..rules.plugins import plugins_for, specs
 
     plugins, unsendable = plugins_for(rules)
+    unsendable = [r for r in unsendable if not _packaged(r)]  # the adaptive rules are there already
     if unsendable:
         raise SchedulerError(
             f"rule: {', '.join(map(repr, unsendable))} is registered in this process only and cannot run on "
