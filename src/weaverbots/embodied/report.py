@@ -140,29 +140,44 @@ def findings(table, mapping, summaries: dict, rank: dict, plan) -> list[str]:
     out.append(f"It changes the difference between two rules significantly (z-test of the difference of "
                f"differences, 95%) in {pairs} of {total} (set, robots, pair) cases.")
 
+    sig = main[(main["difference_high"] < 0) | (main["difference_low"] > 0)]
+    if len(sig):
+        out.append("Where the difference is significant: " + ", ".join(
+            f"{r.rule} at {r.set}/{r.robots} ({r.discrete_rate:.2f} discrete, {r.embodied_rate:.2f} embodied)"
+            for r in sig.itertuples()) + ".")
+    slower = int((main["time_difference_low"] > 0).sum())
+    faster = int((main["time_difference_high"] < 0).sum())
+    out.append(f"Completion takes {main['time_difference'].mean():+.1f} model steps longer on average embodied "
+               f"({main['embodied_time'].mean():.0f} against {main['discrete_time'].mean():.0f} steps over the "
+               f"points' successes); significantly longer (95% Welch interval) at {slower} points, shorter at "
+               f"{faster}.")
+
     why = _by_rule(summaries, plan.rules)
     worst = order.index[0]
     most_back = max(why, key=lambda r: (why[r]["turn_back_share"], r))
     tau = plan_step_seconds()
     out.append(
-        "What the model does not let robots do (at "
-        f"{plan.timing_robots} robots): their trips out take {_num(_median_of(why, 'out_grip_s'), '.1f')} s "
-        f"to a grip and {_num(_median_of(why, 'out_back_s'), '.1f')} s when they turn back, the way back "
-        f"{_num(_median_of(why, 'back_s'), '.1f')} s (medians over rules and sets), where the model gives every "
-        f"trip f_time = b_time = 3 steps ({3 * tau:g} s); and they turn back at a full sector on "
+        f"What the robots did (at {plan.timing_robots} robots): their trips out took "
+        f"{_num(_median_of(why, 'out_grip_s'), '.1f')} s to a grip and {_num(_median_of(why, 'out_back_s'), '.1f')} s "
+        f"when they turned back at the sector, the way back {_num(_median_of(why, 'back_s'), '.1f')} s (medians "
+        f"over rules and sets), where the model gives every trip f_time = b_time = 3 steps ({3 * tau:g} s); they "
+        "turned back at a full sector on "
         + ", ".join(f"{_pct(why[r]['turn_back_share'])} ({r})" for r in plan.rules) + " of their trips.")
-    if worst == most_back:
-        out.append(f"The rule embodiment hurts most, {worst}, is also the one whose robots turn back most often "
-                   f"({_pct(why[worst]['turn_back_share'])} of trips, {_num(why[worst]['choices_per_trial'], '.0f')} "
-                   "choices a trial): crowding at full sectors, whose turned-back trips cost it time the "
-                   "model does not count.")
+    lost = main[main["rule"] == worst]
+    if (lost["difference_high"] < 0).any() and order.iloc[0] < 0:
+        link = ("is also the one whose robots turn back most often" if worst == most_back
+                else f"is not the one whose robots turn back most often ({most_back})")
+        out.append(f"The rule embodiment hurts most, {worst} ({order.iloc[0]:+.3f} on average, significantly at "
+                   f"{int((lost['difference_high'] < 0).sum())} points), {link}: "
+                   f"{_pct(why[worst]['turn_back_share'])} of its trips, "
+                   f"{_num(why[worst]['choices_per_trial'], '.0f')} choices a trial.")
     else:
-        out.append(f"The rule embodiment hurts most, {worst}, is not the one whose robots turn back most often "
-                   f"({most_back}, {_pct(why[most_back]['turn_back_share'])} of trips against "
-                   f"{_pct(why[worst]['turn_back_share'])} for {worst}): crowding alone does not explain the "
-                   "ranking change; its trips take "
-                   f"{_num(why[worst]['out_grip_s'], '.1f')} s to a grip against "
-                   f"{_num(why[most_back]['out_grip_s'], '.1f')} s for {most_back}.")
+        same = rank["same_best"] == rank["cases"]
+        out.append(f"No rule loses to embodiment significantly: the most negative mean change is {worst}'s "
+                   f"({order.iloc[0]:+.3f}), with {int((lost['difference_high'] < 0).sum())} of {len(lost)} points "
+                   f"significantly lower, though its robots turned back on {_pct(why[worst]['turn_back_share'])} "
+                   "of their trips" + ("; neither that crowding nor the longer trips change which rule is best at "
+                                       "any (set, robots) point." if same else "."))
     best = mapping.best
     base = main["difference_high"].lt(0) | main["difference_low"].gt(0)
     fit_sig = main["fitted_difference_high"].lt(0) | main["fitted_difference_low"].gt(0)
