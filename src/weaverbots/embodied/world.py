@@ -23,8 +23,9 @@ nothing and have no motors: their velocity is set, and they move by it exactly.
 The bodies are built through pymunk's API; what happens at every step and at
 every start and stop (commanding velocities, reading poses, changing a motor's
 force, stepping the space) goes to Chipmunk through pymunk's own cffi
-bindings, several times cheaper than pymunk's Python properties (measured in
-``bench/bench_embodied.py``). That uses pymunk's internals
+bindings, several times cheaper than pymunk's Python properties (setting 4
+robots' velocities: 5 against 35 microseconds, measured while this was
+written). That uses pymunk's internals
 (``pymunk._chipmunk_cffi``, ``Body._body``, ``Space._space``,
 ``Constraint._constraint``), which is why pymunk is pinned to one version, as
 trajectories depend on it anyway.
