@@ -33,9 +33,9 @@ SHARED = {
 METAVAR = {"--workers": "N", "--engine": "fast|reference", "--scheduler": "ADDRESS", "--seed": "N",
            "--rule": "RULE"}
 #: Commands that run no trial, and so have no --engine.
-NO_TRIALS = {"scenarios", "export", "firmware"}
+NO_TRIALS = {"scenarios", "export", "firmware", "embodied"}  # embodied: its own engine only
 #: Commands that always write a folder: their --out is required.
-WRITE_A_FOLDER = {"reproduce", "conjecture", "compare"}
+WRITE_A_FOLDER = {"reproduce", "conjecture", "compare", "embodied"}
 
 
 def _commands():

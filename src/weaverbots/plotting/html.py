@@ -43,6 +43,21 @@ def _packed(array) -> dict:
     return {"dtype": "i4", "b64": _b64(a, "i4")}
 
 
+def player_data(p, steps: int, robots: int, units: list) -> dict:
+    """What every trial's page holds alike: its size, the parameters the player reads, the colours."""
+    return {
+        "format": "weaverbots-view", "version": 1, "weaverbots": __version__,
+        "steps": int(steps), "robots": int(robots), "objects": len(units),
+        "s_time": p.s_time, "f_time": p.f_time, "w_time": p.w_time, "b_time": p.b_time,
+        "n0": p.n0, "capacity": p.capacity, "time_limit": p.time_limit,
+        "units": units, "unit_labels": [style.fmt_unit(u) for u in units],
+        "unit_colors": style.unit_colors(units) if units else [],
+        "robot_colors": style.robot_colors(robots),
+        "robot_text": [style.text_on(c) for c in style.robot_colors(robots)],
+        "best_color": style.BEST_COLOR, "complete_color": style.COMPLETE_COLOR,
+    }
+
+
 def view_data(trace, scenario: str | None = None) -> dict:
     """The page's data: parameters, colours, completion and the trace's arrays."""
     p = trace.params
@@ -55,7 +70,7 @@ def view_data(trace, scenario: str | None = None) -> dict:
     done = completion(trace)
     head = f"{scenario} · " if scenario else ""
     return {
-        "format": "weaverbots-view", "version": 1, "weaverbots": __version__,
+        **player_data(p, T, R, units),
         "meta": {
             "title": f"{head}rule {p.rule}, {p.robots} robots, seed {trace.seed}, trial {trace.trial}",
             "params": (f"layout {p.layout} · n0 {p.n0} · capacity {p.capacity} · "
@@ -63,14 +78,6 @@ def view_data(trace, scenario: str | None = None) -> dict:
                        f"time_limit {p.time_limit}"),
             "outcome": outcome_text(trace),
         },
-        "steps": int(T), "robots": int(R), "objects": len(units),
-        "s_time": p.s_time, "f_time": p.f_time, "w_time": p.w_time, "b_time": p.b_time,
-        "n0": p.n0, "capacity": p.capacity, "time_limit": p.time_limit,
-        "units": units, "unit_labels": [style.fmt_unit(u) for u in units],
-        "unit_colors": style.unit_colors(units) if units else [],
-        "robot_colors": style.robot_colors(R),
-        "robot_text": [style.text_on(c) for c in style.robot_colors(R)],
-        "best_color": style.BEST_COLOR, "complete_color": style.COMPLETE_COLOR,
         "best": best_objects(trace),
         "completion": None if done is None else {
             "step": done.step, "time": done.time, "target": done.target, "robots": list(done.robots)},
@@ -95,12 +102,12 @@ def _memory(trace):
     return {"names": names, "values": _b64(values, "f4")}
 
 
-def view_html(trace, scenario: str | None = None) -> str:
-    """The standalone HTML page of ``trace`` as a string."""
+def view_html(trace, scenario: str | None = None, data: dict | None = None) -> str:
+    """The standalone HTML page of ``trace`` as a string (``data``: the page's data, if made elsewhere)."""
     pkg = resources.files(__package__)
     template = pkg.joinpath("view.html").read_text(encoding="utf-8")
     script = pkg.joinpath("view.js").read_text(encoding="utf-8")
-    data = view_data(trace, scenario)
+    data = view_data(trace, scenario) if data is None else data
     # In a <script> element only "</" (and "<!--") can end it early; \u003c is
     # the same character to the JSON parser.
     payload = json.dumps(data, separators=(",", ":")).replace("<", "\\u003c")
@@ -109,6 +116,6 @@ def view_html(trace, scenario: str | None = None) -> str:
     return re.sub(r"__(TITLE|DATA|SCRIPT)__", lambda m: parts[m.group(1)], template)
 
 
-def save_html(trace, path: str | Path, scenario: str | None = None) -> Path:
+def save_html(trace, path: str | Path, scenario: str | None = None, data: dict | None = None) -> Path:
     """Write the animated view of ``trace`` to ``path``, atomically."""
-    return write_text(path, view_html(trace, scenario), field="out")
+    return write_text(path, view_html(trace, scenario, data), field="out")
