@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numbers
 import os
+import re
 from typing import Any
 
 from . import limits
@@ -31,6 +32,40 @@ def check_count(field: str, value: Any, minimum: int = 1, allowed: str | None = 
         what = allowed or ("a positive integer" if minimum == 1 else f"an integer >= {minimum}")
         raise ParameterError(field, value, f"allowed: {what}")
     return int(value)
+
+
+# [0-9], not \d: other scripts' digits (full-width ３) are not numbers here.
+_ASCII_INT = re.compile(r"[+-]?[0-9]+")
+
+
+def int_from_text(field: str, text: str, minimum: int = 0, maximum: int | None = None) -> int:
+    """An integer typed by a user (a command-line option, an input of the explorer), or a :class:`ParameterError`.
+
+    Only ASCII digits count (Python's ``int`` would take full-width and other
+    scripts' digits, which nobody types on purpose). The value is also held to
+    the limits of :mod:`weaverbots.limits` (64-bit; ``trials`` and ``robots``
+    within memory) and to ``maximum`` if given.
+
+    Parameters
+    ----------
+    field : str
+        The name the error names (``trials``, ``seed``...).
+    text : str
+        What the user typed; spaces and tabs around it are ignored.
+    minimum : int
+        The smallest value allowed.
+    maximum : int, optional
+        The largest value allowed.
+    """
+    raw = str(text).strip(" \t")
+    if not _ASCII_INT.fullmatch(raw):
+        raise ParameterError(field, text, f"allowed: an integer >= {minimum}, in ASCII digits")
+    value = int(raw)
+    if value < minimum:
+        raise ParameterError(field, value, f"allowed: an integer >= {minimum}")
+    if maximum is not None:
+        limits.check_int(field, value, maximum)
+    return limits.check_field(field, value)
 
 
 def check_trials(trials: Any) -> int:

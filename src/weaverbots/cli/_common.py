@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import sys
 from pathlib import Path
 from typing import Annotated, Any, Optional
@@ -344,25 +343,13 @@ def fmt_units(units) -> str:
     return "[" + ", ".join(f"{u:g}" for u in units) + "]"
 
 
-_ASCII_INT = re.compile(r"[+-]?[0-9]+")
-
-
 def int_option(field: str, text: str, minimum: int = 0, maximum: int | None = None) -> int:
     """An integer command-line value, with our error line (names the value).
 
-    Only ASCII digits count (Python's ``int`` would take full-width and other
-    scripts' digits, which nobody types on purpose). The value is also held to
-    the limits of :mod:`weaverbots.limits` (64-bit; ``trials`` and ``robots``
-    within memory) and to ``maximum`` if given.
+    It is :func:`weaverbots.checks.int_from_text`, which the explorer's inputs
+    share: ASCII digits only, held to :mod:`weaverbots.limits` and to
+    ``maximum`` if given.
     """
-    from ..limits import check_field, check_int
+    from ..checks import int_from_text
 
-    raw = str(text).strip(" \t")
-    if not _ASCII_INT.fullmatch(raw):
-        raise ParameterError(field, text, f"allowed: an integer >= {minimum}, in ASCII digits")
-    value = int(raw)
-    if value < minimum:
-        raise ParameterError(field, value, f"allowed: an integer >= {minimum}")
-    if maximum is not None:
-        check_int(field, value, maximum)
-    return check_field(field, value)
+    return int_from_text(field, text, minimum, maximum)
