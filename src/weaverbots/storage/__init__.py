@@ -33,11 +33,11 @@ at a folder without changing it), :mod:`.create` (making a new store file),
 
 from __future__ import annotations
 
-from .export import export_table
+from .export import csv_text, export_table
 from .folder import check_compatible, check_same_run, inspect_store, make_folder, remove_made, store_path
 from .schema import FORMAT, MANIFEST_FILE, MEASURE_COLUMNS, STORE_FILE, STORE_VERSION, StoreError, now
 from .store import PreparedRows, RawJSON, ResultStore, open_store
 
 __all__ = ["ResultStore", "StoreError", "open_store", "inspect_store", "check_compatible", "check_same_run",
-           "make_folder", "remove_made", "store_path", "PreparedRows", "RawJSON", "export_table", "now",
+           "make_folder", "remove_made", "store_path", "PreparedRows", "RawJSON", "csv_text", "export_table", "now",
            "FORMAT", "MEASURE_COLUMNS", "STORE_FILE", "MANIFEST_FILE", "STORE_VERSION"]

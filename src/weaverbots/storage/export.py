@@ -18,15 +18,9 @@ def export_table(df, csv: str | Path | None = None, parquet: str | Path | None =
     Parquet null.
     """
     written = []
-    flat = df.copy()
-    for c in ("params", "finish_counts", "finish_unit_counts"):
-        if c in flat.columns:
-            flat[c] = [json.dumps(v, sort_keys=True) for v in flat[c]]
+    flat = _flat(df)
     if csv is not None:
-        out = flat.copy()
-        if "state_units" in out.columns:
-            out["state_units"] = [json.dumps(list(v)) for v in out["state_units"]]
-        written.append(write_text(csv, out.to_csv(index=False), "csv"))
+        written.append(write_text(csv, _csv(flat), "csv"))
     if parquet is not None:
         buf = io.BytesIO()
         out = flat.copy()
@@ -35,3 +29,29 @@ def export_table(df, csv: str | Path | None = None, parquet: str | Path | None =
         out.to_parquet(buf, index=False)
         written.append(write_bytes(parquet, buf.getvalue(), "parquet"))
     return written
+
+
+def csv_text(df) -> str:
+    """A results DataFrame as the CSV text :func:`export_table` writes (``sweep --csv``).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Result rows (:func:`weaverbots.results.rows_to_dataframe`).
+    """
+    return _csv(_flat(df))
+
+
+def _flat(df):
+    flat = df.copy()
+    for c in ("params", "finish_counts", "finish_unit_counts"):
+        if c in flat.columns:
+            flat[c] = [json.dumps(v, sort_keys=True) for v in flat[c]]
+    return flat
+
+
+def _csv(flat) -> str:
+    out = flat.copy()
+    if "state_units" in out.columns:
+        out["state_units"] = [json.dumps(list(v)) for v in out["state_units"]]
+    return out.to_csv(index=False)
