@@ -206,6 +206,25 @@ def save_chart(trace, path: str | Path, scenario: str | None = None, dpi: int = 
     return p
 
 
+def chart_png(trace, scenario: str | None = None, dpi: int = 100) -> bytes:
+    """The behaviour chart of ``trace`` as PNG bytes (what :func:`save_chart` writes to a .png file).
+
+    Parameters
+    ----------
+    trace : weaverbots.engines.reference.Trace
+        The trial to draw.
+    scenario : str, optional
+        Scenario name for the title.
+    dpi : int
+        Resolution.
+    """
+    import io
+
+    buf = io.BytesIO()
+    draw_chart(trace, scenario).savefig(buf, format="png", dpi=dpi, metadata=_metadata(".png"))
+    return buf.getvalue()
+
+
 def _metadata(suffix: str) -> dict:
     # Fixed metadata keep the files byte-stable for a given trace (no dates).
     if suffix == ".png":
