@@ -37,6 +37,7 @@ _COMMAND_MODULES = (
     "tune",
     "compare",
     "firmware",
+    "explore",
 )
 
 
