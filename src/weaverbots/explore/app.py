@@ -36,10 +36,9 @@ from .settings import Form, Settings, descriptions, inputs, read_form, scenario_
 #: Parameters shown first, in this order; the rest follow in the order of the dataclass.
 FIRST = ("state_units", "layout", "layout_seed")
 
-_CSS = """
-.wb-error { color: #b00020; font-weight: 600; white-space: pre-wrap; }
-.wb-status { color: #555; }
-"""
+#: How the input that an error names is marked (its frame).
+_BAD = {"outline": "2px solid #b00020", "border-radius": "4px"}
+_GOOD = {"outline": "none"}  # a style is only ever set: an empty one would leave the mark
 
 
 def _one_line(exc: BaseException) -> str:
@@ -123,8 +122,8 @@ class Explorer:
         self.curves: Curves | None = None  # made with the first numbers
         self.rate_pane = pn.pane.Bokeh(None, sizing_mode="stretch_width", min_height=340)
         self.time_pane = pn.pane.Bokeh(None, sizing_mode="stretch_width", min_height=340)
-        self.table = pn.pane.DataFrame(None, index=False, float_format="{:.4g}".format, sizing_mode="stretch_width",
-                                       css_classes=["wb-table"])
+        self.table = pn.pane.DataFrame(None, index=False, float_format="{:.4g}".format, na_rep="-",
+                                       sizing_mode="stretch_width", css_classes=["wb-table"])
         self.command = pn.widgets.TextAreaInput(name="Copy as command: the weaverbots sweep line of this view",
                                                 value="", rows=3, sizing_mode="stretch_width",
                                                 css_classes=["wb-command"])
@@ -171,7 +170,7 @@ class Explorer:
                          pn.Row(self.command, pn.Column(self.copy, self.download), sizing_mode="stretch_width"),
                          self.tabs, sizing_mode="stretch_width")
         pn.state.onload(self._changed)
-        return pn.Row(inputs_col, main, sizing_mode="stretch_width", stylesheets=[_CSS])
+        return pn.Row(inputs_col, main, sizing_mode="stretch_width")
 
     # ---- reading the inputs ----------------------------------------------------------
 
@@ -206,7 +205,7 @@ class Explorer:
         except WeaverbotsError as exc:
             self._fail(exc)
             return
-        self.error.visible, self.error.object = False, ""
+        self._ok()
         parts = work.pieces(settings.points, settings.trials)
         self.progress.value = 0
         self.progress.visible = len(parts) > 1
@@ -303,11 +302,37 @@ class Explorer:
         self._trial_error = trial  # a trial's error goes once that trial can be drawn
         self.progress.visible = False
         line = _one_line(exc) if isinstance(exc, BaseException) else f"error: {exc}"
-        self.error.object = f'<span class="wb-error-line">{html.escape(line)}</span>'
+        self.error.object = (f'<span class="wb-error-line" style="color:#b00020;font-weight:600">'
+                             f'{html.escape(line)}</span>')
         self.error.visible = True
+        self._mark(self._named_input(exc))
+
+    def _ok(self) -> None:
+        """The inputs are good again: no error line, no marked input."""
+        self.error.visible, self.error.object = False, ""
+        self._mark(None)
+
+    def _named_input(self, exc):
+        """The input an error is about (the field a ParameterError names; the scenario's for a ScenarioError)."""
+        from ..errors import ParameterError, ScenarioError
+
+        if isinstance(exc, ScenarioError):
+            return self.scenario
+        field = getattr(exc, "field", None) if isinstance(exc, ParameterError) else None
+        named = {"robots": self.robots, "trials": self.trials, "seed": self.seed, "rule": self.rules,
+                 "trial": self.trial_index, **self.params}
+        return named.get(field)
+
+    def _mark(self, widget) -> None:
+        for w in (self.scenario, self.rules, self.robots, self.trials, self.seed, self.trial_index,
+                  *self.params.values()):
+            if w is widget:
+                w.styles = _BAD
+            elif w.styles == _BAD:
+                w.styles = _GOOD
 
     def _say(self, text: str) -> None:
-        self.status.object = f'<span class="wb-status-line">{html.escape(text)}</span>'
+        self.status.object = f'<span class="wb-status-line" style="color:#555">{html.escape(text)}</span>'
 
 
     def _csv(self):
@@ -344,7 +369,7 @@ class Explorer:
             self._fail(exc, trial=True)
             return
         if self._trial_error:
-            self.error.visible, self.error.object = False, ""
+            self._ok()
         key = (point, self.settings.seed, trial)
         if key == self._trial_key:
             return
