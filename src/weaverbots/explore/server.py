@@ -54,6 +54,16 @@ def _warm(engine: str) -> None:
     work.compute(Grid.make("s1", "rvb", [3]).points(), 1, 0, engine, 1)
 
 
+def _quiet_closed_tabs(loop, context) -> None:
+    """The event loop's error handler: a message to a tab that was closed meanwhile is no error."""
+    from tornado.iostream import StreamClosedError
+    from tornado.websocket import WebSocketClosedError
+
+    if isinstance(context.get("exception"), (WebSocketClosedError, StreamClosedError)):
+        return
+    loop.default_exception_handler(context)
+
+
 def serve(form: Form, *, port: int = DEFAULT_PORT, open_browser: bool = True, engine: str = "fast",
           workers: int | None = None, announce: Callable[[str], None] = print) -> None:
     """Serve the explorer until interrupted (Ctrl-C), starting from ``form``.
@@ -110,6 +120,7 @@ def serve(form: Form, *, port: int = DEFAULT_PORT, open_browser: bool = True, en
             import webbrowser
 
             server.io_loop.add_callback(webbrowser.open, url)
+        server.io_loop.asyncio_loop.set_exception_handler(_quiet_closed_tabs)
         server.start()
         server.io_loop.start()  # until Ctrl-C: Panel's handler stops the loop
         server.stop()
