@@ -26,17 +26,10 @@ import pytest
 import weaverbots as wb
 from weaverbots.cli import main
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 SHOTS = os.environ.get("WEAVERBOTS_SCREENSHOTS")
 
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.browser,
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
-                       "(apt-get install chromium; .ci/run installs it)"),
-]
+# The browser (headless Chromium, or a skip saying what is missing): tests/conftest.py.
+pytestmark = [pytest.mark.slow, pytest.mark.browser]
 
 #: The plotted columns of a rule, from the page's document (null until the first numbers).
 CURVE_JS = """rule => {
@@ -72,15 +65,6 @@ def server():
             proc.kill()
             raise
     assert proc.returncode == 0 and err.strip().endswith("explorer stopped"), err
-
-
-@pytest.fixture(scope="module")
-def browser():
-    sync_api = pytest.importorskip("playwright.sync_api", reason="needs the playwright package (the test extra)")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        yield b
-        b.close()
 
 
 class Page:
@@ -158,7 +142,7 @@ def _cli_error(args: list[str], capsys) -> str:
     return capsys.readouterr().err.strip()
 
 
-def test_the_page_follows_its_inputs_with_the_numbers_of_run_point(server, browser, capsys, tmp_path):
+def test_the_page_follows_its_inputs_with_the_numbers_of_run_point(browser, server, capsys, tmp_path):
     page = Page(browser, server)
     try:
         _assert_plotted(page, {})  # the first view: s3, exploring and rvb, 3..20 robots, 200 trials
@@ -232,7 +216,7 @@ def test_the_page_follows_its_inputs_with_the_numbers_of_run_point(server, brows
         page.close()
 
 
-def test_a_chosen_trial_shows_views_chart_and_player(server, browser):
+def test_a_chosen_trial_shows_views_chart_and_player(browser, server):
     page = Page(browser, server)
     try:
         # the trial's index typed first (as a user's change event: its tab is closed), then a
@@ -262,7 +246,7 @@ def test_a_chosen_trial_shows_views_chart_and_player(server, browser):
         page.close()
 
 
-def test_long_work_shows_progress_and_the_latest_inputs_win(server, browser):
+def test_long_work_shows_progress_and_the_latest_inputs_win(browser, server):
     """5000 trials a point take a while: the progress bar shows, the page takes a new input
     meanwhile, and the view ends on the numbers of that latest input (the older work is dropped)."""
     page = Page(browser, server)
