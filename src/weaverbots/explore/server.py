@@ -91,12 +91,12 @@ def serve(form: Form, *, port: int = DEFAULT_PORT, open_browser: bool = True, en
     weaverbots.errors.WeaverbotsError
         A bad input in ``form`` (the command line's error text).
     """
+    read_form(form)  # a bad input is said before the framework is even imported
     require_panel()
     from panel.io.server import get_server
 
     from .app import page
 
-    read_form(form)
     if port == 0:
         port = free_port()
     executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="weaverbots-explore")
