@@ -38,6 +38,7 @@ _COMMAND_MODULES = (
     "compare",
     "firmware",
     "embodied",
+    "explore",
 )
 
 
