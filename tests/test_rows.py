@@ -44,7 +44,7 @@ def test_a_computed_row_and_its_stored_copy_are_the_same_row(tmp_path):
     df = run_sweep([("mine", p)], 20, 3, engine="reference", workers=1, store=tmp_path / "s")
     computed = df.iloc[0].to_dict()
     with open_store(tmp_path / "s") as st:
-        (stored,) = st.get_many(st.keys()).values()
+        (stored,) = st.lookup(st.keys())[0].values()
     back = row_from_stored(stored, reused=False)
     assert set(back) == set(computed)
     for k, v in back.items():

@@ -105,13 +105,13 @@ def test_a_point_is_stored_once(tmp_path):
     sweep({**GRID, "robots": "4"}, trials=TRIALS, out=out, workers=1)
     with open_store(out) as st:
         assert len(st) == 2
-        stored = next(iter(st.get_many(st.keys()).values()))
-        assert st.put(stored) is False
-        assert st.put_many(list(st.get_many(st.keys()).values())) == 0
+        stored = next(iter(st.lookup(st.keys())[0].values()))
+        assert st.put_many([stored]) == 0
+        assert st.put_many(list(st.lookup(st.keys())[0].values())) == 0
         assert len(st) == 2
         wrong = {**stored, "seed": 99}
         with pytest.raises(StoreError, match="does not belong"):
-            st.put(wrong)
+            st.put_many([wrong])
         # A row without its identity is an error, not quietly dropped (with
         # the rows of its transaction).
         with pytest.raises(sqlite3.IntegrityError):
@@ -374,7 +374,7 @@ def _new_keeper(tmp_path, monkeypatch, grid):
 
     sweep(grid, trials=TRIALS, out=tmp_path / "a", workers=1)
     with open_store(tmp_path / "a") as st:
-        records = sorted(st.get_many(st.keys()).values(), key=lambda r: r["params_json"])
+        records = sorted(st.lookup(st.keys())[0].values(), key=lambda r: r["params_json"])
     monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 3600.0)
     keeper = keeper_module.StoreKeeper(
         functools.partial(open_store, tmp_path / "b", 0, TRIALS, create=True, version="test"),
@@ -423,7 +423,7 @@ def test_a_store_that_cannot_be_written_is_a_store_error_and_keeps_its_points(tm
     try:
         with open_store(out) as st:
             st._con.execute("PRAGMA busy_timeout=20")
-            stored = list(st.get_many(st.keys()).values())
+            stored = list(st.lookup(st.keys())[0].values())
             fresh = [{**r, "params_json": r["params_json"].replace('"robots":4', '"robots":9')} for r in stored]
             with pytest.raises(StoreError, match="cannot write to the results store .*database is locked"):
                 st.put_many(fresh)
@@ -615,7 +615,7 @@ def _format_1_store(tmp_path, grid) -> tuple:
     the points of ``grid``; and the rows of the same sweep today."""
     today = sweep(grid, trials=TRIALS, out=tmp_path / "today", workers=1)
     with open_store(tmp_path / "today") as st:
-        records = list(st.get_many(st.keys()).values())
+        records = list(st.lookup(st.keys())[0].values())
     out = tmp_path / "old"
     out.mkdir()
     con = sqlite3.connect(out / STORE_FILE)

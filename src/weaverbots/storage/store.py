@@ -99,20 +99,6 @@ class ResultStore:
                     others.setdefault(ident, []).append(row["dynamics"])
         return found, {k: sorted(v) for k, v in others.items() if k not in found}
 
-    def get_many(self, identities: Iterable[str], dynamics: int | None = None) -> dict[str, dict[str, Any]]:
-        """Stored rows (as dicts, measures decoded) of the points with these identities,
-        computed under ``dynamics`` (default: the current version)."""
-        return self.lookup(identities, dynamics)[0]
-
-    def put(self, row: Mapping[str, Any]) -> bool:
-        """Store one finished point in its own transaction; False if it was already there.
-
-        ``row`` holds the columns of the ``points`` table (``finish_counts`` and
-        ``finish_unit_counts`` as dicts). Its ``seed`` and ``trials`` must be the
-        store's.
-        """
-        return self.put_many([row]) == 1
-
     def put_many(self, rows: Sequence[Mapping[str, Any]]) -> int:
         """Store finished points in one transaction; returns how many were new.
 
