@@ -21,6 +21,7 @@ import pytest
 import weaverbots as wb
 from weaverbots.cli import main
 from weaverbots.experiments import expand_grid, run_sweep, sweep
+from weaverbots.experiments import keeper as keeper_module
 from weaverbots.storage import MANIFEST_FILE, STORE_FILE, StoreError, open_store
 
 CLI = [sys.executable, "-c", "from weaverbots.cli import main; main()"]
@@ -370,8 +371,6 @@ def _new_keeper(tmp_path, monkeypatch, grid):
     (opened, group commits an hour apart): to feed it those points by hand."""
     import functools
 
-    from weaverbots.experiments import keeper as keeper_module
-
     sweep(grid, trials=TRIALS, out=tmp_path / "a", workers=1)
     with open_store(tmp_path / "a") as st:
         records = sorted(st.lookup(st.keys())[0].values(), key=lambda r: r["params_json"])
@@ -390,8 +389,10 @@ def test_points_are_committed_in_groups_and_the_last_ones_with_the_runs_end(tmp_
     db = out / STORE_FILE
     keeper.add([dict(records[0])])
     assert _count(db) == 0  # within the interval: held for the next group commit
-    keeper.add([dict(records[1])], eager=True)
-    assert _count(db) == 2  # a core to spare: committed at once, with what was held
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 0.0)
+    keeper.add([dict(records[1])])
+    assert _count(db) == 2  # the interval is over: committed, with what was held
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 3600.0)
     keeper.add([dict(r) for r in records[2:]])
     assert _count(db) == 2
     keeper.end("complete")
@@ -439,7 +440,9 @@ def test_a_store_that_cannot_be_written_is_a_store_error_and_keeps_its_points(tm
 def _keeper_with_a_held_point(tmp_path, monkeypatch):
     """A keeper on a new store, one point committed and one held back."""
     keeper, records, out = _new_keeper(tmp_path, monkeypatch, {**GRID, "robots": "4"})
-    keeper.add([dict(records[0])], eager=True)
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 0.0)
+    keeper.add([dict(records[0])])
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 3600.0)
     keeper.add([dict(records[1])])
     assert _count(out / STORE_FILE) == 1
     return keeper, out

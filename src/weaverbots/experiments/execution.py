@@ -6,8 +6,13 @@ one point. Trial ``i`` of a point always draws from the stream keyed by
 but the point, the root seed and the trial indices; however the chunks are
 spread, the joined batch (:meth:`~weaverbots.model.TrialBatch.concat`) is the
 same. A chunk carries the point seed the runner computed for the point's
-row and hands it to the engine, which checks it and does not hash again. Every backend here only decides *where* chunks run, and yields the
-``(chunk, batch)`` pairs that finish together, in any order.
+row and hands it to the engine, which checks it and does not hash again.
+A chunk that is a whole point (the usual case: 500 trials) is summarised
+where it ran, so only its measures travel back (a few hundred bytes instead
+of the trials' arrays). Every backend here only decides *where* chunks run,
+and yields the ``(chunk, result)`` pairs that finish together, in any
+order: the result is the chunk's :class:`~weaverbots.model.TrialBatch`, or
+the measures of a whole point (:func:`run_task`).
 
 * ``serial``: one chunk after another in this thread (the reference for the others);
 * ``threads``: a thread pool; the fast engine's kernel releases the GIL, so
@@ -28,12 +33,13 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import hashlib
+import queue
 import sys
-from dataclasses import dataclass
-from typing import Any, Iterator, Sequence
+from typing import Any, Iterator, NamedTuple, Sequence
 
 from ..checks import check_chunk_trials, default_workers  # noqa: F401 (default_workers: its old home)
 from ..errors import WeaverbotsError
+from ..measures import summarise
 from ..model import TrialBatch
 from ..params import Params
 from ..rng import PointSeed
@@ -50,9 +56,13 @@ class SchedulerError(WeaverbotsError):
     """A Dask scheduler that cannot be reached or used."""
 
 
-@dataclass(frozen=True)
-class Chunk:
-    """Trials ``first .. first + trials - 1`` of the point ``index`` of a sweep."""
+class Chunk(NamedTuple):
+    """Trials ``first .. first + trials - 1`` of the point ``index`` of a sweep
+    (``whole``: they are all of its trials, so the chunk comes back summarised).
+
+    A named tuple: a study makes thousands, and a frozen dataclass takes ten
+    times as long to make.
+    """
 
     index: int
     params: Params
@@ -60,6 +70,7 @@ class Chunk:
     first: int
     trials: int
     point_seed: PointSeed
+    whole: bool = False
 
     def key(self, engine: str) -> str:
         """A Dask key that names exactly this computation (equal work, equal key)."""
@@ -126,13 +137,28 @@ def pack(chunks: Sequence[Chunk], max_trials: int, parallelism: int = 0) -> list
     return tasks
 
 
-def run_task(specs: Sequence[tuple[Params, int, int, int, PointSeed]], engine: str) -> list[TrialBatch]:
-    """Run a task's chunks, given as ``(params, trials, seed, first, point_seed)``, one after another."""
-    return [run_chunk(p, n, seed, first, engine, ps) for p, n, seed, first, ps in specs]
+#: What :func:`run_task` runs one chunk from: ``(params, trials, seed, first, point_seed, whole)``.
+Spec = tuple[Params, int, int, int, PointSeed, bool]
 
 
-def _specs(task: Sequence[Chunk]) -> list[tuple[Params, int, int, int, PointSeed]]:
-    return [(c.params, c.trials, c.seed, c.first, c.point_seed) for c in task]
+def run_task(specs: Sequence[Spec], engine: str) -> list[TrialBatch | dict]:
+    """Run a task's chunks one after another: for each, its batch of trials, or
+    (``whole``) the measures of its point (:meth:`~weaverbots.measures.PointMeasures.to_dict`).
+
+    Summarising where the trials ran keeps the collecting thread's share of a
+    point small (it has no core of its own while every worker computes) and
+    sends a whole point's measures, not its arrays, back from a process or a
+    Dask worker. The measures are those of the same batch, wherever computed.
+    """
+    out: list[TrialBatch | dict] = []
+    for p, n, seed, first, ps, whole in specs:
+        batch = run_chunk(p, n, seed, first, engine, ps)
+        out.append(summarise(batch).to_dict() if whole else batch)
+    return out
+
+
+def _specs(task: Sequence[Chunk]) -> list[Spec]:
+    return [(c.params, c.trials, c.seed, c.first, c.point_seed, c.whole) for c in task]
 
 
 def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[str] = ()) -> str:
@@ -157,62 +183,64 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
 
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
               backend: str = "threads", plugins: Sequence[tuple[str, str, str]] = (),
-              tick: float | None = None) -> Iterator[list[tuple[Chunk, TrialBatch]]]:
-    """Run tasks (see :func:`pack`) here, yielding the ``(chunk, batch)`` pairs that
-    finish together: a task's, or in the serial backend each chunk alone.
+              tick: float | None = None) -> Iterator[list[tuple[Chunk, TrialBatch | dict]]]:
+    """Run tasks (see :func:`pack`) here, yielding each task's ``(chunk, result)``
+    pairs (see :func:`run_task`) as it finishes.
 
     With ``tick``, an empty list is yielded whenever ``tick`` seconds pass
     with nothing finished (so the caller can commit what it holds).
     """
     if backend == "serial" or workers <= 1 or len(tasks) <= 1:
-        chunks = [c for task in tasks for c in task]
-        if engine == "reference" or len(chunks) <= 1:
-            for c in chunks:
-                yield [(c, run_chunk(c.params, c.trials, c.seed, c.first, engine, c.point_seed))]
+        if engine == "reference" or sum(map(len, tasks)) <= 1:
+            # Nothing to overlap: the reference engine holds the GIL, and a
+            # single chunk has nothing after it. Computed in this thread.
+            for task in tasks:
+                yield list(zip(task, run_task(_specs(task), engine)))
             return
-        # One worker computes, one chunk after another, in a thread of its own
-        # (the fast kernel releases the GIL), while the caller summarises and
-        # stores the chunk before: the sweep's own work hides behind the engine's.
-        with cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots") as pool:
-            futures = [pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine, c.point_seed)
-                       for c in chunks]
-            try:
-                for c, fut in zip(chunks, futures):
-                    while True:
-                        try:
-                            batch = fut.result(timeout=tick)
-                            break
-                        except cf.TimeoutError:
-                            yield []
-                    yield [(c, batch)]
-            finally:
-                for fut in futures:  # on an error or an interrupt, drop what has not started
-                    fut.cancel()
-        return
-    if backend == "processes":
+        # One worker computes, task after task, in a thread of its own (the
+        # fast kernel releases the GIL), while the caller makes the rows and
+        # stores the task before: the sweep's own work hides behind the engine's.
+        pool: cf.Executor = cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots")
+    elif backend == "processes":
         import multiprocessing
 
         # spawn, chosen here and not globally: forking a process that may hold
         # threads (a Dask client, a thread pool) is unsafe.
         from ..rules.plugins import execute_all
 
-        pool: cf.Executor = cf.ProcessPoolExecutor(min(workers, len(tasks)),
-                                                   mp_context=multiprocessing.get_context("spawn"),
-                                                   initializer=execute_all, initargs=(list(plugins),))
+        pool = cf.ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("spawn"),
+                                      initializer=execute_all, initargs=(list(plugins),))
     else:
         pool = cf.ThreadPoolExecutor(min(workers, len(tasks)), thread_name_prefix="weaverbots")
     try:
-        futures = {pool.submit(run_task, _specs(task), engine): task for task in tasks}
-        running = set(futures)
-        while running:
-            done, running = cf.wait(running, timeout=tick, return_when=cf.FIRST_COMPLETED)
-            if not done:
-                yield []
-            for fut in done:
-                yield list(zip(futures[fut], fut.result()))
+        yield from _as_finished(pool, tasks, engine, tick)
     finally:
         # On an error or an interrupt, drop what has not started.
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _as_finished(pool: cf.Executor, tasks: Sequence[Sequence[Chunk]], engine: str,
+                 tick: float | None) -> Iterator[list[tuple[Chunk, TrialBatch | dict]]]:
+    """Submit every task to ``pool``; yield each one's pairs as it finishes (``[]`` per idle ``tick``).
+
+    Each future announces itself on a queue when done, so a finished task
+    costs one queue read: ``concurrent.futures.wait`` on the futures still
+    running would visit all of them for every task that finishes (hundreds
+    in a study's sweep).
+    """
+    finished: queue.SimpleQueue = queue.SimpleQueue()
+    running: dict[cf.Future, Sequence[Chunk]] = {}
+    for task in tasks:
+        fut = pool.submit(run_task, _specs(task), engine)
+        running[fut] = task
+        fut.add_done_callback(finished.put)
+    while running:
+        try:
+            fut = finished.get(timeout=tick)
+        except queue.Empty:
+            yield []
+            continue
+        yield list(zip(running.pop(fut), fut.result()))
 
 
 #: Address schemes a sweep can use; ``tls`` needs the certificates of Dask's config.
@@ -417,9 +445,10 @@ def send_rules(client, rules: Sequence[str]) -> None:
                              "after loading the plugins; allowed: rules the plugin files register")
 
 
-def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str, client) -> Iterator[list[tuple[Chunk, TrialBatch]]]:
-    """Run tasks (see :func:`pack`) on a Dask cluster, yielding each task's ``(chunk, batch)``
-    pairs as it finishes.
+def run_dask(tasks: Sequence[Sequence[Chunk]], engine: str,
+             client) -> Iterator[list[tuple[Chunk, TrialBatch | dict]]]:
+    """Run tasks (see :func:`pack`) on a Dask cluster, yielding each task's ``(chunk, result)``
+    pairs (see :func:`run_task`) as it finishes.
 
     Each task has a key naming exactly its computation; if a worker dies, the
     scheduler runs its lost tasks on another (the outcomes are the same,

@@ -25,9 +25,9 @@ class StoreKeeper:
     Opening (or creating) the store and recording the run's start happen in a
     thread of their own, beside the computation, which does not wait for
     them. Finished points are encoded as they come and committed, whole
-    points only: at once when a core is spare, otherwise in group commits
-    :data:`COMMIT_INTERVAL` seconds apart; :meth:`end` commits the rest in the
-    transaction that records how the run ended.
+    points only, in group commits :data:`COMMIT_INTERVAL` seconds apart;
+    :meth:`end` commits the rest in the transaction that records how the run
+    ended.
 
     Everything after the opening happens in the caller's thread, on purpose:
     a second Python thread would wait for the GIL at each step of each
@@ -100,13 +100,13 @@ class StoreKeeper:
         self._pending.extend(self.store.prepare(self._raw))
         self._raw = []
 
-    def add(self, records: list[dict], *, eager: bool = False) -> None:
+    def add(self, records: list[dict]) -> None:
         """Finished points (whole, maybe none): encoded now, committed with the next
-        group commit once it is due (``eager``: at once, when a core is free for it)."""
+        group commit once it is due."""
         self._raw.extend(records)
         if self._ready(wait=False):
             self._encode()
-            if self._pending and (eager or time.perf_counter() - self._last_commit >= COMMIT_INTERVAL):
+            if self._pending and time.perf_counter() - self._last_commit >= COMMIT_INTERVAL:
                 new = self.store.put_many(self._pending)
                 self._pending = PreparedRows()
                 self.committed += new

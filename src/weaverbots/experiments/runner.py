@@ -20,10 +20,10 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from .. import dynamics as _dynamics
-from ..checks import check_chunk_trials, check_seed, check_trials, check_workers, default_workers
+from ..checks import check_chunk_trials, check_seed, check_trials, check_workers
 from ..measures import summarise
 from ..model import TrialBatch
-# MEASURES, _columns and param_names lived here once: importable from here still.
+# MEASURES, _columns, param_names and params_dict lived here once: importable from here still.
 from ..results import (MEASURES, columns as _columns, param_names, params_dict, result_row,  # noqa: F401
                        row_from_stored, rows_to_dataframe, store_record)
 from ..rng import point_seed
@@ -243,97 +243,18 @@ def _reuse(plan: SweepPlan, identities: Sequence[str]) -> tuple[list[dict | None
 
 
 def _run(plan: SweepPlan):
-    pts, trials, seed, engine = plan.points, plan.trials, plan.seed, plan.engine
-    identities = [p.identity for p in pts]
+    """The sweep itself: stored rows taken, the rest computed, stored and reported; the DataFrame."""
+    identities = [p.identity for p in plan.points]
     rows, _ = _reuse(plan, identities)
-    # One computation per distinct parameter set: two labels of one point share it.
-    todo: dict[str, list[int]] = {}
-    for i, ident in enumerate(identities):
-        if rows[i] is None:
-            todo.setdefault(ident, []).append(i)
-    n_reused = sum(r is not None for r in rows)
-
-    keeper = None
-    if plan.source is not None:
-        from ..storage import RawJSON
-
-        grid = plan.grid
-        if grid is None:
-            # The points themselves; their identities are canonical JSON already.
-            grid = RawJSON("[" + ",".join(f'{{"scenario":{json.dumps(p.scenario)},"params":{i}}}'
-                                          for p, i in zip(pts, identities)) + "]")
-        keeper = _keeper.StoreKeeper(plan.source, dict(
-            command=plan.command if plan.command is not None else sys.argv, grid=grid, engine=engine,
-            version=plan.version, points_total=len(pts), points_reused=n_reused), close=plan.close_store)
-
+    todo = _to_compute(identities, rows)
+    keeper = _keeper_for(plan, identities, points_reused=len(rows) - sum(map(len, todo.values())))
     status = "failed"  # until it completes, or is interrupted
     results = None
     try:
-        chunks: list[Chunk] = []
-        pseeds: dict[str, int] = {}
-        for ident, idxs in todo.items():
-            p = pts[idxs[0]]
-            # The point's seed, computed once here: the rows, the store, the Dask
-            # keys and the engine's streams (each chunk hands it to the engine,
-            # which checks it is this point's) all take it from this one place.
-            pseeds[ident] = ps = point_seed(seed, ident)
-            for first, n in split_trials(trials, plan.chunk_trials):
-                chunks.append(Chunk(idxs[0], p.params, seed, first, n, ps))
-        pieces = {ident: -(-trials // plan.chunk_trials) for ident in todo}
-
-        t0 = time.perf_counter()
-        trials_total = trials * len(todo)
-        state = {"points": n_reused, "trials": 0}
-
-        def report() -> None:
-            if plan.progress is not None:
-                plan.progress(SweepProgress(state["points"], len(pts), n_reused, state["trials"], trials_total,
-                                            time.perf_counter() - t0))
-
-        report()
-        client, workers = plan.client, plan.workers
-        used_rules = sorted({c.params.rule for c in chunks})
-        backend = choose_backend(engine, workers, client, used_rules)
-        parallelism = sum(client.nthreads().values()) if backend == "dask" else workers
-        tasks = pack(chunks, plan.chunk_trials, parallelism)
-        if backend == "dask":
-            results = run_dask(tasks, engine, client)
-        else:
-            results = run_local(tasks, engine, workers, backend, plugin_specs(plugins_for(used_rules)[0]),
-                                tick=_keeper.COMMIT_INTERVAL if keeper is not None else None)
-        # The store's commits wait for a group commit while every core here
-        # computes; with a core to spare (fewer workers than cores, or a
-        # cluster elsewhere) each group is committed at once.
-        spare_core = backend == "dask" or parallelism < default_workers()
-        partial: dict[str, list[TrialBatch]] = {}
+        collector = _Collector(plan, identities, rows, todo, keeper)
+        results = _execute(plan, _chunks(plan, todo), tick=None if keeper is None else _keeper.COMMIT_INTERVAL)
         for finished_together in results:
-            finished: list[dict] = []  # points completed by this group, for the store
-            for chunk, batch in finished_together:
-                ident = identities[chunk.index]
-                got = partial.setdefault(ident, [])
-                got.append(batch)
-                state["trials"] += len(batch)
-                if len(got) < pieces[ident]:
-                    continue
-                del partial[ident]
-                measures = summarise(got[0] if len(got) == 1 else TrialBatch.concat(got)).to_dict()
-                pdict = params_dict(ident)
-                first_row = None
-                for i in todo[ident]:
-                    rows[i] = result_row(pts[i].scenario, ident, measures, trials=trials, seed=seed,
-                                         pseed=pseeds[ident], engine=engine, version=plan.version,
-                                         dynamics=plan.dynamics, reused=False, params=dict(pdict))
-                    first_row = first_row or rows[i]
-                    state["points"] += 1
-                if keeper is not None:
-                    finished.append(store_record(first_row, ident, now()))
-            if keeper is not None:
-                # Whole points only, committed in groups (see StoreKeeper); an
-                # empty group (a tick while every task computes) lets a due
-                # group commit happen. A crash loses nothing committed.
-                keeper.add(finished, eager=spare_core)
-            if finished_together:
-                report()
+            collector.take(finished_together)
         status = "complete"
         if keeper is not None:
             keeper.end(status)
@@ -341,19 +262,141 @@ def _run(plan: SweepPlan):
         status = "interrupted"
         raise
     finally:
-        try:
-            # Closed here: a failed or interrupted sweep stops its workers and
-            # drops its queued tasks now, in this thread, not whenever (and in
-            # whichever thread) the abandoned generator happens to be collected.
-            if results is not None:
-                results.close()
-        finally:
-            if keeper is not None and not keeper.ended:
-                try:
-                    keeper.end("failed" if status == "complete" else status)
-                except Exception:  # the error already on its way out says more
-                    pass
+        _wind_up(results, keeper, status)
     return rows_to_dataframe(rows)
+
+
+def _to_compute(identities: Sequence[str], rows: Sequence[dict | None]) -> dict[str, list[int]]:
+    """Each point to compute, with the indices of its rows: two labels of one point share its computation."""
+    todo: dict[str, list[int]] = {}
+    for i, ident in enumerate(identities):
+        if rows[i] is None:
+            todo.setdefault(ident, []).append(i)
+    return todo
+
+
+def _keeper_for(plan: SweepPlan, identities: Sequence[str], points_reused: int) -> _keeper.StoreKeeper | None:
+    """The store's keeper (opening the store beside the computation), or None without a store."""
+    if plan.source is None:
+        return None
+    from ..storage import RawJSON
+
+    grid = plan.grid
+    if grid is None:
+        # The points themselves; their identities are canonical JSON already.
+        grid = RawJSON("[" + ",".join(f'{{"scenario":{json.dumps(p.scenario)},"params":{i}}}'
+                                      for p, i in zip(plan.points, identities)) + "]")
+    return _keeper.StoreKeeper(plan.source, dict(
+        command=plan.command if plan.command is not None else sys.argv, grid=grid, engine=plan.engine,
+        version=plan.version, points_total=len(plan.points), points_reused=points_reused), close=plan.close_store)
+
+
+def _chunks(plan: SweepPlan, todo: Mapping[str, list[int]]) -> list[Chunk]:
+    """Every point to compute, cut into chunks (see :func:`~weaverbots.experiments.execution.split_trials`)."""
+    pieces = split_trials(plan.trials, plan.chunk_trials)
+    whole = len(pieces) == 1
+    chunks: list[Chunk] = []
+    for ident, idxs in todo.items():
+        params = plan.points[idxs[0]].params
+        # The point's seed, computed once here: the rows, the store, the Dask
+        # keys and the engine's streams (each chunk hands it to the engine,
+        # which checks it is this point's) all take it from this one place.
+        ps = point_seed(plan.seed, ident)
+        chunks.extend(Chunk(idxs[0], params, plan.seed, first, n, ps, whole) for first, n in pieces)
+    return chunks
+
+
+def _execute(plan: SweepPlan, chunks: Sequence[Chunk], tick: float | None):
+    """Start the chunks on the sweep's backend; an iterator of the ``(chunk, result)`` pairs that finish together."""
+    client = plan.client
+    used_rules = sorted({c.params.rule for c in chunks})
+    backend = choose_backend(plan.engine, plan.workers, client, used_rules)
+    parallelism = sum(client.nthreads().values()) if backend == "dask" else plan.workers
+    tasks = pack(chunks, plan.chunk_trials, parallelism)
+    if backend == "dask":
+        return run_dask(tasks, plan.engine, client)
+    return run_local(tasks, plan.engine, plan.workers, backend, plugin_specs(plugins_for(used_rules)[0]), tick=tick)
+
+
+class _Collector:
+    """The collecting thread's share of a sweep: joins the chunks of each point,
+    makes its rows, hands it to the store's keeper and reports progress."""
+
+    def __init__(self, plan: SweepPlan, identities: Sequence[str], rows: list[dict | None],
+                 todo: Mapping[str, list[int]], keeper: _keeper.StoreKeeper | None) -> None:
+        self.plan, self.identities, self.rows, self.todo, self.keeper = plan, identities, rows, todo, keeper
+        self.pieces = -(-plan.trials // plan.chunk_trials)  # chunks per point
+        self.partial: dict[str, list[TrialBatch]] = {}
+        self.reused = len(rows) - sum(map(len, todo.values()))
+        self.points_done, self.trials_done = self.reused, 0
+        self.trials_total = plan.trials * len(todo)
+        self.t0 = time.perf_counter()
+        self.report()
+
+    def take(self, finished_together: Sequence[tuple[Chunk, TrialBatch | dict]]) -> None:
+        """Results that finished together (maybe none: a tick while every task computes)."""
+        records: list[dict] = []  # points completed by this group, for the store
+        computed_at = now() if self.keeper is not None else None
+        for chunk, result in finished_together:
+            self.trials_done += chunk.trials
+            measures = self._measures(chunk, result)
+            if measures is not None:
+                row = self._make_rows(chunk, measures)
+                if self.keeper is not None:
+                    records.append(store_record(row, self.identities[chunk.index], computed_at))
+        if self.keeper is not None:
+            # Whole points only, committed in groups (see StoreKeeper); an
+            # empty group lets a due group commit happen. A crash loses
+            # nothing committed.
+            self.keeper.add(records)
+        if finished_together:
+            self.report()
+
+    def _measures(self, chunk: Chunk, result: TrialBatch | dict) -> dict | None:
+        """The point's measures once all its chunks are in (None until then)."""
+        if chunk.whole:
+            return result
+        ident = self.identities[chunk.index]
+        got = self.partial.setdefault(ident, [])
+        got.append(result)
+        if len(got) < self.pieces:
+            return None
+        del self.partial[ident]
+        return summarise(got[0] if len(got) == 1 else TrialBatch.concat(got)).to_dict()
+
+    def _make_rows(self, chunk: Chunk, measures: dict) -> dict:
+        """The rows of a finished point (one per label of it); returns the first."""
+        plan, ident = self.plan, self.identities[chunk.index]
+        first = None
+        for i in self.todo[ident]:
+            self.rows[i] = row = result_row(
+                plan.points[i].scenario, ident, measures, trials=plan.trials, seed=plan.seed, pseed=chunk.point_seed,
+                engine=plan.engine, version=plan.version, dynamics=plan.dynamics, reused=False,
+                params=chunk.params.to_dict())
+            first = first or row
+            self.points_done += 1
+        return first
+
+    def report(self) -> None:
+        if self.plan.progress is not None:
+            self.plan.progress(SweepProgress(self.points_done, len(self.plan.points), self.reused, self.trials_done,
+                                             self.trials_total, time.perf_counter() - self.t0))
+
+
+def _wind_up(results, keeper: _keeper.StoreKeeper | None, status: str) -> None:
+    """Stop the workers, and record the run's end if nothing did yet (a failure or an interrupt)."""
+    try:
+        # Closed here: a failed or interrupted sweep stops its workers and
+        # drops its queued tasks now, in this thread, not whenever (and in
+        # whichever thread) the abandoned generator happens to be collected.
+        if results is not None:
+            results.close()
+    finally:
+        if keeper is not None and not keeper.ended:
+            try:
+                keeper.end("failed" if status == "complete" else status)
+            except Exception:  # the error already on its way out says more
+                pass
 
 
 def sweep(grid_or_specs: Any, trials: int = 500, seed: int = 0, out: str | Path | None = None,

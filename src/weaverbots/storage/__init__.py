@@ -19,8 +19,7 @@ Crash safety: WAL with ``synchronous=NORMAL`` keeps every committed point
 through a crash of the process (``kill -9``); a power cut may lose the last
 few commits but never leaves a torn row. It avoids one ``fsync`` per point,
 which would cost more than the fast engine spends on a point. A sweep
-commits each finished point at once when it has a core to spare, and
-otherwise in groups at most a quarter of a second apart
+commits its finished points in groups a quarter of a second apart
 (:data:`weaverbots.experiments.keeper.COMMIT_INTERVAL`): a crash costs at
 most that much computing, and the rerun does it again. A store that fails
 SQLite's quick integrity check is never written to.
