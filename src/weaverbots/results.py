@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import operator
 from typing import Any, Mapping, Sequence
 
 from .dynamics import DYNAMICS_VERSION
@@ -110,15 +111,19 @@ def result_row(scenario: str, identity: str | None, measures: Any, *, trials: in
     return row
 
 
-def row_from_stored(stored: Mapping[str, Any], scenario: str | None = None, reused: bool = True) -> dict[str, Any]:
+def row_from_stored(stored: Mapping[str, Any], scenario: str | None = None, reused: bool = True,
+                    params: dict | None = None) -> dict[str, Any]:
     """A result row from a row of the store's ``points`` table (measures decoded).
 
     The parameters are taken as stored, not validated again, so that a store
-    stays readable where a user's rule it names is not registered.
+    stays readable where a user's rule it names is not registered; a caller
+    that holds the very parameter set the row was stored under (a sweep
+    reusing it: its canonical JSON is the row's key) may pass its
+    ``to_dict()`` as ``params`` instead of having the JSON decoded again.
     """
     return result_row(scenario or stored["scenario"], stored["params_json"], stored, trials=stored["trials"],
                       seed=stored["seed"], pseed=int(stored["point_seed"], 16), engine=stored["engine"],
-                      version=stored["version"], dynamics=stored["dynamics"], reused=reused)
+                      version=stored["version"], dynamics=stored["dynamics"], reused=reused, params=params)
 
 
 def store_record(row: Mapping[str, Any], identity: str, computed_at: str) -> dict[str, Any]:
@@ -138,8 +143,16 @@ def rows_to_dataframe(rows: Sequence[Mapping[str, Any]]):
     first = rows[0] if rows else dict.fromkeys(usual)
     cols = [c for c in usual if c in first] + [c for c in first if c not in usual]
     # Column by column: twenty times faster than from a list of dicts, which
-    # matters when the fast engine computes a point in a millisecond or two.
-    data = {c: [r.get(c) for r in rows] for c in cols}
+    # matters when the fast engine computes a point in a millisecond or two;
+    # rows of one kind have the same keys, so they are read by itemgetter.
+    try:
+        values = list(zip(*map(operator.itemgetter(*cols), rows))) if len(cols) > 1 and rows else None
+    except KeyError:  # rows of several kinds: a missing value is None
+        values = None
+    if values is not None:
+        data = dict(zip(cols, map(list, values)))
+    else:
+        data = {c: [r.get(c) for r in rows] for c in cols}
     data["state_units"] = [list(v) for v in data["state_units"]]
     return pd.DataFrame(data, columns=cols)
 

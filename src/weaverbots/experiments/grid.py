@@ -11,7 +11,6 @@ line: ``3..20``, ``4,8,12``, ``3..20:2`` (every second), ``3..6,10``.
 
 from __future__ import annotations
 
-import functools
 import itertools
 import re
 from dataclasses import dataclass, field
@@ -44,13 +43,11 @@ class Point(NamedTuple):
         return identity(self.params)
 
 
-@functools.lru_cache(maxsize=65536)
 def identity(params: Params) -> str:
-    """``params.canonical_json()``, remembered.
+    """``params.canonical_json()``: each parameter set builds its text once and keeps it.
 
-    A sweep needs it several times per point (deduplication, seed, store key)
-    and building it (``dataclasses.asdict`` and ``json.dumps``) takes a good
-    share of what the fast engine spends on a whole point.
+    (A cache keyed by the parameters, as here before, cost 3 us a call to
+    hash them: 25 times what the parameter set's own remembered text costs.)
     """
     return params.canonical_json()
 

@@ -231,7 +231,7 @@ def _reuse(plan: SweepPlan, identities: Sequence[str]) -> tuple[list[dict | None
     stored, stale = plan.store.lookup(identities, plan.dynamics)
     for i, (p, ident) in enumerate(zip(plan.points, identities)):
         if ident in stored:
-            rows[i] = row_from_stored(stored[ident], scenario=p.scenario, reused=True)
+            rows[i] = row_from_stored(stored[ident], scenario=p.scenario, reused=True, params=p.params.to_dict())
     if stale:
         versions = sorted({v for vs in stale.values() for v in vs})
         warnings.warn(f"{len(stale)} point{'s' if len(stale) > 1 else ''} of this sweep "
