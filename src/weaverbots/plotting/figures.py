@@ -52,9 +52,12 @@ def _sel(df, part, scenario, rule, sort="robots"):
 
 
 def _wilson(c):
-    from statsmodels.stats.proportion import proportion_confint
+    """95% Wilson intervals of the rows' rates (statsmodels' numbers, a test checks; without
+    importing statsmodels into every process that draws)."""
+    from ..statistics import wilson_interval
 
-    return proportion_confint(c.successes.to_numpy(), c.trials.to_numpy(), alpha=0.05, method="wilson")
+    bounds = [wilson_interval(int(k), int(n)) for k, n in zip(c.successes, c.trials)]
+    return np.array([b[0] for b in bounds], float), np.array([b[1] for b in bounds], float)
 
 
 def _style(ax, ylabel, xlabel=None, ylim=None):
@@ -221,13 +224,42 @@ def fig_heatmap(rows: list[str], cols: list[str], verdicts: list[list[str]], tit
 
 def save(fig, out_dir: Path, stem: str, vector: bool = True) -> list[Path]:
     """Write ``stem.png`` (150 dpi) and, with ``vector``, ``stem.svg`` (each
-    atomically); returns the paths."""
-    from .._io import atomic_write_bytes
+    atomically); returns the paths.
 
-    paths = []
-    formats = (("png", {"dpi": 150}), ("svg", {"metadata": {"Date": None}}))
-    for ext, kw in formats if vector else formats[:1]:
+    The layout (constrained) is computed once, for the PNG, and kept for the
+    SVG: laying out the text again costs a third of a draw and moves nothing
+    by more than a rounding of the text's extent at another resolution.
+    """
+    from .._io import write_bytes
+
+    paths = [write_bytes(Path(out_dir) / f"{stem}.png", png_bytes(fig, 150))]
+    fig.set_layout_engine("none")  # the positions just computed stay
+    if vector:
         buf = io.BytesIO()
-        fig.savefig(buf, format=ext, **kw)
-        paths.append(atomic_write_bytes(Path(out_dir) / f"{stem}.{ext}", buf.getvalue()))
+        fig.savefig(buf, format="svg", metadata={"Date": None})
+        paths.append(write_bytes(Path(out_dir) / f"{stem}.svg", buf.getvalue()))
     return paths
+
+
+def png_bytes(fig, dpi: float) -> bytes:
+    """The figure as PNG, drawn by its Agg canvas at ``dpi``: the pixels
+    ``savefig(format="png")`` writes, without the alpha channel when every
+    pixel is opaque (as every figure here is): a quarter less to compress,
+    the same image."""
+    import matplotlib
+    from PIL import Image, PngImagePlugin
+
+    before = fig.dpi
+    fig.dpi = dpi
+    try:
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+    finally:
+        fig.dpi = before
+    opaque = bool((rgba[..., 3] == 255).all())
+    image = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba.copy())
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+    buf = io.BytesIO()
+    image.save(buf, format="png", dpi=(dpi, dpi), pnginfo=info)
+    return buf.getvalue()
