@@ -86,7 +86,7 @@ def test_cli_what_if_header_and_json(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(R.StudyPlan, "quick", classmethod(lambda cls: TINY))
     # the figures are the end-to-end test's; here only the header and the JSON matter
-    monkeypatch.setattr("weaverbots.reproduce.report.draw_figures", lambda result, plan: {})
+    monkeypatch.setattr("weaverbots.reproduce.report.start_figures", lambda out, long, plan: None)
     out = tmp_path / "w"
     code = main(["reproduce", "--out", str(out), "--quick", "--trials", "20", "--seed", "3",
                  "--set", "capacity=0", "--set", "w_time=120", "--json"])

@@ -184,18 +184,27 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     timings = {}
     points, long = run_entries(sp.by_seed(), trials, seed, out, workers, scheduler, engine, progress)
     timings["simulation"] = time.perf_counter() - t0
+    # The figures drawn from the numbers alone start now, in worker processes,
+    # beside the claims; "figures" is the time they add after the claims.
     t = time.perf_counter()
-    key = digest(long)
-    # a rerun on the same numbers reads its verdicts back instead of judging again
-    verdicts = _cached_verdicts(out, key) or evaluate_contexts(long)
-    acr = readings.across(verdicts, sp.contexts, seed)
-    timings["claims"] = time.perf_counter() - t
-    result = StudyResult(out, points, long, sp.contexts, verdicts, acr, overrides, timings=timings,
-                         computed=int((~points.reused).sum()), reused=int(points.reused.sum()), digest=key)
-    t = time.perf_counter()
-    if draw:
-        result.figures = report.draw_figures(result, plan)
-    timings["figures"] = time.perf_counter() - t
+    drawer = report.start_figures(out, long, plan) if draw else None
+    early = time.perf_counter() - t
+    try:
+        t = time.perf_counter()
+        key = digest(long)
+        # a rerun on the same numbers reads its verdicts back instead of judging again
+        verdicts = _cached_verdicts(out, key) or evaluate_contexts(long)
+        acr = readings.across(verdicts, sp.contexts, seed)
+        timings["claims"] = time.perf_counter() - t
+        result = StudyResult(out, points, long, sp.contexts, verdicts, acr, overrides, timings=timings,
+                             computed=int((~points.reused).sum()), reused=int(points.reused.sum()), digest=key)
+        t = time.perf_counter()
+        if drawer is not None:
+            result.figures = report.finish_figures(drawer, result, plan)
+        timings["figures"] = early + time.perf_counter() - t
+    finally:
+        if drawer is not None:
+            drawer.close()
     t = time.perf_counter()
     result.wall_time = time.perf_counter() - t0
     report.write_outputs(result, plan, trials=trials, seed=seed, quick=quick)

@@ -52,79 +52,77 @@ def _short(key: str) -> str:
     return key.removeprefix("set:")
 
 
-def _key(*parts) -> str:
-    """A digest of a figure's inputs: the same inputs draw the same figure."""
-    import hashlib
-
-    h = hashlib.sha256(__version__.encode())
-    for p in parts:
-        h.update(b"\x00")
-        h.update(p.to_csv(index=False).encode() if hasattr(p, "to_csv") else repr(p).encode())
-    return h.hexdigest()
-
-
+#: Columns the figures drawn from the numbers read.
 _FIG_COLS = ["part", "scenario", "rule", "robots", "alpha", "ke_base", "successes", "trials", "time_mean",
-             "time_std", "time_limit"]
+             "time_std", "time_limit", "params"]
 
 
-def draw_figures(result, plan) -> dict:
-    """Draw every figure into ``result.out``; returns figure id -> paths.
+def start_figures(out: Path, long, plan):
+    """Start drawing the figures drawn from the numbers alone (Figs. 4, 10-15 and
+    the orders) into ``out``, in worker processes beside the claims; returns the
+    :class:`~weaverbots.plotting.drawing.FigureDrawer` for :func:`finish_figures`.
 
-    A figure whose inputs are those it was last drawn from (``figures.json``
-    keeps a digest of each) and whose files are there is not drawn again:
-    drawing is most of a rerun's time."""
-    from ..plotting import figures as F
+    A figure whose data and drawing code are those it was last drawn from
+    (``figures.json`` keeps a key of each) and whose files are there is not
+    drawn again: drawing is most of a rerun's time."""
+    from ..plotting.drawing import FigureDrawer
 
-    out, long = result.out, result.long
-    index_path = out / "figures.json"
+    drawer = FigureDrawer(out, vector=plan.vector)
     try:
-        done = json.loads(index_path.read_text()) if index_path.is_file() else {}
-    except (OSError, ValueError):
-        done = {}
-    made, keys = {}, {}
+        drawer.submit(_number_figures(long, plan))
+    except BaseException:
+        drawer.close()
+        raise
+    return drawer
 
-    def draw(fid, key, build):
-        stem = FIGURES[fid][0]
-        paths = [out / f"{stem}.{ext}" for ext in _exts(plan)]
-        keys[stem] = key
-        if done.get(stem) == key and all(p.is_file() for p in paths):
-            made[fid] = paths
-        else:
-            fig = build()
-            made[fid] = F.save(fig, out, stem, vector=plan.vector)
 
+def finish_figures(drawer, result, plan) -> dict:
+    """Add the claims' verdict grids, wait for every figure; figure id -> paths."""
+    drawer.submit(_verdict_figures(result, plan))
+    made = drawer.wait()
+    return {fid: made[stem] for fid, (stem, _) in FIGURES.items()}
+
+
+def _number_figures(long, plan) -> list:
+    """The figures of :func:`start_figures`, each with only the rows it draws."""
+    from ..plotting.drawing import FigureJob
     from .stats import diff_ci, rmst
 
     leaf = long[long.context == "leaf"]
     leaf = leaf.assign(rmst=rmst(leaf.successes, leaf.trials, leaf.time_mean, leaf.time_std, leaf.time_limit)[0])
+    data = leaf[_FIG_COLS + ["rmst"]]
+    jobs = [FigureJob(FIGURES["orders"][0], "fig_orders", (rvb_advantage(long, plan.coarse.robots),
+                                                           plan.coarse.robots)),
+            FigureJob(FIGURES["fig4"][0], "fig4", (data[data.scenario == "leaf2"],))]
+    for fid, s in (("fig10", "s1"), ("fig11", "s2"), ("fig12", "s3"), ("fig13", "s4")):
+        title = f"{FIGURES[fid][1].split(':')[0]}: {load_scenario(s).title} ({s})"
+        jobs.append(FigureJob(FIGURES[fid][0], "fig_scenario", (data[data.scenario == s], s, title)))
+    alpha = leaf[leaf.part == "alpha"]
+    tail = f"{int(alpha.robots.iloc[0]) if len(alpha) else '?'} robots, KeBase=180 deg, layout leaf"
+    # the intervals (statsmodels) are computed only when the figure is drawn
+    jobs.append(FigureJob(FIGURES["fig14"][0], "fig14", lambda: (_alpha_advantage(alpha, diff_ci), tail),
+                          data=(alpha[_FIG_COLS], tail)))
+    jobs.append(FigureJob(FIGURES["fig15"][0], "fig15", (data[data.part == "ke"],)))
+    return jobs
+
+
+def _verdict_figures(result, plan) -> list:
+    """The claims x readings and sensitivity grids (they need the verdicts)."""
+    from ..plotting.drawing import FigureJob
+
     ids = [c.id for c in CLAIMS]
     cols = [k for k in result.verdicts if k in ("leaf", "shuffled") or k.startswith("fixed:")]
     grid = [[result.verdicts[k][i].verdict for k in cols] for i in range(len(ids))]
-    draw("readings", _key("readings", ids, cols, grid), lambda: F.fig_heatmap(
-        ids, cols, grid, "Claims x readings: leaf and shuffled (full grid), each fixed random order (coarse grid)"))
-    adv = rvb_advantage(long, plan.coarse.robots)
-    draw("orders", _key("orders", adv, plan.coarse.robots), lambda: F.fig_orders(adv, plan.coarse.robots))
     scols = [k for k in result.verdicts if k == "leaf/coarse" or k.startswith(("set:", "seed:"))]
     sgrid = [[result.verdicts[k][i].verdict for k in scols] for i in range(len(ids))]
     labels = ["defaults" if k == "leaf/coarse" else _short(k) for k in scols]
-    draw("sensitivity", _key("sensitivity", ids, labels, sgrid), lambda: F.fig_heatmap(
-        ids, labels, sgrid, "Sensitivity (leaf, coarse grid): each reconstructed parameter moved alone; "
-        "other root seeds", highlight=0))
-    data = leaf[_FIG_COLS]
-    params = json.dumps(leaf.params.iloc[0], sort_keys=True) if len(leaf) else ""
-    draw("fig4", _key("fig4", data[data.scenario == "leaf2"], params), lambda: F.fig4(leaf))
-    for fid, s in (("fig10", "s1"), ("fig11", "s2"), ("fig12", "s3"), ("fig13", "s4")):
-        title = f"{FIGURES[fid][1].split(':')[0]}: {load_scenario(s).title} ({s})"
-        draw(fid, _key(fid, data[data.scenario == s], params, title),
-             lambda s=s, title=title: F.fig_scenario(leaf, s, title))
-    alpha_rows = leaf[leaf.part == "alpha"]
-    tail = f"{int(alpha_rows.robots.iloc[0]) if len(alpha_rows) else '?'} robots, KeBase=180 deg, layout leaf"
-    # the intervals (statsmodels) are computed only when the figure is drawn
-    draw("fig14", _key("fig14", data[data.part == "alpha"], tail),
-         lambda: F.fig14(_alpha_advantage(leaf, diff_ci), tail))
-    draw("fig15", _key("fig15", data[data.part == "ke"], params), lambda: F.fig15(leaf))
-    write_text(index_path, json.dumps(keys, indent=1), "out")
-    return made
+    return [
+        FigureJob(FIGURES["readings"][0], "fig_heatmap", (ids, cols, grid, "Claims x readings: leaf and shuffled "
+                                                          "(full grid), each fixed random order (coarse grid)")),
+        FigureJob(FIGURES["sensitivity"][0], "fig_heatmap", (ids, labels, sgrid, "Sensitivity (leaf, coarse grid): "
+                                                             "each reconstructed parameter moved alone; other root "
+                                                             "seeds"), {"highlight": 0}),
+    ]
 
 
 def _alpha_advantage(leaf, diff_ci):
