@@ -10,9 +10,9 @@ while its caller goes on (the reproduction judges its claims meanwhile), and
   drawn from, and whose files are all there, is not drawn again: the folder's
   index (``figures.json``) keeps each figure's key, written only once its
   files are;
-* the others are drawn in worker processes, each with its own matplotlib
-  (figures are CPU-bound Python: threads would take turns on the GIL); one
-  figure alone is drawn in this process;
+* the others are drawn by worker processes, each with its own matplotlib
+  (figures are CPU-bound Python: threads would take turns on the GIL), and
+  by the caller once it waits for them;
 * every file is written as the package writes all outputs
   (:func:`weaverbots._io.write_bytes`): complete or not at all, never over
   something that is not a regular file.
@@ -28,11 +28,11 @@ size and colour on the artists they make.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import hashlib
 import json
 import os
 import pickle
+import queue
 import subprocess
 import sys
 import threading
@@ -174,6 +174,11 @@ class _Worker:
 class FigureDrawer:
     """Draws figures into ``out`` beside the caller's own work (see the module docstring).
 
+    The caller's core is the caller's: ``workers - 1`` worker processes draw
+    while it works, and :meth:`wait` draws in the caller too, until nothing
+    is left to start (on two cores: one worker while the claims are judged,
+    two drawers after; a single figure is drawn by the caller alone).
+
     Parameters
     ----------
     out : Path
@@ -181,7 +186,7 @@ class FigureDrawer:
     vector : bool
         Write an SVG beside each PNG.
     workers : int, optional
-        Worker processes at most (default: the cores).
+        Processes that draw, the caller's included (default: the cores).
 
     Use as a context manager, or call :meth:`close`: an error or an
     interrupt drops the figures not started and waits for the others.
@@ -197,11 +202,10 @@ class FigureDrawer:
         #: (wall, CPU) seconds each figure drawn took, in whichever process drew it
         self.seconds: dict[str, tuple[float, float]] = {}
         self._keys: dict[str, str] = {}
-        self._pool: cf.ThreadPoolExecutor | None = None  # each thread feeds a worker process of its own
-        self._local = threading.local()
-        self._procs: list[_Worker] = []
-        self._lock = threading.Lock()
-        self._running: dict[cf.Future, str] = {}
+        self._pending: queue.SimpleQueue = queue.SimpleQueue()  # jobs to draw; None: no more
+        self._results: queue.SimpleQueue = queue.SimpleQueue()  # (stem, result or error, ok)
+        self._feeders: list[threading.Thread] = []  # each feeds a worker process of its own
+        self._outstanding = 0
         self._index = self._read_index()
 
     def _read_index(self) -> dict[str, str]:
@@ -224,47 +228,65 @@ class FigureDrawer:
                 self.made[job.stem] = paths
             else:
                 todo.append(job.resolved())
-        if self._pool is None and (len(todo) == 1 or self.workers <= 1):
-            for job in todo:  # one figure, or no worker to spare: here, at once
-                self._done(job.stem, *draw_job(job, str(self.out), self.vector))
-            return
-        if todo and self._pool is None:
-            self._pool = cf.ThreadPoolExecutor(min(self.workers, len(todo)), thread_name_prefix="weaverbots-figures")
         for job in todo:
-            self._running[self._pool.submit(self._draw_in_worker, job)] = job.stem
+            self._pending.put(job)
+        self._outstanding += len(todo)
+        # a worker process costs an interpreter and its imports: worth it for a second figure
+        while self._outstanding > 1 and len(self._feeders) < self.workers - 1:
+            feeder = threading.Thread(target=self._feed, name="weaverbots-figures", daemon=True)
+            feeder.start()
+            self._feeders.append(feeder)
 
-    def _draw_in_worker(self, job: FigureJob):
-        worker = getattr(self._local, "worker", None)
-        if worker is None:
-            worker = self._local.worker = _Worker()
-            with self._lock:
-                self._procs.append(worker)
-        return worker.draw(job, str(self.out), self.vector)
+    def _feed(self) -> None:
+        worker = None
+        try:
+            while (job := self._pending.get()) is not None:
+                try:
+                    worker = worker or _Worker()
+                    self._results.put((job.stem, worker.draw(job, str(self.out), self.vector), True))
+                except BaseException as exc:
+                    self._results.put((job.stem, exc, False))
+        finally:
+            if worker is not None:
+                worker.stop()
 
-    def _done(self, stem: str, paths: list[str], seconds: tuple[float, float], caught: list[str]) -> None:
+    def _take(self, stem: str, value, ok: bool, failed: list) -> None:
+        self._outstanding -= 1
+        if not ok:
+            failed.append(value)
+            return
+        paths, seconds, caught = value
         self.made[stem] = [Path(p) for p in paths]
         self.seconds[stem] = seconds
         for message in caught:
-            warnings.warn(message, stacklevel=2)
+            warnings.warn(message, stacklevel=3)
 
     def wait(self) -> dict[str, list[Path]]:
-        """Wait for every figure; write the index; stem -> the figure's files.
+        """Draw what no worker has started, wait for the rest; write the index;
+        stem -> the figure's files.
 
         A figure that failed re-raises its error here, once the others are
         drawn (the index keeps those, so a rerun draws only what is missing).
         """
-        failed = None
+        failed: list[BaseException] = []
         try:
-            for fut in cf.as_completed(list(self._running)):
-                stem = self._running.pop(fut)
+            while True:
                 try:
-                    self._done(stem, *fut.result())
+                    job = self._pending.get_nowait()
+                except queue.Empty:
+                    break
+                if job is None:
+                    continue
+                try:
+                    self._take(job.stem, draw_job(job, str(self.out), self.vector), True, failed)
                 except Exception as exc:
-                    failed = failed or exc
+                    self._take(job.stem, exc, False, failed)
+            while self._outstanding > 0:
+                self._take(*self._results.get(), failed)
         finally:
             self._write_index()
-        if failed is not None:
-            raise failed
+        if failed:
+            raise failed[0]
         return dict(self.made)
 
     def _write_index(self) -> None:
@@ -277,12 +299,16 @@ class FigureDrawer:
 
     def close(self) -> None:
         """Drop the figures not started, wait for those drawing, stop the workers."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-        for worker in self._procs:
-            worker.stop()
-        self._procs = []
+        while True:
+            try:
+                self._pending.get_nowait()
+            except queue.Empty:
+                break
+        for _ in self._feeders:
+            self._pending.put(None)
+        for feeder in self._feeders:
+            feeder.join()
+        self._feeders = []
 
     def __enter__(self) -> "FigureDrawer":
         return self
