@@ -187,8 +187,10 @@ def round_cold(r: Rounds, root: Path, i: int, extra: list[str]) -> None:
     cache = root / f"numba-cache{i}"
     cache.mkdir()
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
-    r.add("cold", _reproduce(root / f"cold{i}", env, *extra)["wall"])
-    r.add("warm", _reproduce(root / f"warm{i}", env, *extra)["wall"])
+    for name in ("cold", "warm"):
+        t = _reproduce(root / f"{name}{i}", env, *extra)
+        r.add(name, t["wall"])
+        r.add(name + " cpu", t["cpu"])
     for name in (f"cold{i}", f"warm{i}", f"numba-cache{i}"):
         shutil.rmtree(root / name)
 
@@ -278,7 +280,8 @@ def print_reproduce(r: Rounds, what: str) -> None:
 def print_cold(r: Rounds, what: str) -> None:
     print(f"\nfirst run (empty NUMBA_CACHE_DIR) against a warm one, weaverbots reproduce {what}")
     print(f"  cold {_med(r['cold']):.2f} s, warm {_med(r['warm']):.2f} s: cold / warm "
-          f"{_paired(r['cold'], r['warm']):.2f}x")
+          f"{_paired(r['cold'], r['warm']):.2f}x; CPU-s {_med(r['cold cpu']):.2f} against "
+          f"{_med(r['warm cpu']):.2f}: {_paired(r['cold cpu'], r['warm cpu']):.2f}x")
 
 
 def print_memory(r: Rounds, trials: int) -> None:
