@@ -193,9 +193,11 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
     if backend == "serial" or workers <= 1 or len(tasks) <= 1:
         if engine == "reference" or sum(map(len, tasks)) <= 1:
             # Nothing to overlap: the reference engine holds the GIL, and a
-            # single chunk has nothing after it. Computed in this thread.
+            # single chunk has nothing after it. Computed in this thread, each
+            # chunk handed on alone (a reference task may take many seconds).
             for task in tasks:
-                yield list(zip(task, run_task(_specs(task), engine)))
+                for c in task:
+                    yield [(c, run_task(_specs([c]), engine)[0])]
             return
         # One worker computes, task after task, in a thread of its own (the
         # fast kernel releases the GIL), while the caller makes the rows and
