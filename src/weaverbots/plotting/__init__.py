@@ -8,6 +8,9 @@ functions: importing it costs nothing. Modules:
 * :mod:`.html` - the animated, standalone HTML view (``view.html``, ``view.js``);
 * :mod:`.animation` - the same animation as GIF/MP4;
 * :mod:`.render` - :func:`render_view`, choosing by the file's extension;
+* :mod:`.figures` - the paper's figures and the reproduction's own;
+* :mod:`.drawing` - drawing a set of figures into a folder: only what
+  changed, in worker processes;
 * :mod:`.style` - colours, fonts and sizes shared by views and figures.
 """
 
