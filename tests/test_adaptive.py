@@ -118,7 +118,7 @@ def test_rule_parameters_at_their_defaults_stay_out_of_the_seed():
     reader = {"layout_seed": dict(rule="rvb", layout="fixed"), "tune_step": dict(rule="rvb-selftune"),
               "fail_growth": dict(rule="rvb-failures"), "wait_base": dict(rule="rvb-wait"),
               "wait_gamma": dict(rule="rvb-wait")}
-    for name in ADDED:
+    for name in reader:  # the imperfections' own test is in test_imperfections.py
         other = defaults()[name] + 1
         assert f'"{name}"' not in _params(**reader[name]).canonical_json(), name
         assert f'"{name}":' in _params(**reader[name], **{name: other}).canonical_json(), name

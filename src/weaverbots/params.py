@@ -30,15 +30,30 @@ _INT_MIN = {
     "release_interval": 0,
     "time_limit": 1,
     "layout_seed": 0,
+    "rng_bits": 0,
+    "reshuffle_at": 0,
 }
 _BOOLS = ("reset_wait", "rvb_on_equal")
-_FLOATS = ("alpha", "ke_base", "tune_step", "fail_growth", "wait_base", "wait_gamma")
+_FLOATS = ("alpha", "ke_base", "tune_step", "fail_growth", "wait_base", "wait_gamma",
+           "sense_noise", "sense_step", "sense_threshold", "sense_range", "heading_noise",
+           "rng_bias", "fail_rate")
+_STRINGS = ("layout", "rule", "fail_mode")
+#: How a robot that breaks down fails (``fail_mode``, docs/imperfections.md).
+FAIL_MODES = ("stop", "leave")
+#: The largest ``rng_bits``: a 16-bit timer, as the firmware's (docs/firmware.md).
+MAX_RNG_BITS = 16
+#: The imperfections of real robots (issue 21, ``docs/imperfections.md``), each
+#: ideal at its default.
+IMPERFECTIONS: tuple[str, ...] = ("sense_noise", "sense_step", "sense_threshold", "sense_range",
+                                  "heading_noise", "rng_bits", "rng_bias", "fail_rate", "fail_mode",
+                                  "reshuffle_at")
 
 #: Parameters added after the seed material was frozen (MODEL.md section 10).
 #: At its default such a parameter is left out of :meth:`Params.canonical_json`,
 #: so every point that existed before it keeps its seed and so the outcome of
 #: every trial. A parameter added later goes here, with its default.
-ADDED: tuple[str, ...] = ("layout_seed", "tune_step", "fail_growth", "wait_base", "wait_gamma")
+ADDED: tuple[str, ...] = ("layout_seed", "tune_step", "fail_growth", "wait_base", "wait_gamma",
+                          *IMPERFECTIONS)
 #: Parameters that only some rules read. Away from its default such a value is
 #: refused for a rule that declares it does not read it
 #: (:func:`weaverbots.rules.memory.parameters_read`): it would change the
@@ -90,6 +105,24 @@ class Params:
         Parameters of the adaptive rules beyond the paper
         (:mod:`weaverbots.rules.adaptive`, ``docs/adaptive.md``); the paper's
         rules ignore them.
+    sense_noise, sense_step, sense_threshold, sense_range : float
+        The height sensor's imperfections: a log-normal factor of sigma
+        ``sense_noise`` on every perceived value, rounding to a multiple of
+        ``sense_step``, values below ``sense_threshold`` seen as unlifted, and
+        only objects within ``sense_range`` degrees of the heading the robot
+        returned from seen at all (``docs/imperfections.md``).
+    heading_noise : float
+        Sigma in degrees of the normal turning error added to every heading a
+        rule turns to.
+    rng_bits, rng_bias : int, float
+        The robot's random source: uniform numbers of ``rng_bits`` bits (0: a
+        full double) skewed to ``u ** (1 + rng_bias)``.
+    fail_rate, fail_mode : float, str
+        Per robot-step probability of a breakdown, and what a broken robot
+        does: ``stop`` (freezes where it is) or ``leave`` (is removed).
+    reshuffle_at : int
+        The step at which the state units are re-permuted among the objects
+        (0: never).
     """
 
     state_units: tuple[float, ...]
@@ -114,6 +147,17 @@ class Params:
     fail_growth: float = 0.5
     wait_base: float = 0.05
     wait_gamma: float = 0.25
+    # the imperfections of real robots (issue 21, docs/imperfections.md): ideal at their defaults
+    sense_noise: float = 0.0
+    sense_step: float = 0.0
+    sense_threshold: float = 0.0
+    sense_range: float = 180.0
+    heading_noise: float = 0.0
+    rng_bits: int = 0
+    rng_bias: float = 0.0
+    fail_rate: float = 0.0
+    fail_mode: str = "stop"
+    reshuffle_at: int = 0
 
     def __post_init__(self) -> None:
         # Normalise types first (frozen: go through object.__setattr__), then check.
@@ -125,8 +169,8 @@ class Params:
             set_(name, _coerce_float(name, getattr(self, name)))
         for name in _BOOLS:
             set_(name, _coerce_bool(name, getattr(self, name)))
-        set_("layout", _coerce_str("layout", self.layout))
-        set_("rule", _coerce_str("rule", self.rule))
+        for name in _STRINGS:
+            set_(name, _coerce_str(name, getattr(self, name)))
         self._validate()
 
     def _validate(self) -> None:
@@ -149,6 +193,7 @@ class Params:
                 raise ParameterError(name, getattr(self, name), "allowed: a finite number >= 0")
         if not (math.isfinite(self.wait_base) and self.wait_base > 0.0):
             raise ParameterError("wait_base", self.wait_base, "allowed: a finite number > 0")
+        self._validate_imperfections()
         if 1 <= self.capacity < self.n0:
             raise ParameterError(
                 "capacity",
@@ -163,6 +208,34 @@ class Params:
                 "rule", self.rule, f"allowed: {', '.join(registry.names())}"
             )
         check_rule_parameters(self.rule, {n: getattr(self, n) for n in RULE_PARAMETERS})
+        if self.rng_bits or self.rng_bias:
+            _check_timer_rule(self)
+
+    def _validate_imperfections(self) -> None:
+        for name in ("sense_noise", "sense_step", "sense_threshold", "heading_noise", "rng_bias"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(name, value, "allowed: a finite number >= 0 (0: ideal)")
+        if not (0.0 < self.sense_range <= 180.0):
+            raise ParameterError("sense_range", self.sense_range,
+                                 "allowed: degrees in (0, 180] (180: the whole zone)")
+        if self.rng_bits > MAX_RNG_BITS:
+            raise ParameterError("rng_bits", self.rng_bits,
+                                 f"allowed: 0 (a full double) or 1..{MAX_RNG_BITS} bits")
+        if not (0.0 <= self.fail_rate < 1.0):
+            raise ParameterError("fail_rate", self.fail_rate,
+                                 "allowed: a probability per robot and step in [0, 1)")
+        if self.fail_mode not in FAIL_MODES:
+            raise ParameterError("fail_mode", self.fail_mode, f"allowed: {', '.join(FAIL_MODES)}")
+        if self.fail_mode != _DEFAULTS["fail_mode"] and self.fail_rate == 0.0:
+            # as layout_seed: it would change the point's seed without changing a trial
+            raise ParameterError("fail_mode", self.fail_mode,
+                                 f"allowed: {_DEFAULTS['fail_mode']} unless fail_rate > 0 (fail_rate is 0)")
+
+    @functools.cached_property
+    def imperfect(self) -> bool:
+        """True when any imperfection of real robots is away from its ideal default."""
+        return any(getattr(self, name) != _DEFAULTS[name] for name in IMPERFECTIONS)
 
     # -- derived values -------------------------------------------------------
 
@@ -254,6 +327,19 @@ def check_rule_parameters(rule: str, values: Mapping[str, Any]) -> None:
                 name, values[name],
                 f"allowed: only {_DEFAULTS[name]} for rule {rule}, which does not read it "
                 f"(read by {', '.join(readers) or 'no registered rule'})")
+
+
+def _check_timer_rule(params: "Params") -> None:
+    """A rule with a compiled kernel of its own draws from the stream directly, past the robot's timer."""
+    from .rules import registry
+    from .rules.memory import KernelMemoryRule, memory_of
+
+    rule = registry.get(params.rule)
+    if (rule.kernel is not None and not rule.builtin) or isinstance(memory_of(rule), KernelMemoryRule):
+        name = "rng_bits" if params.rng_bits else "rng_bias"
+        raise ParameterError(name, getattr(params, name),
+                             f"allowed: only {_DEFAULTS[name]} for rule {params.rule}, whose compiled kernel "
+                             "draws from the stream itself, not through the robot's timer")
 
 
 @functools.cache

@@ -23,6 +23,13 @@ Derived draws, identical in every engine:
 * ``random()``: ``(next_u64() >> 11) * 2**-53``, uniform on [0, 1).
 * ``below(k)``: ``floor(random() * k)``, uniform on {0, ..., k-1}; no draw is
   made when ``k == 1`` (a choice among one is no choice).
+* ``normal()``: one draw ``x``; ``u1 = ((x >> 32) + 1) 2**-32`` in (0, 1],
+  ``u2 = (x & (2**32 - 1)) 2**-32`` in [0, 1); ``z = sqrt(-2 ln u1) cos(2 pi u2)``
+  (Box-Muller, one normal per draw), the imperfections' noise.
+
+A robot's own random numbers, for its rule, come from :class:`RobotRandom`:
+the same stream seen through a timer of ``rng_bits`` bits skewed by
+``rng_bias`` (``docs/imperfections.md``).
 
 The order in which a trial consumes its stream is written down in
 :mod:`weaverbots.engines.reference`; the compiled engine follows it exactly.
@@ -31,6 +38,7 @@ The order in which a trial consumes its stream is written down in
 from __future__ import annotations
 
 import hashlib
+import math
 
 from .checks import check_seed
 from .errors import ParameterError
@@ -42,6 +50,9 @@ MIX2 = 0x94D049BB133111EB
 #: Separates trial indices from point seeds in :func:`trial_key`.
 TRIAL_SALT = 0xD1B54A32D192ED03
 TWO_M53 = 1.0 / 9007199254740992.0  # 2**-53
+TWO_M32 = 1.0 / 4294967296.0  # 2**-32
+MASK32 = (1 << 32) - 1
+TWO_PI = 2.0 * math.pi
 
 
 def mix64(z: int) -> int:
@@ -164,3 +175,105 @@ class TrialRandom:
     def choice(self, candidates) -> int:
         """One element of a non-empty sequence, uniformly (via :meth:`below`)."""
         return candidates[self.below(len(candidates))]
+
+    def normal(self) -> float:
+        """A standard normal number from one draw (Box-Muller on its two 32-bit halves)."""
+        return normal_of(self.next_u64())
+
+
+def normal_of(x: int) -> float:
+    """The standard normal number :meth:`TrialRandom.normal` makes of the 64-bit draw ``x``."""
+    u1 = ((x >> 32) + 1) * TWO_M32  # (0, 1]: the logarithm is finite
+    u2 = (x & MASK32) * TWO_M32
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(TWO_PI * u2)
+
+
+def timer_uniform(x: int, bits: int, bias: float) -> float:
+    """The uniform number a robot's timer makes of the 64-bit draw ``x``.
+
+    ``bits = 0``: ``(x >> 11) 2**-53`` (:meth:`TrialRandom.random`);
+    ``1 <= bits <= 16``: the top ``bits`` bits, ``u = (x >> (64 - bits)) 2**-bits``,
+    as the firmware's ``timer16`` at 16 bits (``docs/firmware.md``).
+    ``bias > 0`` skews it toward low values: ``u ** (1 + bias)``.
+    """
+    u = (x >> 11) * TWO_M53 if bits == 0 else (x >> (64 - bits)) * (2.0 ** -bits)
+    return u ** (1.0 + bias) if bias else u
+
+
+class RobotRandom:
+    """A robot's random source, as its rule sees it: the trial's stream through the robot's timer.
+
+    Rules draw through it exactly as through a :class:`TrialRandom`
+    (``random()``, ``below(k)``, ``choice(seq)``); each number is
+    :func:`timer_uniform` of one 64-bit draw, so ``rng_bits`` and
+    ``rng_bias`` act on ties and on eq. 5's ``u`` alike
+    (``below(k) = min(floor(u k), k - 1)``). With ``rng_bits=16`` and no bias
+    it is the firmware's ``Timer16``, number for number.
+
+    The body's turning error (``heading_noise``) comes from the full stream:
+    :meth:`heading_error` draws it and marks the decision as aimed, so the
+    engine does not add a second error to the heading of the object chosen.
+
+    Parameters
+    ----------
+    stream : TrialRandom
+    bits, bias : int, float
+        ``rng_bits`` and ``rng_bias``.
+    heading_sigma : float
+        ``heading_noise`` in degrees.
+    """
+
+    __slots__ = ("stream", "bits", "bias", "heading_sigma", "aimed")
+
+    def __init__(self, stream: TrialRandom, bits: int = 0, bias: float = 0.0, heading_sigma: float = 0.0):
+        self.stream = stream
+        self.bits = bits
+        self.bias = bias
+        self.heading_sigma = heading_sigma
+        #: a rule turned to a heading of its own (rvb's phi_b + theta_e) and drew its error
+        self.aimed = False
+
+    # a compiled rule draws from the stream's state itself (only allowed with bits = 0, no bias)
+    @property
+    def state(self) -> int:
+        return self.stream.state
+
+    @state.setter
+    def state(self, value: int) -> None:
+        self.stream.state = value
+
+    @property
+    def draws(self) -> int:
+        return self.stream.draws
+
+    @draws.setter
+    def draws(self, value: int) -> None:
+        self.stream.draws = value
+
+    def next_u64(self) -> int:
+        return self.stream.next_u64()
+
+    def random(self) -> float:
+        """A uniform number on [0, 1) from the robot's timer."""
+        if self.bits == 0 and not self.bias:
+            return self.stream.random()
+        return timer_uniform(self.stream.next_u64(), self.bits, self.bias)
+
+    def below(self, k: int) -> int:
+        """``min(floor(random() k), k - 1)``; no draw when ``k == 1``."""
+        if k <= 1:
+            return 0
+        j = int(self.random() * k)
+        return j if j < k else k - 1
+
+    def choice(self, candidates) -> int:
+        return candidates[self.below(len(candidates))]
+
+    def normal(self) -> float:
+        """A standard normal number from the full stream (noise is the world's, not the timer's)."""
+        return self.stream.normal()
+
+    def heading_error(self) -> float:
+        """The turning error in degrees, ``heading_noise * z`` (no draw when it is 0); marks the decision aimed."""
+        self.aimed = True
+        return self.heading_sigma * self.stream.normal() if self.heading_sigma else 0.0

@@ -31,7 +31,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 from ..errors import ParameterError
-from ..params import Params, names as model_names
+from ..params import IMPERFECTIONS, Params, defaults as model_defaults, names as model_names
 
 
 @dataclass(frozen=True)
@@ -146,10 +146,16 @@ class EmbodiedParams(Params):
             raise ParameterError("physics_dt", self.physics_dt,
                                  f"allowed: step_seconds={self.step_seconds:g} divided by a whole number "
                                  "(a step is a whole number of physics steps)")
-        from .sensors import sensor_names
+        from .sensors import IMPERFECT, sensor_names
 
         if self.sensor not in sensor_names():
             raise ParameterError("sensor", self.sensor, f"allowed: {', '.join(sensor_names())}")
+        for name in IMPERFECTIONS:  # the sensor's through the sensor model; the others not modelled here
+            value = getattr(self, name)
+            if value != _IDEAL[name] and (self.sensor != IMPERFECT or not name.startswith("sense_")):
+                why = (f"unless sensor={IMPERFECT}, which perceives through it" if name.startswith("sense_")
+                       else "in the embodied world, which does not model it (the discrete engines do)")
+                raise ParameterError(name, value, f"allowed: only {_IDEAL[name]} {why}")
         if self.ideal:
             unused = [n for n in IDEAL_UNUSED if getattr(self, n) != _DEFAULTS[n]]
             if unused:
@@ -230,6 +236,9 @@ class EmbodiedParams(Params):
         # older seed material to keep), and the physical ones sit under one key,
         # so an embodied point never shares its seed with a discrete one.
         d = super().to_dict()
+        for name in IMPERFECTIONS:  # added after this family's seeds: out of them at their defaults
+            if d[name] == _IDEAL[name]:
+                del d[name]
         d["embodied"] = self.embodied_dict()
         return json.dumps(d, sort_keys=True, separators=(",", ":"))
 
@@ -303,6 +312,7 @@ IDEAL_UNUSED = ("robot_radius", "robot_mass", "wheel_base", "wheel_speed", "whee
                 "grip_gap", "scan_rate", "avoid_range", "approach_distance", "home_radius", "stuck_time",
                 "physics_dt")
 _DEFAULTS = {f.name: f.default for f in fields(EmbodiedParams) if f.name in _FLOATS + ("ideal", "sensor")}
+_IDEAL = {name: model_defaults()[name] for name in IMPERFECTIONS}
 _MODEL_DEFAULTS = {f.name: f.default for f in fields(EmbodiedParams) if f.name in TIMED_IN_MODEL}
 
 

@@ -66,7 +66,25 @@ class IdealSensor:
         return scan.values
 
 
-_SENSORS: dict[str, SensorModel] = {"ideal": IdealSensor()}
+class ImperfectSensor:
+    """The discrete model's sensor (:func:`weaverbots.engines.sensing.perceive`), with the point's
+    ``sense_noise``, ``sense_step``, ``sense_threshold`` and ``sense_range``.
+
+    The range is measured from the heading the robot came back with, as the
+    scan's bearings are: sector ``i`` is ``bearing_i K / (2 pi)`` sector
+    spacings from it. Its noise draws come from the trial's stream, before the rule's.
+    """
+
+    def perceive(self, scan: Scan, rng, params) -> np.ndarray:
+        from ..engines.sensing import perceive
+
+        offsets = scan.bearing * (scan.values.size / (2.0 * np.pi))
+        return perceive(scan.values, rng, params, offsets)
+
+
+#: The name of the sensor model that perceives through the point's ``sense_*`` parameters.
+IMPERFECT = "imperfect"
+_SENSORS: dict[str, SensorModel] = {"ideal": IdealSensor(), IMPERFECT: ImperfectSensor()}
 
 
 def register_sensor(name: str, model: SensorModel, *, replace: bool = False) -> None:

@@ -120,6 +120,15 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         raise ParameterError("time_limit", params.time_limit,
                              f"allowed in the fast engine: at most {_MAX_STEP}")
     rule = registry.get(params.rule)
+    if params.imperfect:
+        # not yet in the compiled trial loop: said once per process, never silently other numbers
+        warnings.warn_explicit(
+            "the imperfections (sense_*, heading_noise, rng_*, fail_*, reshuffle_at) are not compiled "
+            "yet; running on the reference engine (slow, the same outcomes)",
+            ReferenceFallbackWarning, "weaverbots", 0, module="weaverbots", registry=_fallback_registry)
+        from . import reference
+
+        return reference.run_trials(params, trials, seed, first, out_draws, point_seed=pseed)
     memory = memory_of(rule)
     if memory is not None:  # rules with memory have a kernel of their own (engines._memory)
         from . import _memory

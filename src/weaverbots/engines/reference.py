@@ -28,24 +28,52 @@ events where they happen in step 2 (``choose`` at S -> F, ``join`` or
 order, ``others_join`` for each waiting robot whose object others joined in
 this step; its wait is the one ``join`` set (``docs/design.md``, "Memory").
 
+The imperfections of real robots (``docs/imperfections.md``; all off at their
+defaults, where none of this draws or changes anything) enter the schema here:
+
+* before step 0, with ``fail_rate > 0``: each robot's lifetime
+  ``L_r = floor(ln(1 - u) / ln(1 - fail_rate))`` steps (one draw per robot,
+  in index order), so it breaks down in step ``release_r + L_r``;
+* at the start of step ``reshuffle_at``: the state units are permuted among
+  the objects (Fisher-Yates, as the ``shuffled`` layout), before the snapshot;
+* in step 2, a robot whose breakdown step has come breaks down before its
+  own update: ``stop`` freezes it where it is (in W it holds its object for
+  ever, counted in ``N_i``), ``leave`` removes it (``N_i`` falls at once);
+  a broken robot does nothing more and hears no event;
+* at S -> F, the robot perceives the snapshot through its sensor
+  (:func:`weaverbots.engines.sensing.perceive`; with ``sense_range < 180``
+  around the object it last returned from, or around a heading drawn
+  uniformly at its first scan), the rule chooses on what it perceived with
+  the robot's timer as its random source (:class:`weaverbots.rng.RobotRandom`),
+  and the body turns with its error: to ``phi_g + e``, then the nearest
+  object, unless the rule turned to a heading of its own (rvb's
+  ``phi_b + theta_e``, :func:`weaverbots.rules.builtin.turn_to`), which
+  already carries it.
+
 Draw order of a trial's random stream (the compiled engine follows it exactly):
 first the ``shuffled`` layout's permutation (:func:`weaverbots.model.lay_out`),
-then the decisions, in step order and robot index order within a step, each
-consuming what its rule draws (:mod:`weaverbots.rules.builtin`).
+then the robots' lifetimes, then, in step order, the reshuffle at its step
+(before that step's decisions) and the decisions, in robot index order within
+a step: each decision draws its first-scan heading, then its sensor's noise,
+then what its rule draws (:mod:`weaverbots.rules.builtin`), then its turning
+error.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import RuleError
-from ..model import Robot, State, TrialBatch, TrialResult, lay_out
+from ..model import Robot, State, TrialBatch, TrialResult, _fisher_yates, lay_out
 from ..params import Params
-from ..rng import PointSeed, TrialRandom, point_seed_of, resolve_point_seed, trial_key
+from ..rng import PointSeed, RobotRandom, TrialRandom, point_seed_of, resolve_point_seed, trial_key
 from ..rules import registry
+from ..rules.builtin import nearest_object
 from ..rules.memory import TrialMemory, memory_of
+from .sensing import exact as exact_sensor, offsets_from, perceive, sees_all
 
 
 @dataclass
@@ -155,8 +183,30 @@ def _check_kernel_result(rule) -> None:
                         "allowed: a kernel that returns an object index (int64)")
 
 
+def lifetimes(params: Params, rng: TrialRandom) -> list[int]:
+    """Each robot's breakdown step, drawn before step 0 (one draw per robot, in index order).
+
+    A robot breaks down in each of its active steps with probability
+    ``fail_rate``, independently: its lifetime is geometric,
+    ``L = floor(ln(1 - u) / ln(1 - fail_rate))`` full steps after its release
+    (``P(L = k) = (1 - p)**k p``), so it breaks down at the start of its
+    update in step ``release + L``. A lifetime past the time limit is cut to
+    ``time_limit + 1`` (it never breaks down within the trial). Without
+    failures nothing is drawn and no robot breaks down.
+    """
+    never = params.time_limit + 1
+    if params.fail_rate == 0.0:
+        return [never + r * params.release_interval for r in range(params.robots)]
+    rate = math.log1p(-params.fail_rate)
+    steps = []
+    for r in range(params.robots):
+        life = math.log1p(-rng.random()) / rate
+        steps.append(r * params.release_interval + (int(life) if life < never else never))
+    return steps
+
+
 def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None = None) -> TrialResult:
-    """Run one trial on a given random stream (MODEL.md sections 3-4)."""
+    """Run one trial on a given random stream (MODEL.md sections 3-4, and the imperfections)."""
     choose = registry.get(params.rule).choose
     rule = registry.get(params.rule)
     if rule.kernel is not None and not rule.builtin:
@@ -170,17 +220,35 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
                  State.W: params.w_time, State.B: params.b_time}
     memory_rule = memory_of(registry.get(params.rule))
     mem = None if memory_rule is None else TrialMemory(memory_rule, params, n)
+    # the imperfections (docs/imperfections.md); at their defaults none draws or acts
+    breakdown = lifetimes(params, rng)
+    broken = [False] * params.robots
+    came_from: list[float | None] = [None] * params.robots  # the heading each robot last returned from
+    sensor_exact, see_all = exact_sensor(params), sees_all(params)
+    own_source = params.rng_bits or params.rng_bias or params.heading_noise
 
     for t in range(params.time_limit):
+        if t == params.reshuffle_at and t > 0:  # the leaf is turned: units move, robots stay
+            units = np.asarray(_fisher_yates(units.tolist(), rng), dtype=np.float64)
+            best = units == units.max()
         values = units * occupancy  # eq. 2, the snapshot of this step
         values.setflags(write=False)
         joined = np.zeros(n, dtype=bool)
 
         for robot in robots:
+            if broken[robot.index]:
+                continue
             if robot.state is State.OFF:
                 if t < robot.release_step:
                     continue
                 robot.enter(State.S)  # released: in S from this step on
+            if t >= breakdown[robot.index]:  # breaks down before its own update
+                broken[robot.index] = True
+                if params.fail_mode == "leave":
+                    if robot.state is State.W:
+                        occupancy[robot.target] -= 1  # the object it held loses it
+                    robot.state, robot.target = State.OFF, -1  # off the field
+                continue  # stop: frozen where it is (in W it holds its object up for ever)
             robot.timer += 1
             lasts = durations[robot.state]
             if mem is not None and robot.state is State.W:
@@ -189,11 +257,21 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
                 continue
 
             if robot.state is State.S:  # Choose
-                target = choose(values, rng, params) if mem is None else mem.choose(robot.index, values, rng, t)
+                seen = values
+                if not sensor_exact:
+                    if came_from[robot.index] is None and not see_all:
+                        came_from[robot.index] = n * rng.random()  # first scan: facing anywhere
+                    seen = perceive(values, rng, params,
+                                    None if see_all else offsets_from(came_from[robot.index], n))
+                source = RobotRandom(rng, params.rng_bits, params.rng_bias, params.heading_noise) \
+                    if own_source else rng
+                target = choose(seen, source, params) if mem is None else mem.choose(robot.index, seen, source, t)
                 if not (isinstance(target, (int, np.integer)) and 0 <= target < n):
                     raise RuleError(
                         f"rule {params.rule!r} returned {target!r}; a rule must return an object index in 0..{n - 1}"
                     )
+                if own_source and not source.aimed and params.heading_noise:
+                    target = nearest_object(int(target), source.heading_error(), n)  # the body's turning error
                 robot.target = int(target)
                 robot.enter(State.F)
                 if recorder is not None:
@@ -214,17 +292,18 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
                     mem.give_up(robot.index, occupancy[robot.target], t)
                 occupancy[robot.target] -= 1
                 robot.enter(State.B)
-            else:  # B: back at the centre
+            else:  # B: back at the centre, facing away from the object it came from
+                came_from[robot.index] = robot.target
                 robot.target = -1
                 robot.enter(State.S)
 
         if params.reset_wait and joined.any():
             for robot in robots:
-                if robot.state is State.W and joined[robot.target]:
+                if robot.state is State.W and joined[robot.target] and not broken[robot.index]:
                     robot.timer = 0
 
         if mem is not None and joined.any():
-            mem.step_end(robots, occupancy, t)
+            mem.step_end([r for r in robots if not broken[r.index]], occupancy, t)
 
         if recorder is not None:
             recorder.record(robots, occupancy, units)
@@ -232,6 +311,7 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
                 recorder.memory = recorder.memory or []
                 recorder.memory.append(mem.shown())
 
+        # a robot in W counts, a stopped one too; one that left is gone from N_i
         done = np.flatnonzero(best & (occupancy >= params.n0))
         if done.size:
             return TrialResult(True, t + 1, int(done[0]), tuple(units.tolist()), rng.draws)

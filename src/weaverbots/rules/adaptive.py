@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from .builtin import (best_object, exploration_angle, exploration_coefficient, nearest_object,
-                      random_unlifted, relative_value, sees_a_better_object)
+from .builtin import (best_object, exploration_angle, exploration_coefficient, random_unlifted,
+                      relative_value, sees_a_better_object, turn_to)
 from .memory import KernelMemoryRule, MemoryRule, memory_rule
 
 #: Bounds of the self-tuned Ke scale ``k``.
@@ -114,7 +114,7 @@ class Adaptive(MemoryRule):
                 b = best_object(values, rng)
                 ke = exploration_coefficient(relative_value(values), params.alpha, params.ke_base)
                 ke = min(180.0, ke * self.scale(memory, params))
-                g = nearest_object(b, exploration_angle(ke, rng.random()), values.size)
+                g = turn_to(b, exploration_angle(ke, rng.random()), values.size, rng)
                 memory[LAST_KE] = ke
             else:
                 g = random_unlifted(values, rng)

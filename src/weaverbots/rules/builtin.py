@@ -85,6 +85,20 @@ def nearest_object(b: int, theta_e: float, n: int) -> int:
     return k % n
 
 
+def turn_to(b: int, theta_e: float, n: int, rng) -> int:
+    """Step 5 of rvb as the robot's body does it: turn to ``phi_b + theta_e``, then the nearest object.
+
+    The turning error of real robots (``heading_noise``, ``docs/imperfections.md``)
+    is added to the heading before the nearest object is taken, when the
+    robot's random source has one (:meth:`weaverbots.rng.RobotRandom.heading_error`);
+    the ideal robot's stream has none, and this is :func:`nearest_object`.
+    """
+    error = getattr(rng, "heading_error", None)
+    if error is not None:
+        theta_e = theta_e + error()
+    return nearest_object(b, theta_e, n)
+
+
 def choose_rvb(values: np.ndarray, rng, params) -> int:
     """Relative-value-based randomness (Fig. 5, eqs. 3-5).
 
@@ -100,7 +114,7 @@ def choose_rvb(values: np.ndarray, rng, params) -> int:
     rv = relative_value(values)  # 2. eq. 3 (1 when all lifted values are equal)
     ke = exploration_coefficient(rv, params.alpha, params.ke_base)  # 3. eq. 4
     theta_e = exploration_angle(ke, rng.random())  # 4. eq. 5
-    return nearest_object(b, theta_e, values.size)  # 5. nearest object
+    return turn_to(b, theta_e, values.size, rng)  # 5. nearest object (after the body's turning error)
 
 
 registry.register("random", choose_random, builtin=True)
