@@ -68,8 +68,10 @@ def main(argv: list[str] | None = None) -> int:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     if code == 0:
-        for w in caught:
-            sys.stderr.write(f"warning: {' '.join(str(w.message).split())}\n")
+        # Each once: a warning said "once per process" comes again wherever a
+        # library resets the warnings filters in between (Optuna, Dask do).
+        for text in dict.fromkeys(" ".join(str(w.message).split()) for w in caught):
+            sys.stderr.write(f"warning: {text}\n")
     if argv is None:
         sys.exit(code)
     return code

@@ -38,11 +38,13 @@ def traced_trial(params, seed: int, trial: int, engine: str | None):
     """
     from ..engines import run_trials
     from ..engines.reference import trace_trial
+    from ..rules.usercode import running
 
     engine = DEFAULT_ENGINE if engine is None else engine
     tr = trace_trial(params, seed, trial)
     if engine != "reference":
-        batch = run_trials(params, 1, seed, first=trial, engine=engine)
+        with running(params.rule):  # a user's compiled kernel failing inside the fast engine
+            batch = run_trials(params, 1, seed, first=trial, engine=engine)
         res = tr.result
         got = (bool(batch.success[0]), int(batch.time[0]), int(batch.finished_at[0]))
         want = (res.success, res.time if res.success else -1, res.finished_at)

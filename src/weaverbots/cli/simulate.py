@@ -53,8 +53,11 @@ def simulate_cmd(
         if is_stdout(trace):
             return  # the trace is this command's output
     else:
+        from ..rules.usercode import running
+
         used_engine = DEFAULT_ENGINE if engine is None else engine
-        batch = run_trials(params, 1, seed, first=trial, engine=used_engine)
+        with running(params.rule):  # a user's compiled kernel failing inside the fast engine
+            batch = run_trials(params, 1, seed, first=trial, engine=used_engine)
         from ..engines.reference import trial_stream
         from ..model import TrialResult, lay_out
 

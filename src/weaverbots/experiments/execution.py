@@ -88,8 +88,10 @@ def run_chunk(params: Params, trials: int, seed: int, first: int, engine: str,
     chunk's streams from it (and refuses one of another point).
     """
     from ..engines import run_trials
+    from ..rules.usercode import running
 
-    return run_trials(params, trials, seed, first=first, engine=engine, point_seed=point_seed)
+    with running(params.rule):  # a user's compiled kernel failing inside the fast engine: said as the rule's
+        return run_trials(params, trials, seed, first=first, engine=engine, point_seed=point_seed)
 
 
 def pack(chunks: Sequence[Chunk], max_trials: int, parallelism: int = 0) -> list[tuple[Chunk, ...]]:

@@ -25,6 +25,7 @@ and returns the index of the object to move to. Add your own with
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 from ..errors import RuleError
@@ -41,7 +42,8 @@ class Rule:
     name : str
         The name users give (``--rule NAME``, ``Params(rule=NAME)``).
     choose : callable
-        ``choose(values, rng, params) -> int``, run by the reference engine.
+        ``choose(values, rng, params) -> int``, run by the reference engine
+        (for a user's rule, wrapped by :mod:`weaverbots.rules.usercode`).
     kernel : object or None
         The compiled kernel the fast engine runs (see
         :mod:`weaverbots.rules.compiled`), or None when the rule is plain Python
@@ -50,6 +52,15 @@ class Rule:
         True for the paper's four rules.
     description : str
         One line for listings.
+    shipped : bool
+        True for weaverbots' own rules: the paper's four and the adaptive
+        ones. They are never replaced or removed, and their code is not wrapped.
+    identity : str
+        What the results store keys the rule's points by besides their
+        parameters: empty for weaverbots' own rules, else the user's code
+        (a plugin's file name and a digest of its source, or the file a rule
+        was defined in and its digest), so that a stored point is never taken
+        for another code's under the same name.
     """
 
     name: str
@@ -57,13 +68,27 @@ class Rule:
     kernel: Any = None
     builtin: bool = False
     description: str = ""
+    shipped: bool = False
+    identity: str = ""
+
+
+def _own(name: str) -> RuleError:
+    return RuleError(f"rule name {name!r} is one of weaverbots' own rules (the paper's four and the adaptive "
+                     "ones), which are never replaced: results stored under it must stay its own; allowed: "
+                     "a rule under a new name")
 
 
 class RuleRegistry:
-    """Name -> :class:`Rule`. One registry per process, :data:`registry`."""
+    """Name -> :class:`Rule`. One registry per process, :data:`registry`.
+
+    Every rule registered after weaverbots' own (:meth:`seal`) is the user's:
+    its ``choose`` is wrapped (:func:`weaverbots.rules.usercode.guard`) so that
+    whatever fails in it says the rule, the event, the file and the line.
+    """
 
     def __init__(self) -> None:
         self._rules: dict[str, Rule] = {}
+        self._sealed = False
 
     def register(
         self,
@@ -77,9 +102,9 @@ class RuleRegistry:
     ) -> Rule:
         if not isinstance(name, str) or not name or any(c.isspace() or c in ",=[]" for c in name):
             raise RuleError(f"rule name {name!r} is not allowed; use a word without spaces, commas, '=' or brackets")
+        if name in self._rules and self._rules[name].shipped:
+            raise _own(name)
         if name in self._rules and not replace:
-            if self._rules[name].builtin:
-                raise RuleError(f"rule name {name!r} is one of the paper's rules and cannot be replaced")
             raise RuleError(f"rule {name!r} is already registered; pass replace=True to replace it")
         if not callable(choose):
             raise RuleError(f"rule {name!r}: choose must be callable")
@@ -89,9 +114,22 @@ class RuleRegistry:
             from .compiled import kernel_choose
 
             choose = kernel_choose(kernel)
-        rule = Rule(name, choose, kernel, builtin, description or (choose.__doc__ or "").strip().split("\n")[0])
+        description = description or (choose.__doc__ or "").strip().split("\n")[0]
+        if not self._sealed:  # weaverbots' own, registered at import
+            rule = Rule(name, choose, kernel, builtin, description, shipped=True)
+        else:
+            from .usercode import code_digest, guard
+
+            wrapped = guard(name, choose)
+            path = wrapped.code.path
+            identity = f"{Path(path).name if path else name}:{code_digest(path, choose)}"
+            rule = Rule(name, wrapped, kernel, False, description, identity=identity)
         self._rules[name] = rule
         return rule
+
+    def seal(self) -> None:
+        """Mark the rules registered so far as weaverbots' own (done once, at import)."""
+        self._sealed = True
 
     def get(self, name: str) -> Rule:
         try:
@@ -100,10 +138,28 @@ class RuleRegistry:
             raise RuleError(f"rule: {name!r} is not a known rule; known: {', '.join(self.names())}") from None
 
     def unregister(self, name: str) -> None:
-        """Remove a user's rule (the paper's rules stay)."""
-        if name in self._rules and self._rules[name].builtin:
-            raise RuleError(f"rule {name!r} is one of the paper's rules and cannot be removed")
+        """Remove a user's rule (weaverbots' own stay)."""
+        if name in self._rules and self._rules[name].shipped:
+            raise RuleError(f"rule {name!r} is one of weaverbots' own rules and cannot be removed")
         self._rules.pop(name, None)
+
+    def snapshot(self) -> dict[str, Rule]:
+        """The rules as they are now, for :meth:`restore`."""
+        return dict(self._rules)
+
+    def restore(self, rules: dict[str, Rule]) -> None:
+        """Put back the rules of a :meth:`snapshot` exactly (a plugin that failed half-way)."""
+        self._rules = dict(rules)
+
+    def set_identity(self, name: str, identity: str) -> Rule:
+        """Give a user's rule the identity its code has (a plugin file's name and source digest)."""
+        import dataclasses
+
+        rule = self._rules[name]
+        if rule.shipped:
+            raise _own(name)
+        rule = self._rules[name] = dataclasses.replace(rule, identity=identity)
+        return rule
 
     def names(self) -> list[str]:
         return list(self._rules)
@@ -136,7 +192,8 @@ def register_rule(name: str, choose: ChooseFn | None = None, *, kernel: Any = No
     description : str
         One line shown by listings (default: the first line of the docstring).
     replace : bool
-        Allow replacing a user rule of the same name.
+        Allow replacing a user rule of the same name (weaverbots' own rules,
+        the paper's four and the adaptive ones, are never replaced).
     """
     if choose is None:
         def deco(fn: ChooseFn) -> ChooseFn:
@@ -150,3 +207,5 @@ def register_rule(name: str, choose: ChooseFn | None = None, *, kernel: Any = No
 
 from . import builtin as _builtin  # noqa: E402,F401  (registers the paper's rules)
 from . import adaptive as _adaptive  # noqa: E402,F401  (registers the rules beyond the paper)
+
+registry.seal()  # every rule registered from now on is a user's

@@ -244,13 +244,12 @@ def memory_kernel_rule(name: str, kernel, *, size: int, fields: Sequence[str] = 
 def memory_of(rule: Rule) -> MemoryRule | None:
     """The :class:`MemoryRule` of a registered rule, or None for a rule without memory.
 
-    A rule from a plugin file is registered wrapped (its ``choose`` holds the
-    user's object as ``.choose``, :class:`weaverbots.rules.plugins.UserRule`).
+    A user's rule is registered wrapped
+    (:class:`weaverbots.rules.usercode.UserMemoryRule`, itself a
+    :class:`MemoryRule`): the engines call the wrapper, which says whatever
+    fails in the user's events as the rule's.
     """
-    choose = rule.choose
-    if not isinstance(choose, MemoryRule):
-        choose = getattr(choose, "choose", None)
-    return choose if isinstance(choose, MemoryRule) else None
+    return rule.choose if isinstance(rule.choose, MemoryRule) else None
 
 
 def parameters_read(rule: Rule) -> frozenset[str] | None:

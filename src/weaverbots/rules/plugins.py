@@ -56,61 +56,13 @@ def _module_name(path: Path, source: str) -> str:
     return f"weaverbots_plugin_{stem}_{digest}"
 
 
-def _where(exc: BaseException, path: str, fallback: int | None = None) -> str:
-    """``FILE, line N``: the deepest frame of the traceback in the user's file."""
-    line = fallback
-    tb = exc.__traceback__
-    while tb is not None:
-        if tb.tb_frame.f_code.co_filename == path:
-            line = tb.tb_lineno
-        tb = tb.tb_next
-    if line is None and isinstance(exc, SyntaxError) and exc.filename == path:
-        line = exc.lineno
-    name = Path(path).name
-    return f"{name}, line {line}" if line is not None else name
-
-
-def _exc_text(exc: BaseException) -> str:
-    if isinstance(exc, SystemExit):
-        return f"called sys.exit({exc.code!r})"
-    text = " ".join(str(exc).split())[:200]
-    return f"raised {type(exc).__name__}" + (f": {text}" if text else "")
-
-
-class UserRule:
-    """A plugin's rule, called so that its failures name the rule, the file and the line.
-
-    The engines call a rule as ``choose(values, rng, params)``; an exception
-    (or ``sys.exit``) inside the user's code becomes one
-    :class:`~weaverbots.errors.UserCodeError`, in this process as in a worker
-    process or on a Dask worker (it pickles), with the original kept as its
-    cause for ``--debug``.
-    """
-
-    def __init__(self, name: str, choose, path: str):
-        self.name = name
-        self.choose = choose
-        self.path = path
-        self.__doc__ = getattr(choose, "__doc__", None)
-        code = getattr(choose, "__code__", None) or getattr(getattr(choose, "__call__", None), "__code__", None)
-        self.line = code.co_firstlineno if code is not None and code.co_filename == path else None
-
-    def __call__(self, values, rng, params):
-        try:
-            return self.choose(values, rng, params)
-        except WeaverbotsError:
-            raise
-        except (Exception, SystemExit) as exc:
-            raise UserCodeError(f"rule {self.name!r} ({_where(exc, self.path, self.line)}) {_exc_text(exc)}; "
-                                "allowed: a rule choose(values, rng, params) that returns an object index "
-                                "(weaverbots --debug shows the traceback)") from exc
-
-
 def _check_signature(rule, path: str) -> None:
     """A rule that cannot be called as ``choose(values, rng, params)`` is an error at load time."""
-    fn = rule.choose
-    if rule.kernel is not None:
-        return  # a compiled rule: its kernel's signature is checked when it compiles
+    from .usercode import UserRule
+
+    if rule.kernel is not None or not isinstance(rule.choose, UserRule):
+        return  # a compiled rule (its kernel's signature is checked when it compiles), or one with memory
+    fn = rule.choose.choose
     try:
         sig = inspect.signature(fn)
     except (TypeError, ValueError):  # a builtin or C callable: nothing to check
@@ -124,45 +76,33 @@ def _check_signature(rule, path: str) -> None:
                             f"{sig}; allowed: choose(values, rng, params)") from None
 
 
-def _wrap(rule, path: str):
-    """Register ``rule`` again with its choose wrapped in :class:`UserRule`."""
-    from . import registry
-
-    _check_signature(rule, path)
-    # (a kernel given as its own choose was given its Python twin by the registry;
-    # a kernel whose result is not an integer is refused by both engines alike)
-    return registry.register(rule.name, UserRule(rule.name, rule.choose, path), kernel=rule.kernel,
-                             description=rule.description, builtin=False, replace=True)
-
-
 def execute(module: str, path: str, source: str) -> tuple:
     """Run a plugin's source as module ``module``, once per process.
 
-    Returns the rules it registered (new, or replacing others), each wrapped
-    so that its errors name it (:class:`UserRule`). An error of the file's
-    own code, ``sys.exit`` included, is one :class:`~weaverbots.errors.UserCodeError`
-    naming the file and line.
+    Returns the rules it registered (new, or replacing others of its user's);
+    the registry wraps each (:mod:`weaverbots.rules.usercode`), and here each
+    gets the plugin's identity (its file name and a digest of its source) for
+    the results store. An error of the file's own code, ``sys.exit``
+    included, is one :class:`~weaverbots.errors.UserCodeError` naming the
+    file and line; so is a rule that replaces one of weaverbots' own.
     """
     from . import registry
+    from .usercode import what, where
 
     if module in sys.modules:
         return ()
     mod = types.ModuleType(module)
     mod.__file__ = path
     sys.modules[module] = mod
-    before = {r.name: r for r in registry}
+    before = registry.snapshot()
     try:
         exec(compile(source, path, "exec"), mod.__dict__)
+        mine = [r for r in list(registry) if before.get(r.name) is not r]
+        for r in mine:
+            _check_signature(r, path)
     except BaseException as exc:
         del sys.modules[module]
-        for r in list(registry):  # what it registered before failing goes too
-            if before.get(r.name) is not r:
-                if r.name in before:
-                    old = before[r.name]
-                    registry.register(old.name, old.choose, kernel=old.kernel, description=old.description,
-                                      builtin=old.builtin, replace=True)
-                else:
-                    registry.unregister(r.name)
+        registry.restore(before)  # what it registered before failing goes too
         if isinstance(exc, KeyboardInterrupt):
             raise
         if isinstance(exc, SyntaxError):
@@ -170,41 +110,31 @@ def execute(module: str, path: str, source: str) -> tuple:
                                 "allowed: a Python file") from exc
         if isinstance(exc, WeaverbotsError):
             if not isinstance(exc, UserCodeError):
-                raise UserCodeError(f"plugin: {str(path)!r} ({_where(exc, path)}): {exc}") from exc
+                raise UserCodeError(f"plugin: {str(path)!r} ({where(exc, path)}): {exc}") from exc
             raise
-        what = (f"called sys.exit({exc.code!r})" if isinstance(exc, SystemExit) else
-                f"{type(exc).__name__}: {' '.join(str(exc).split())[:160]}")
-        raise UserCodeError(f"plugin: {str(path)!r} failed while being imported ({what}) at {_where(exc, path)}; "
+        said = what(exc)
+        if said.startswith("raised "):
+            said = said[len("raised "):]
+        raise UserCodeError(f"plugin: {str(path)!r} failed while being imported ({said}) at {where(exc, path)}; "
                             "allowed: a file that imports cleanly (weaverbots --debug shows the traceback)") from exc
-    try:
-        mine = [r for r in list(registry) if before.get(r.name) is not r]
-        for r in mine:
-            if r.name in before and before[r.name].builtin:
-                # a paper rule's name must keep meaning the paper's rule: results
-                # stored under it would no longer be the paper's
-                old = before[r.name]
-                registry.register(old.name, old.choose, kernel=old.kernel, description=old.description,
-                                  builtin=True, replace=True)
-                raise UserCodeError(f"plugin: {str(path)!r} replaces the paper's rule {r.name!r}; "
-                                    "allowed: a rule under a new name")
-        return tuple(_wrap(r, path) for r in mine)
-    except BaseException:
-        del sys.modules[module]
-        raise
+    identity = f"plugin {Path(path).name}:{hashlib.blake2b(source.encode(), digest_size=8).hexdigest()}"
+    return tuple(registry.set_identity(r.name, identity) for r in mine)
 
 
 def load_plugin(path: str | Path) -> Plugin:
     """Import a user's Python file, e.g. one that calls ``register_rule``.
 
     The rules it registers can then run in worker processes and on Dask
-    workers too. Loading the same file again does nothing.
+    workers too; whatever fails in them is said as theirs
+    (:mod:`weaverbots.rules.usercode`). Loading the same file again does nothing.
 
     Raises
     ------
     weaverbots.errors.UserCodeError
         When the file is not valid Python, raises or calls ``sys.exit`` while
         it is imported, or registers a rule that cannot be called as
-        ``choose(values, rng, params)``: one line naming the file and line.
+        ``choose(values, rng, params)``, or one named as one of weaverbots' own
+        rules (the paper's four and the adaptive ones): one line naming the file and line.
     """
     from .._io import protect
 
@@ -234,7 +164,7 @@ def plugins_for(rules) -> tuple[list[Plugin], list[str]]:
     """The plugins that registered these rules, and the user's rules no plugin registered."""
     from . import registry
 
-    needed = {r for r in rules if not registry.get(r).builtin}
+    needed = {r for r in rules if not registry.get(r).shipped}
     # A plugin counts for the rules that are still its own (a newer version of
     # a file replaces the older one's); they run in load order, as here.
     found = [p for p in loaded if needed.intersection(p.current())]
