@@ -81,13 +81,13 @@ def test_a_folder_of_other_files_is_refused(tmp_path):
     from weaverbots._io import OutputError
 
     (tmp_path / "mine.txt").write_text("keep")
-    with pytest.raises(OutputError, match="tuned.json"):
+    with pytest.raises(OutputError, match="holds files but no weaverbots-study.json"):
         run_compare(tmp_path, TINY)
     assert (tmp_path / "mine.txt").read_text() == "keep"
 
 
 def test_a_folder_that_cannot_be_made_or_holds_a_link_is_refused_before_anything_runs(tmp_path):
-    # The shared folder check (weaverbots._io.check_study_folder): compare's own copy let both through.
+    # The shared folder check (weaverbots.study_folder.claim): compare's own copy let both through.
     from weaverbots._io import OutputError
 
     (tmp_path / "file.txt").write_text("keep")

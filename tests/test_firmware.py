@@ -13,6 +13,8 @@ import subprocess
 import numpy as np
 import pytest
 
+from weaverbots.study_folder import MARK_FILE
+
 import weaverbots as wb
 from weaverbots.cli import main
 from weaverbots.engines import hil, run_trials
@@ -343,7 +345,7 @@ def test_firmware_writes_a_harness_that_passes_on_the_host(tmp_path, capsys, rul
     code, text, err = run(args, capsys)
     assert code == 0 and err == ""
     names = {p.name for p in out.iterdir()}
-    assert names == {*fw.LIBRARY, fw.CONFIG, fw.HARNESS, fw.SKETCH_FOLDER}
+    assert names == {*fw.LIBRARY, fw.CONFIG, fw.HARNESS, fw.SKETCH_FOLDER, MARK_FILE}
     assert {p.name for p in (out / fw.SKETCH_FOLDER).iterdir()} == {*fw.LIBRARY, fw.CONFIG, fw.SKETCH}
     config = (out / fw.CONFIG).read_text()
     if rule == "rvb":

@@ -8,6 +8,8 @@ import os
 
 import pytest
 
+from weaverbots._io import OutputError
+
 from weaverbots.cli import main
 from weaverbots.reproduce import CLAIMS, claim_score, evaluate_claims, reproduce
 from weaverbots.reproduce import grades as G
@@ -166,8 +168,10 @@ def test_a_non_regular_output_is_refused_before_any_work(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["report.md"]
 
 
-@pytest.mark.parametrize("held", [["results.sqlite", "manifest.json"], ["report.md"], ["points.csv", "notes.txt"]])
-def test_a_folder_reproduce_did_not_write_is_refused_and_left_alone(tmp_path, capsys, held):
+@pytest.mark.parametrize("held, why", [(["results.sqlite", "manifest.json"], "holds a sweep study"),
+                                       (["report.md"], "holds files but no weaverbots-study.json"),
+                                       (["points.csv", "notes.txt"], "holds files but no weaverbots-study.json")])
+def test_a_folder_reproduce_did_not_write_is_refused_and_left_alone(tmp_path, capsys, held, why):
     # a sweep's store folder, or a user's own report.md / points.csv: nothing may be mixed in or replaced
     out = tmp_path / "s"
     out.mkdir()
@@ -175,23 +179,22 @@ def test_a_folder_reproduce_did_not_write_is_refused_and_left_alone(tmp_path, ca
         (out / name).write_text("mine")
     code = main(["reproduce", "--out", str(out), "--quick"])
     err = capsys.readouterr().err
-    assert code == 2 and err.startswith("error: out") and "holds files but no reproduce.json" in err, err
+    assert code == 2 and err.startswith("error: out") and why in err, err
     assert err.count("\n") == 1
     assert sorted(p.name for p in out.iterdir()) == sorted(held)
     assert all((out / name).read_text() == "mine" for name in held)
 
 
 def test_a_folder_reproduce_wrote_is_accepted_and_marked_first(tmp_path, monkeypatch):
-    from weaverbots import _io
-    from weaverbots.reproduce import MARKER
+    from weaverbots.study_folder import MARK_FILE, claim
 
     out = tmp_path / "r"
     out.mkdir()
-    # the marker is written before any simulation: an interrupted run is recognised on resume
+    # the mark is written before any simulation: an interrupted run is recognised on resume
     seen = {}
 
     def stop(*a, **k):
-        seen["marked"] = (out / MARKER).is_file()
+        seen["marked"] = (out / MARK_FILE).is_file()
         raise KeyboardInterrupt
 
     import weaverbots.reproduce as R
@@ -199,17 +202,21 @@ def test_a_folder_reproduce_wrote_is_accepted_and_marked_first(tmp_path, monkeyp
     with pytest.raises(KeyboardInterrupt):
         reproduce(out, trials=5, seed=0, plan=TINY, draw=False)
     assert seen == {"marked": True}
-    assert json.loads((out / MARKER).read_text())["written_by"] == "weaverbots reproduce"
-    assert _io.check_study_folder(out, markers=R.MARKERS, writer="weaverbots reproduce") == out
+    mark = json.loads((out / MARK_FILE).read_text())
+    assert mark["kind"] == "reproduce" and mark["written_by"] == "weaverbots reproduce"
+    key = R.study_key(5, 0, {}, TINY)
+    assert claim(out, "reproduce", key).marked  # the same study: its own folder
+    with pytest.raises(OutputError, match="holds a reproduce study of other settings .seed 0 there, 1 here"):
+        claim(out, "reproduce", R.study_key(5, 1, {}, TINY))
 
 
 def test_the_shared_folder_check(tmp_path):
-    from weaverbots._io import OutputError, check_study_folder
+    from weaverbots.study_folder import MARK_FILE, claim
 
-    def check(p):
-        return check_study_folder(p, markers=("mark.json",), writer="weaverbots x", outputs=("a.md",))
+    def check(p, key=None):
+        return claim(p, "x", {"seed": 1} if key is None else key, outputs=("a.md",))
 
-    assert check(tmp_path / "new" / "deeper") == tmp_path / "new" / "deeper"  # made with its parents
+    assert check(tmp_path / "new" / "deeper").path == tmp_path / "new" / "deeper"  # made with its parents
     assert not (tmp_path / "new").exists()  # nothing is created by the check
     (tmp_path / "empty").mkdir()
     check(tmp_path / "empty")
@@ -217,19 +224,21 @@ def test_the_shared_folder_check(tmp_path):
     for bad, words in [(tmp_path / "file", "is not a folder"), (tmp_path / "file" / "sub", "is not a folder")]:
         with pytest.raises(OutputError, match=words):
             check(bad)
-    own = tmp_path / "own"
-    own.mkdir()
-    (own / "mark.json").write_text("{}")
+    own = check(tmp_path / "own").create()
     (own / "a.md").write_text("old")
-    check(own)
+    assert check(own).marked
+    with pytest.raises(OutputError, match="holds a x study of other settings .seed 1 there, 2 here"):
+        check(own, {"seed": 2})
+    with pytest.raises(OutputError, match="holds a x study .written by weaverbots x., not a y study"):
+        claim(own, "y", {})
     (own / "a.md").unlink()
     (own / "a.md").mkdir()
     with pytest.raises(OutputError, match="a.md' exists and is not a regular file"):
         check(own)
     odd = tmp_path / "odd"
     odd.mkdir()
-    (odd / "mark.json").mkdir()  # a marker that is no file marks nothing
-    with pytest.raises(OutputError, match="mark.json' exists and is not a regular file"):
+    (odd / MARK_FILE).mkdir()  # a mark that is no file marks nothing
+    with pytest.raises(OutputError, match=f"{MARK_FILE}' exists and is not a regular file"):
         check(odd)
 
 

@@ -255,7 +255,7 @@ def test_refuses_a_foreign_folder_and_a_study_of_other_settings(tmp_path, capsys
     capsys.readouterr()
     before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
     assert main(BASE[:-1] + ["40"] + small + ["--out", str(out)]) == 2  # other trials per evaluation
-    assert "other settings (trials)" in capsys.readouterr().err
+    assert "other settings (trials 20 there, 40 here)" in capsys.readouterr().err
     assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
 
 

@@ -16,7 +16,9 @@ a target is written, or refuses it with an :class:`OutputError`:
 
 Refused, with the field, the path and what is allowed: a results store and
 every file of a store folder (``results.sqlite`` and its ``-wal``, ``-shm``,
-``-journal`` files, ``manifest.json``), any other SQLite database, a file that
+``-journal`` files, ``manifest.json``), any other SQLite database, a study
+folder's mark (:data:`STUDY_MARK`; study folders themselves are
+:mod:`weaverbots.study_folder`'s), a file that
 is an input of this command (a plugin, scenario or trace file it read, see
 :func:`protect`), a read-only file, a directory, a block device or socket, a
 missing or unwritable folder.
@@ -38,7 +40,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Iterator
 
 from .errors import WeaverbotsError
 
@@ -50,6 +52,8 @@ _STORE_FILE = "results.sqlite"
 _STORE_NAMES = (_STORE_FILE, f"{_STORE_FILE}-wal", f"{_STORE_FILE}-shm", f"{_STORE_FILE}-journal",
                 "manifest.json")
 _SQLITE_MAGIC = b"SQLite format 3\x00"
+#: The file that marks a study folder (:mod:`weaverbots.study_folder`): no output replaces it.
+STUDY_MARK = "weaverbots-study.json"
 _FULL = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
 
 #: Files this process read as inputs (resolved paths): never an output.
@@ -117,6 +121,8 @@ def _is_store_file(p: Path, real: str) -> str | None:
         return None
     if head == _SQLITE_MAGIC:
         return "is an SQLite database (a results store?)"
+    if STUDY_MARK in (p.name, Path(real).name):
+        return "is the mark of a study folder"
     return None
 
 
@@ -402,68 +408,5 @@ def ensure_folder(path: str | os.PathLike, field: str = "out") -> Path:
     return p
 
 
-def check_study_folder(path: str | os.PathLike, *, markers: Sequence[str], writer: str,
-                       outputs: Sequence[str] = (), field: str = "out") -> Path:
-    """Refuse, before anything is written, a folder that is not (or not yet) one
-    this command wrote: the one home of the "holds files but no ..." rule.
-
-    Allowed: a path that does not exist (its nearest existing ancestor a
-    writable folder), an empty folder, or a folder holding one of ``markers``
-    (a regular file the command wrote there); in it, each name of ``outputs``
-    (and the marker) is free or a regular file. Anything else (a user's own
-    folder, a sweep's results store) would have files overwritten or mixed in.
-
-    Parameters
-    ----------
-    path : path-like
-        The output folder.
-    markers : sequence of str
-        File names that mark the folder as the command's own (any one suffices).
-    writer : str
-        The command, for the message (``"weaverbots reproduce"``).
-    outputs : sequence of str
-        The files the command writes there.
-    field : str
-        The option named in the error.
-
-    Returns
-    -------
-    Path
-        ``path``; nothing is created.
-
-    Raises
-    ------
-    OutputError
-        With one line naming the field, the path and what is allowed.
-    """
-    p = Path(path)
-    allowed = f"allowed: a new or empty folder, or a folder written by {writer}"
-    if p.exists() and not p.is_dir():
-        raise OutputError(f"{field}: {str(p)!r} is not a folder; {allowed}")
-    if p.is_dir():
-        entries = {e.name for e in p.iterdir()}
-        for name in (*markers, *outputs):
-            q = p / name
-            if (q.exists() or q.is_symlink()) and (q.is_symlink() or not q.is_file()):
-                # never write through a link or into a FIFO or device left in the folder
-                raise OutputError(f"{field}: {str(q)!r} exists and is not a regular file; "
-                                  f"allowed: a folder whose {name} is a regular file or absent")
-        if entries and not entries.intersection(markers):
-            raise OutputError(f"{field}: {str(p)!r} holds files but no {' or '.join(markers)}; {allowed}")
-        if not os.access(p, os.W_OK):
-            raise OutputError(f"{field}: {str(p)!r} is not writable; allowed: a folder this user can write")
-    else:
-        parent = p.parent if str(p.parent) else Path(".")
-        while not parent.exists() and parent != parent.parent:
-            parent = parent.parent
-        if not parent.is_dir():
-            raise OutputError(f"{field}: {str(p)!r} cannot be made: {str(parent)!r} is not a folder; {allowed}")
-        if not os.access(parent, os.W_OK):
-            raise OutputError(f"{field}: {str(p)!r} cannot be made: folder {str(parent)!r} is not writable; "
-                              "allowed: a folder this user can write")
-    return p
-
-
 __all__ = ["OutputError", "Target", "check_output", "check_writable", "write_bytes", "write_text",
-           "output_file", "protect", "is_stdout", "ensure_folder",
-           "STDOUT", "check_study_folder"]
+           "output_file", "protect", "is_stdout", "ensure_folder", "STDOUT", "STUDY_MARK"]

@@ -8,8 +8,8 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from ._common import (Engine, Json, OutFolder, Quiet, Scheduler, Seed, Workers, app, console, emit_json,
-                      int_option, parse_sets)
+from ._common import (STUDY_KEPT, STUDY_RESUME, Engine, Json, OutFolder, Quiet, Scheduler, Seed, Workers, app,
+                      console, emit_json, int_option, kept_on_interrupt, parse_sets)
 from ._progress import trial_progress
 
 
@@ -52,7 +52,7 @@ def reproduce_cmd(
         return
     trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "500"), 1)
     overrides = check_overrides(parse_sets(set_))  # all bad input refused before anything is written
-    with trial_progress("reproduce", json_out) as bar:
+    with kept_on_interrupt(out, STUDY_KEPT, STUDY_RESUME), trial_progress("reproduce", json_out) as bar:
         res = reproduce(out, trials_n, seed, quick=quick, overrides=overrides, workers=workers,
                         scheduler=scheduler, engine=engine, progress=bar)
     leaf = {v.claim: v for v in res.verdicts["leaf"]}
@@ -108,8 +108,15 @@ def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: s
         check_engine(engine)
     budget_n = int_option("budget", budget if budget is not None else ("8" if quick else "40"), 1)
     trials_n = int_option("trials", trials if trials is not None else ("40" if quick else "100"), 1)
+    from ..study_folder import claim
+
+    # OUT is a reproduction's folder (of any settings: the calibration has its own, in OUT/calibration)
+    parent = claim(out, "reproduce", None, folders=("calibration",))
     folder = out / "calibration"
-    res = calibrate_reconstruction(folder, budget_n, trials=trials_n, seed=seed, workers=workers, engine=engine)
+    claim(folder, "calibration", None)  # its settings are checked against its record by the calibration
+    parent.create()
+    with kept_on_interrupt(folder, STUDY_KEPT, STUDY_RESUME):
+        res = calibrate_reconstruction(folder, budget_n, trials=trials_n, seed=seed, workers=workers, engine=engine)
     if json_out:
         emit_json(res.json)
         return

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from .._io import write_text, check_study_folder, ensure_folder
+from .._io import write_text
+from ..study_folder import StudyFolder, claim
 from ..experiments import run_sweep
 from ..rules.adaptive import wait_for
 from .environments import study_environments
@@ -27,7 +28,7 @@ from .findings import headline
 from .measures import environment_rows, group_summary
 from .plan import NEW_RULES, PAPER_RULES, SHORT, TUNED, ComparePlan
 from .report import report
-from .tuned import tuned_for
+from .tuned import saved_tuned, tuned_for, tuned_key
 
 OUTPUTS = ("results.csv", "summary.csv", "tuned.json", "report.md", "regret.png", "regret.svg",
            "rates.png", "rates.svg")
@@ -45,12 +46,15 @@ class CompareResult:
     figures: list = field(default_factory=list)
 
 
-def check_out(out: str | Path) -> Path:
-    """Refuse, before anything is written, a folder that is not a new, empty or compare folder.
-
-    :func:`weaverbots._io.check_study_folder`'s rule, with ``tuned.json`` as the marker.
-    """
-    return check_study_folder(out, markers=("tuned.json",), writer="weaverbots compare", outputs=OUTPUTS)
+def claim_folder(out: str | Path, plan: ComparePlan, seed: int) -> StudyFolder:
+    """Claim ``out`` for the study of ``plan`` and ``seed`` (:func:`weaverbots.study_folder.claim`);
+    nothing is written. A folder from before marks is this study's if its ``tuned.json`` says so."""
+    study = claim(out, "compare", tuned_key(plan, seed), outputs=OUTPUTS, folders=("store",))
+    if study.legacy:
+        saved = saved_tuned(study.path / "tuned.json")
+        if saved is not None and saved[0] != study.key:
+            raise study.other_settings(saved[0])
+    return study
 
 
 def _points(envs, rules, tuned) -> tuple[list, list]:
@@ -95,8 +99,7 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
         rules.insert(0, "rvb")  # the reference of "better or worse"
     folder = None
     if out is not None:
-        folder = check_out(out)
-        ensure_folder(folder)
+        folder = claim_folder(out, plan, seed).create()
     envs = study_environments(plan.robots, plan.orders, plan.generated, plan.scenarios)
     tuned = tuned_for(envs, plan, seed, folder, workers, progress, engine)
     labels, points = _points(envs, rules, tuned)

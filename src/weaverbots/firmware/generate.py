@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import OutputError, check_study_folder, ensure_folder, write_text
+from .._io import OutputError, ensure_folder, write_text
+from ..study_folder import StudyFolder, claim
 from ..errors import ParameterError, WeaverbotsError
 from ..rules import registry
 from ..rules.adaptive import ADAPTIVE, FAILS, K_MAX, K_MIN, LAST_KE, STANDOUT, Adaptive
@@ -554,9 +555,15 @@ def output_names() -> tuple[str, ...]:
     return (*LIBRARY, CONFIG, HARNESS)
 
 
-def check_out(out: str | os.PathLike) -> Path:
-    """Refuse, before anything is written, an ``--out`` folder this command did not write."""
-    p = check_study_folder(out, markers=(CONFIG,), writer="weaverbots firmware", outputs=output_names())
+def check_out(out: str | os.PathLike) -> StudyFolder:
+    """Claim, before anything is written, the ``--out`` folder (:func:`weaverbots.study_folder.claim`).
+
+    A firmware folder has no key settings: a rerun writes the files of the
+    configuration it is given (the rule, the sectors, the parameters) over
+    the ones there.
+    """
+    study = claim(out, "firmware", {}, outputs=output_names(), folders=(SKETCH_FOLDER,))
+    p = study.path
     sketch = p / SKETCH_FOLDER
     if sketch.exists() or sketch.is_symlink():
         if sketch.is_symlink() or not sketch.is_dir():
@@ -567,7 +574,7 @@ def check_out(out: str | os.PathLike) -> Path:
                 raise OutputError(f"out: {str(entry)!r} was not written by weaverbots firmware; nothing was "
                                   "written; allowed: a new or empty folder, or a folder written by weaverbots "
                                   "firmware")
-    return p
+    return study
 
 
 def write_firmware(config: FirmwareConfig, out: str | os.PathLike) -> list[Path]:
@@ -576,12 +583,12 @@ def write_firmware(config: FirmwareConfig, out: str | os.PathLike) -> list[Path]
     Returns the files written. The folder is checked first (:func:`check_out`);
     on a refusal nothing is written.
     """
-    folder = check_out(out)
+    study = check_out(out)
     files = {name: _source(name) for name in LIBRARY}
     files[CONFIG] = config_header(config)
     harness = harness_source(config, golden_vectors(config))
     sketch = sketch_source(config)
-    ensure_folder(folder)
+    folder = study.create()
     ensure_folder(folder / SKETCH_FOLDER)
     written = []
     for name, text in files.items():

@@ -7,8 +7,9 @@ parameter; other root seeds) through the results stores in ``DIR``, judges
 every claim of :data:`~weaverbots.reproduce.claims.CLAIMS` in every context
 with the tests of :mod:`~weaverbots.reproduce.stats`, and writes
 ``report.md``, ``report.html``, ``claims.json``, ``points.csv`` and the figures.
-``DIR`` must be new, empty, or a folder reproduce wrote before (it holds
-``reproduce.json``): anything else is refused before anything is written.
+``DIR`` must be new, empty, or a folder reproduce wrote before with the same
+settings (its mark, :mod:`weaverbots.study_folder`): anything else is refused
+before anything is written.
 
 :func:`evaluate_claims` judges the claims at one parameter set (what a tuner
 needs to score a candidate reconstruction).
@@ -54,10 +55,15 @@ _LONG_COLS = ("scenario", "rule", "robots", "alpha", "ke_base", "capacity", "w_t
               "time_std", "seed", "params")
 
 
-#: The file that marks a folder as one reproduce wrote (the first file it writes there).
-MARKER = "reproduce.json"
-#: What marks the folder: the marker, or the claims.json of a run from before the marker existed.
-MARKERS = (MARKER, "claims.json")
+#: Root seeds a reproduction runs besides ``--seed``: ``seed + 1 .. seed + SEED_OFFSETS``.
+SEED_OFFSETS = 2
+
+
+def study_key(trials: int, seed: int, overrides: dict, plan: StudyPlan) -> dict:
+    """The settings that make a reproduction one study (its folder's key, :mod:`weaverbots.study_folder`)."""
+    from dataclasses import asdict
+
+    return {"trials": trials, "seed": seed, "set": dict(overrides), "plan": asdict(plan)}
 
 
 def _store_for(out: Path, offset: int) -> Path:
@@ -124,14 +130,40 @@ def digest(long) -> str:
     return h.hexdigest()
 
 
-def _cached_verdicts(out: Path, key: str) -> dict[str, list[Verdict]] | None:
-    """The verdicts a previous run wrote to ``claims.json``, if it judged the same numbers."""
+def _cached_verdicts(out: Path, key: str, contexts) -> dict[str, list[Verdict]] | None:
+    """The verdicts a previous run wrote to ``claims.json``, if it judged the same numbers.
+
+    A file that is not as a run wrote it (edited by hand, a context lost, not
+    JSON) is not used: the claims are judged again and the file is written
+    anew, and a warning says so. A file of other numbers (or of a version
+    before the digest of its verdicts) is judged again without a word.
+    """
+    import warnings
+
+    from .report import contexts_digest
+
+    path = out / "claims.json"
+    if not path.is_file():
+        return None
     try:
-        data = json.loads((out / "claims.json").read_text())
-        if data.get("digest") != key:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(data, dict):
+            raise ValueError("not a JSON object")
+        if data.get("digest") != key or "contexts_digest" not in data:
             return None
-        return {ctx: [Verdict(**v) for v in vs] for ctx, vs in data["contexts"].items()}
-    except (OSError, ValueError, KeyError, TypeError):
+        saved = data["contexts"]
+        if data["contexts_digest"] != contexts_digest(saved):
+            raise ValueError("its verdicts were changed since they were written")
+        want = [c.key for c in contexts]
+        if sorted(saved) != sorted(want):
+            raise ValueError(f"it holds the contexts {', '.join(sorted(saved))[:80]}, not this plan's")
+        verdicts = {ctx: [Verdict(**v) for v in saved[ctx]] for ctx in want}
+        if any(len(vs) != len(CLAIMS) for vs in verdicts.values()):
+            raise ValueError(f"a context does not hold all {len(CLAIMS)} claims")
+        return verdicts
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
+        warnings.warn(f"{str(path)!r} is not as weaverbots reproduce wrote it ({' '.join(str(exc).split())[:120]}): "
+                      "the claims were judged again and the file written anew", stacklevel=3)
         return None
 
 
@@ -161,28 +193,29 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     draw : bool
         Draw the figures (the report needs them; False for a numbers-only run).
     """
-    from .. import __version__
-    from .._io import OutputError, write_text, check_study_folder
     from ..checks import check_seed, check_trials
+    from ..errors import ParameterError
+    from ..limits import MAX_INT
+    from ..study_folder import claim
     from . import figures, readings, report
     from .study import check_overrides
 
     t0 = time.perf_counter()
     trials, seed = check_trials(trials), check_seed(seed)
+    if seed > MAX_INT - SEED_OFFSETS:  # the stability seeds seed + 1, seed + 2 must be seeds too
+        raise ParameterError("seed", seed, f"allowed: at most {MAX_INT - SEED_OFFSETS} (reproduce also runs "
+                                           f"the root seeds --seed + 1 .. + {SEED_OFFSETS})")
     overrides = check_overrides(overrides or {})
     out = Path(out)
     plan = plan or (StudyPlan.quick() if quick else StudyPlan())
-    # a new or empty folder, or one reproduce wrote (its marker file): never a
-    # user's own folder or a sweep's store folder, whose files it would mix with or replace
-    check_study_folder(out, markers=MARKERS, writer="weaverbots reproduce", outputs=report.output_names(plan))
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"out: {str(out)!r} cannot be created: {exc.strerror}") from None
-    if not (out / MARKER).exists():
-        # written first, so that a run interrupted before its report is recognised on resume
-        write_text(out / MARKER, json.dumps({"written_by": "weaverbots reproduce",
-                                                    "version": __version__}, indent=1) + "\n")
+    # a new or empty folder, or one reproduce wrote with these settings: never a user's
+    # own folder, another study's or a sweep's store folder, whose files it would mix with or replace
+    stores = ["store", *(f"store-seed+{k}" for k in range(1, SEED_OFFSETS + 1))]
+    study = claim(out, "reproduce", study_key(trials, seed, overrides, plan), outputs=report.output_names(plan),
+                  folders=stores)
+    if study.legacy and (out / "claims.json").is_file():
+        _check_legacy(study, out / "claims.json", trials, seed, overrides)
+    study.create()  # the mark first, so that a run interrupted before its report is recognised on resume
     sp = study_points(plan, overrides)
     timings = {}
     points, long = run_entries(sp.by_seed(), trials, seed, out, workers, scheduler, engine, progress)
@@ -190,7 +223,7 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     t = time.perf_counter()
     key = digest(long)
     # a rerun on the same numbers reads its verdicts back instead of judging again
-    verdicts = _cached_verdicts(out, key) or evaluate_contexts(long)
+    verdicts = _cached_verdicts(out, key, sp.contexts) or evaluate_contexts(long)
     acr = readings.across(verdicts, sp.contexts, seed)
     timings["claims"] = time.perf_counter() - t
     result = StudyResult(out, points, long, sp.contexts, verdicts, acr, overrides, timings=timings,
@@ -205,6 +238,18 @@ def reproduce(out: str | Path, trials: int = 500, seed: int = 0, *, quick: bool 
     timings["report"] = time.perf_counter() - t
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+def _check_legacy(study, path: Path, trials: int, seed: int, overrides: dict) -> None:
+    """A folder from before marks: its claims.json's settings must be these (else refused, unread)."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        theirs = {"trials": data["trials"], "seed": data["seed"], "set": data.get("overrides", {})}
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+        return  # not readable as it was written: judged again (see _cached_verdicts)
+    ours = {"trials": trials, "seed": seed, "set": dict(overrides)}
+    if json.loads(json.dumps(theirs)) != json.loads(json.dumps(ours)):
+        raise study.other_settings(theirs, ours)
 
 
 def evaluate_claims(overrides: dict[str, Any] | None = None, seed: int = 0, trials: int = 500, *,

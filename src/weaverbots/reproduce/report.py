@@ -247,6 +247,7 @@ def claims_json(result, plan, *, trials, seed, quick) -> dict:
                 "tests": v.tests, "absence": v.absence}
 
     ctx = {c.key: c for c in result.contexts}
+    contexts = {k: [{"claim": v.claim, **vd(v)} for v in vs] for k, vs in result.verdicts.items()}
     claims = []
     for i, c in enumerate(CLAIMS):
         a = result.across[i]
@@ -280,7 +281,15 @@ def claims_json(result, plan, *, trials, seed, quick) -> dict:
             "claims": claims,
             # every context's verdicts, and the digest of what they were judged on
             "digest": result.digest,
-            "contexts": {k: [{"claim": v.claim, **vd(v)} for v in vs] for k, vs in result.verdicts.items()}}
+            "contexts": contexts, "contexts_digest": contexts_digest(json.loads(_json(contexts)))}
+
+
+def contexts_digest(contexts: dict) -> str:
+    """A digest of ``claims.json``'s verdicts as they read back, so that a rerun knows a file edited since."""
+    import hashlib
+
+    text = json.dumps(contexts, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def points_csv(points) -> str:

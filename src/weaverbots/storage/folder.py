@@ -86,11 +86,21 @@ def check_compatible(folder: str | Path, seed: int, trials: int) -> dict[str, st
     hold rows of the current dynamics version. Returns the store's meta
     (None when there is no store yet).
 
+    The folder may hold other files (a sweep writes beside them), but not
+    another study's (:func:`weaverbots.study_folder.claim`: a tune's, a
+    reproduction's...): the store is a sweep's mark.
+
     Raises
     ------
     StoreError
         When the folder holds a different run's store or something else.
+    OutputError
+        When it is another study's folder.
     """
+    from ..study_folder import claim
+
+    if Path(folder).is_dir():
+        claim(folder, "sweep", None, strict=False)
     meta = inspect_store(folder)
     if meta is None:
         return None

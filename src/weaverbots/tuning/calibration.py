@@ -51,9 +51,9 @@ from typing import Any, Callable, Sequence
 from ..errors import ParameterError
 from ..params import defaults
 from .objectives import Estimate, Objective
-from .run import check_out, json_text
+from .run import claim_study, json_text, open_study
 from .space import Dimension, parse_space
-from .study import STUDY_FILE, Tuner, confirm_seed, derived_seed, open_storage
+from .study import Tuner, confirm_seed, derived_seed, open_storage
 
 #: Plausible ranges of the reconstructed settings: around MODEL.md's default,
 #: wide enough to change the dynamics, never past what the paper's words
@@ -233,13 +233,12 @@ def calibrate(out: str | Path | None, evaluate: Callable, parameters: Sequence[s
 
     _check_counts(budget=budget, orders=orders, confirm_top=confirm_top, confirm_trials=confirm_trials)
     spec = CalibrationSpec(space(parameters), check_trials(trials), check_seed(seed), orders)
-    folder = None
+    folder = storage = None
     if out is not None:
-        folder = check_out(out, outputs=OUTPUTS, writer="weaverbots reproduce --calibrate")
-        if (folder / STUDY_FILE).is_file():
-            Tuner(spec, open_storage(folder), "calibration")
-        folder.mkdir(parents=True, exist_ok=True)
-    tuner = Tuner(spec, open_storage(folder), "calibration")
+        study = claim_study(out, "calibration", spec.record(), OUTPUTS)
+        folder = study.path
+        storage = open_study(study, lambda st: [Tuner(spec, st, "calibration")])
+    tuner = Tuner(spec, open_storage(None) if storage is None else storage, "calibration")
     done = _search(tuner, evaluate, budget, seed, trials, list(range(1, orders + 1)))
     from .confirm import select
 

@@ -47,8 +47,8 @@ from .._io import write_text
 from ..scenarios import Scenario, load_scenario
 from ..scenarios.generate import generate_scenarios, ratio_of
 from .confirm import confirm
-from .run import check_out, cluster_client, json_text
-from .study import STUDY_FILE, Tuner, make_spec, open_storage, run_tuners
+from .run import claim_study, cluster_client, json_text, open_study
+from .study import Tuner, make_spec, open_storage, run_tuners
 
 #: The searched box: the paper's alpha range (Fig. 14) and KeBase down to
 #: 2 degrees, on a log scale, so that a KeBase proportional to the ratio
@@ -162,20 +162,16 @@ def run_conjecture(out: str | Path | None, plan: ConjecturePlan | None = None, *
     plan = plan or ConjecturePlan()
     envs = environments(plan)
     specs = [_spec(plan, s, r, lay, seed) for s, r, lay in envs]
-    if out is not None:
-        check_out(out, outputs=OUTPUTS, writer="weaverbots conjecture")
+    study = None if out is None else claim_study(out, "conjecture", {"plan": asdict(plan), "seed": seed},
+                                                  OUTPUTS, ("store", f"confirm-{plan.confirm_trials}"))
+
+    def make(storage):  # every environment's study, each checked against what the record holds
+        return [Tuner(spec, storage, study_name(s, r, lay)) for spec, (s, r, lay) in zip(specs, envs)]
+
     # Connected before anything is written: an unreachable scheduler leaves no folder behind.
     with cluster_client(scheduler) as client:
-        folder = None
-        if out is not None:
-            folder = Path(out)
-            if (folder / STUDY_FILE).is_file():
-                storage = open_storage(folder)
-                for spec, (s, r, lay) in zip(specs, envs):  # every study checked before anything is written
-                    Tuner(spec, storage, study_name(s, r, lay))
-            folder.mkdir(parents=True, exist_ok=True)
-        storage = open_storage(folder)
-        tuners = [Tuner(spec, storage, study_name(s, r, lay)) for spec, (s, r, lay) in zip(specs, envs)]
+        folder = None if study is None else study.path
+        tuners = make(open_storage(None) if study is None else open_study(study, make))
         now = run_tuners(tuners, plan.budget, store=None if folder is None else folder / "store",
                          workers=workers, scheduler=client, engine=engine, command=["conjecture"],
                          progress=progress)

@@ -19,9 +19,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from .._io import write_text, check_study_folder
+from .._io import write_text
+from ..study_folder import StudyFolder, claim
 from .confirm import confirm, select
-from .study import STUDY_FILE, Tuner, confirm_seed, make_spec, open_storage, quiet_optuna, run_tuners
+from .study import STUDY_FILE, Tuner, check_record, confirm_seed, make_spec, open_storage, quiet_optuna, run_tuners
 
 #: Files a study writes into its folder (rewritten at each run of the same study).
 OUTPUT_FILES = ("trials.csv", "confirmed.csv", "result.json",
@@ -29,16 +30,22 @@ OUTPUT_FILES = ("trials.csv", "confirmed.csv", "result.json",
                   for e in ("png", "svg")))
 
 
-def check_out(out: str | Path, field: str = "out", outputs: Sequence[str] = OUTPUT_FILES,
-              writer: str = "weaverbots tune") -> Path:
-    """Refuse, before anything is written, a folder that is not (or not yet) a study's.
+def claim_study(out: str | Path, kind: str, key: Any, outputs: Sequence[str],
+                folders: Sequence[str] = ()) -> StudyFolder:
+    """Claim ``out`` for a study with an Optuna record (:func:`weaverbots.study_folder.claim`),
+    its record checked to be one (read only); nothing is written."""
+    study = claim(out, kind, key, outputs=(STUDY_FILE, *outputs), folders=folders)
+    check_record(study.path / STUDY_FILE)
+    return study
 
-    Allowed: a path that does not exist (made in a writable folder), an empty
-    folder, or a folder holding a study record; and in it, the record and each
-    output name free or a regular file. The rule is
-    :func:`weaverbots._io.check_study_folder`'s, with the study record as the marker.
-    """
-    return check_study_folder(out, markers=(STUDY_FILE,), writer=writer, outputs=outputs, field=field)
+
+def open_study(study: StudyFolder, tuners: Callable[[Any], Sequence[Tuner]]) -> Any:
+    """The record of a claimed folder, after checking (before any write) that a record already
+    there holds these very studies; then the folder is made and marked."""
+    if (study.path / STUDY_FILE).is_file():
+        tuners(open_storage(study.path))  # a study of other settings is refused before any write
+    study.create()
+    return open_storage(study.path)
 
 
 @dataclass
@@ -213,22 +220,20 @@ def tune(scenario, rule: str, robots, space: Sequence[str], *, sets: Mapping[str
         raise ParameterError("confirm_trials", ctrials, "allowed: a positive integer")
     from ..engines import check_engine
     from ..checks import check_workers
+    from ..limits import check_trials
 
+    check_trials(ctrials, "confirm_trials")  # before anything runs: it is the confirmation's trial count
     if engine is not None:
         check_engine(engine)
     if workers is not None:
         check_workers(workers)
-    if out is not None:
-        check_out(out)
+    study = None if out is None else claim_study(out, "tune", spec.record(), OUTPUT_FILES,
+                                                     ("store", f"confirm-{ctrials}"))
     # Connected before anything is written: an unreachable scheduler leaves no folder behind.
     with cluster_client(scheduler) as client:
-        folder = None
-        if out is not None:
-            folder = Path(out)
-            if (folder / STUDY_FILE).is_file():
-                Tuner(spec, open_storage(folder))  # a study of other settings is refused before any write
-            folder.mkdir(parents=True, exist_ok=True)
-        tuner = Tuner(spec, open_storage(folder))
+        folder = None if study is None else study.path
+        storage = open_storage(None) if study is None else open_study(study, lambda st: [Tuner(spec, st)])
+        tuner = Tuner(spec, storage)
         store = None if folder is None else folder / "store"
         now = run_tuners([tuner], budget, store=store, workers=workers, scheduler=client, engine=engine,
                          command=command, progress=progress)

@@ -221,15 +221,69 @@ def quiet_optuna():
         logger.setLevel(level)
 
 
+#: The tables of Optuna's record, with columns this package reads (a file without them is another program's).
+RECORD_TABLES = {"studies": {"study_id", "study_name"}, "trials": {"trial_id", "number", "study_id", "state"},
+                 "version_info": {"schema_version"}}
+
+
+def check_record(path: Path) -> None:
+    """Refuse, reading it only, a ``study.sqlite3`` that is not an Optuna record (or an empty database).
+
+    Another program's database, or one whose ``studies`` table has another
+    shape, would be written into (or crash Optuna) otherwise.
+    """
+    import sqlite3
+
+    if not path.exists():
+        return
+    allowed = ("allowed: the study record weaverbots wrote there, or a new --out (move the file aside: "
+               "a rerun records the study again from its results store)")
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(16)
+    except OSError as exc:
+        raise StudyError(f"out: {str(path)!r} cannot be read ({exc.strerror or exc}); {allowed}") from None
+    if not head:
+        return  # an empty file: a record begun and never written
+    if head != b"SQLite format 3\x00":
+        raise StudyError(f"out: {str(path)!r} is not a study record (not an SQLite database); nothing was "
+                         f"written; {allowed}")
+    try:
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+        try:
+            names = [r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+            columns = {t: {r[1] for r in con.execute(f'PRAGMA table_info("{t}")')} for t in names}
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        raise StudyError(f"out: {str(path)!r} is not a readable study record ({' '.join(str(exc).split())}); "
+                         f"nothing was written; {allowed}") from None
+    if not names:
+        return  # an empty database: Optuna makes its tables
+    for table, needed in RECORD_TABLES.items():
+        if not needed <= columns.get(table, set()):
+            what = (f"its {table} table has the columns {', '.join(sorted(columns[table]))}" if table in columns
+                    else f"it has no {table} table (tables: {', '.join(sorted(names))[:80]})")
+            raise StudyError(f"out: {str(path)!r} is not a study record ({what}: another program's "
+                             f"database?); nothing was written; {allowed}")
+
+
 def open_storage(out: Path | None):
-    """The study's record: SQLite in ``out`` (see the module docstring), or in memory."""
+    """The study's record: SQLite in ``out`` (see the module docstring), or in memory.
+
+    The path goes into the storage URL quoted: a folder named ``mine?v=1``
+    or ``t%41`` is that folder, never a query or an escape.
+    """
+    import urllib.parse
+
     import optuna
 
     if out is None:
         return optuna.storages.InMemoryStorage()
     path = (Path(out) / STUDY_FILE).resolve()
+    check_record(path)
     try:
-        return optuna.storages.RDBStorage(f"sqlite:///{path}")
+        return optuna.storages.RDBStorage("sqlite:///" + urllib.parse.quote(str(path), safe="/"))
     except Exception as exc:  # sqlalchemy's errors: a damaged or foreign file
         raise StudyError(f"out: {str(path)!r} is not a readable study record ({type(exc).__name__}); "
                          "allowed: a folder written by weaverbots tune, or a new one") from None
