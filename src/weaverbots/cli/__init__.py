@@ -63,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
         # engine) are held back and printed, one line each, once the command
         # has succeeded: after an error, the one error line is all there is.
         with warnings.catch_warnings(record=True) as caught:
+            _check_environment()
             code = _run(args)
     finally:
         if previous is not None:
@@ -109,6 +110,44 @@ def _install_sigterm():
         return None
 
 
+def _usable_folder(path: str) -> str | None:
+    """Why ``path`` cannot be a folder this process writes into (None: it can)."""
+    p = os.path.abspath(path)
+    if os.path.exists(p):
+        if not os.path.isdir(p):
+            return "is not a folder"
+        return None if os.access(p, os.W_OK | os.X_OK) else "is not writable"
+    parent = os.path.dirname(p)
+    while not os.path.exists(parent) and parent != os.path.dirname(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent) or not os.access(parent, os.W_OK | os.X_OK):
+        return f"cannot be made (in {parent!r})"
+    return None
+
+
+def _check_environment() -> None:
+    """What the environment holds that would otherwise end in another program's lines or a traceback.
+
+    * ``NUMBA_CACHE_DIR`` that is a file or not writable: Numba would fail to
+      cache a kernel (``RuntimeError: cannot cache function``). It is unset for
+      this run (Numba then caches where it can: beside the package, or in the
+      user's cache), with one warning.
+    * matplotlib's own log lines (a configuration folder in a read-only
+      ``HOME``, the font cache being built) would add lines to the one a
+      command prints: they are silenced. It finds a folder of its own.
+    """
+    import logging
+
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    if cache and "numba" not in sys.modules:
+        why = _usable_folder(cache)
+        if why is not None:
+            del os.environ["NUMBA_CACHE_DIR"]
+            warnings.warn(f"NUMBA_CACHE_DIR {cache!r} {why}; ignored: Numba caches its compiled code in its "
+                          "default places (set it to a writable folder, or unset it)")
+
+
 def _run(args: list[str]) -> int:
     try:
         _load_commands()
@@ -152,6 +191,10 @@ def _run(args: list[str]) -> int:
     except Exception as exc:
         import sqlite3
 
+        if isinstance(exc, RuntimeError) and str(exc).startswith("cannot cache function"):
+            _error("numba: cannot cache the compiled engine (no writable cache folder: "
+                   f"{' '.join(str(exc).split())[:160]}); allowed: NUMBA_CACHE_DIR set to a writable folder", exc)
+            return 2
         if isinstance(exc, sqlite3.DatabaseError):
             _error(f"store: {' '.join(str(exc).split())} (sqlite3 {type(exc).__name__}); rerun with --debug "
                    "for the details", exc)

@@ -53,6 +53,7 @@ The rest of the convention:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import re
@@ -258,6 +259,27 @@ def check_outputs(csv, parquet, json_out: bool, store=None) -> None:
             raise OutputError(f"{field}: {str(path)!r} is also the --{seen[target.path]} file; "
                               "allowed: two different files")
         seen[target.path] = field
+
+
+#: What a study command keeps in its folder when interrupted, and how it goes on (:func:`kept_on_interrupt`).
+STUDY_KEPT = "what was finished is kept in {out} (its results stores and records)"
+STUDY_RESUME = "rerun the same command to continue from there"
+
+
+@contextlib.contextmanager
+def kept_on_interrupt(out, kept: str = "the points finished so far are stored in {out}",
+                      resume: str = "rerun the same command to compute the rest"):
+    """Ctrl-C or SIGTERM inside: the one line the command line prints says what was kept and how to go on.
+
+    ``kept`` names what a study keeps in its folder ``out`` (``{out}`` is its
+    name); without ``out`` nothing was kept, and the line says so.
+    """
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        exc.add_note(f"{kept.format(out=repr(str(out)))}; {resume}" if out is not None
+                     else "nothing was kept (no --out)")
+        raise
 
 
 def protect_inputs(*paths) -> None:

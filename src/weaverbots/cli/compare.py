@@ -12,7 +12,8 @@ from typing import Optional
 
 import typer
 
-from ._common import Engine, Json, OutFolder, Quiet, Rules, Seed, Workers, app, console, emit_json, int_option
+from ._common import (STUDY_KEPT, STUDY_RESUME, Engine, Json, OutFolder, Quiet, Rules, Seed, Workers, app, console,
+                      emit_json, int_option, kept_on_interrupt)
 from ._progress import message_progress
 
 @app.command("compare")
@@ -41,7 +42,7 @@ def compare_cmd(
     plan = ComparePlan.quick() if quick else ComparePlan()
     if trials is not None:
         plan = dataclasses.replace(plan, trials=int_option("trials", trials, 2))
-    with message_progress(json_out) as say:
+    with kept_on_interrupt(out, STUDY_KEPT, STUDY_RESUME), message_progress(json_out) as say:
         res = run_compare(out, plan, seed=seed, rules=rule or None, workers=workers, progress=say,
                           figures=not no_figures, engine=engine)
     if json_out:

@@ -29,7 +29,8 @@ import typer
 from ..errors import WeaverbotsError
 from .._io import is_stdout
 from ._common import (Engine, Json, Quiet, Rules, Scheduler, Seed, StudyFolder, Workers, app, check_outputs,
-                      console, emit_json, fmt_units, int_option, note, parse_set_lists, protect_inputs)
+                      console, emit_json, fmt_units, int_option, kept_on_interrupt, note, parse_set_lists,
+                      protect_inputs)
 from ._progress import trial_progress
 
 
@@ -125,16 +126,10 @@ def sweep_cmd(
     points = grid.points()
     command = _command_line(scenario, rule, robots, trials, seed, set_, out, workers, scheduler, engine)
 
-    try:
-        with trial_progress("sweep", json_out) as bar:
-            df = run_sweep(points, trials, seed, store=out, workers=workers, scheduler=scheduler,
-                           engine=engine, progress=bar, chunk_trials=chunk_trials, command=command,
-                           grid=grid.to_dict())
-    except KeyboardInterrupt as exc:
-        # said in the one line the command line prints for an interrupt
-        exc.add_note(f"the points finished so far are stored in {str(out)!r}; rerun the same command to "
-                     "compute the rest" if out is not None else "nothing was stored (no --out)")
-        raise
+    with kept_on_interrupt(out), trial_progress("sweep", json_out) as bar:
+        df = run_sweep(points, trials, seed, store=out, workers=workers, scheduler=scheduler,
+                       engine=engine, progress=bar, chunk_trials=chunk_trials, command=command,
+                       grid=grid.to_dict())
 
     if csv is not None or parquet is not None:
         from ..storage import export_table

@@ -18,8 +18,8 @@ from typing import Optional
 
 import typer
 
-from ._common import (Engine, Json, OneRule, OutFolder, Quiet, Scheduler, Seed, StudyFolder, Workers, app, console,
-                      emit_json, int_option, parse_sets)
+from ._common import (STUDY_KEPT, STUDY_RESUME, Engine, Json, OneRule, OutFolder, Quiet, Scheduler, Seed,
+                      StudyFolder, Workers, app, console, emit_json, int_option, kept_on_interrupt, parse_sets)
 from ._progress import count_progress
 
 
@@ -126,9 +126,13 @@ def tune_cmd(
     batch_n = int_option("batch", batch, 1)
     top_n = int_option("confirm-top", confirm_top, 1)
     ctrials = None if confirm_trials is None else int_option("confirm-trials", confirm_trials, 1)
+    if ctrials is not None:
+        from ..limits import check_trials
+
+        check_trials(ctrials, "confirm-trials")  # the confirmation's trials per point: within memory too
     fixed = parse_sets(set_)
     command = shlex.join(["weaverbots", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
-    with count_progress("tune", json_out) as bar:
+    with kept_on_interrupt(out, STUDY_KEPT, STUDY_RESUME), count_progress("tune", json_out) as bar:
         res = tune(scenario, rule[0], ",".join(robots), space, sets=fixed, objectives=objective, budget=budget_n,
                    trials=trials_n, seed=seed, out=out, workers=workers, scheduler=scheduler, engine=engine,
                    batch=batch_n, confirm_top=top_n, confirm_trials=ctrials, figures=not no_figures,
@@ -166,7 +170,7 @@ def conjecture_cmd(
     from ..tuning.conjecture import ConjecturePlan, run_conjecture
 
     plan = ConjecturePlan.quick() if quick else ConjecturePlan()
-    with count_progress("conjecture", json_out) as bar:
+    with kept_on_interrupt(out, STUDY_KEPT, STUDY_RESUME), count_progress("conjecture", json_out) as bar:
         res = run_conjecture(out, plan, seed=seed, workers=workers, scheduler=scheduler, engine=engine,
                              progress=bar)
     if json_out:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
@@ -304,7 +305,12 @@ def _connect(path: Path, readonly: bool, check: bool) -> sqlite3.Connection:
     """A connection to the store file; with ``check``, refused (closed, a :class:`StoreError`)
     unless the file passes SQLite's quick integrity check, before anything is written."""
     if readonly:
-        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, check_same_thread=False)
+        # With no -wal file nobody is writing (a writer keeps it while it works): read the file as it
+        # is (immutable), making no -wal/-shm beside it, which a read-only connection could not
+        # remove, and which a read-only disk could not hold.
+        live = path.with_name(path.name + "-wal").exists()
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro{'' if live else '&immutable=1'}", uri=True,
+                              check_same_thread=False)
     else:
         # Transactions are opened by ``with con`` (which commits), never half-way.
         con = sqlite3.connect(path, timeout=30.0, check_same_thread=False)
@@ -319,6 +325,10 @@ def _connect(path: Path, readonly: bool, check: bool) -> sqlite3.Connection:
             con.execute("PRAGMA synchronous=NORMAL")
     except sqlite3.DatabaseError as exc:
         con.close()
+        if readonly and isinstance(exc, sqlite3.OperationalError) and not os.access(path.parent, os.W_OK):
+            raise StoreError(f"out: {str(path)!r} cannot be read here: its -wal file holds points not yet in it, "
+                             "and SQLite cannot read them from a read-only folder; nothing was changed; allowed: "
+                             "a copy of the folder on a writable disk") from None
         raise damaged(path, exc) from None
     except BaseException:
         con.close()

@@ -149,6 +149,8 @@ def parse_dimension(text: str) -> Dimension:
 
 
 def _number(name: str, text: str, spec: str) -> float:
+    if not text.strip().isascii():  # float() takes other scripts' digits, which nobody types on purpose
+        raise ParameterError(name, spec, f"{text!r} is not a number in ASCII digits; " + _ALLOWED)
     try:
         v = float(text)
     except ValueError:
