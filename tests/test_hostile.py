@@ -58,24 +58,28 @@ WARM_UP = [
 # -- the driver (this file run as a script) ----------------------------------------
 
 
+#: What the commands import lazily, imported once by the driver for all the children.
+IMPORTS = ["pandas", "distributed", "matplotlib.backends.backend_agg", "weaverbots.engines.fast",
+           "weaverbots.plotting.chart", "weaverbots.plotting.render", "weaverbots.reproduce",
+           "weaverbots.rules.plugins", "weaverbots.storage", "weaverbots.tracefile"]
+
+
 def _driver(spec_file: str) -> None:  # pragma: no cover - runs in its own process
-    """Run every case of ``spec_file`` in a forked child; write their outcomes beside it."""
+    """Run every case of ``spec_file`` in a forked child; write their outcomes beside it.
+
+    The spec is the list of cases, or ``{"cases": [...], "imports": [...], "warm_up": [...]}``
+    for a corpus that needs less (or more) imported and warmed up than this one.
+    """
+    import importlib
+
     import weaverbots.cli as cli
 
     cli.click_command()
-    # What the commands import lazily, imported once for all the children.
-    import pandas  # noqa: F401
-
-    import distributed  # noqa: F401
-    import matplotlib.backends.backend_agg  # noqa: F401
-
-    import weaverbots.engines.fast  # noqa: F401
-    import weaverbots.plotting.chart  # noqa: F401
-    import weaverbots.plotting.render  # noqa: F401
-    import weaverbots.reproduce  # noqa: F401
-    import weaverbots.rules.plugins  # noqa: F401
-    import weaverbots.storage  # noqa: F401
-    import weaverbots.tracefile  # noqa: F401
+    spec = json.loads(Path(spec_file).read_text())
+    if isinstance(spec, list):
+        spec = {"cases": spec}
+    for name in spec.get("imports", IMPORTS):
+        importlib.import_module(name)
 
     # A command's first run in a process costs ten times its later ones (lazy
     # imports, caches): run each once here, failing before it writes anything,
@@ -83,7 +87,7 @@ def _driver(spec_file: str) -> None:  # pragma: no cover - runs in its own proce
     import contextlib
     import io
 
-    for argv in WARM_UP:
+    for argv in spec.get("warm_up", WARM_UP):
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             cli.main(argv)
     import gc
@@ -92,7 +96,7 @@ def _driver(spec_file: str) -> None:  # pragma: no cover - runs in its own proce
     # touch, and so copy, every page of the parent's heap in each child.
     gc.collect()
     gc.freeze()
-    cases = json.loads(Path(spec_file).read_text())
+    cases = spec["cases"]
     results = {}
     running: dict[int, tuple[str, float]] = {}
     pending = list(cases)

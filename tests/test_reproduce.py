@@ -229,7 +229,7 @@ def test_the_shared_folder_check(tmp_path):
     assert check(own).marked
     with pytest.raises(OutputError, match="holds a x study of other settings .seed 1 there, 2 here"):
         check(own, {"seed": 2})
-    with pytest.raises(OutputError, match="holds a x study .written by weaverbots x., not a y study"):
+    with pytest.raises(OutputError, match="holds a x study, which weaverbots x wrote, not a y study"):
         claim(own, "y", {})
     (own / "a.md").unlink()
     (own / "a.md").mkdir()

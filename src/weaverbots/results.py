@@ -6,7 +6,8 @@ its MODEL.md name, ``params`` as a dict, the scenario's name, the root
 model that computed it, the engine and the package version. This module is
 a leaf of the package (it imports only :mod:`weaverbots.params` and
 :mod:`weaverbots.dynamics`), so the sweep runner and the results store can both
-build rows without importing each other.
+build rows without importing each other (and :data:`weaverbots.rules.CODE_MEMBER`, the
+member a store's key adds for a user's rule).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any, Mapping, Sequence
 
 from .dynamics import DYNAMICS_VERSION
 from .params import defaults, names
+from .rules import CODE_MEMBER
 
 #: The measures of a point (MODEL.md section 6) with their SQLite types, in row order.
 MEASURE_TYPES = (
@@ -69,7 +71,7 @@ def params_dict(identity: str) -> dict[str, Any]:
     MODEL.md section 10), or one added after the point was stored.
     """
     loaded = json.loads(identity)
-    if len(loaded) < len(param_names()):
+    if len(loaded) < len(param_names()) or CODE_MEMBER in loaded:  # (a store key: a user's rule's code too)
         loaded = {**_defaults(), **loaded}
     return {name: loaded[name] for name in param_names()}
 

@@ -108,7 +108,7 @@ def _read_mark(mark: Path, field: str) -> tuple[str, Any]:
     """``(kind, key)`` of a mark file, or an :class:`OutputError` saying what is wrong with it."""
     if mark.is_symlink() or not mark.is_file():
         raise OutputError(f"{field}: {str(mark)!r} exists and is not a regular file; nothing was written; "
-                          "allowed: a study folder whose mark is the file weaverbots wrote")
+                          "allowed: a study folder whose mark is the file its command wrote")
     try:
         data = json.loads(mark.read_text(encoding="utf-8"))
         if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(data.get("kind"), str):
@@ -117,7 +117,7 @@ def _read_mark(mark: Path, field: str) -> tuple[str, Any]:
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         why = " ".join(str(exc).split())[:120]
         raise OutputError(f"{field}: {str(mark)!r} is not a study mark ({why}); nothing was written; "
-                          "allowed: the mark as weaverbots wrote it (or move the folder aside and start anew)"
+                          "allowed: the mark as its command wrote it (or move the folder aside and start anew)"
                           ) from None
 
 
@@ -248,7 +248,7 @@ def claim(path: str | os.PathLike, kind: str, key: Any, *, outputs: Sequence[str
                                   f"allowed: a folder whose {name} is a folder {writer} wrote, or absent")
         other, theirs, has_mark = kind_of(p, field)
         if other is not None and other != kind:
-            raise OutputError(f"{field}: {str(p)!r} holds a {other} study (written by {writer_of(other)}), "
+            raise OutputError(f"{field}: {str(p)!r} holds a {other} study, which {writer_of(other)} wrote, "
                               f"not a {kind} study; nothing was written; {allowed}")
         if other is None and strict and any(p.iterdir()):
             raise OutputError(f"{field}: {str(p)!r} holds files but no {MARK_FILE}: it is not a folder "

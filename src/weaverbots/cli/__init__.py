@@ -74,8 +74,25 @@ def main(argv: list[str] | None = None) -> int:
         for text in dict.fromkeys(" ".join(str(w.message).split()) for w in caught):
             sys.stderr.write(f"warning: {text}\n")
     if argv is None:
+        _leave_stuck_threads(code)
         sys.exit(code)
     return code
+
+
+def _leave_stuck_threads(code: int) -> None:
+    """Exit now if a worker thread still runs: after an error or an interrupt a sweep does not
+    wait for its threads (a user's rule may never return), and Python would wait for them at exit.
+    Whatever was kept is committed and closed by then; the one line is said."""
+    import time
+
+    deadline = time.monotonic() + 0.5  # a thread finishing its chunk normally: a moment to end
+    for t in threading.enumerate():
+        if t is not threading.main_thread() and not t.daemon:
+            t.join(max(0.0, deadline - time.monotonic()))
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
 
 
 _click_command = None

@@ -8,7 +8,8 @@ are the same everywhere (``tests/test_cli_conventions.py`` walks every
 command's ``--help`` and holds them to it). A command declares each with one
 line; the value it receives is already checked and converted::
 
-    from ._common import Engine, Json, OutFolder, Quiet, Rules, Seed, Workers, app, emit_json
+    from ._common import (STUDY_KEPT, STUDY_RESUME, Engine, Json, OutFolder, Quiet, Rules, Seed, Workers, app,
+                          emit_json, kept_on_interrupt)
 
     @app.command("robustness")
     def robustness_cmd(
@@ -21,10 +22,29 @@ line; the value it receives is already checked and converted::
         quiet: Quiet = False,          # --quiet: no progress on standard error
     ) -> None:
         ...
-        with trial_progress("robustness", json_out) as bar:   # from ._progress
+        with kept_on_interrupt(out, STUDY_KEPT, STUDY_RESUME), \
+                trial_progress("robustness", json_out) as bar:   # from ._progress
             res = run_robustness(out, ..., progress=bar)
         if json_out:
             emit_json(res.to_json())
+
+The library function behind a command that writes a study folder claims it
+with one call before it writes anything, and creates it (its mark first)
+just before its first write (:mod:`weaverbots.study_folder`)::
+
+    from ..study_folder import claim
+
+    def run_robustness(out, plan, seed, ...):
+        study = claim(out, "robustness", {"seed": seed, "plan": asdict(plan)},   # kind, key settings
+                      outputs=OUTPUTS, folders=("store",))   # refused here: another kind, key, or files
+        ...                                                   # every other check first
+        folder = study.create()                               # the mark, then the work
+
+``kept_on_interrupt`` makes the one line of Ctrl-C or SIGTERM say what the
+folder keeps and that a rerun continues. A user's rule needs nothing of a
+command: every call into it is wrapped where it is registered
+(:mod:`weaverbots.rules.usercode`), so its failures are one error line
+naming it, wherever it runs.
 
 A required option (``OutFolder``, or a required ``Rules``) takes ``...`` as its default.
 ``OneRule`` is ``--rule`` for a command that runs one rule (``simulate``,
@@ -124,8 +144,8 @@ SEED_HELP = "Root seed: an integer from 0 to 2**63 - 1."
 RULES_HELP = ("Decision rules: random, local, exploring, rvb, the adaptive ones or a registered rule; "
               "repeatable or comma-separated (--rule exploring,rvb).")
 RULE_HELP = "Decision rule: random, local, exploring, rvb, the adaptive ones or a registered rule (one)."
-OUT_FOLDER_HELP = ("Output folder (required); an existing folder that holds files but none this command "
-                   "wrote is refused.")
+OUT_FOLDER_HELP = ("Output folder (required): new, empty, or one this command wrote with the same settings "
+                   "(another study's folder, or one of other files, is refused).")
 STUDY_FOLDER_HELP = "Folder to keep the work in; a rerun with the same folder reuses it (without it, nothing is written)."
 
 

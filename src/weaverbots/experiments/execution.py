@@ -175,34 +175,34 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
         # One worker computes, one chunk after another, in a thread of its own
         # (the fast kernel releases the GIL), while the caller summarises and
         # stores the chunk before: the sweep's own work hides behind the engine's.
-        with cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots") as pool:
+        pool = cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots")
+        finished = False
+        try:
             futures = [pool.submit(run_chunk, c.params, c.trials, c.seed, c.first, engine, c.point_seed)
                        for c in chunks]
-            try:
-                for c, fut in zip(chunks, futures):
-                    while True:
-                        try:
-                            batch = fut.result(timeout=tick)
-                            break
-                        except cf.TimeoutError:
-                            yield []
-                    yield [(c, batch)]
-            finally:
-                for fut in futures:  # on an error or an interrupt, drop what has not started
-                    fut.cancel()
+            for c, fut in zip(chunks, futures):
+                while True:
+                    try:
+                        batch = fut.result(timeout=tick)
+                        break
+                    except cf.TimeoutError:
+                        yield []
+                yield [(c, batch)]
+            finished = True
+        finally:
+            stop(pool, finished)
         return
     if backend == "processes":
         import multiprocessing
 
         # spawn, chosen here and not globally: forking a process that may hold
         # threads (a Dask client, a thread pool) is unsafe.
-        from ..rules.plugins import execute_all
-
         pool: cf.Executor = cf.ProcessPoolExecutor(min(workers, len(tasks)),
                                                    mp_context=multiprocessing.get_context("spawn"),
-                                                   initializer=execute_all, initargs=(list(plugins),))
+                                                   initializer=start_worker, initargs=(list(plugins),))
     else:
         pool = cf.ThreadPoolExecutor(min(workers, len(tasks)), thread_name_prefix="weaverbots")
+    finished = False
     try:
         futures = {pool.submit(run_task, _specs(task), engine): task for task in tasks}
         running = set(futures)
@@ -212,9 +212,60 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
                 yield []
             for fut in done:
                 yield list(zip(futures[fut], fut.result()))
+        finished = True
     finally:
-        # On an error or an interrupt, drop what has not started.
-        pool.shutdown(wait=True, cancel_futures=True)
+        stop(pool, finished)
+
+
+def start_worker(plugins: Sequence[tuple[str, str, str]]) -> None:
+    """A worker process's start: it ends with its parent, leaves Ctrl-C to it, and loads the plugins.
+
+    Ctrl-C reaches every process of the terminal's group: the parent stops
+    the sweep (and its workers), so a worker ignores it. Should the parent die
+    outright (``kill -9``), Linux ends the worker too (``PR_SET_PDEATHSIG``),
+    even one running a rule that never returns.
+    """
+    import multiprocessing
+    import os
+    import signal
+
+    from ..rules.plugins import execute_all
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: the worker ends when its parent closes the pool
+        pass
+    if parent is not None and os.getppid() != parent.pid:  # the parent died before that
+        os._exit(1)
+    execute_all(plugins)
+
+
+def stop(pool: cf.Executor, finished: bool) -> None:
+    """Shut a local pool down: after the work, waiting for it; after an error or an
+    interrupt, without waiting for what still runs (a user's rule may never return):
+    what has not started is dropped and worker processes are ended (SIGTERM, then
+    SIGKILL after 2 s). A thread cannot be ended; the command line leaves it behind
+    when it exits."""
+    if finished:
+        pool.shutdown(wait=True)
+        return
+    import time
+
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + 2.0
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
 
 
 #: Address schemes a sweep can use; ``tls`` needs the certificates of Dask's config.

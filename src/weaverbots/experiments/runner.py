@@ -25,6 +25,7 @@ from ..measures import summarise
 from ..model import TrialBatch
 from ..results import params_dict, result_row, row_from_stored, rows_to_dataframe, store_record
 from ..rng import point_seed
+from ..rules import store_key
 from ..rules.plugins import plugins_for, specs as plugin_specs
 from .. import storage
 from ..storage import now
@@ -239,7 +240,9 @@ def _reuse(plan: SweepPlan, identities: Sequence[str]) -> tuple[list[dict | None
 def _run(plan: SweepPlan):
     pts, trials, seed, engine = plan.points, plan.trials, plan.seed, plan.engine
     identities = [p.identity for p in pts]
-    rows, _ = _reuse(plan, identities)
+    # The store's keys: a user's rule's code too (the seeds: its identity alone)
+    keys = [store_key(ident, p.params.rule) for p, ident in zip(pts, identities)]
+    rows, _ = _reuse(plan, keys)
     # One computation per distinct parameter set: two labels of one point share it.
     todo: dict[str, list[int]] = {}
     for i, ident in enumerate(identities):
@@ -320,7 +323,7 @@ def _run(plan: SweepPlan):
                     first_row = first_row or rows[i]
                     state["points"] += 1
                 if keeper is not None:
-                    finished.append(store_record(first_row, ident, now()))
+                    finished.append(store_record(first_row, keys[todo[ident][0]], now()))
             if keeper is not None:
                 # Whole points only, committed in groups (see StoreKeeper); an
                 # empty group (a tick while every task computes) lets a due

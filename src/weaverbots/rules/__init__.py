@@ -24,6 +24,7 @@ and returns the index of the object to move to. Add your own with
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -172,6 +173,25 @@ class RuleRegistry:
 
 
 registry = RuleRegistry()
+
+#: The member a results store's key adds to a point's canonical JSON for a user's rule: its code's identity.
+CODE_MEMBER = "~code"
+
+
+def store_key(identity: str, rule_name: str) -> str:
+    """The key a results store keeps a point under: its canonical JSON ``identity``, and for a
+    user's rule the identity of its code (:attr:`Rule.identity`) as the member :data:`CODE_MEMBER`.
+
+    A point of weaverbots' own rules is keyed by its parameters alone, as ever;
+    a point of a plugin's rule is reused only by the same code, never by a
+    rule of the same name from another file or another version of it. The
+    point's seed is made from ``identity`` alone, so outcomes do not change.
+    """
+    rule = registry._rules.get(rule_name)
+    if rule is None or rule.shipped or not rule.identity:
+        return identity
+    # "~" sorts after every parameter's name: the key is still canonical (sorted) JSON
+    return f'{identity[:-1]},"{CODE_MEMBER}":{json.dumps(rule.identity)}}}'
 
 
 def register_rule(name: str, choose: ChooseFn | None = None, *, kernel: Any = None,

@@ -236,7 +236,7 @@ def check_record(path: Path) -> None:
 
     if not path.exists():
         return
-    allowed = ("allowed: the study record weaverbots wrote there, or a new --out (move the file aside: "
+    allowed = ("allowed: the record the study wrote there, or a new --out (move the file aside: "
                "a rerun records the study again from its results store)")
     try:
         with open(path, "rb") as fh:
