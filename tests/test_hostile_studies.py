@@ -214,8 +214,9 @@ def world(tmp_path_factory):
     (w / "LEGACY_REPRO" / "reproduce.json").write_text('{"written_by": "weaverbots reproduce"}\n')
     (w / "USERDIR").mkdir()
     (w / "USERDIR" / "notes.txt").write_text("my own notes\n")
-    r = H._cli(SWEEP + ["--out", "S"], w)
-    assert r.returncode == 0, r.stderr
+    from weaverbots.experiments import sweep
+
+    sweep({"scenarios": "s1", "rules": "rvb", "robots": "3"}, trials=3, out=w / "S", workers=1)  # SWEEP's store
     return w
 
 
@@ -528,19 +529,24 @@ def test_a_sweep_whose_rule_never_returns_stops_within_5_s(world, tmp_path, engi
     assert children.strip() == "", children  # no worker left behind
 
 
+def _interrupt_a_study(args: list[str], cwd: Path, out: Path, points: int) -> None:
+    """Ctrl-C once ``points`` points are stored: one line saying what the folder keeps."""
+    proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for(_stored(out / "store", points))
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and err.splitlines() == [
+        f"error: interrupted; what was finished is kept in {str(out)!r} (its results stores and records); "
+        "rerun the same command to continue from there"], err
+
+
 @pytest.mark.slow
 def test_an_interrupted_tune_says_what_was_kept_and_resumes(world, tmp_path):
     out = tmp_path / "t"
     args = [H.PY, "-m", "weaverbots.cli", "tune", "--scenario", "s1", "--rule", "rvb", "--robots", "4",
             "--space", "alpha=0..2", "--budget", "40", "--batch", "2", "--trials", "20", "--workers", "1",
             "--confirm-top", "1", "--confirm-trials", "20", "--no-figures", "--out", str(out)]
-    proc = subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_for(_stored(out / "store", 2))
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and err.splitlines() == [
-        f"error: interrupted; what was finished is kept in {str(out)!r} (its results stores and records); "
-        "rerun the same command to continue from there"], err
+    _interrupt_a_study(args, tmp_path, out, points=2)
     r = subprocess.run(args[:args.index("40")] + ["4"] + args[args.index("40") + 1:], cwd=tmp_path,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stderr == "", r.stderr  # (the same study: only --budget changed)
@@ -553,13 +559,7 @@ def test_a_reproduction_interrupted_then_edited_by_hand_is_judged_again_and_says
     and one warning says so (docs/errors.md)."""
     out = tmp_path / "r"
     args = [H.PY, "-m", "weaverbots.cli", "reproduce", "--quick", "--trials", "10", "--out", str(out)]
-    proc = subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_for(_stored(out / "store", 1))
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and err.splitlines() == [
-        f"error: interrupted; what was finished is kept in {str(out)!r} (its results stores and records); "
-        "rerun the same command to continue from there"], err
+    _interrupt_a_study(args, tmp_path, out, points=1)
     r = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and r.stderr == "", r.stderr
     claims = json.loads((out / "claims.json").read_text())

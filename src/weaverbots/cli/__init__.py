@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         for text in dict.fromkeys(" ".join(str(w.message).split()) for w in caught):
             sys.stderr.write(f"warning: {text}\n")
     if argv is None:
-        _leave_stuck_threads(code)
+        if code != 0:
+            _leave_stuck_threads(code)
         sys.exit(code)
     return code
 

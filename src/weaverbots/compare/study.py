@@ -94,7 +94,7 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
         ``fast`` or ``reference`` (default: the package's default); outcomes are the same.
     """
     plan = plan or ComparePlan()
-    rules = list(rules) if rules is not None else list(PAPER_RULES + NEW_RULES)
+    rules = list(dict.fromkeys(rules)) if rules is not None else list(PAPER_RULES + NEW_RULES)  # each once
     if "rvb" not in rules:
         rules.insert(0, "rvb")  # the reference of "better or worse"
     folder = None
