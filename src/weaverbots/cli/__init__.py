@@ -65,16 +65,37 @@ def main(argv: list[str] | None = None) -> int:
         # engine) are held back and printed, one line each, once the command
         # has succeeded: after an error, the one error line is all there is.
         with warnings.catch_warnings(record=True) as caught:
+            _check_environment()
             code = _run(args)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     if code == 0:
-        for w in caught:
-            sys.stderr.write(f"warning: {' '.join(str(w.message).split())}\n")
+        # Each once: a warning said "once per process" comes again wherever a
+        # library resets the warnings filters in between (Optuna, Dask do).
+        for text in dict.fromkeys(" ".join(str(w.message).split()) for w in caught):
+            sys.stderr.write(f"warning: {text}\n")
     if argv is None:
+        if code != 0:
+            _leave_stuck_threads(code)
         sys.exit(code)
     return code
+
+
+def _leave_stuck_threads(code: int) -> None:
+    """Exit now if a worker thread still runs: after an error or an interrupt a sweep does not
+    wait for its threads (a user's rule may never return), and Python would wait for them at exit.
+    Whatever was kept is committed and closed by then; the one line is said."""
+    import time
+
+    deadline = time.monotonic() + 0.5  # a thread finishing its chunk normally: a moment to end
+    for t in threading.enumerate():
+        if t is not threading.main_thread() and not t.daemon:
+            t.join(max(0.0, deadline - time.monotonic()))
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
 
 
 _click_command = None
@@ -107,6 +128,44 @@ def _install_sigterm():
         return signal.signal(signal.SIGTERM, on_sigterm)
     except (ValueError, OSError):  # pragma: no cover - not the main thread
         return None
+
+
+def _usable_folder(path: str) -> str | None:
+    """Why ``path`` cannot be a folder this process writes into (None: it can)."""
+    p = os.path.abspath(path)
+    if os.path.exists(p):
+        if not os.path.isdir(p):
+            return "is not a folder"
+        return None if os.access(p, os.W_OK | os.X_OK) else "is not writable"
+    parent = os.path.dirname(p)
+    while not os.path.exists(parent) and parent != os.path.dirname(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent) or not os.access(parent, os.W_OK | os.X_OK):
+        return f"cannot be made (in {parent!r})"
+    return None
+
+
+def _check_environment() -> None:
+    """What the environment holds that would otherwise end in another program's lines or a traceback.
+
+    * ``NUMBA_CACHE_DIR`` that is a file or not writable: Numba would fail to
+      cache a kernel (``RuntimeError: cannot cache function``). It is unset for
+      this run (Numba then caches where it can: beside the package, or in the
+      user's cache), with one warning.
+    * matplotlib's own log lines (a configuration folder in a read-only
+      ``HOME``, the font cache being built) would add lines to the one a
+      command prints: they are silenced. It finds a folder of its own.
+    """
+    import logging
+
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    if cache and "numba" not in sys.modules:
+        why = _usable_folder(cache)
+        if why is not None:
+            del os.environ["NUMBA_CACHE_DIR"]
+            warnings.warn(f"NUMBA_CACHE_DIR {cache!r} {why}; ignored: Numba caches its compiled code in its "
+                          "default places (set it to a writable folder, or unset it)")
 
 
 def _run(args: list[str]) -> int:
@@ -152,6 +211,10 @@ def _run(args: list[str]) -> int:
     except Exception as exc:
         import sqlite3
 
+        if isinstance(exc, RuntimeError) and str(exc).startswith("cannot cache function"):
+            _error("numba: cannot cache the compiled engine (no writable cache folder: "
+                   f"{' '.join(str(exc).split())[:160]}); allowed: NUMBA_CACHE_DIR set to a writable folder", exc)
+            return 2
         if isinstance(exc, sqlite3.DatabaseError):
             _error(f"store: {' '.join(str(exc).split())} (sqlite3 {type(exc).__name__}); rerun with --debug "
                    "for the details", exc)

@@ -23,8 +23,9 @@ from .. import dynamics as _dynamics
 from ..checks import check_chunk_trials, check_seed, check_trials, check_workers
 from ..measures import summarise
 from ..model import TrialBatch
-from ..results import params_dict, result_row, row_from_stored, rows_to_dataframe, store_record
+from ..results import result_row, row_from_stored, rows_to_dataframe, store_record
 from ..rng import point_seed
+from ..rules import store_key
 from ..rules.plugins import plugins_for, specs as plugin_specs
 from .. import storage
 from ..storage import now
@@ -239,13 +240,15 @@ def _reuse(plan: SweepPlan, identities: Sequence[str]) -> tuple[list[dict | None
 def _run(plan: SweepPlan):
     """The sweep itself: stored rows taken, the rest computed, stored and reported; the DataFrame."""
     identities = [p.identity for p in plan.points]
-    rows, _ = _reuse(plan, identities)
+    # The store's keys: a user's rule's code too (the seeds: its identity alone)
+    keys = [store_key(ident, p.params.rule) for p, ident in zip(plan.points, identities)]
+    rows, _ = _reuse(plan, keys)
     todo = _to_compute(identities, rows)
     keeper = _keeper_for(plan, identities, points_reused=len(rows) - sum(map(len, todo.values())))
     status = "failed"  # until it completes, or is interrupted
     results = None
     try:
-        collector = _Collector(plan, identities, rows, todo, keeper)
+        collector = _Collector(plan, identities, keys, rows, todo, keeper)
         results = _execute(plan, _chunks(plan, todo), tick=None if keeper is None else _keeper.COMMIT_INTERVAL)
         for finished_together in results:
             collector.take(finished_together)
@@ -316,9 +319,10 @@ class _Collector:
     """The collecting thread's share of a sweep: joins the chunks of each point,
     makes its rows, hands it to the store's keeper and reports progress."""
 
-    def __init__(self, plan: SweepPlan, identities: Sequence[str], rows: list[dict | None],
+    def __init__(self, plan: SweepPlan, identities: Sequence[str], keys: Sequence[str], rows: list[dict | None],
                  todo: Mapping[str, list[int]], keeper: _keeper.StoreKeeper | None) -> None:
         self.plan, self.identities, self.rows, self.todo, self.keeper = plan, identities, rows, todo, keeper
+        self.keys = keys  # the store's key of each row (see store_key)
         self.pieces = -(-plan.trials // plan.chunk_trials)  # chunks per point
         self.partial: dict[str, list[TrialBatch]] = {}
         self.reused = len(rows) - sum(map(len, todo.values()))
@@ -337,7 +341,7 @@ class _Collector:
             if measures is not None:
                 row = self._make_rows(chunk, measures)
                 if self.keeper is not None:
-                    records.append(store_record(row, self.identities[chunk.index], computed_at))
+                    records.append(store_record(row, self.keys[chunk.index], computed_at))
         if self.keeper is not None:
             # Whole points only, committed in groups (see StoreKeeper); an
             # empty group lets a due group commit happen. A crash loses
