@@ -35,7 +35,7 @@ METAVAR = {"--workers": "N", "--engine": "fast|reference", "--scheduler": "ADDRE
 #: Commands that run no trial, and so have no --engine.
 NO_TRIALS = {"scenarios", "export", "firmware", "embodied"}  # embodied: its own engine only
 #: Commands that always write a folder: their --out is required.
-WRITE_A_FOLDER = {"reproduce", "conjecture", "compare", "embodied"}
+WRITE_A_FOLDER = {"reproduce", "conjecture", "compare", "embodied", "robustness"}
 
 
 def _commands():

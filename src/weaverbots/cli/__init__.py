@@ -36,6 +36,7 @@ _COMMAND_MODULES = (
     "view",
     "tune",
     "compare",
+    "robustness",
     "firmware",
     "embodied",
     "explore",
