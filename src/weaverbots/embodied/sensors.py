@@ -11,10 +11,11 @@ decision rule is given::
 
 That call is the only place a sensor's imperfection can enter: noise, a
 resolution, a threshold below which a lift goes unseen, a limited field of
-view (the robustness issue's ``sense_noise``, ``sense_step``,
-``sense_threshold``, ``sense_range``) are each a model registered here
-(:func:`register_sensor`) and chosen by a point's ``sensor`` parameter; the
-rule itself never changes. A model may draw from the trial's stream ``rng``
+view are each a model registered here (:func:`register_sensor`) and chosen
+by a point's ``sensor`` parameter; the rule itself never changes. The model
+``imperfect`` is the discrete engines' own sensor
+(:func:`weaverbots.engines.sensing.perceive`) with the point's
+``sense_noise``, ``sense_step``, ``sense_threshold`` and ``sense_range``. A model may draw from the trial's stream ``rng``
 (its draws come before the rule's, in the order of ``docs/embodied.md``,
 "Randomness"); the ideal model draws nothing and returns the readings as they are.
 """
