@@ -139,7 +139,24 @@ def trial_key(pseed: int, trial: int) -> int:
     return mix64(pseed ^ mix64((trial * TRIAL_SALT + GOLDEN) & MASK64))
 
 
-class TrialRandom:
+class _Choices:
+    """``below`` and ``choice`` made of a stream's ``random()``, as every engine makes them."""
+
+    __slots__ = ()
+
+    def below(self, k: int) -> int:
+        """An integer uniform on ``{0, ..., k-1}``, ``min(floor(random() k), k - 1)``; no draw when ``k == 1``."""
+        if k <= 1:
+            return 0
+        j = int(self.random() * k)
+        return j if j < k else k - 1
+
+    def choice(self, candidates) -> int:
+        """One element of a non-empty sequence, uniformly (via :meth:`below`)."""
+        return candidates[self.below(len(candidates))]
+
+
+class TrialRandom(_Choices):
     """The random stream of one trial (pure Python; the reference engine's).
 
     Parameters
@@ -165,17 +182,6 @@ class TrialRandom:
         """A float uniform on [0, 1), from the top 53 bits of one draw."""
         return (self.next_u64() >> 11) * TWO_M53
 
-    def below(self, k: int) -> int:
-        """An integer uniform on ``{0, ..., k-1}``; draws nothing when ``k == 1``."""
-        if k <= 1:
-            return 0
-        j = int(self.random() * k)
-        return j if j < k else k - 1
-
-    def choice(self, candidates) -> int:
-        """One element of a non-empty sequence, uniformly (via :meth:`below`)."""
-        return candidates[self.below(len(candidates))]
-
     def normal(self) -> float:
         """A standard normal number from one draw (Box-Muller on its two 32-bit halves)."""
         return normal_of(self.next_u64())
@@ -200,7 +206,7 @@ def timer_uniform(x: int, bits: int, bias: float) -> float:
     return u ** (1.0 + bias) if bias else u
 
 
-class RobotRandom:
+class RobotRandom(_Choices):
     """A robot's random source, as its rule sees it: the trial's stream through the robot's timer.
 
     Rules draw through it exactly as through a :class:`TrialRandom`
@@ -258,16 +264,6 @@ class RobotRandom:
         if self.bits == 0 and not self.bias:
             return self.stream.random()
         return timer_uniform(self.stream.next_u64(), self.bits, self.bias)
-
-    def below(self, k: int) -> int:
-        """``min(floor(random() k), k - 1)``; no draw when ``k == 1``."""
-        if k <= 1:
-            return 0
-        j = int(self.random() * k)
-        return j if j < k else k - 1
-
-    def choice(self, candidates) -> int:
-        return candidates[self.below(len(candidates))]
 
     def normal(self) -> float:
         """A standard normal number from the full stream (noise is the world's, not the timer's)."""
