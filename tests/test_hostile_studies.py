@@ -471,12 +471,14 @@ def test_what_the_slow_runs_leave(slow_corpus, world):
 
 
 def _points(folder: Path) -> tuple[str, int, str]:
-    """A store's integrity check, its points, and its last run's status."""
+    """A store's integrity check, its points, and its last run's status (None before its run is recorded:
+    the store is opened beside the computation, so it may exist a moment before its run's row)."""
     con = sqlite3.connect(f"{(folder / 'results.sqlite').resolve().as_uri()}?mode=ro", uri=True)
     try:
+        run = con.execute("SELECT status FROM runs ORDER BY run_id DESC LIMIT 1").fetchone()
         return (con.execute("PRAGMA integrity_check").fetchone()[0],
                 con.execute("SELECT count(*) FROM points").fetchone()[0],
-                con.execute("SELECT status FROM runs ORDER BY run_id DESC LIMIT 1").fetchone()[0])
+                None if run is None else run[0])
     finally:
         con.close()
 

@@ -59,7 +59,8 @@ FORMAT = "weaverbots-study"
 #: A folder's kind from before marks, by a file only that kind writes; ``study.sqlite3``
 #: (tune, conjecture and the calibration alike) is told apart by the names of its studies.
 LEGACY = (("results.sqlite", "sweep"), ("reproduce.json", "reproduce"), ("claims.json", "reproduce"),
-          ("tuned.json", "compare"), ("weaverbots_config.h", "firmware"), ("study.sqlite3", None))
+          ("tuned.json", "compare"), ("weaverbots_config.h", "firmware"), ("embodied.json", "embodied"),
+          ("study.sqlite3", None))
 
 #: The command that writes each kind (the default: ``weaverbots KIND``).
 WRITERS = {"calibration": "weaverbots reproduce --calibrate"}

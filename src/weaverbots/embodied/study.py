@@ -32,7 +32,8 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from .._io import write_text, check_study_folder, ensure_folder
+from .._io import write_text
+from ..study_folder import StudyFolder, claim
 from ..experiments import run_sweep
 from ..statistics import newcombe_diff
 from . import ENGINE
@@ -58,10 +59,11 @@ class EmbodiedResult:
 EMBODIED_CHUNK = 20
 
 
-def check_out(out: str | Path) -> Path:
-    """Refuse, before anything is written, a folder that is not new, empty or an embodied study's."""
-    return check_study_folder(out, markers=("embodied.json", "timings.json"), writer="weaverbots embodied",
-                              outputs=OUTPUTS)
+def claim_folder(out: str | Path, plan: EmbodiedPlan, seed: int) -> StudyFolder:
+    """Claim ``out`` for the study of ``plan`` and ``seed`` (:func:`weaverbots.study_folder.claim`);
+    nothing is written: a folder that is not new, empty or this study's is refused."""
+    key = {"seed": seed, "plan": json.loads(json.dumps(asdict(plan)))}
+    return claim(out, "embodied", key, outputs=OUTPUTS, folders=("store-embodied", "store-discrete"))
 
 
 def _welch(m1, s1, n1, m2, s2, n2) -> tuple[float, float, float]:
@@ -139,8 +141,7 @@ def run_embodied(out: str | Path | None, plan: EmbodiedPlan | None = None, *, se
     check_plan(plan)
     folder = None
     if out is not None:
-        folder = check_out(out)
-        ensure_folder(folder)
+        folder = claim_folder(out, plan, seed).create()
     pts = study_points(plan)
     store = (lambda name: None) if folder is None else (lambda name: folder / name)
 

@@ -184,24 +184,14 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
         unsendable = plugins_for(rules)[1]
         if engine in FAMILIES:
             # An engine family never runs in threads (the embodied world's physics is not
-            # thread-safe, and holds the GIL anyway). A rule of the package itself (an adaptive
-            # one) is known in a spawned process as it is here; a rule registered in this process
-            # only is not: then one worker, here.
-            unsendable = [r for r in unsendable if not _packaged(r)]
+            # thread-safe, and holds the GIL anyway). The package's own rules (shipped, the
+            # adaptive ones too) are known in a spawned process as they are here; a rule
+            # registered in this process only is not: then one worker, here.
             if unsendable:
                 return "serial"
         if not unsendable:  # every rule built in, or from a plugin file the processes load too
             return "processes"
     return "threads"
-
-
-def _packaged(rule: str) -> bool:
-    """A rule that weaverbots' own modules register (on import, in every process)."""
-    from ..rules import registry
-
-    choose = registry.get(rule).choose
-    module = getattr(choose, "__module__", None) or type(choose).__module__
-    return module.startswith("weaverbots.")
 
 
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
@@ -502,7 +492,6 @@ def send_rules(client, rules: Sequence[str]) -> None:
     from ..rules.plugins import plugins_for, specs
 
     plugins, unsendable = plugins_for(rules)
-    unsendable = [r for r in unsendable if not _packaged(r)]  # the adaptive rules are there already
     if unsendable:
         raise SchedulerError(
             f"rule: {', '.join(map(repr, unsendable))} is registered in this process only and cannot run on "
