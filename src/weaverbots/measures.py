@@ -20,6 +20,21 @@ class PointMeasures:
     ``finish_counts`` maps an object index (as laid out) to how many trials
     finished there; ``finish_unit_counts`` maps a state unit to the same, which
     stays meaningful when the layout is shuffled.
+
+    Attributes
+    ----------
+    trials, successes : int
+        Trials run and trials that succeeded.
+    completion_rate : float
+        ``successes / trials``.
+    ci_low, ci_high : float
+        Its 95% Wilson interval (:func:`~weaverbots.statistics.wilson_interval`).
+    time_mean, time_std, time_median : float
+        Time consumption over the successful trials (steps).
+    finish_counts : dict of int to int
+        Trials finished at each object index, as laid out.
+    finish_unit_counts : dict of float to int
+        Trials finished at an object of each state unit.
     """
 
     trials: int
@@ -34,6 +49,7 @@ class PointMeasures:
     finish_unit_counts: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        """The measures as JSON-ready values (NaN as None, keys as text)."""
         return {
             "trials": self.trials,
             "successes": self.successes,
@@ -62,6 +78,11 @@ def summarise(batch: TrialBatch) -> PointMeasures:
     A sweep calls this once per point, so it avoids ``np.unique`` where a
     ``bincount`` or a single comparison does (its plain twin in
     ``tests/test_measures.py`` is held to the same answers).
+
+    Parameters
+    ----------
+    batch : TrialBatch
+        The outcomes of the point's trials.
     """
     n = len(batch)
     ok = batch.success

@@ -35,6 +35,11 @@ def leaf_layout(units) -> list[float]:
 
     With ``v`` the units sorted ascending: ``v[0:-1:2] + [v[-1]] + reversed(v[1:-1:2])``.
     For ``[1]*7+[4]*7+[8]`` this gives ``[1,1,1,1,4,4,4,8,4,4,4,4,1,1,1]``.
+
+    Parameters
+    ----------
+    units : sequence of float
+        The state units, in any order.
     """
     v = sorted(units)
     return v[0:-1:2] + [v[-1]] + list(reversed(v[1:-1:2]))
@@ -58,6 +63,13 @@ def fixed_order(units, layout_seed: int) -> list[float]:
     :func:`lay_out`, driven by a SplitMix64 stream whose key is BLAKE2b of
     ``layout_seed`` and the units' canonical text. The package's own generator,
     rather than NumPy's, so the order cannot change with a NumPy release.
+
+    Parameters
+    ----------
+    units : sequence of float
+        The state units in the scenario's order.
+    layout_seed : int
+        The seed of the order (the parameter ``layout_seed``).
     """
     import hashlib
     import json
@@ -74,6 +86,11 @@ def base_units(params: Params) -> list[float]:
     ``leaf`` and ``fixed`` give their order, ``given`` the scenario order;
     ``shuffled`` starts from the scenario order, which each trial then permutes
     (:func:`lay_out`). Both engines lay out a point through this function.
+
+    Parameters
+    ----------
+    params : Params
+        The point: its ``state_units``, ``layout`` and ``layout_seed``.
     """
     if params.layout == "leaf":
         return leaf_layout(params.state_units)
@@ -89,6 +106,13 @@ def lay_out(params: Params, rng: TrialRandom) -> np.ndarray:
     trial's stream, *before* anything else in the trial: for ``i`` from ``N-1``
     down to 1, ``j = rng.below(i + 1)``, swap ``i`` and ``j``. Every other
     layout is :func:`base_units` and draws nothing.
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    rng : TrialRandom
+        The trial's stream (drawn from only under ``shuffled``).
     """
     units = base_units(params)
     if params.layout == "shuffled":
@@ -104,6 +128,19 @@ class Robot:
     included; the transition happens in the step in which it reaches the
     state's duration (W: ``w_time``), and the new state's count starts with the
     next step.
+
+    Attributes
+    ----------
+    index : int
+        The robot's number, from 0; robots act in this order within a step.
+    release_step : int
+        The step at which it is released, in S (``index * release_interval``).
+    state : State
+        Its state now.
+    timer : int
+        Steps spent in ``state``, the current one included.
+    target : int
+        The chosen object, from the decision until back in S; -1 when none.
     """
 
     index: int
@@ -114,6 +151,13 @@ class Robot:
     target: int = -1
 
     def enter(self, state: State) -> None:
+        """Change to ``state``, whose count of steps starts afresh.
+
+        Parameters
+        ----------
+        state : State
+            The new state.
+        """
         self.state = state
         self.timer = 0
 
@@ -150,6 +194,7 @@ class TrialResult:
         return self.state_units[self.finished_at] if self.finished_at >= 0 else None
 
     def to_dict(self) -> dict:
+        """The outcome as JSON-ready values (``simulate --json``); ``finished_at`` is None on failure."""
         return {
             "success": self.success,
             "time": self.time,
@@ -185,6 +230,15 @@ class TrialBatch:
 
     @classmethod
     def empty(cls, trials: int, first: int = 0) -> "TrialBatch":
+        """A batch of ``trials`` failed trials, to be filled in.
+
+        Parameters
+        ----------
+        trials : int
+            How many trials.
+        first : int
+            Index of the first.
+        """
         return cls(
             first,
             np.zeros(trials, dtype=bool),
@@ -198,7 +252,14 @@ class TrialBatch:
 
     @classmethod
     def concat(cls, batches: list["TrialBatch"]) -> "TrialBatch":
-        """Join batches of consecutive trials (in any order) into one."""
+        """Join batches of consecutive trials (in any order) into one.
+
+        Parameters
+        ----------
+        batches : list of TrialBatch
+            Batches that, sorted by ``first``, follow each other without gap or
+            overlap (else ``ValueError``).
+        """
         batches = sorted(batches, key=lambda b: b.first)
         for a, b in zip(batches, batches[1:]):
             if a.first + len(a) != b.first:
@@ -212,7 +273,13 @@ class TrialBatch:
         )
 
     def equals(self, other: "TrialBatch") -> bool:
-        """Trial-for-trial identical outcomes."""
+        """Trial-for-trial identical outcomes.
+
+        Parameters
+        ----------
+        other : TrialBatch
+            The batch to compare with (NaN units compare equal).
+        """
         return (
             self.first == other.first
             and np.array_equal(self.success, other.success)

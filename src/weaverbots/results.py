@@ -67,6 +67,11 @@ def params_dict(identity: str) -> dict[str, Any]:
     copy. A parameter missing from the text takes its default: one of
     :data:`weaverbots.params.ADDED` at its default (left out of the text,
     MODEL.md section 10), or one added after the point was stored.
+
+    Parameters
+    ----------
+    identity : str
+        The point's canonical JSON (:meth:`weaverbots.params.Params.canonical_json`).
     """
     loaded = json.loads(identity)
     if len(loaded) < len(param_names()):
@@ -87,6 +92,16 @@ def result_row(scenario: str, identity: str | None, measures: Any, *, trials: in
         The point's canonical JSON (unused when ``params`` is given).
     measures : PointMeasures or mapping
         The point's measures (anything with ``to_dict()``, or a mapping).
+    trials, seed : int
+        Trials of the point and the root seed of its run.
+    pseed : int
+        The point's seed (:func:`weaverbots.rng.point_seed`), written as 16 hex digits.
+    engine, version : str
+        The engine that computed it and the package's version.
+    dynamics : int
+        The dynamics version of the model that computed it.
+    reused : bool
+        Whether the row comes from a store rather than from this run.
     params : dict, optional
         The point's parameters by name, when the caller already has them
         (the row keeps this very dict).
@@ -115,6 +130,15 @@ def row_from_stored(stored: Mapping[str, Any], scenario: str | None = None, reus
 
     The parameters are taken as stored, not validated again, so that a store
     stays readable where a user's rule it names is not registered.
+
+    Parameters
+    ----------
+    stored : mapping
+        A row of the ``points`` table, by column name.
+    scenario : str, optional
+        The label to give the point (default: the stored one).
+    reused : bool
+        The row's ``reused`` column.
     """
     return result_row(scenario or stored["scenario"], stored["params_json"], stored, trials=stored["trials"],
                       seed=stored["seed"], pseed=int(stored["point_seed"], 16), engine=stored["engine"],
@@ -123,7 +147,17 @@ def row_from_stored(stored: Mapping[str, Any], scenario: str | None = None, reus
 
 def store_record(row: Mapping[str, Any], identity: str, computed_at: str) -> dict[str, Any]:
     """A row of the store's ``points`` table from a result row (its ``run_id`` is
-    added once the run has one)."""
+    added once the run has one).
+
+    Parameters
+    ----------
+    row : mapping
+        A result row (:func:`result_row`).
+    identity : str
+        The point's canonical JSON.
+    computed_at : str
+        When it was computed (ISO 8601, UTC).
+    """
     rec = {k: row[k] for k in ("seed", "trials", "scenario", "point_seed", *MEASURES, "dynamics", "engine",
                                "version")}
     rec.update(params_json=identity, computed_at=computed_at)
@@ -131,7 +165,13 @@ def store_record(row: Mapping[str, Any], identity: str, computed_at: str) -> dic
 
 
 def rows_to_dataframe(rows: Sequence[Mapping[str, Any]]):
-    """Result rows as a pandas DataFrame with the columns in their usual order."""
+    """Result rows as a pandas DataFrame with the columns in their usual order.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Result rows (:func:`result_row`).
+    """
     import pandas as pd
 
     usual = columns()

@@ -45,7 +45,13 @@ TWO_M53 = 1.0 / 9007199254740992.0  # 2**-53
 
 
 def mix64(z: int) -> int:
-    """The SplitMix64 finaliser: a bijection of 64-bit integers that mixes well."""
+    """The SplitMix64 finaliser: a bijection of 64-bit integers that mixes well.
+
+    Parameters
+    ----------
+    z : int
+        The integer to mix; only its low 64 bits are used.
+    """
     z &= MASK64
     z = ((z ^ (z >> 30)) * MIX1) & MASK64
     z = ((z ^ (z >> 27)) * MIX2) & MASK64
@@ -82,9 +88,19 @@ class PointSeed(int):
 def point_seed(seed: int, identity: str) -> PointSeed:
     """64-bit seed material of a point from the root seed and the point's identity.
 
-    ``identity`` is the canonical JSON of the point's parameters
-    (:meth:`weaverbots.params.Params.canonical_json`). The seed is checked by
-    :func:`weaverbots.checks.check_seed` (an integer from 0 to 2**63 - 1).
+    Parameters
+    ----------
+    seed : int
+        The root seed of the run, checked by :func:`weaverbots.checks.check_seed`
+        (an integer from 0 to 2**63 - 1).
+    identity : str
+        The canonical JSON of the point's parameters
+        (:meth:`weaverbots.params.Params.canonical_json`).
+
+    Returns
+    -------
+    PointSeed
+        64 bits of BLAKE2b over both, remembering where they came from.
     """
     seed = check_seed(seed)
     h = hashlib.blake2b(digest_size=8, person=b"weaverbots-pt")
@@ -95,7 +111,15 @@ def point_seed(seed: int, identity: str) -> PointSeed:
 
 
 def point_seed_of(params, seed: int) -> PointSeed:
-    """The seed of the point ``(params, seed)``: :func:`point_seed` of its canonical JSON."""
+    """The seed of the point ``(params, seed)``: :func:`point_seed` of its canonical JSON.
+
+    Parameters
+    ----------
+    params : Params
+        The point's parameters.
+    seed : int
+        The root seed of the run.
+    """
     pseed = point_seed(seed, params.canonical_json())
     pseed.checked = params  # made from these very parameters: no need to check it against them
     return pseed
@@ -104,10 +128,17 @@ def point_seed_of(params, seed: int) -> PointSeed:
 def resolve_point_seed(params, seed: int, given: PointSeed | None = None) -> PointSeed:
     """The point seed an engine runs ``(params, seed)`` with.
 
-    ``given`` (what a sweep computed for its rows) is used as it is when it
-    was made by :func:`point_seed` from this root seed and these parameters;
-    anything else is a :class:`~weaverbots.errors.ParameterError`, so trials
-    can never run under another point's seed. Without it, it is computed.
+    Parameters
+    ----------
+    params : Params
+        The point's parameters.
+    seed : int
+        The root seed of the run.
+    given : PointSeed, optional
+        What a sweep computed for its rows: used as it is when it was made by
+        :func:`point_seed` from this root seed and these parameters; anything
+        else is a :class:`~weaverbots.errors.ParameterError`, so trials can
+        never run under another point's seed. Without it, it is computed.
     """
     if given is None:
         return point_seed_of(params, seed)
@@ -124,7 +155,15 @@ def resolve_point_seed(params, seed: int, given: PointSeed | None = None) -> Poi
 
 
 def trial_key(pseed: int, trial: int) -> int:
-    """Starting state of trial ``trial``'s stream within a point."""
+    """Starting state of trial ``trial``'s stream within a point.
+
+    Parameters
+    ----------
+    pseed : int
+        The point's seed (:func:`point_seed`).
+    trial : int
+        The trial's index within the point, from 0.
+    """
     return mix64(pseed ^ mix64((trial * TRIAL_SALT + GOLDEN) & MASK64))
 
 
@@ -155,12 +194,24 @@ class TrialRandom:
         return (self.next_u64() >> 11) * TWO_M53
 
     def below(self, k: int) -> int:
-        """An integer uniform on ``{0, ..., k-1}``; draws nothing when ``k == 1``."""
+        """An integer uniform on ``{0, ..., k-1}``; draws nothing when ``k == 1``.
+
+        Parameters
+        ----------
+        k : int
+            How many integers to choose among.
+        """
         if k <= 1:
             return 0
         j = int(self.random() * k)
         return j if j < k else k - 1
 
     def choice(self, candidates) -> int:
-        """One element of a non-empty sequence, uniformly (via :meth:`below`)."""
+        """One element of a non-empty sequence, uniformly (via :meth:`below`).
+
+        Parameters
+        ----------
+        candidates : sequence
+            What to choose among; not empty.
+        """
         return candidates[self.below(len(candidates))]

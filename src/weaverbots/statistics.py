@@ -42,6 +42,13 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
     test checks it) because a sweep computes it once per point and the
     statsmodels call costs far more than the arithmetic.
 
+    Parameters
+    ----------
+    successes, trials : int
+        The count of successes and of trials.
+    z : float
+        The normal quantile of the interval's level (default: 95%, two-sided).
+
     Returns
     -------
     (low, high) : tuple of float
@@ -126,6 +133,13 @@ def restricted_moments(successes, trials, time_mean, time_std, time_limit):
 def restricted_mean(successes, trials, time_mean, time_std, time_limit):
     """Restricted mean time (failures at ``time_limit``) and its standard error
     ``sqrt(var / n)``; see :func:`restricted_moments`.
+
+    Parameters
+    ----------
+    successes, trials : int or array_like
+    time_mean, time_std : float or array_like
+        Mean and sample standard deviation of the success times.
+    time_limit : int or array_like
 
     Returns
     -------

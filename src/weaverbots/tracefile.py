@@ -40,6 +40,13 @@ VERSION = 1
 
 
 def trace_to_dict(trace: Trace) -> dict:
+    """A trace as the JSON object of the file format (states as letters, one string per step).
+
+    Parameters
+    ----------
+    trace : Trace
+        A trace recorded by :func:`weaverbots.engines.reference.trace_trial`.
+    """
     res = trace.result
     return {
         "format": FORMAT,
@@ -66,6 +73,11 @@ def memory_table(memory: list) -> dict:
     """A trace's memory (per step, per robot, a dict) as names and a nested list of numbers.
 
     A number JSON cannot hold (NaN, infinity) is written as null.
+
+    Parameters
+    ----------
+    memory : list of list of dict
+        Per step, per robot, the values its rule's ``display`` names.
     """
     names = list(memory[0][0]) if memory and memory[0] else []
     fin = lambda v: float(v) if np.isfinite(v) else None  # noqa: E731
@@ -98,7 +110,15 @@ def _memory(path, m, T: int, R: int) -> list:
 
 
 def write_trace(trace: Trace, path: str | Path) -> Path:
-    """Write ``trace`` as JSON (atomically for a file; ``-``, a pipe or a device in place)."""
+    """Write ``trace`` as JSON (atomically for a file; ``-``, a pipe or a device in place).
+
+    Parameters
+    ----------
+    trace : Trace
+        The trace to write.
+    path : str or Path
+        The file, or ``-`` for standard output; a results store's files are refused.
+    """
     return write_text(path, json.dumps(trace_to_dict(trace), separators=(",", ":")), field="trace")
 
 
@@ -161,6 +181,11 @@ REQUIRED = ("format", "version", "params", "seed", "trial", "state_units", "resu
 
 def read_trace(path: str | Path) -> Trace:
     """Read a trace file back into a :class:`Trace`, checking it against the format.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file written by ``weaverbots simulate --trace``.
 
     Raises
     ------

@@ -205,6 +205,14 @@ class EmbodiedParams(Params):
     # -- conversion -------------------------------------------------------------
 
     def replace(self, **changes: Any) -> "EmbodiedParams":
+        """A copy with ``changes`` applied, validated again.
+
+        Parameters
+        ----------
+        **changes
+            Model or physical parameters by name (an unknown name is a
+            :class:`~weaverbots.errors.ParameterError`).
+        """
         unknown = set(changes) - set(all_names())
         if unknown:
             bad = sorted(unknown)[0]
@@ -212,6 +220,7 @@ class EmbodiedParams(Params):
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every parameter by name: the model's, then the physical ones."""
         d = super().to_dict()
         d.update(self.embodied_dict())
         return d
@@ -235,6 +244,14 @@ class EmbodiedParams(Params):
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "EmbodiedParams":
+        """An embodied point from parameters by name, validated.
+
+        Parameters
+        ----------
+        values : mapping
+            Model and physical parameters; ``state_units``, ``rule`` and
+            ``robots`` are required.
+        """
         known = set(all_names())
         for key in values:
             if key not in known:
@@ -252,6 +269,13 @@ class EmbodiedParams(Params):
         Unless ``ideal=True``, the model's ``s_time``, ``f_time``, ``b_time``
         and ``capacity`` are not carried over: the embodied world makes them
         emerge (they keep their defaults there).
+
+        Parameters
+        ----------
+        params : Params
+            The model point (an embodied one gives its model parameters).
+        **physical
+            Physical parameters by name (``ideal=True`` among them).
         """
         values = params.to_dict() if not isinstance(params, EmbodiedParams) else params.model_params().to_dict()
         if not _truthy(physical.get("ideal", False)):
@@ -267,6 +291,13 @@ def ideal(params: Params, **physical: Any) -> EmbodiedParams:
     robots), scan in ``s_time`` steps and travel straight at the speed that
     takes ``f_time`` (out) and ``b_time`` (back) steps; the clock ticks once
     a step. Its completion rates are held against the discrete model's.
+
+    Parameters
+    ----------
+    params : Params
+        The model point (an embodied one gives its model parameters).
+    **physical
+        Physical parameters to set as well.
     """
     base = params.model_params() if isinstance(params, EmbodiedParams) else params
     return EmbodiedParams.from_model(base, ideal=True, **physical)

@@ -616,7 +616,22 @@ def trial_stream(params: EmbodiedParams, seed: int, trial: int = 0) -> TrialRand
 
 
 def run_trial(params: EmbodiedParams, seed: int = 0, trial: int = 0) -> TrialResult:
-    """Trial ``trial`` of the embodied point ``(params, seed)``: exactly that trial of :func:`run_trials`."""
+    """Trial ``trial`` of the embodied point ``(params, seed)``: exactly that trial of :func:`run_trials`.
+
+    Parameters
+    ----------
+    params : EmbodiedParams
+        The embodied point.
+    seed : int
+        The root seed.
+    trial : int
+        The trial's index within the point.
+
+    Returns
+    -------
+    TrialResult
+        Its time in model steps (``step_seconds`` each).
+    """
     return simulate_trial(params, trial_stream(params, seed, trial)).result
 
 
@@ -625,6 +640,15 @@ def trace_trial(params: EmbodiedParams, seed: int = 0, trial: int = 0, frame_sec
     """Run one trial and record it: its events, and a frame every ``frame_seconds`` (None: no frames).
 
     Recording changes nothing: a trial traced or not has the same outcome and trajectory.
+
+    Parameters
+    ----------
+    params : EmbodiedParams
+        The embodied point.
+    seed, trial : int
+        The root seed and the trial's index.
+    frame_seconds : float or None
+        Seconds between two recorded frames (rounded to whole physics steps).
     """
     every = None if frame_seconds is None else max(1, round(frame_seconds / params.dt))
     rec = tr.Recorder(every)
@@ -639,7 +663,20 @@ def run_trials(params: EmbodiedParams, trials: int, seed: int = 0, first: int = 
     """Trials ``first .. first + trials - 1`` of an embodied point, as a :class:`~weaverbots.model.TrialBatch`.
 
     Times are in model steps, so the batch is measured (and stored) as a
-    discrete point's is. ``point_seed`` as for the discrete engines.
+    discrete point's is.
+
+    Parameters
+    ----------
+    params : EmbodiedParams
+        The embodied point.
+    trials : int
+        How many trials.
+    seed : int
+        The root seed.
+    first : int
+        The index of the first trial.
+    point_seed : PointSeed, optional
+        The point's seed, as a sweep computed it (as for the discrete engines).
     """
     pseed = resolve_point_seed(params, seed, point_seed)
     batch = TrialBatch.empty(trials, first)

@@ -75,6 +75,15 @@ def register_sensor(name: str, model: SensorModel, *, replace: bool = False) -> 
     A model registered in this process only is unknown to spawned worker
     processes and Dask workers (register it in a plugin file: ``weaverbots
     --plugin FILE.py`` runs there too).
+
+    Parameters
+    ----------
+    name : str
+        The model's name, without spaces.
+    model : SensorModel
+        An object with ``perceive(scan, rng, params) -> values``.
+    replace : bool
+        Replace a model already registered under ``name`` (else an error).
     """
     if not isinstance(name, str) or not name or any(c.isspace() for c in name):
         raise ParameterError("sensor", name, "allowed: a name without spaces")

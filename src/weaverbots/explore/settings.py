@@ -189,7 +189,15 @@ class Settings:
     points: list[Point]
 
     def point(self, rule: str, robots: int) -> Point:
-        """The point of ``rule`` with ``robots`` robots."""
+        """The point of ``rule`` with ``robots`` robots.
+
+        Parameters
+        ----------
+        rule : str
+            One of the view's rules.
+        robots : int
+            One of the view's robot counts.
+        """
         for p in self.points:
             if p.params.rule == rule and p.params.robots == robots:
                 return p

@@ -117,7 +117,40 @@ def self_tuning_scales(tune_step: float) -> list[float]:
 
 @dataclass(frozen=True)
 class FirmwareConfig:
-    """The controller's integer parameters for one parameter set (``wb_params`` of weaverbots.h)."""
+    """The controller's integer parameters for one parameter set (``wb_params`` of weaverbots.h).
+
+    Made by :func:`configure`; the names of ``wb_params`` in brackets.
+
+    Attributes
+    ----------
+    params : Params
+        The parameter set it was made from.
+    rule_code, features : int
+        The base rule's code (``rule``: random, local, exploring, rvb) and the
+        feature bits (``features``: rvb on equal values, reset wait, the
+        adaptive rules' self-tuning, failures and value-dependent wait).
+    sectors : int
+        ``N``, the objects around the border (``sectors``).
+    ticks : tuple of int
+        ``s_time``, ``f_time``, ``w_time`` and ``b_time`` in ticks (``s_ticks`` .. ``b_ticks``).
+    wait_cap : int
+        ``time_limit + 1``, the longest value-dependent wait (0 without one).
+    alpha_q16 : int
+        ``alpha`` of eq. 4 times 2^16.
+    ke_q16 : int
+        ``KeBase N / 360``, Ke at ``Rv = 1`` in sectors, times 2^16.
+    fail_q24 : int
+        ``fail_growth`` times 2^24.
+    wait_q16, gamma_q16 : int
+        ``w_time wait_base`` and ``wait_gamma`` times 2^16.
+    tune_k : tuple of float
+        The self-tuned scales ``k`` a robot can reach, in order (empty without self-tuning).
+    tune : tuple of (int, int, int)
+        For each of them: ``k`` times 2^24, and the index after a wait that
+        ended alone and after others joined (``tune_k``, ``tune_up``, ``tune_down``).
+    tune_start : int
+        The index of ``k = 1``, where every robot starts.
+    """
 
     params: object
     rule_code: int
@@ -136,10 +169,12 @@ class FirmwareConfig:
 
     @property
     def rule(self) -> str:
+        """The rule's name."""
         return self.params.rule
 
     @property
     def adaptive(self) -> Adaptive | None:
+        """The adaptive rule it is, or None for one of the paper's."""
         return ADAPTIVE[self.rule][0] if self.rule in ADAPTIVE else None
 
     def struct_values(self) -> dict[str, int]:
@@ -161,6 +196,15 @@ class FirmwareConfig:
         ``x = b + theta_e N / 360 + 1/2``; the C code to ``floor`` of its own,
         within this bound of ``x``. So they agree unless ``x`` lies within it
         of a whole number (the rounding band).
+
+        Parameters
+        ----------
+        vmax, vmin : float
+            The largest and smallest lifted values of the scan.
+        scale : float
+            The robot's self-tuned scale of Ke.
+        fails : float
+            The robot's run of waits that ended alone.
         """
         p = self.params
         alpha, alpha_c = p.alpha, self.alpha_q16 / _Q16
@@ -179,7 +223,13 @@ class FirmwareConfig:
         return dk + 2.0**-31 + 1e-9  # + the heading's own rounding, and the double arithmetic's
 
     def wait_error(self, s: float) -> float:
-        """A bound, in ticks, on how far the C value-dependent wait is from the model's before rounding."""
+        """A bound, in ticks, on how far the C value-dependent wait is from the model's before rounding.
+
+        Parameters
+        ----------
+        s : float
+            The stand-out of the robot's object in its scan.
+        """
         p = self.params
         gamma, gamma_c = p.wait_gamma, self.gamma_q16 / _Q16
         base, base_c = p.w_time * p.wait_base, self.wait_q16 / _Q16
@@ -210,6 +260,11 @@ def rule_code(rule: str) -> tuple[int, int]:
 
 def configure(params) -> FirmwareConfig:
     """The controller for ``params`` (its rule and the parameters of :data:`CONTROLLER_PARAMETERS`).
+
+    Parameters
+    ----------
+    params : Params
+        The parameter set: the rule and the values the robot holds.
 
     Raises
     ------
@@ -270,6 +325,11 @@ class Timer16:
     (no draw when ``k == 1``), as in weaverbots.c, so the model's rules
     (:mod:`weaverbots.rules.builtin`) run unchanged on the same numbers as
     the C code. ``drawn`` lists the numbers drawn.
+
+    Parameters
+    ----------
+    rng : TrialRandom
+        The trial's stream.
     """
 
     __slots__ = ("rng", "drawn")
@@ -279,19 +339,35 @@ class Timer16:
         self.drawn: list[int] = []
 
     def sample(self) -> int:
+        """The next 16-bit number: the top 16 bits of one draw."""
         r = self.rng.next_u64() >> 48
         self.drawn.append(r)
         return r
 
     def random(self) -> float:
+        """A number on [0, 1) from one 16-bit sample: ``r / 2**16``."""
         return self.sample() * 2.0**-16
 
     def below(self, k: int) -> int:
+        """``floor(r k / 2**16)``, uniform on ``{0, ..., k-1}`` up to the 16 bits; no draw when ``k == 1``.
+
+        Parameters
+        ----------
+        k : int
+            How many integers to choose among.
+        """
         if k <= 1:
             return 0
         return int(self.random() * k)  # exact: r k < 2^32, and r / 2^16 is exact
 
     def choice(self, candidates):
+        """One element of a non-empty sequence, via :meth:`below`.
+
+        Parameters
+        ----------
+        candidates : sequence
+            What to choose among.
+        """
         return candidates[self.below(len(candidates))]
 
 
@@ -315,8 +391,19 @@ def decide16(config: FirmwareConfig, values: np.ndarray, rng, memory: np.ndarray
              t: int = 0) -> Decision:
     """The model's own rule, evaluated on :class:`Timer16` numbers of ``rng``, and its rounding band.
 
-    ``memory`` is the robot's memory for an adaptive rule (updated as the
-    rule's ``choose`` updates it).
+    Parameters
+    ----------
+    config : FirmwareConfig
+        The controller.
+    values : ndarray of float64
+        The scan.
+    rng : TrialRandom
+        The stream the 16-bit numbers are taken from (:class:`Timer16`).
+    memory : ndarray of float64, optional
+        The robot's memory, for an adaptive rule (updated as the rule's
+        ``choose`` updates it).
+    t : int
+        The step.
     """
     params = config.params
     timer = Timer16(rng)
@@ -573,8 +660,19 @@ def check_out(out: str | os.PathLike) -> Path:
 def write_firmware(config: FirmwareConfig, out: str | os.PathLike) -> list[Path]:
     """Write the library, its configuration, the host harness and the sketch into ``out``.
 
-    Returns the files written. The folder is checked first (:func:`check_out`);
-    on a refusal nothing is written.
+    The folder is checked first (:func:`check_out`); on a refusal nothing is written.
+
+    Parameters
+    ----------
+    config : FirmwareConfig
+        The controller (:func:`configure`).
+    out : path
+        A new or empty folder, or one this function wrote before.
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     folder = check_out(out)
     files = {name: _source(name) for name in LIBRARY}
@@ -701,7 +799,15 @@ def _sizes(cc: str, size: str, nm: str, flags: tuple[str, ...], target: str, con
 def measure_sizes(config: FirmwareConfig | None = None) -> tuple[list[Sizes], list[str]]:
     """Sizes of the library for the host (``-Os``) and, where arm-none-eabi-gcc is installed, a Cortex-M0+.
 
-    Returns the sizes and, for each target that could not be measured, a line saying why.
+    Parameters
+    ----------
+    config : FirmwareConfig, optional
+        The controller to build (default: rvb at the model's defaults).
+
+    Returns
+    -------
+    (sizes, skipped)
+        The sizes, and for each target that could not be measured a line saying why.
     """
     config = config or default_config()
     out, skipped = [], []

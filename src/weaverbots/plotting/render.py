@@ -26,6 +26,11 @@ def check_view_path(path: str | Path) -> Path:
     """Fail before any work when ``path`` has an unknown extension, cannot be written,
     or needs a tool that is missing (ffmpeg for .mp4).
 
+    Parameters
+    ----------
+    path : str or Path
+        The file ``weaverbots view --out`` is to write (its extension picks the view).
+
     Raises
     ------
     PlottingError

@@ -45,7 +45,15 @@ FIELDS = ("alpha", "ke_base", "rvb_on_equal", "w_time", "time_limit",
 
 
 def standout(values: np.ndarray, g: int) -> float:
-    """``V_g / Vmin`` over the lifted objects; 1 when ``g`` is not lifted."""
+    """``V_g / Vmin`` over the lifted objects; 1 when ``g`` is not lifted.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan.
+    g : int
+        The chosen object.
+    """
     if values[g] <= 0.0:
         return 1.0
     return float(values[g] / values[values > 0.0].min())
@@ -56,6 +64,13 @@ def wait_for(s: float, params) -> int:
 
     A wait past the time limit never ends within the trial, so it is cut there
     (which also keeps it an exact integer).
+
+    Parameters
+    ----------
+    s : float
+        The stand-out of the robot's object in its scan (:func:`standout`).
+    params : Params
+        The point: its ``w_time``, ``time_limit``, ``wait_base`` and ``wait_gamma``.
     """
     x = params.w_time * params.wait_base * s**params.wait_gamma
     if x >= params.time_limit + 1:
@@ -95,11 +110,28 @@ class Adaptive(MemoryRule):
         return tuple(float(f) for f in (self.rvb, self.selftune, self.failures, self.wait))
 
     def start(self, memory, params):
+        """At release: the Ke scale ``k`` starts at 1, and no decision has set a Ke yet.
+
+        Parameters
+        ----------
+        memory : ndarray of float64
+            This robot's five numbers (see the module docstring); changed in place.
+        params : Params
+            The point's parameters.
+        """
         memory[K] = 1.0
         memory[LAST_KE] = -1.0
 
     def scale(self, memory, params) -> float:
-        """The robot's factor on Ke (1 for plain rvb)."""
+        """The robot's factor on Ke (1 for plain rvb).
+
+        Parameters
+        ----------
+        memory : ndarray of float64
+            This robot's five numbers (see the module docstring).
+        params : Params
+            The point's parameters.
+        """
         x = 1.0
         if self.selftune:
             x *= memory[K]
@@ -108,6 +140,26 @@ class Adaptive(MemoryRule):
         return x
 
     def choose(self, values, rng, params, memory, t):
+        """The base rule's choice, with Ke scaled by the robot's memory; notes the chosen object's stand-out.
+
+        Parameters
+        ----------
+        values : ndarray of float64
+            The scan.
+        rng : TrialRandom
+            The trial's stream (the same draws as the base rule).
+        params : Params
+            The point's parameters.
+        memory : ndarray of float64
+            This robot's five numbers (see the module docstring); changed in place.
+        t : int
+            The step.
+
+        Returns
+        -------
+        int
+            The chosen object.
+        """
         if self.rvb:
             lifted = np.count_nonzero(values > 0.0)
             if sees_a_better_object(values) or (params.rvb_on_equal and lifted >= 2):
@@ -127,28 +179,88 @@ class Adaptive(MemoryRule):
         return g
 
     def join(self, memory, occupancy, t, params):
+        """Entering W: notes whether it has company; sets its wait under the value-dependent wait.
+
+        Parameters
+        ----------
+        memory : ndarray of float64
+            This robot's five numbers (see the module docstring); changed in place.
+        occupancy : int
+            ``N_i`` of its object, itself included.
+        t : int
+            The step.
+        params : Params
+            The point's parameters.
+
+        Returns
+        -------
+        int or None
+            Its wait in steps, or None for ``w_time``.
+        """
         memory[COMPANY] = 1.0 if occupancy > 1 else 0.0
         if occupancy > 1:
             memory[FAILS] = 0.0
         return wait_for(memory[STANDOUT], params) if self.wait else None
 
     def others_join(self, memory, occupancy, t, params):
+        """Others joined it while it waited: company; self-tuning narrows ``k`` once per wait.
+
+        Parameters
+        ----------
+        memory : ndarray of float64
+            This robot's five numbers (see the module docstring); changed in place.
+        occupancy : int
+            ``N_i`` of its object now.
+        t : int
+            The step.
+        params : Params
+            The point's parameters.
+        """
         if memory[COMPANY] == 0.0 and self.selftune:
             memory[K] = max(K_MIN, memory[K] / (1.0 + params.tune_step))
         memory[COMPANY] = 1.0
         memory[FAILS] = 0.0
 
     def give_up(self, memory, occupancy, t, params):
+        """The end of its wait: one that ended alone counts a failure and, self-tuning, widens ``k``.
+
+        Parameters
+        ----------
+        memory : ndarray of float64
+            This robot's five numbers (see the module docstring); changed in place.
+        occupancy : int
+            ``N_i`` of its object, itself still included.
+        t : int
+            The step.
+        params : Params
+            The point's parameters.
+        """
         if occupancy == 1 and memory[COMPANY] == 0.0:  # a wait that ended alone
             memory[FAILS] += 1.0
             if self.selftune:
                 memory[K] = min(K_MAX, memory[K] * (1.0 + params.tune_step))
 
     def compiled(self, params):
+        """The compiled twin's name and its numbers: the four feature flags, then the values of ``FIELDS``.
+
+        Parameters
+        ----------
+        params : Params
+            The point's parameters.
+        """
         # the compiled twin lives in the engines (weaverbots.engines._memory), named here
         return BUILTIN_KERNEL, np.array(self.flags() + tuple(float(getattr(params, f)) for f in FIELDS))
 
     def display(self, memory, params):
+        """What the trial views show of a robot: the Ke of its last decision, and ``k``, ``fails`` or ``standout`` where its rule uses them.
+
+        Parameters
+        ----------
+        memory : ndarray of float64
+            This robot's five numbers (see the module docstring).
+        params : Params
+            The point's parameters.
+        """
         shown = {"Ke": float(memory[LAST_KE])}
         if self.selftune:
             shown["k"] = float(memory[K])

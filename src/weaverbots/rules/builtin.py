@@ -16,13 +16,29 @@ from . import registry
 
 
 def best_object(values: np.ndarray, rng) -> int:
-    """The object with the largest value, ties broken uniformly at random."""
+    """The object with the largest value, ties broken uniformly at random.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan.
+    rng : TrialRandom
+        The trial's stream.
+    """
     ties = np.flatnonzero(values == values.max())
     return int(rng.choice(ties))
 
 
 def random_unlifted(values: np.ndarray, rng) -> int:
-    """Uniformly among objects with value 0; any object if none is unlifted."""
+    """Uniformly among objects with value 0; any object if none is unlifted.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan.
+    rng : TrialRandom
+        The trial's stream.
+    """
     unlifted = np.flatnonzero(values == 0.0)
     if unlifted.size == 0:
         return rng.below(values.size)
@@ -30,12 +46,42 @@ def random_unlifted(values: np.ndarray, rng) -> int:
 
 
 def choose_random(values: np.ndarray, rng, params) -> int:
-    """Absolutely random: any object, uniformly."""
+    """Absolutely random: any object, uniformly.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan: ``V_i = U_i * N_i`` of every object, object ``i`` at ``360 i / N`` degrees.
+    rng : TrialRandom
+        The trial's stream, the only randomness a rule uses.
+    params : Params
+        The point's parameters (not read).
+
+    Returns
+    -------
+    int
+        The chosen object's index.
+    """
     return rng.below(values.size)
 
 
 def choose_local(values: np.ndarray, rng, params) -> int:
-    """Local rule: the largest value if anything is lifted, else random."""
+    """Local rule: the largest value if anything is lifted, else random.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan: ``V_i = U_i * N_i`` of every object, object ``i`` at ``360 i / N`` degrees.
+    rng : TrialRandom
+        The trial's stream, the only randomness a rule uses.
+    params : Params
+        The point's parameters (not read).
+
+    Returns
+    -------
+    int
+        The chosen object's index.
+    """
     if (values > 0.0).any():
         return best_object(values, rng)
     return rng.below(values.size)
@@ -45,31 +91,75 @@ def sees_a_better_object(values: np.ndarray) -> bool:
     """Fig. 3's test: ``P`` holds at least two *different* positive values.
 
     An object is judged better only if a lower (non-zero) value is also visible.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan.
     """
     lifted = values[values > 0.0]
     return lifted.size >= 2 and lifted.max() > lifted.min()
 
 
 def choose_exploring(values: np.ndarray, rng, params) -> int:
-    """Exploring rule (Fig. 3): the largest value only if a lower one is seen."""
+    """Exploring rule (Fig. 3): the largest value only if a lower one is seen.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan: ``V_i = U_i * N_i`` of every object, object ``i`` at ``360 i / N`` degrees.
+    rng : TrialRandom
+        The trial's stream, the only randomness a rule uses.
+    params : Params
+        The point's parameters (not read).
+
+    Returns
+    -------
+    int
+        The chosen object's index.
+    """
     if sees_a_better_object(values):
         return best_object(values, rng)
     return random_unlifted(values, rng)
 
 
 def relative_value(values: np.ndarray) -> float:
-    """Eq. 3: ``Rv = Vmax / Vmin`` over the lifted objects ``P``."""
+    """Eq. 3: ``Rv = Vmax / Vmin`` over the lifted objects ``P``.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan; at least one value is positive.
+    """
     lifted = values[values > 0.0]
     return float(lifted.max() / lifted.min())
 
 
 def exploration_coefficient(rv: float, alpha: float, ke_base: float) -> float:
-    """Eq. 4: ``Ke = KeBase / Rv ** alpha``, in degrees; ``Ke = KeBase`` at ``Rv = 1``."""
+    """Eq. 4: ``Ke = KeBase / Rv ** alpha``, in degrees; ``Ke = KeBase`` at ``Rv = 1``.
+
+    Parameters
+    ----------
+    rv : float
+        The relative value of eq. 3, at least 1.
+    alpha : float
+        The exponent (``params.alpha``).
+    ke_base : float
+        KeBase in degrees (``params.ke_base``).
+    """
     return ke_base / rv**alpha
 
 
 def exploration_angle(ke: float, u: float) -> float:
-    """Eq. 5: ``theta_e = Ke * (2u - 1)``, uniform on ``[-Ke, Ke)`` for ``u`` on [0, 1)."""
+    """Eq. 5: ``theta_e = Ke * (2u - 1)``, uniform on ``[-Ke, Ke)`` for ``u`` on [0, 1).
+
+    Parameters
+    ----------
+    ke : float
+        The exploration coefficient of eq. 4, degrees.
+    u : float
+        A uniform number on [0, 1) (``rng.random()``).
+    """
     return ke * (2.0 * u - 1.0)
 
 
@@ -80,6 +170,15 @@ def nearest_object(b: int, theta_e: float, n: int) -> int:
     so in units of the spacing the heading is ``b + theta_e * n / 360`` and the
     nearest object is that rounded, modulo ``n``. The rare exact half-way case
     rounds toward the larger angle (deterministic, no draw).
+
+    Parameters
+    ----------
+    b : int
+        The best object's index.
+    theta_e : float
+        The variation of eq. 5, degrees.
+    n : int
+        The number of objects.
     """
     k = math.floor(b + theta_e * n / 360.0 + 0.5)
     return k % n
@@ -91,6 +190,20 @@ def choose_rvb(values: np.ndarray, rng, params) -> int:
     Step 1 is the exploring rule. Where it would go to the largest value, the
     robot instead turns to the best object ``b``, adds a uniform variation of
     amplitude ``Ke`` to that heading, and goes to the object nearest to it.
+
+    Parameters
+    ----------
+    values : ndarray of float64
+        The scan: ``V_i = U_i * N_i`` of every object, object ``i`` at ``360 i / N`` degrees.
+    rng : TrialRandom
+        The trial's stream, the only randomness a rule uses.
+    params : Params
+        The point's parameters: ``alpha``, ``ke_base`` and ``rvb_on_equal``.
+
+    Returns
+    -------
+    int
+        The chosen object's index.
     """
     distinct = sees_a_better_object(values)
     lifted = np.count_nonzero(values > 0.0)

@@ -34,13 +34,17 @@ class Scenario:
     Attributes
     ----------
     name : str
+        What to call it (``--scenario NAME``; a file's stem by default).
     title : str
+        One line saying what it is.
     paper : str
         The paper's figure it reproduces ("" for a user's scenario).
     overrides : dict
         The parameters the file sets (always ``state_units``), as written.
     source : str
         ``builtin`` or the file's path.
+    description : str
+        Longer text, where the file gives one.
     """
 
     name: str
@@ -51,7 +55,19 @@ class Scenario:
     description: str = ""
 
     def params(self, **changes: Any) -> Params:
-        """The scenario's parameters with ``changes`` applied on top, validated."""
+        """The scenario's parameters with ``changes`` applied on top, validated.
+
+        Parameters
+        ----------
+        **changes
+            Parameters by name (``rule`` and ``robots`` at least, which no
+            scenario sets), applied over the scenario's own.
+
+        Returns
+        -------
+        Params
+            Frozen and validated (a bad value is a :class:`~weaverbots.errors.ParameterError`).
+        """
         values = dict(self.overrides)
         values.update(changes)
         return Params.from_mapping(values)
@@ -73,11 +89,25 @@ def builtin_names() -> list[str]:
 
 
 def builtin_scenarios() -> list[Scenario]:
+    """The built-in scenarios, in the paper's order (:func:`builtin_names`)."""
     return [load_scenario(n) for n in builtin_names()]
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name, or a scenario file by path."""
+    """A built-in scenario by name, or a scenario file by path.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A name of :func:`builtin_names`, or the path of a TOML file: its
+        ``state_units``, any parameter it overrides, and optionally ``name``,
+        ``title``, ``paper`` and ``description``.
+
+    Raises
+    ------
+    ScenarioError
+        For an unknown name, an unreadable or malformed file, or a bad value.
+    """
     text_name = str(name_or_path)
     if text_name in builtin_names():
         data = resources.files(__package__).joinpath("data", f"{text_name}.toml").read_text()
