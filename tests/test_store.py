@@ -21,6 +21,7 @@ import pytest
 import weaverbots as wb
 from weaverbots.cli import main
 from weaverbots.experiments import expand_grid, run_sweep, sweep
+from weaverbots.experiments import keeper as keeper_module
 from weaverbots.storage import MANIFEST_FILE, STORE_FILE, StoreError, open_store
 
 CLI = [sys.executable, "-c", "from weaverbots.cli import main; main()"]
@@ -105,13 +106,13 @@ def test_a_point_is_stored_once(tmp_path):
     sweep({**GRID, "robots": "4"}, trials=TRIALS, out=out, workers=1)
     with open_store(out) as st:
         assert len(st) == 2
-        stored = next(iter(st.get_many(st.keys()).values()))
-        assert st.put(stored) is False
-        assert st.put_many(list(st.get_many(st.keys()).values())) == 0
+        stored = next(iter(st.lookup(st.keys())[0].values()))
+        assert st.put_many([stored]) == 0
+        assert st.put_many(list(st.lookup(st.keys())[0].values())) == 0
         assert len(st) == 2
         wrong = {**stored, "seed": 99}
         with pytest.raises(StoreError, match="does not belong"):
-            st.put(wrong)
+            st.put_many([wrong])
         # A row without its identity is an error, not quietly dropped (with
         # the rows of its transaction).
         with pytest.raises(sqlite3.IntegrityError):
@@ -373,11 +374,9 @@ def _new_keeper(tmp_path, monkeypatch, grid):
     (opened, group commits an hour apart): to feed it those points by hand."""
     import functools
 
-    from weaverbots.experiments import keeper as keeper_module
-
     sweep(grid, trials=TRIALS, out=tmp_path / "a", workers=1)
     with open_store(tmp_path / "a") as st:
-        records = sorted(st.get_many(st.keys()).values(), key=lambda r: r["params_json"])
+        records = sorted(st.lookup(st.keys())[0].values(), key=lambda r: r["params_json"])
     monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 3600.0)
     keeper = keeper_module.StoreKeeper(
         functools.partial(open_store, tmp_path / "b", 0, TRIALS, create=True, version="test"),
@@ -393,8 +392,10 @@ def test_points_are_committed_in_groups_and_the_last_ones_with_the_runs_end(tmp_
     db = out / STORE_FILE
     keeper.add([dict(records[0])])
     assert _count(db) == 0  # within the interval: held for the next group commit
-    keeper.add([dict(records[1])], eager=True)
-    assert _count(db) == 2  # a core to spare: committed at once, with what was held
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 0.0)
+    keeper.add([dict(records[1])])
+    assert _count(db) == 2  # the interval is over: committed, with what was held
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 3600.0)
     keeper.add([dict(r) for r in records[2:]])
     assert _count(db) == 2
     keeper.end("complete")
@@ -426,7 +427,7 @@ def test_a_store_that_cannot_be_written_is_a_store_error_and_keeps_its_points(tm
     try:
         with open_store(out) as st:
             st._con.execute("PRAGMA busy_timeout=20")
-            stored = list(st.get_many(st.keys()).values())
+            stored = list(st.lookup(st.keys())[0].values())
             fresh = [{**r, "params_json": r["params_json"].replace('"robots":4', '"robots":9')} for r in stored]
             with pytest.raises(StoreError, match="cannot write to the results store .*database is locked"):
                 st.put_many(fresh)
@@ -442,7 +443,9 @@ def test_a_store_that_cannot_be_written_is_a_store_error_and_keeps_its_points(tm
 def _keeper_with_a_held_point(tmp_path, monkeypatch):
     """A keeper on a new store, one point committed and one held back."""
     keeper, records, out = _new_keeper(tmp_path, monkeypatch, {**GRID, "robots": "4"})
-    keeper.add([dict(records[0])], eager=True)
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 0.0)
+    keeper.add([dict(records[0])])
+    monkeypatch.setattr(keeper_module, "COMMIT_INTERVAL", 3600.0)
     keeper.add([dict(records[1])])
     assert _count(out / STORE_FILE) == 1
     return keeper, out
@@ -618,7 +621,7 @@ def _format_1_store(tmp_path, grid) -> tuple:
     the points of ``grid``; and the rows of the same sweep today."""
     today = sweep(grid, trials=TRIALS, out=tmp_path / "today", workers=1)
     with open_store(tmp_path / "today") as st:
-        records = list(st.get_many(st.keys()).values())
+        records = list(st.lookup(st.keys())[0].values())
     out = tmp_path / "old"
     out.mkdir()
     con = sqlite3.connect(out / STORE_FILE)
