@@ -24,7 +24,10 @@ from weaverbots.cli import click_command
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "src" / "weaverbots"
-DOCS = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", *sorted((ROOT / "docs").glob("*.md"))]
+#: The README, CONTRIBUTING.md and every page of the site (docs/, its tutorials and concepts too).
+DOCS = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", *sorted((ROOT / "docs").rglob("*.md"))]
+#: Pages the site's build generates (docs/_ext/hooks.py), which links may name.
+GENERATED = {ROOT / "docs" / "cli.md"}
 
 
 def _text(path: Path) -> str:
@@ -71,13 +74,14 @@ def _named_files(text: str) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_every_file_a_page_names_exists(doc):
     if not doc.exists():
         pytest.skip(f"{doc.name} does not exist")
     base = doc.parent
     missing = [n for n in sorted(_named_files(_text(doc)))
-               if not (_file_exists(n) or (n.endswith(".md") and (base / n).exists()))]
+               if not (_file_exists(n) or (n.endswith(".md") and ((base / n).exists()
+                                                                  or (base / n).resolve() in GENERATED)))]
     assert not missing, f"{doc.name} names files that do not exist: {missing}"
 
 
@@ -124,7 +128,7 @@ def _walk(obj, names: list[str]) -> bool:
     return True
 
 
-@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_every_module_attribute_a_page_names_exists(doc):
     if not doc.exists():
         pytest.skip(f"{doc.name} does not exist")
