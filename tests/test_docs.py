@@ -191,24 +191,25 @@ def test_every_option_a_page_names_is_an_option_of_a_command():
         assert named <= every, f"{doc.name} names options no command has: {sorted(named - every)}"
 
 
-def test_a_default_the_readme_gives_an_option_is_its_default():
+def test_a_default_a_page_gives_an_option_is_its_default():
     """``--batch`` (8): the option's default in every command that has it."""
     app = click_command()
     found = 0
-    for flag, value in re.findall(r"`(--[a-z-]+)` \((\d+)\)", _text(ROOT / "README.md")):
-        for cmd in app.commands.values():
-            for p in cmd.params:
-                if flag in getattr(p, "opts", ()):
-                    assert str(p.default) == value, (cmd.name, flag, p.default, value)
-                    found += 1
+    for doc in DOCS:
+        for flag, value in re.findall(r"`(--[a-z-]+)` \((\d+)\)", _text(doc)):
+            for cmd in app.commands.values():
+                for p in cmd.params:
+                    if flag in getattr(p, "opts", ()):
+                        assert str(p.default) == value, (doc.name, cmd.name, flag, p.default, value)
+                        found += 1
     assert found >= 2
 
 
 # --- parameters ---------------------------------------------------------------------------
 
 
-def _readme_parameter_table() -> dict[str, str]:
-    text = _text(ROOT / "README.md").split("## Parameters", 1)[1].split("\n## ", 1)[0]
+def _parameter_table() -> dict[str, str]:
+    text = _text(ROOT / "docs" / "parameters.md")
     out = {}
     for names, default in re.findall(r"^\| (`[^|]+`) \| [^|]+ \|([^|]*)\|$", text, re.M):
         default = default.strip()
@@ -219,10 +220,10 @@ def _readme_parameter_table() -> dict[str, str]:
     return out
 
 
-def test_the_readme_parameter_table_is_params():
+def test_the_parameter_table_of_docs_parameters_md_is_params():
     from weaverbots.params import ADDED, defaults, names
 
-    table = _readme_parameter_table()
+    table = _parameter_table()
     assert set(table) == set(names())
     for name, default in defaults().items():
         shown = {True: "true", False: "false"}.get(default, default) if isinstance(default, bool) else default
@@ -258,10 +259,10 @@ def _constants():
         ("docs/design.md", "of at most {} trials", f"{execution.CHUNK_TRIALS:,}"),
         ("docs/design.md", "`COMMIT_INTERVAL` ({} s)", f"{keeper.COMMIT_INTERVAL:g}"),
         ("docs/design.md", "The dynamics version (`dynamics.py`, now {})", str(dynamics.DYNAMICS_VERSION)),
-        ("README.md", "`trials` (default {})", _default("sweep", "--trials")),
-        ("README.md", "`seed` (default {})", _default("sweep", "--seed")),
-        ("README.md", "judges {} claims of the", str(len(CLAIMS))),
-        ("README.md", "The {} scenarios of the paper are built in", ["zero", "one", "two", "three", "four", "five",
+        ("docs/parameters.md", "`trials` (default {})", _default("sweep", "--trials")),
+        ("docs/parameters.md", "`seed` (default {})", _default("sweep", "--seed")),
+        ("docs/reproduction.md", "judges {} claims of the", str(len(CLAIMS))),
+        ("docs/usage.md", "The {} scenarios of the paper are built in", ["zero", "one", "two", "three", "four", "five",
                                                              "six"][len(builtin_scenarios())]),
     ]
 
@@ -288,3 +289,53 @@ def test_the_exit_statuses_docs_errors_md_lists_are_the_ones_main_returns():
     table = re.findall(r"^\| (\d+) +\|", _text(ROOT / "docs" / "errors.md"), re.M)
     returned = re.findall(r"\breturn (\d+)\b", inspect.getsource(cli._run))
     assert set(map(int, table)) == set(map(int, returned)) | {0}
+
+
+# --- the README's examples ----------------------------------------------------------------
+
+
+def _readme_examples():
+    """``("console", command, shown)`` for each ``$ weaverbots`` line of the README's console
+    blocks and ``("python", code, shown)`` for each Python block a ``text`` block (its output)
+    follows. (The pages of the site run their examples while it is built.)"""
+    text = _text(ROOT / "README.md")
+    blocks = re.findall(r"^```(\w*)\n(.*?)^```\n", text, re.M | re.S)
+    out = []
+    for i, (lang, body) in enumerate(blocks):
+        if lang == "console":
+            for chunk in re.split(r"^\$ ", body, flags=re.M)[1:]:
+                command, _, shown = chunk.partition("\n")
+                out.append(("console", command, shown))
+        elif lang == "python" and i + 1 < len(blocks) and blocks[i + 1][0] == "text":
+            out.append(("python", body, blocks[i + 1][1]))
+    return out
+
+
+def test_the_readme_shows_examples_run_here():
+    assert [kind for kind, _, _ in _readme_examples()].count("console") >= 3
+    assert [kind for kind, _, _ in _readme_examples()].count("python") >= 2
+
+
+@pytest.mark.parametrize("kind, code, shown", _readme_examples(), ids=lambda v: str(v).split("\n")[0][:40])
+def test_a_readme_example_prints_what_the_readme_shows(kind, code, shown, tmp_path, monkeypatch, capsys):
+    from weaverbots.cli import _common, main
+
+    monkeypatch.chdir(tmp_path)
+    if kind == "console":
+        monkeypatch.setattr(_common.console, "_width", 110)  # the README's tables, as a terminal shows them
+        words = shlex.split(code)
+        assert words[0] == "weaverbots"
+        status = main(words[1:])
+        printed = capsys.readouterr()
+        printed = printed.out + printed.err
+        assert status == (2 if "error:" in shown else 0), printed
+    else:
+        registered = set(weaverbots.rules.names())
+        try:
+            exec(compile(code, "README.md", "exec"), {})
+        finally:
+            for name in set(weaverbots.rules.names()) - registered:
+                weaverbots.rules.unregister(name)
+        printed = capsys.readouterr().out
+    assert [line.rstrip() for line in printed.strip("\n").splitlines()] == \
+        [line.rstrip() for line in shown.strip("\n").splitlines()]
