@@ -63,6 +63,8 @@ plugins:
           paths: [src]
           options:
             extensions:
+              - griffe_inherited_docstrings
+              - griffe_sphinx
               - docs/_ext/sphinx_roles.py:SphinxRoles
             docstring_style: numpy
             docstring_section_style: table

@@ -23,23 +23,13 @@ ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "docs" / "reference"
 
 #: Files (relative to src/weaverbots) whose docstrings are not yet held to this:
-#: they were being changed on other branches of the same wave when the check was
-#: written (the engines, the sweep machinery, the store, the rule registry,
-#: plugins and rules with memory, _io, params, and the studies reproduce,
-#: tuning, compare and calibrate). ``test_the_files_not_yet_held_still_lack_one``
-#: fails once one of them is complete, so that it leaves this list.
+#: other branches of the same wave were changing them when the check was written
+#: (the engines, and the parameters), so they were left to be completed after those
+#: merge. ``test_the_files_not_yet_held_still_lack_one`` fails once one of them is
+#: complete, so that it leaves this list.
 NOT_YET = (
     "engines/",
-    "experiments/",
-    "storage/",
-    "rules/__init__.py",
-    "rules/memory.py",
-    "rules/plugins.py",
     "params.py",
-    "reproduce/",
-    "tuning/",
-    "compare/",
-    "calibrate.py",
 )
 
 #: Modules of the package that are not part of its Python API, and why.
@@ -76,7 +66,10 @@ def _directives() -> list[tuple[str, list[str] | None]]:
 
 @pytest.fixture(scope="module")
 def package():
+    # as mkdocs.yml loads it: a method that overrides a documented one inherits its docstring,
+    # and a Sphinx-style ``#:`` comment is its attribute's docstring
     return griffe.load("weaverbots", search_paths=[str(ROOT / "src")], docstring_parser="numpy",
+                       extensions=griffe.load_extensions("griffe_inherited_docstrings", "griffe_sphinx"),
                        resolve_aliases=True, resolve_external=False)
 
 

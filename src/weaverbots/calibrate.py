@@ -26,6 +26,13 @@ def claims_hook(workers: int | None = None, engine: str | None = None) -> Callab
 
     ``(overrides, seed, trials, layout_seed) -> (claim_score, {claim: verdict})``:
     the reproduction's verdicts on its coarse plan under one fixed random order.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local workers for the reproduction's sweeps.
+    engine : str, optional
+        ``fast`` or ``reference``.
     """
     from .reproduce import claim_score, evaluate_claims
 
@@ -46,6 +53,23 @@ def calibrate_reconstruction(out: str | Path | None, budget: int = 40, *, trials
     :func:`weaverbots.tuning.calibration.calibrate`, whose result this returns);
     ``confirm_trials`` (default ``3 * trials``) are the trials per point of
     the selection and the confirmation.
+
+    Parameters
+    ----------
+    out : str, Path or None
+        The calibration's folder (None: nothing kept, nothing resumes).
+    budget : int
+        Candidates evaluated.
+    trials : int
+        Trials per point while searching.
+    seed : int
+        Root seed.
+    confirm_trials : int, optional
+        Trials per point of the selection and the confirmation (default ``3 * trials``).
+    workers : int, optional
+        Local workers.
+    engine : str, optional
+        ``fast`` or ``reference``.
     """
     from .reproduce.provenance import sources
     from .tuning.calibration import calibrate, reconstructed_parameters

@@ -35,7 +35,21 @@ GROUPS = ("paper", "random orders", "generated")
 
 @dataclass(frozen=True)
 class Environment:
-    """One environment: a scenario, a layout and a robot count."""
+    """One environment: a scenario, a layout and a robot count.
+
+    Attributes
+    ----------
+    group : str
+        ``paper``, ``random orders`` or ``generated`` (held out).
+    scenario : Scenario
+        Its objects.
+    robots : int
+        Its robot count.
+    layout : str
+        ``leaf``, or ``fixed`` for one random order.
+    layout_seed : int
+        The ``fixed`` order's seed.
+    """
 
     group: str
     scenario: Scenario
@@ -49,7 +63,15 @@ class Environment:
         return f"{self.scenario.name}{order}/{self.robots}"
 
     def params(self, rule: str, **changes) -> Params:
-        """The environment's parameters under ``rule`` (``changes`` on top)."""
+        """The environment's parameters under ``rule`` (``changes`` on top).
+
+        Parameters
+        ----------
+        rule : str
+            The decision rule.
+        **changes
+            Parameters to set on top.
+        """
         sets = {"layout": self.layout, "rule": rule, "robots": self.robots}
         if self.layout == "fixed":
             sets["layout_seed"] = self.layout_seed
@@ -64,7 +86,19 @@ class Environment:
 
 def study_environments(robots: Sequence[int] = (8, 12, 16), orders: int = 2,
                        generated: int = 6, scenarios: Sequence[str] = PAPER_SCENARIOS) -> list[Environment]:
-    """The study's environments, in a fixed order."""
+    """The study's environments, in a fixed order.
+
+    Parameters
+    ----------
+    robots : sequence of int
+        The robot counts of every environment.
+    orders : int
+        Fixed random orders of each paper scenario.
+    generated : int
+        Generated scenarios (held out).
+    scenarios : sequence of str
+        The paper's scenarios used.
+    """
     paper = [load_scenario(s) for s in scenarios]
     envs = [Environment("paper", s, r) for s in paper for r in robots]
     envs += [Environment("random orders", s, r, "fixed", o) for s in paper for o in range(1, orders + 1)
@@ -75,7 +109,13 @@ def study_environments(robots: Sequence[int] = (8, 12, 16), orders: int = 2,
 
 
 def selection(robots: Sequence[int] = (8, 12, 16)) -> list[Environment]:
-    """The environments the new rules' defaults are chosen on (no generated scenario)."""
+    """The environments the new rules' defaults are chosen on (no generated scenario).
+
+    Parameters
+    ----------
+    robots : sequence of int
+        The robot counts of every environment.
+    """
     paper = [load_scenario(s) for s in PAPER_SCENARIOS]
     envs = [Environment("paper", s, r) for s in paper for r in robots]
     envs += [Environment("random orders", s, r, "fixed", o) for s in paper for o in SELECTION_ORDERS

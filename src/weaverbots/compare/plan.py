@@ -23,7 +23,25 @@ HELD_OUT = "generated"
 
 @dataclass(frozen=True)
 class ComparePlan:
-    """What the study runs (the default: about ten minutes on 2 cores)."""
+    """What the study runs (the default: about ten minutes on 2 cores).
+
+    Attributes
+    ----------
+    robots : tuple of int
+        The robot counts of every environment.
+    orders : int
+        Fixed random orders of each paper scenario (the ``fixed`` layout).
+    generated : int
+        Generated scenarios, held out from every choice of default.
+    trials : int
+        Trials per point.
+    tune_budget, tune_trials : int
+        Evaluations of the tuned rvb in each environment, and trials each.
+    confirm_top, confirm_trials : int
+        Tuning candidates confirmed on fresh trials, and trials each.
+    scenarios : tuple of str
+        The paper's scenarios used.
+    """
 
     robots: tuple[int, ...] = (8, 12, 16)
     orders: int = 2

@@ -35,10 +35,27 @@ OUTPUTS = ("results.csv", "summary.csv", "tuned.json", "report.md", "regret.png"
 
 @dataclass
 class CompareResult:
-    """The study's tables and its headline."""
+    """The study's tables and its headline.
 
-    results: Any  #: pandas DataFrame, one row per (environment, rule)
-    summary: Any  #: pandas DataFrame, one row per (group, rule)
+    Attributes
+    ----------
+    results : pandas.DataFrame
+        One row per (environment, rule).
+    summary : pandas.DataFrame
+        One row per (group of environments, rule).
+    tuned : dict
+        The tuned rvb of each environment: its ``alpha``, ``ke_base`` and
+        confirmation (what ``tuned.json`` holds).
+    headline : list of str
+        The findings' sentences, computed from the numbers.
+    out : Path or None
+        The study's folder.
+    figures : list of Path
+        The figure files written.
+    """
+
+    results: Any
+    summary: Any
     tuned: dict
     headline: list = field(default_factory=list)
     out: Path | None = None
@@ -81,11 +98,18 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
         The study's folder: ``store`` (every point), ``tuned.json``,
         ``results.csv``, ``summary.csv``, ``report.md`` and the figures.
     plan : ComparePlan, optional
+        What to run (default: the full study; :meth:`ComparePlan.quick` a first look).
     seed : int
         Root seed of the study's trials; tuning uses ``seed + 1 + i`` for
         environment ``i``, so the tuned rvb is re-run on fresh trials.
     rules : sequence of str, optional
         The rules besides ``rvb-tuned`` (default: the paper's four and the adaptive ones).
+    workers : int, optional
+        Local workers (default: all cores); never changes the numbers.
+    progress : callable, optional
+        ``progress(message)``, called as each stage begins.
+    figures : bool
+        Draw the figures into ``out``.
     engine : str, optional
         ``fast`` or ``reference`` (default: the package's default); outcomes are the same.
     """

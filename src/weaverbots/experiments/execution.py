@@ -78,7 +78,15 @@ class Chunk(NamedTuple):
 
 
 def split_trials(trials: int, chunk_trials: int = CHUNK_TRIALS) -> list[tuple[int, int]]:
-    """``(first, n)`` pieces of ``0 .. trials - 1``, each at most ``chunk_trials`` long, as equal as can be."""
+    """``(first, n)`` pieces of ``0 .. trials - 1``, each at most ``chunk_trials`` long, as equal as can be.
+
+    Parameters
+    ----------
+    trials : int
+        The point's trials.
+    chunk_trials : int
+        The longest piece.
+    """
     check_chunk_trials(chunk_trials)
     pieces = -(-trials // chunk_trials)
     base, extra = divmod(trials, pieces)

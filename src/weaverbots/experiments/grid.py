@@ -168,6 +168,17 @@ class Grid:
 
         ``robots`` may be a spec string (:func:`parse_robots`); ``sets`` maps a
         parameter name to its list of values.
+
+        Parameters
+        ----------
+        scenarios : str or sequence of str
+            Built-in scenario names or TOML files.
+        rules : str or sequence of str
+            Rule names.
+        robots : str, int or iterable of int
+            Robot counts, or a spec such as ``"3..20"``.
+        sets : mapping of str to sequence, optional
+            Each parameter's list of values.
         """
         scen = (scenarios,) if isinstance(scenarios, str) else tuple(str(s) for s in scenarios)
         rls = (rules,) if isinstance(rules, str) else tuple(rules)
@@ -266,6 +277,11 @@ def as_points(spec: Any) -> list[Point]:
 
     A mapping takes the keys of :func:`expand_grid` (``scenarios``, ``rules``,
     ``robots``, ``sets``). A bare :class:`Params` is labelled ``"custom"``.
+
+    Parameters
+    ----------
+    spec : Grid, mapping, or sequence of points, (name, Params) pairs or Params
+        What to run.
     """
     if isinstance(spec, Grid):
         return spec.points()

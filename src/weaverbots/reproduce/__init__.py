@@ -31,21 +31,50 @@ __all__ = ["reproduce", "evaluate_claims", "claim_score", "StudyResult", "StudyP
 
 @dataclass
 class StudyResult:
-    """What a reproduction run produced."""
+    """What a reproduction run produced.
+
+    Attributes
+    ----------
+    out : Path
+        The study's folder.
+    points : pandas.DataFrame
+        One row per point run (all seeds).
+    long : pandas.DataFrame
+        One row per (context, part of a claim, point).
+    contexts : list of Context
+        Every reading, perturbation and seed the claims were judged in.
+    verdicts : dict
+        Context key -> list of Verdict, in the order of
+        :data:`~weaverbots.reproduce.claims.CLAIMS`.
+    across : list of ClaimAcross
+        Each claim across the readings, the fixed orders and the seeds.
+    overrides : dict
+        The what-if parameters applied to every point (``--set``).
+    figures : dict
+        Figure name -> the files written.
+    timings : dict
+        Stage -> seconds.
+    wall_time : float
+        Seconds the run took.
+    computed, reused : int
+        Points computed by this run, and read back from the stores.
+    digest : str
+        A digest of the numbers and code the verdicts come from (see :func:`digest`).
+    """
 
     out: Path
-    points: object  #: pandas DataFrame, one row per point run (all seeds)
-    long: object  #: DataFrame, one row per (context, part, point)
+    points: object
+    long: object
     contexts: list
-    verdicts: dict  #: context key -> list of Verdict, in the order of CLAIMS
-    across: list  #: list of readings.ClaimAcross
+    verdicts: dict
+    across: list
     overrides: dict = field(default_factory=dict)
     figures: dict = field(default_factory=dict)
-    timings: dict = field(default_factory=dict)  #: stage -> seconds
+    timings: dict = field(default_factory=dict)
     wall_time: float = 0.0
     computed: int = 0
     reused: int = 0
-    digest: str = ""  #: of the numbers and code the verdicts come from (see :func:`digest`)
+    digest: str = ""
 
 
 #: Columns the claims read, kept in the long table.
@@ -232,6 +261,10 @@ def evaluate_claims(overrides: dict[str, Any] | None = None, seed: int = 0, tria
         The reading: ``leaf``, ``shuffled`` or ``fixed`` (with its order's seed).
     quick : bool
         The coarse grid of :meth:`StudyPlan.quick` (True) or the full grid.
+    workers : int, optional
+        Local workers (default: all cores); never changes the numbers.
+    engine : str, optional
+        ``fast`` or ``reference``; outcomes are the same.
 
     Returns
     -------
@@ -253,7 +286,15 @@ def evaluate_claims(overrides: dict[str, Any] | None = None, seed: int = 0, tria
 def claim_score(verdicts: list[Verdict], partly: float = 0.5) -> float:
     """Claims that hold, plus ``partly`` for each that partly holds (an
     inconclusive claim, like one that does not hold, scores nothing: the
-    data did not show it)."""
+    data did not show it).
+
+    Parameters
+    ----------
+    verdicts : list of Verdict
+        As :func:`evaluate_claims` returns them.
+    partly : float
+        The score of a claim that partly holds.
+    """
     from .grades import PARTLY
 
     return sum(1.0 if v.verdict == HOLDS else partly if v.verdict == PARTLY else 0.0 for v in verdicts)

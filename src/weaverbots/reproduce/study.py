@@ -85,7 +85,25 @@ class Grid:
 
 @dataclass(frozen=True)
 class StudyPlan:
-    """What to run: the grids, the ensemble size, the seeds and perturbations."""
+    """What to run: the grids, the ensemble size, the seeds and perturbations.
+
+    Attributes
+    ----------
+    full : Grid
+        The grid of the readings ``leaf`` and ``shuffled``.
+    coarse : Grid
+        The grid of each fixed random order and of the perturbations.
+    orders : int
+        Fixed random orders (the ``fixed`` layout's seeds 1 .. orders).
+    seeds : int
+        Root seeds each reading is judged at (the run's seed and the next ones).
+    perturbations : tuple of (str, value)
+        Reconstructed parameters moved one at a time (the sensitivity study).
+    alt_sensitivity_robots : int or None
+        A second robot count for the sensitivity study, or None.
+    vector : bool
+        SVG beside each PNG (the quick plan draws PNG only: its figures are a first look).
+    """
 
     full: Grid = Grid(ROBOTS, ALPHAS, KE_BASES)
     coarse: Grid = Grid(COARSE_ROBOTS, COARSE_ALPHAS, COARSE_KE_BASES, leaf2_robots=COARSE_LEAF2_ROBOTS)
@@ -93,7 +111,6 @@ class StudyPlan:
     seeds: int = SEEDS
     perturbations: tuple = PERTURBATIONS
     alt_sensitivity_robots: int | None = ALT_SENSITIVITY_ROBOTS
-    #: SVG beside each PNG (the quick plan draws PNG only: its figures are a first look)
     vector: bool = True
 
     @classmethod

@@ -75,6 +75,33 @@ class RuleRegistry:
         builtin: bool = False,
         replace: bool = False,
     ) -> Rule:
+        """Register ``choose`` (and its compiled ``kernel``) under ``name``.
+
+        :func:`register_rule`, :func:`weaverbots.rules.compiled.kernel_rule`
+        and :func:`weaverbots.rules.memory.memory_rule` are the ways a user
+        registers a rule; they call this.
+
+        Parameters
+        ----------
+        name : str
+            A word without spaces, commas, ``=`` or brackets.
+        choose : callable
+            ``choose(values, rng, params) -> int``, run by the reference engine.
+        kernel : optional
+            The compiled kernel the fast engine runs; given as its own
+            ``choose``, the reference engine runs it through its Python twin.
+        description : str
+            One line for listings (default: the first line of ``choose``'s docstring).
+        builtin : bool
+            One of the package's own rules, which a user cannot replace.
+        replace : bool
+            Replace a user's rule already registered under ``name`` (else an error).
+
+        Returns
+        -------
+        Rule
+            The registered rule.
+        """
         if not isinstance(name, str) or not name or any(c.isspace() or c in ",=[]" for c in name):
             raise RuleError(f"rule name {name!r} is not allowed; use a word without spaces, commas, '=' or brackets")
         if name in self._rules and not replace:
@@ -94,18 +121,32 @@ class RuleRegistry:
         return rule
 
     def get(self, name: str) -> Rule:
+        """The rule registered under ``name``; an unknown name is a :class:`~weaverbots.errors.RuleError`.
+
+        Parameters
+        ----------
+        name : str
+            The rule's name.
+        """
         try:
             return self._rules[name]
         except KeyError:
             raise RuleError(f"rule: {name!r} is not a known rule; known: {', '.join(self.names())}") from None
 
     def unregister(self, name: str) -> None:
-        """Remove a user's rule (the paper's rules stay)."""
+        """Remove a user's rule (the paper's rules stay); an unknown name is no error.
+
+        Parameters
+        ----------
+        name : str
+            The rule's name.
+        """
         if name in self._rules and self._rules[name].builtin:
             raise RuleError(f"rule {name!r} is one of the paper's rules and cannot be removed")
         self._rules.pop(name, None)
 
     def names(self) -> list[str]:
+        """Every registered rule's name, in the order they were registered."""
         return list(self._rules)
 
     def __contains__(self, name: object) -> bool:

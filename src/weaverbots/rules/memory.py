@@ -77,35 +77,121 @@ class MemoryRule:
     size: int = 1
 
     def start(self, memory: np.ndarray, params) -> None:
-        """The trial starts: set the initial memory (it is all zeros before)."""
+        """The trial starts: set the initial memory (it is all zeros before).
+
+        Parameters
+        ----------
+        memory : ndarray of float64, shape (size,)
+            The robot's memory, changed in place.
+        params : Params
+            The point's parameters.
+        """
 
     def choose(self, values: np.ndarray, rng, params, memory: np.ndarray, t: int) -> int:
-        """End of S: the target object (as ``choose(values, rng, params)`` of a plain rule)."""
+        """End of S: the target object (as ``choose(values, rng, params)`` of a plain rule).
+
+        Parameters
+        ----------
+        values : ndarray of float64
+            The scan: ``V_i`` of every object, read-only.
+        rng : TrialRandom
+            The trial's stream, the only randomness a rule may use.
+        params : Params
+            The point's parameters.
+        memory : ndarray of float64, shape (size,)
+            The robot's memory, changed in place.
+        t : int
+            The step.
+
+        Returns
+        -------
+        int
+            The index of the object to move to, in ``0 .. N-1``.
+        """
         raise NotImplementedError
 
     def join(self, memory: np.ndarray, occupancy: int, t: int, params) -> int | None:
-        """Entered W at an object now holding ``occupancy`` robots; the wait in steps, or None for ``w_time``."""
+        """Entered W at an object now holding ``occupancy`` robots; the wait in steps, or None for ``w_time``.
+
+        Parameters
+        ----------
+        memory : ndarray of float64, shape (size,)
+            The robot's memory, changed in place.
+        occupancy : int
+            ``N_i`` of the object, the robot counted.
+        t : int
+            The step.
+        params : Params
+            The point's parameters.
+        """
         return None
 
     def full(self, memory: np.ndarray, t: int, params) -> None:
-        """Turned back at a full object."""
+        """Turned back at a full object.
+
+        Parameters
+        ----------
+        memory : ndarray of float64, shape (size,)
+            The robot's memory, changed in place.
+        t : int
+            The step.
+        params : Params
+            The point's parameters.
+        """
 
     def others_join(self, memory: np.ndarray, occupancy: int, t: int, params) -> None:
-        """Others joined its object while it waited; ``occupancy`` is ``N_i`` at the step's end."""
+        """Others joined its object while it waited.
+
+        Parameters
+        ----------
+        memory : ndarray of float64, shape (size,)
+            The robot's memory, changed in place.
+        occupancy : int
+            ``N_i`` of its object at the step's end.
+        t : int
+            The step.
+        params : Params
+            The point's parameters.
+        """
 
     def give_up(self, memory: np.ndarray, occupancy: int, t: int, params) -> None:
-        """The wait ran out; ``occupancy`` counts the robot itself (1: it waited alone)."""
+        """The wait ran out.
+
+        Parameters
+        ----------
+        memory : ndarray of float64, shape (size,)
+            The robot's memory, changed in place.
+        occupancy : int
+            ``N_i`` of its object, the robot itself counted (1: it waited alone).
+        t : int
+            The step.
+        params : Params
+            The point's parameters.
+        """
 
     def compiled(self, params):
         """``(kernel, rule_params)`` for the fast engine, or None (plain Python).
 
         ``kernel`` is a Numba dispatcher, or the name of a kernel the engines
         hold (the built-in rules': ``"adaptive"``).
+
+        Parameters
+        ----------
+        params : Params
+            The point's parameters (``rule_params`` is made from them).
         """
         return None
 
     def display(self, memory: np.ndarray, params) -> dict[str, float]:
-        """What the trial views show of one robot's memory: name -> number."""
+        """What the trial views show of one robot's memory: name -> number.
+
+        Parameters
+        ----------
+        memory : ndarray of float64, shape (size,)
+            The robot's memory.
+        params : Params
+            The point's parameters.
+        """
         return {f"m{j}": float(v) for j, v in enumerate(memory)}
 
     def reads(self) -> frozenset[str] | None:
@@ -138,6 +224,9 @@ class KernelMemoryRule(MemoryRule):
         (after ``constants``).
     constants : sequence of float
         Numbers put first in ``rule_params`` (for example flags of a family of rules).
+    shown : sequence of str
+        A name for each number of the memory, as the trial views show it (an
+        empty name hides that number; none given: ``m0``, ``m1``, ...).
     """
 
     def __init__(self, kernel, size: int, fields: Sequence[str] = (), constants: Sequence[float] = (),
@@ -158,7 +247,13 @@ class KernelMemoryRule(MemoryRule):
         return frozenset(self.fields)
 
     def rule_params(self, params) -> np.ndarray:
-        """The ``float64`` array the kernel reads its parameters from."""
+        """The ``float64`` array the kernel reads its parameters from.
+
+        Parameters
+        ----------
+        params : Params
+            The point's parameters: ``constants``, then the values of ``fields``.
+        """
         try:  # checked here, not at registration: rules/ sits below params.py
             values = tuple(float(getattr(params, f)) for f in self.fields)
         except AttributeError as exc:
@@ -209,7 +304,20 @@ class KernelMemoryRule(MemoryRule):
 
 
 def memory_rule(name: str, rule: MemoryRule, *, description: str = "", replace: bool = False) -> Rule:
-    """Register a rule with memory under ``name`` (a :class:`MemoryRule` instance)."""
+    """Register a rule with memory under ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The rule's name, as ``--rule`` and ``Params(rule=...)`` take it.
+    rule : MemoryRule
+        An instance of a :class:`MemoryRule` subclass.
+    description : str
+        One line for ``weaverbots scenarios`` and the help (default: the
+        first line of the class's docstring).
+    replace : bool
+        Replace a rule already registered under ``name`` (else an error).
+    """
     if not isinstance(rule, MemoryRule):
         raise RuleError(f"rule {name!r}: a memory rule must be a MemoryRule instance, not {type(rule).__name__}")
     if isinstance(rule.size, bool) or not isinstance(rule.size, int) or rule.size < 1:
@@ -226,6 +334,7 @@ def memory_kernel_rule(name: str, kernel, *, size: int, fields: Sequence[str] = 
     Parameters
     ----------
     name : str
+        The rule's name.
     kernel : numba dispatcher
         ``kernel(event, t, memory, values, target, occupancy, state, rule_params) -> int64``.
     size : int
@@ -246,6 +355,11 @@ def memory_of(rule: Rule) -> MemoryRule | None:
 
     A rule from a plugin file is registered wrapped (its ``choose`` holds the
     user's object as ``.choose``, :class:`weaverbots.rules.plugins.UserRule`).
+
+    Parameters
+    ----------
+    rule : Rule
+        A registered rule (``weaverbots.rules.get(name)``).
     """
     choose = rule.choose
     if not isinstance(choose, MemoryRule):
@@ -260,6 +374,11 @@ def parameters_read(rule: Rule) -> frozenset[str] | None:
     (:data:`weaverbots.params.RULE_PARAMETERS`); a rule with memory says what
     it reads (:meth:`MemoryRule.reads`); a plain Python rule of a user says
     nothing, so any value is allowed for it.
+
+    Parameters
+    ----------
+    rule : Rule
+        A registered rule.
     """
     if rule.builtin:
         return frozenset()
@@ -277,8 +396,18 @@ class TrialMemory:
     Attributes
     ----------
     memory : ndarray, shape (robots, size)
+        Every robot's memory, one row each.
     wait : list of int
         Each robot's current wait (``w_time`` unless its rule set one).
+
+    Parameters
+    ----------
+    rule : MemoryRule
+        The point's rule.
+    params : Params
+        The point's parameters.
+    n_objects : int
+        The objects of the trial.
     """
 
     def __init__(self, rule: MemoryRule, params, n_objects: int):
@@ -292,10 +421,35 @@ class TrialMemory:
             rule.start(self.memory[r], params)
 
     def choose(self, r: int, values, rng, t: int) -> int:
+        """Robot ``r``'s scan ended: its rule's choice (:meth:`MemoryRule.choose`).
+
+        Parameters
+        ----------
+        r : int
+            The robot.
+        values : ndarray of float64
+            The scan.
+        rng : TrialRandom
+            The trial's stream.
+        t : int
+            The step.
+        """
         return self.rule.choose(values, rng, self.params, self.memory[r], t)
 
     def join(self, r: int, target: int, occupancy: int, t: int) -> None:
-        """Robot ``r`` entered W at ``target`` (``occupancy`` counts it); its wait is set."""
+        """Robot ``r`` entered W at ``target``; its wait is set.
+
+        Parameters
+        ----------
+        r : int
+            The robot.
+        target : int
+            The object it waits at.
+        occupancy : int
+            ``N_i`` of the object, the robot counted.
+        t : int
+            The step.
+        """
         self.arrivals[target] += 1
         self.sensed[r] = int(self.arrivals[target])
         w = self.rule.join(self.memory[r], int(occupancy), t, self.params)
@@ -306,13 +460,43 @@ class TrialMemory:
         self.wait[r] = int(w)
 
     def full(self, r: int, t: int) -> None:
+        """Robot ``r`` turned back at a full object.
+
+        Parameters
+        ----------
+        r : int
+            The robot.
+        t : int
+            The step.
+        """
         self.rule.full(self.memory[r], t, self.params)
 
     def give_up(self, r: int, occupancy: int, t: int) -> None:
+        """Robot ``r``'s wait ran out.
+
+        Parameters
+        ----------
+        r : int
+            The robot.
+        occupancy : int
+            ``N_i`` of its object, the robot counted.
+        t : int
+            The step.
+        """
         self.rule.give_up(self.memory[r], int(occupancy), t, self.params)
 
     def step_end(self, robots, occupancy, t: int) -> None:
-        """``others_join`` for every waiting robot that senses new arrivals at its object, in index order."""
+        """``others_join`` for every waiting robot that senses new arrivals at its object, in index order.
+
+        Parameters
+        ----------
+        robots : sequence of Robot
+            The trial's robots (the reference engine's).
+        occupancy : ndarray of int
+            ``N_i`` of every object at the step's end.
+        t : int
+            The step.
+        """
         for robot in robots:
             if robot.state == 3 and self.arrivals[robot.target] > self.sensed[robot.index]:  # State.W
                 self.sensed[robot.index] = int(self.arrivals[robot.target])

@@ -27,6 +27,17 @@ class Plugin:
     ``registered`` holds the very :class:`~weaverbots.rules.Rule` objects, so
     that a rule replaced since (by another version of the file, or by hand)
     is not taken for this plugin's.
+
+    Attributes
+    ----------
+    module : str
+        The name it was imported under (from the file's name and a hash of its source).
+    path : str
+        The file.
+    source : str
+        Its text, as sent to worker processes and Dask workers.
+    registered : tuple of Rule
+        The rules it registered.
     """
 
     module: str
@@ -85,6 +96,15 @@ class UserRule:
     :class:`~weaverbots.errors.UserCodeError`, in this process as in a worker
     process or on a Dask worker (it pickles), with the original kept as its
     cause for ``--debug``.
+
+    Parameters
+    ----------
+    name : str
+        The rule's name.
+    choose : callable
+        The user's ``choose(values, rng, params)``.
+    path : str
+        The plugin file it came from.
     """
 
     def __init__(self, name: str, choose, path: str):
@@ -142,6 +162,15 @@ def execute(module: str, path: str, source: str) -> tuple:
     so that its errors name it (:class:`UserRule`). An error of the file's
     own code, ``sys.exit`` included, is one :class:`~weaverbots.errors.UserCodeError`
     naming the file and line.
+
+    Parameters
+    ----------
+    module : str
+        The module name to run it as (:class:`Plugin`'s ``module``).
+    path : str
+        The file, as its errors name it.
+    source : str
+        The file's text.
     """
     from . import registry
 
@@ -199,6 +228,16 @@ def load_plugin(path: str | Path) -> Plugin:
     The rules it registers can then run in worker processes and on Dask
     workers too. Loading the same file again does nothing.
 
+    Parameters
+    ----------
+    path : str or Path
+        The Python file.
+
+    Returns
+    -------
+    Plugin
+        The loaded file and the rules it registered.
+
     Raises
     ------
     weaverbots.errors.UserCodeError
@@ -231,7 +270,13 @@ def load_plugin(path: str | Path) -> Plugin:
 
 
 def plugins_for(rules) -> tuple[list[Plugin], list[str]]:
-    """The plugins that registered these rules, and the user's rules no plugin registered."""
+    """The plugins that registered these rules, and the user's rules no plugin registered.
+
+    Parameters
+    ----------
+    rules : iterable of str
+        Rule names (the paper's and the package's own rules need no plugin).
+    """
     from . import registry
 
     needed = {r for r in rules if not registry.get(r).builtin}
@@ -243,11 +288,23 @@ def plugins_for(rules) -> tuple[list[Plugin], list[str]]:
 
 
 def execute_all(plugins: list[tuple[str, str, str]]) -> None:
-    """Run plugins given as ``(module, path, source)``: a worker's start-up."""
+    """Run plugins given as ``(module, path, source)``: a worker's start-up.
+
+    Parameters
+    ----------
+    plugins : list of (str, str, str)
+        As :func:`specs` gives them.
+    """
     for module, path, source in plugins:
         execute(module, path, source)
 
 
 def specs(plugins: list[Plugin]) -> list[tuple[str, str, str]]:
-    """Plugins as plain, picklable ``(module, path, source)`` triples."""
+    """Plugins as plain, picklable ``(module, path, source)`` triples.
+
+    Parameters
+    ----------
+    plugins : list of Plugin
+        Loaded plugins.
+    """
     return [(p.module, p.path, p.source) for p in plugins]

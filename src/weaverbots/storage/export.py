@@ -16,6 +16,13 @@ def export_table(df, csv: str | Path | None = None, parquet: str | Path | None =
     counts) are written as JSON text in CSV; in Parquet ``state_units`` stays a
     list of floats and the dicts are JSON text. NaN is an empty CSV cell and a
     Parquet null.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Result rows (:func:`weaverbots.results.rows_to_dataframe`).
+    csv, parquet : str or Path, optional
+        The files to write (Parquet needs pyarrow); either, both or neither.
     """
     written = []
     flat = _flat(df)

@@ -19,7 +19,13 @@ from .schema import FORMAT, MANIFEST_FILE, READABLE_VERSIONS, STORE_FILE, STORE_
 
 
 def store_path(folder: str | Path) -> Path:
-    """The SQLite file of the store in ``folder``."""
+    """The SQLite file of the store in ``folder``.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The store's folder.
+    """
     return Path(folder) / STORE_FILE
 
 
@@ -37,6 +43,11 @@ def inspect_store(folder: str | Path) -> dict[str, str] | None:
     Opens the file read-only, so a folder that turns out to hold another run's
     store, or something that is not a store, is left exactly as it was. The
     returned dict also holds ``store_version``, the store's format.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The folder to look at.
 
     Raises
     ------
@@ -86,6 +97,13 @@ def check_compatible(folder: str | Path, seed: int, trials: int) -> dict[str, st
     hold rows of the current dynamics version. Returns the store's meta
     (None when there is no store yet).
 
+    Parameters
+    ----------
+    folder : str or Path
+        The folder to look at.
+    seed, trials : int
+        The run's root seed and trials per point.
+
     Raises
     ------
     StoreError
@@ -100,7 +118,17 @@ def check_compatible(folder: str | Path, seed: int, trials: int) -> dict[str, st
 
 def check_same_run(folder: str | Path, meta: Mapping[str, str], seed: int, trials: int) -> None:
     """A :class:`StoreError` unless the store's ``meta`` says this run (its ``seed``,
-    ``trials`` and dynamics version) may add points to it."""
+    ``trials`` and dynamics version) may add points to it.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The store's folder, as the error names it.
+    meta : mapping of str to str
+        The store's meta (:func:`inspect_store`).
+    seed, trials : int
+        The run's root seed and trials per point.
+    """
     have = (int(meta["seed"]), int(meta["trials"]))
     if have != (seed, trials):
         raise StoreError(
@@ -120,6 +148,11 @@ def make_folder(folder: str | Path) -> list[Path]:
 
     Returns the folders made, deepest first (none if it was there), for
     :func:`remove_made` to take away should the store not be made.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The folder to make.
     """
     folder = Path(folder)
     made = []
@@ -138,7 +171,13 @@ def make_folder(folder: str | Path) -> list[Path]:
 
 
 def remove_made(made: list[Path]) -> None:
-    """Remove folders :func:`make_folder` made, deepest first, if they are still empty."""
+    """Remove folders :func:`make_folder` made, deepest first, if they are still empty.
+
+    Parameters
+    ----------
+    made : list of Path
+        What :func:`make_folder` returned.
+    """
     for p in made:
         try:
             p.rmdir()

@@ -25,7 +25,13 @@ class PreparedRows(list):
 
 @dataclass(frozen=True)
 class RawJSON:
-    """JSON text that is already encoded (stored as it is, not encoded again)."""
+    """JSON text that is already encoded (stored as it is, not encoded again).
+
+    Parameters
+    ----------
+    text : str
+        The JSON text.
+    """
 
     text: str
 
@@ -42,6 +48,19 @@ class ResultStore:
         Trials per point.
     store_version : int
         The store's format (see :mod:`weaverbots.storage.schema`).
+
+    Parameters
+    ----------
+    folder : Path
+        The store's folder.
+    con : sqlite3.Connection
+        The open database.
+    meta : mapping of str to str
+        The store's ``meta`` table (``seed``, ``trials``, ...).
+    readonly : bool
+        Opened for reading only.
+    store_version : int
+        The store's format.
     """
 
     def __init__(self, folder: Path, con: sqlite3.Connection, meta: Mapping[str, str], readonly: bool,
@@ -86,7 +105,15 @@ class ResultStore:
                ) -> tuple[dict[str, dict[str, Any]], dict[str, list[int]]]:
         """The stored rows of these points computed under ``dynamics`` (default: the
         current version), and the points stored under other versions only, with
-        those versions: rows that must not be reused."""
+        those versions: rows that must not be reused.
+
+        Parameters
+        ----------
+        identities : iterable of str
+            The points' canonical parameter JSON (their keys).
+        dynamics : int, optional
+            The dynamics version whose rows may be reused (default: the current one).
+        """
         dyn = _dynamics.DYNAMICS_VERSION if dynamics is None else dynamics
         wanted = set(identities)
         found, others = {}, {}
@@ -104,6 +131,12 @@ class ResultStore:
 
         Each point is whole or absent, never half there: the transaction
         holds complete rows only, and commits all of them or none.
+
+        Parameters
+        ----------
+        rows : sequence of mapping, or PreparedRows
+            Result rows of this store's seed and trials (:func:`weaverbots.results.result_row`),
+            or rows already :meth:`prepare`-d.
         """
         self._check_writable()
         return self._commit(self.prepare(rows))
@@ -114,6 +147,17 @@ class ResultStore:
 
         The same as :meth:`put_many` then :meth:`end_run`, one commit cheaper.
         ``points_before`` is how many points the run stored before these.
+
+        Parameters
+        ----------
+        run_id : int
+            The run, as :meth:`begin_run` returned it.
+        rows : sequence of mapping, or PreparedRows
+            Its last points, as :meth:`put_many` takes them.
+        points_before : int
+            How many points the run stored before these.
+        status : str
+            The run's end: ``complete``, ``interrupted`` or ``failed``.
         """
         self._check_writable()
         new = self._commit(self.prepare(rows), (run_id, status, points_before))
@@ -125,6 +169,11 @@ class ResultStore:
 
         :meth:`put_many` and :meth:`finish_run` take these as they are, so a
         sweep can encode points as they finish and keep its commits short.
+
+        Parameters
+        ----------
+        rows : sequence of mapping, or PreparedRows
+            Result rows (rows already prepared are returned as they are).
         """
         if isinstance(rows, PreparedRows):
             return rows
@@ -209,6 +258,17 @@ class ResultStore:
         """Record the start of a run in the manifest; returns its ``run_id``.
 
         ``grid`` is any JSON-ready description, or a :class:`RawJSON` text.
+
+        Parameters
+        ----------
+        command : JSON-ready
+            The command line or call that started the run.
+        grid : JSON-ready or RawJSON
+            The grid it sweeps.
+        engine, version : str
+            The engine and the package's version.
+        points_total, points_reused : int
+            The run's points, and how many of them the store already had.
         """
         self._check_writable()
         grid_text = grid.text if isinstance(grid, RawJSON) else json.dumps(grid)
@@ -224,7 +284,17 @@ class ResultStore:
         return int(cur.lastrowid)
 
     def end_run(self, run_id: int, *, points_computed: int, status: str = "complete") -> None:
-        """Record the end of a run in the manifest."""
+        """Record the end of a run in the manifest.
+
+        Parameters
+        ----------
+        run_id : int
+            The run, as :meth:`begin_run` returned it.
+        points_computed : int
+            How many points the run computed and stored.
+        status : str
+            The run's end: ``complete``, ``interrupted`` or ``failed``.
+        """
         self._check_writable()
         self._commit([], (run_id, status, points_computed))
         self.write_manifest()
@@ -233,6 +303,11 @@ class ResultStore:
         """The manifest: every run recorded in the store, oldest first.
 
         With ``decode=False`` the ``command`` and ``grid`` stay JSON text.
+
+        Parameters
+        ----------
+        decode : bool
+            Decode ``command`` and ``grid`` from their JSON text.
         """
         with self._reading():
             cur = self._con.execute("SELECT * FROM runs ORDER BY run_id")
@@ -247,7 +322,13 @@ class ResultStore:
         return out
 
     def manifest(self, decode: bool = True) -> dict[str, Any]:
-        """The store's description and its runs, as written to ``manifest.json``."""
+        """The store's description and its runs, as written to ``manifest.json``.
+
+        Parameters
+        ----------
+        decode : bool
+            Decode each run's ``command`` and ``grid`` from their JSON text.
+        """
         return {"format": FORMAT, "store_version": self.store_version,
                 **{k: self.meta[k] for k in sorted(self.meta) if k != "store_version"},
                 "seed": self.seed, "trials": self.trials, "points": len(self), "runs": self.runs(decode)}

@@ -122,7 +122,13 @@ OBJECTIVES: dict[str, Objective] = {
 
 
 def parse_objectives(names: Sequence[str] | str) -> tuple[Objective, ...]:
-    """Objectives by name (``rate``, ``time``, ``restricted-time``); several make a Pareto study."""
+    """Objectives by name (``rate``, ``time``, ``restricted-time``); several make a Pareto study.
+
+    Parameters
+    ----------
+    names : str or sequence of str
+        Objective names, each possibly a comma-separated list.
+    """
     items = [names] if isinstance(names, str) else list(names)
     out: list[Objective] = []
     for item in items:

@@ -59,7 +59,13 @@ class TuneResult:
         Parameter importances (PED-ANOVA) per objective.
     spec : dict
         The study's settings (:meth:`~weaverbots.tuning.study.TuneSpec.record`).
+    budget : int
+        The evaluations the study was run to.
+    confirm_trials, confirm_seed : int
+        Trials of each confirmation, and their root seed (derived from the
+        study's, :func:`~weaverbots.tuning.study.confirm_seed`).
     figures : list of Path
+        The figure files written.
     computed_now : int
         Evaluations recorded by this run (0 for a finished study rerun).
     """
@@ -171,6 +177,7 @@ def tune(scenario, rule: str, robots, space: Sequence[str], *, sets: Mapping[str
     scenario : str or Scenario
         Built-in name, scenario file, or a :class:`~weaverbots.scenarios.Scenario`.
     rule : str
+        The decision rule tuned.
     robots : int, str or list of int
         With several counts, a candidate's objective is its mean over them.
     space : list of str
@@ -194,6 +201,12 @@ def tune(scenario, rule: str, robots, space: Sequence[str], *, sets: Mapping[str
         Candidates re-evaluated, and trials each (default ``4 * trials``).
     over : mapping, optional
         Parameters each candidate is averaged over (e.g. ``{"layout_seed": [1, 2, 3]}``).
+    figures : bool
+        Draw the figures into ``out``.
+    command : JSON-ready, optional
+        The command line to record in the results store's manifest.
+    progress : callable, optional
+        ``progress(recorded, total)``, called after every batch of evaluations.
 
     Returns
     -------

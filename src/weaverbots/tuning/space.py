@@ -159,7 +159,13 @@ def _number(name: str, text: str, spec: str) -> float:
 
 
 def parse_space(items: Sequence[str] | Sequence[Dimension]) -> tuple[Dimension, ...]:
-    """Every ``--space`` item; a parameter named twice is an error."""
+    """Every ``--space`` item; a parameter named twice is an error.
+
+    Parameters
+    ----------
+    items : sequence of str or Dimension
+        ``name=lo..hi[:log|:int]`` or ``name=a,b`` items (or dimensions already parsed).
+    """
     dims = tuple(d if isinstance(d, Dimension) else parse_dimension(d) for d in items)
     if not dims:
         raise ParameterError("space", [], "nothing to tune; allowed: one or more --space name=lo..hi")

@@ -71,7 +71,13 @@ def sampler_seed(seed: int, n: int, stream: str = "") -> int:
 
 
 def confirm_seed(seed: int) -> int:
-    """The root seed of the confirmation trials of a study with root ``seed``."""
+    """The root seed of the confirmation trials of a study with root ``seed``.
+
+    Parameters
+    ----------
+    seed : int
+        The study's root seed.
+    """
     return derived_seed("confirm", seed)
 
 
@@ -116,12 +122,28 @@ class TuneSpec:
     stream: str = ""
 
     def params(self, values: Mapping[str, Any], robots: int | None = None, **extra: Any) -> Params:
-        """The parameters of a candidate at one robot count."""
+        """The parameters of a candidate at one robot count.
+
+        Parameters
+        ----------
+        values : mapping of str to value
+            The candidate's tuned parameters.
+        robots : int, optional
+            The robot count (default: the study's first).
+        **extra
+            More parameters (an ``over`` value).
+        """
         return self.scenario.params(rule=self.rule, robots=self.robots[0] if robots is None else robots,
                                     **self.fixed, **extra, **values)
 
     def points(self, values: Mapping[str, Any]) -> list[Point]:
-        """A candidate's points: robot counts x each ``over`` list."""
+        """A candidate's points: robot counts x each ``over`` list.
+
+        Parameters
+        ----------
+        values : mapping of str to value
+            The candidate's tuned parameters.
+        """
         names = [n for n, _ in self.over]
         out = []
         for robots, *vals in itertools.product(self.robots, *(v for _, v in self.over)):
@@ -129,6 +151,7 @@ class TuneSpec:
         return out
 
     def distributions(self) -> dict:
+        """Optuna's distribution of every tuned parameter, by name."""
         return {d.name: d.distribution() for d in self.space}
 
     def record(self) -> dict[str, Any]:
@@ -157,7 +180,31 @@ def make_spec(scenario: str | Scenario, rule: str, robots: Any, space: Sequence[
               *, sets: Mapping[str, Any] | None = None, objectives: Sequence[str] | str = "rate",
               trials: int = 500, seed: int = 0, batch: int = BATCH,
               over: Mapping[str, Sequence[Any]] | None = None, stream: str = "") -> TuneSpec:
-    """A checked :class:`TuneSpec` from loose inputs; every mistake is a :class:`ParameterError`."""
+    """A checked :class:`TuneSpec` from loose inputs; every mistake is a :class:`ParameterError`.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        Built-in name, scenario file, or a scenario.
+    rule : str
+        The decision rule tuned.
+    robots : int, str or list of int
+        Robot counts (a spec such as ``"8,12"`` too).
+    space : sequence of str or Dimension
+        What is tuned (:func:`~weaverbots.tuning.space.parse_space`).
+    sets : mapping, optional
+        Fixed parameters.
+    objectives : str or sequence of str
+        ``rate``, ``time``, ``restricted-time``.
+    trials, seed : int
+        Trials per evaluation and root seed.
+    batch : int
+        Evaluations asked and run together.
+    over : mapping, optional
+        Parameters each candidate is averaged over.
+    stream : str
+        Names this study's suggestions apart when several studies share a seed.
+    """
     from ..experiments import parse_robots
     from ..checks import check_seed, check_trials
 
@@ -284,7 +331,13 @@ class Tuner:
                                           multivariate=True, constant_liar=True)
 
     def next_batch(self, budget: int) -> list[Candidate]:
-        """The candidates of the next batch not yet recorded (empty once ``budget`` trials are)."""
+        """The candidates of the next batch not yet recorded (empty once ``budget`` trials are).
+
+        Parameters
+        ----------
+        budget : int
+            The study's evaluations in all.
+        """
         import optuna
 
         trials = self.recorded()
@@ -312,7 +365,17 @@ class Tuner:
     def tell(self, cand: Candidate, rows: Sequence[Mapping[str, Any]], extra: Mapping[str, Any] | None = None) -> None:
         """Record a candidate's evaluation (its points' result rows), in one transaction.
 
-        ``extra`` is kept with the trial (JSON-ready user attributes)."""
+        ``extra`` is kept with the trial (JSON-ready user attributes).
+
+        Parameters
+        ----------
+        cand : Candidate
+            The evaluated candidate (from :meth:`next_batch`).
+        rows : sequence of mapping
+            Result rows of its points.
+        extra : mapping, optional
+            JSON-ready attributes kept with the trial.
+        """
         import optuna
         from optuna.trial import TrialState, create_trial
 
@@ -386,6 +449,21 @@ def run_tuners(tuners: Sequence[Tuner], budget: int, *, store=None, workers: int
     All tuners must share trials and seed (one results store). Returns the
     number of trials recorded by this call. ``progress(recorded, total)`` is
     called after every batch.
+
+    Parameters
+    ----------
+    tuners : sequence of Tuner
+        The studies, of one trial count and seed.
+    budget : int
+        Evaluations per study.
+    store : ResultStore, optional
+        Where the evaluations' points are kept.
+    workers, scheduler, engine
+        As for :func:`weaverbots.experiments.run_sweep`.
+    command : JSON-ready, optional
+        The command line for the store's manifest.
+    progress : callable, optional
+        ``progress(recorded, total)``, called after every batch.
     """
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise ParameterError("budget", budget, "allowed: a positive integer (evaluations)")
