@@ -107,8 +107,10 @@ def run_chunk(params: Params, trials: int, seed: int, first: int, engine: str,
     chunk's streams from it (and refuses one of another point).
     """
     from ..engines import run_trials
+    from ..rules.usercode import running
 
-    return run_trials(params, trials, seed, first=first, engine=engine, point_seed=point_seed)
+    with running(params.rule):  # a user's compiled kernel failing inside the fast engine: said as the rule's
+        return run_trials(params, trials, seed, first=first, engine=engine, point_seed=point_seed)
 
 
 def pack(chunks: Sequence[Chunk], max_trials: int, parallelism: int = 0) -> list[tuple[Chunk, ...]]:
@@ -190,24 +192,14 @@ def choose_backend(engine: str, workers: int, scheduler: Any, rules: Sequence[st
         unsendable = plugins_for(rules)[1]
         if engine in FAMILIES:
             # An engine family never runs in threads (the embodied world's physics is not
-            # thread-safe, and holds the GIL anyway). A rule of the package itself (an adaptive
-            # one) is known in a spawned process as it is here; a rule registered in this process
-            # only is not: then one worker, here.
-            unsendable = [r for r in unsendable if not _packaged(r)]
+            # thread-safe, and holds the GIL anyway). The package's own rules (shipped, the
+            # adaptive ones too) are known in a spawned process as they are here; a rule
+            # registered in this process only is not: then one worker, here.
             if unsendable:
                 return "serial"
         if not unsendable:  # every rule built in, or from a plugin file the processes load too
             return "processes"
     return "threads"
-
-
-def _packaged(rule: str) -> bool:
-    """A rule that weaverbots' own modules register (on import, in every process)."""
-    from ..rules import registry
-
-    choose = registry.get(rule).choose
-    module = getattr(choose, "__module__", None) or type(choose).__module__
-    return module.startswith("weaverbots.")
 
 
 def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
@@ -239,17 +231,70 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
 
         # spawn, chosen here and not globally: forking a process that may hold
         # threads (a Dask client, a thread pool) is unsafe.
-        from ..rules.plugins import execute_all
-
         pool = cf.ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("spawn"),
-                                      initializer=execute_all, initargs=(list(plugins),))
+                                      initializer=start_worker, initargs=(list(plugins),))
     else:
         pool = cf.ThreadPoolExecutor(min(workers, len(tasks)), thread_name_prefix="weaverbots")
+    finished = False
     try:
         yield from _as_finished(pool, tasks, engine, tick)
+        finished = True
     finally:
-        # On an error or an interrupt, drop what has not started.
-        pool.shutdown(wait=True, cancel_futures=True)
+        stop(pool, finished)
+
+
+def start_worker(plugins: Sequence[tuple[str, str, str]]) -> None:
+    """A worker process's start: it ends with its parent, leaves Ctrl-C to it, and loads the plugins.
+
+    Ctrl-C reaches every process of the terminal's group: the parent stops
+    the sweep (and its workers), so a worker ignores it. Should the parent die
+    outright (``kill -9``), Linux ends the worker too (``PR_SET_PDEATHSIG``),
+    even one running a rule that never returns.
+    """
+    import multiprocessing
+    import os
+    import signal
+
+    from ..rules.plugins import execute_all
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: the worker ends when its parent closes the pool
+        pass
+    if parent is not None and os.getppid() != parent.pid:  # the parent died before that
+        os._exit(1)
+    execute_all(plugins)
+
+
+def stop(pool: cf.Executor, finished: bool) -> None:
+    """Shut a local pool down: after the work, waiting for it; after an error or an
+    interrupt, without waiting for what still runs (a user's rule may never return):
+    what has not started is dropped and worker processes are ended (SIGTERM, then
+    SIGKILL after 2 s). A thread cannot be ended: each is given up to 2 s to finish
+    the chunk it computes (an engine's chunk does), and one still running then
+    (a user's rule that never returns) is left behind for the command line's exit."""
+    if finished:
+        pool.shutdown(wait=True)
+        return
+    import time
+
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + 2.0
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
+    for thread in list(getattr(pool, "_threads", ()) or ()):
+        thread.join(max(0.0, deadline - time.monotonic()))
 
 
 def _as_finished(pool: cf.Executor, tasks: Sequence[Sequence[Chunk]], engine: str,
@@ -455,7 +500,6 @@ def send_rules(client, rules: Sequence[str]) -> None:
     from ..rules.plugins import plugins_for, specs
 
     plugins, unsendable = plugins_for(rules)
-    unsendable = [r for r in unsendable if not _packaged(r)]  # the adaptive rules are there already
     if unsendable:
         raise SchedulerError(
             f"rule: {', '.join(map(repr, unsendable))} is registered in this process only and cannot run on "
