@@ -101,6 +101,36 @@ class RuleRegistry:
         builtin: bool = False,
         replace: bool = False,
     ) -> Rule:
+        """Register ``choose`` (and its compiled ``kernel``) under ``name``.
+
+        :func:`register_rule`, :func:`weaverbots.rules.compiled.kernel_rule`
+        and :func:`weaverbots.rules.memory.memory_rule` are the ways a user
+        registers a rule; they call this. Once the registry is sealed (at
+        import), a rule is a user's: its ``choose`` is wrapped so that its
+        failures name it, and it gets the identity of its code.
+
+        Parameters
+        ----------
+        name : str
+            A word without spaces, commas, ``=`` or brackets.
+        choose : callable
+            ``choose(values, rng, params) -> int``, run by the reference engine.
+        kernel : optional
+            The compiled kernel the fast engine runs; given as its own
+            ``choose``, the reference engine runs it through its Python twin.
+        description : str
+            One line for listings (default: the first line of ``choose``'s docstring).
+        builtin : bool
+            One of the paper's four rules (registered before the seal).
+        replace : bool
+            Replace a user's rule already registered under ``name`` (else an
+            error; weaverbots' own rules are never replaced).
+
+        Returns
+        -------
+        Rule
+            The registered rule.
+        """
         if not isinstance(name, str) or not name or any(c.isspace() or c in ",=[]" for c in name):
             raise RuleError(f"rule name {name!r} is not allowed; use a word without spaces, commas, '=' or brackets")
         if name in self._rules and self._rules[name].shipped:
@@ -133,13 +163,26 @@ class RuleRegistry:
         self._sealed = True
 
     def get(self, name: str) -> Rule:
+        """The rule registered under ``name``; an unknown name is a :class:`~weaverbots.errors.RuleError`.
+
+        Parameters
+        ----------
+        name : str
+            The rule's name.
+        """
         try:
             return self._rules[name]
         except KeyError:
             raise RuleError(f"rule: {name!r} is not a known rule; known: {', '.join(self.names())}") from None
 
     def unregister(self, name: str) -> None:
-        """Remove a user's rule (weaverbots' own stay)."""
+        """Remove a user's rule (weaverbots' own stay).
+
+        Parameters
+        ----------
+        name : str
+            The rule's name (an unknown one is no error).
+        """
         if name in self._rules and self._rules[name].shipped:
             raise RuleError(f"rule {name!r} is one of weaverbots' own rules and cannot be removed")
         self._rules.pop(name, None)
@@ -149,11 +192,25 @@ class RuleRegistry:
         return dict(self._rules)
 
     def restore(self, rules: dict[str, Rule]) -> None:
-        """Put back the rules of a :meth:`snapshot` exactly (a plugin that failed half-way)."""
+        """Put back the rules of a :meth:`snapshot` exactly (a plugin that failed half-way).
+
+        Parameters
+        ----------
+        rules : dict of str to Rule
+            What :meth:`snapshot` returned.
+        """
         self._rules = dict(rules)
 
     def set_identity(self, name: str, identity: str) -> Rule:
-        """Give a user's rule the identity its code has (a plugin file's name and source digest)."""
+        """Give a user's rule the identity its code has (a plugin file's name and source digest).
+
+        Parameters
+        ----------
+        name : str
+            The user's rule.
+        identity : str
+            ``FILE:DIGEST``: its file's name (the rule's, without a file) and a digest of its code.
+        """
         import dataclasses
 
         rule = self._rules[name]
@@ -163,6 +220,7 @@ class RuleRegistry:
         return rule
 
     def names(self) -> list[str]:
+        """Every registered rule's name, in the order they were registered."""
         return list(self._rules)
 
     def __contains__(self, name: object) -> bool:
@@ -186,6 +244,13 @@ def store_key(identity: str, rule_name: str) -> str:
     a point of a plugin's rule is reused only by the same code, never by a
     rule of the same name from another file or another version of it. The
     point's seed is made from ``identity`` alone, so outcomes do not change.
+
+    Parameters
+    ----------
+    identity : str
+        The point's canonical parameter JSON.
+    rule_name : str
+        The point's rule.
     """
     rule = registry._rules.get(rule_name)
     if rule is None or rule.shipped or not rule.identity:
