@@ -124,7 +124,15 @@ def _read_mark(mark: Path, field: str) -> tuple[str, Any]:
 
 def kind_of(path: str | os.PathLike, field: str = "out") -> tuple[str | None, Any, bool]:
     """``(kind, key, marked)`` of an existing folder: from its mark, else from a file of
-    :data:`LEGACY` (key None); ``(None, None, False)`` for a folder of no study."""
+    :data:`LEGACY` (key None); ``(None, None, False)`` for a folder of no study.
+
+    Parameters
+    ----------
+    path : path-like
+        The folder.
+    field : str
+        The option an error about it names.
+    """
     p = Path(path)
     mark = p / MARK_FILE
     if mark.exists() or mark.is_symlink():
@@ -154,6 +162,10 @@ class StudyFolder:
     legacy : bool
         A folder of this kind from before marks (its key was not recorded: the
         command checks it from its own files).
+    field : str
+        The option its errors name (``out``).
+    writer : str
+        The command that writes this kind, as its errors name it.
     """
 
     path: Path
@@ -181,7 +193,15 @@ class StudyFolder:
 
     def other_settings(self, theirs: Mapping[str, Any] | Any, ours: Any = None) -> OutputError:
         """The error of a folder of this kind whose settings are ``theirs``, not ``ours`` (default: this
-        claim's key): for a folder from before marks, whose settings the command reads from its own files."""
+        claim's key): for a folder from before marks, whose settings the command reads from its own files.
+
+        Parameters
+        ----------
+        theirs : mapping or JSON-ready object
+            The settings the folder's own files record.
+        ours : JSON-ready object, optional
+            This run's settings (default: the claim's key).
+        """
         return _other_key(self.path, self.kind, _plain(theirs), _plain(self.key if ours is None else ours),
                           self.field)
 

@@ -27,6 +27,17 @@ class Plugin:
     ``registered`` holds the very :class:`~weaverbots.rules.Rule` objects, so
     that a rule replaced since (by another version of the file, or by hand)
     is not taken for this plugin's.
+
+    Attributes
+    ----------
+    module : str
+        The name it was imported under (from the file's name and a hash of its source).
+    path : str
+        The file.
+    source : str
+        Its text, as sent to worker processes and Dask workers.
+    registered : tuple of Rule
+        The rules it registered.
     """
 
     module: str
@@ -85,6 +96,15 @@ def execute(module: str, path: str, source: str) -> tuple:
     the results store. An error of the file's own code, ``sys.exit``
     included, is one :class:`~weaverbots.errors.UserCodeError` naming the
     file and line; so is a rule that replaces one of weaverbots' own.
+
+    Parameters
+    ----------
+    module : str
+        The module name to run it as (:class:`Plugin`'s ``module``).
+    path : str
+        The file, as its errors name it.
+    source : str
+        The file's text.
     """
     from . import registry
     from .usercode import what, where
@@ -128,6 +148,16 @@ def load_plugin(path: str | Path) -> Plugin:
     workers too; whatever fails in them is said as theirs
     (:mod:`weaverbots.rules.usercode`). Loading the same file again does nothing.
 
+    Parameters
+    ----------
+    path : str or Path
+        The Python file.
+
+    Returns
+    -------
+    Plugin
+        The loaded file and the rules it registered.
+
     Raises
     ------
     weaverbots.errors.UserCodeError
@@ -161,7 +191,13 @@ def load_plugin(path: str | Path) -> Plugin:
 
 
 def plugins_for(rules) -> tuple[list[Plugin], list[str]]:
-    """The plugins that registered these rules, and the user's rules no plugin registered."""
+    """The plugins that registered these rules, and the user's rules no plugin registered.
+
+    Parameters
+    ----------
+    rules : iterable of str
+        Rule names (weaverbots' own rules need no plugin).
+    """
     from . import registry
 
     needed = {r for r in rules if not registry.get(r).shipped}
@@ -173,11 +209,23 @@ def plugins_for(rules) -> tuple[list[Plugin], list[str]]:
 
 
 def execute_all(plugins: list[tuple[str, str, str]]) -> None:
-    """Run plugins given as ``(module, path, source)``: a worker's start-up."""
+    """Run plugins given as ``(module, path, source)``: a worker's start-up.
+
+    Parameters
+    ----------
+    plugins : list of (str, str, str)
+        As :func:`specs` gives them.
+    """
     for module, path, source in plugins:
         execute(module, path, source)
 
 
 def specs(plugins: list[Plugin]) -> list[tuple[str, str, str]]:
-    """Plugins as plain, picklable ``(module, path, source)`` triples."""
+    """Plugins as plain, picklable ``(module, path, source)`` triples.
+
+    Parameters
+    ----------
+    plugins : list of Plugin
+        Loaded plugins.
+    """
     return [(p.module, p.path, p.source) for p in plugins]
