@@ -62,9 +62,14 @@ def curve(successes, trials) -> Curve:
     return Curve(k, n, rates, bounds[:, 0], bounds[:, 1], adjusted, int(hits[0]) + 1 if hits.size else None)
 
 
-def curves(rows: pd.DataFrame, degradation: Degradation, rules) -> dict[str, Curve]:
-    """Each rule's curve under ``degradation`` from the study's per-environment rows."""
+def curves(rows: pd.DataFrame, degradation: Degradation, rules, layout: str | None = None) -> dict[str, Curve]:
+    """Each rule's curve under ``degradation`` from the study's per-environment rows.
+
+    ``layout`` keeps the environments of one layout only (``leaf``: the paper's reading).
+    """
     part = rows[rows["degradation"] == degradation.name]
+    if layout is not None:
+        part = part[part["layout"] == layout]
     out = {}
     for rule in rules:
         mine = part[part["rule"] == rule].groupby("level_index")[["successes", "trials"]].sum()

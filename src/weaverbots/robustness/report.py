@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..reproduce.stats import fmt_ci
-from .analysis import NOT_REACHED, advantage, rank_graceful
+from .analysis import NOT_REACHED, advantage, curves, rank_graceful
 from .plan import DEGRADATIONS, LEVEL, MARGIN
 
 
@@ -30,15 +30,33 @@ def graceful_sentence(d, found) -> str:
             f"{says(worst)}{aside}.")
 
 
+_VERDICT = {"holds": "rvb ahead", "reversed": "rvb behind", "not shown": "no difference shown"}
+
+
 def advantage_sentence(d, found) -> str:
-    """Whether rvb's advantage over exploring holds at level 0 and at the realistic level of ``d``."""
+    """rvb's rate minus exploring's at the ideal level and at the realistic level of ``d``."""
     i = d.levels.index(d.realistic)
     ideal = advantage(found["rvb"], found["exploring"], 0, d.levels[0])
     real = advantage(found["rvb"], found["exploring"], i, d.realistic)
-    words = {"holds": "holds", "reversed": "is reversed", "not shown": "is not distinguishable from zero"}
-    return (f"{d.name}: rvb minus exploring is {fmt_ci(ideal.diff, ideal.low, ideal.high, 3)} at the ideal "
-            f"level and {fmt_ci(real.diff, real.low, real.high, 3)} at the realistic {_level(d, d.realistic)} "
-            f"(one-sided p = {real.p:.2g}): the advantage {words[real.verdict]} there.")
+    return (f"{d.name}: {fmt_ci(ideal.diff, ideal.low, ideal.high, 3)} ideal ({_VERDICT[ideal.verdict]}), "
+            f"{fmt_ci(real.diff, real.low, real.high, 3)} at the realistic {_level(d, d.realistic)} "
+            f"({_VERDICT[real.verdict]}; one-sided p = {real.p:.2g}).")
+
+
+def advantage_section(title: str, found_by_name: dict) -> list[str]:
+    """The comparison of rvb with exploring under every imperfection, and its count."""
+    lines = [f"### {title}", ""]
+    verdicts = []
+    for d in DEGRADATIONS:
+        found = found_by_name[d.name]
+        lines.append(f"- {advantage_sentence(d, found)}")
+        verdicts.append(advantage(found["rvb"], found["exploring"], d.levels.index(d.realistic), d.realistic).verdict)
+    ideal = advantage(found_by_name[DEGRADATIONS[0].name]["rvb"], found_by_name[DEGRADATIONS[0].name]["exploring"],
+                      0, 0).verdict
+    lines += ["", f"Ideal robots: {_VERDICT[ideal]}. At the realistic levels: rvb ahead under "
+                  f"{verdicts.count('holds')} of {len(verdicts)} imperfections, behind under "
+                  f"{verdicts.count('reversed')}, no difference shown under {verdicts.count('not shown')}.", ""]
+    return lines
 
 
 def report(result) -> str:
@@ -60,15 +78,12 @@ def report(result) -> str:
     ]
     lines += [f"- {graceful_sentence(d, found[d.name])}" for d in DEGRADATIONS]
     if "rvb" in plan.rules and "exploring" in plan.rules:
-        lines += ["", "## Does rvb's advantage over exploring survive realistic levels?", ""]
-        verdicts = []
-        for d in DEGRADATIONS:
-            lines.append(f"- {advantage_sentence(d, found[d.name])}")
-            i = d.levels.index(d.realistic)
-            verdicts.append(advantage(found[d.name]["rvb"], found[d.name]["exploring"], i, d.realistic).verdict)
-        lines += ["", f"At the realistic levels the advantage holds under {verdicts.count('holds')} of "
-                      f"{len(verdicts)} imperfections, is reversed under {verdicts.count('reversed')} and not "
-                      f"distinguishable from zero under {verdicts.count('not shown')}."]
+        lines += ["", "## Does rvb's advantage over exploring survive realistic levels?", "",
+                  "rvb's completion rate minus exploring's (95% Newcombe interval).", ""]
+        lines += advantage_section("All environments", found)
+        if plan.orders:  # the paper's reading apart: the advantage it claims is under the leaf layout
+            leaf = {d.name: curves(result.rows, d, plan.rules, layout="leaf") for d in DEGRADATIONS}
+            lines += advantage_section("The leaf layout only", leaf)
     lines += ["", "## Breaking points", "", "| imperfection | " + " | ".join(plan.rules) + " |",
               "|---|" + "---|" * len(plan.rules)]
     for d in DEGRADATIONS:
