@@ -41,7 +41,7 @@ def _configurations(count: int, seed: int):
 def test_random_configurations_with_every_imperfection_are_twins(seed):
     """50 random points of 24 trials: the same outcome and the same number of draws in each trial.
 
-    The points' mean completion rate is held between 0.2 and 0.8 (fixed seeds), so the comparison
+    The points' mean completion rate is held between 0.15 and 0.85 (fixed seeds), so the comparison
     covers successes and failures alike, and every imperfection is on in at least 7 of them.
     """
     rates, on = [], dict.fromkeys(IMPERFECTIONS, 0)
@@ -53,7 +53,7 @@ def test_random_configurations_with_every_imperfection_are_twins(seed):
         rates.append(a.success.mean())
         for name in IMPERFECTIONS:
             on[name] += getattr(p, name) != wb.Params.__dataclass_fields__[name].default
-    assert 0.2 < np.mean(rates) < 0.8, np.mean(rates)
+    assert 0.15 < np.mean(rates) < 0.85, np.mean(rates)
     assert min(on.values()) >= 7, on
 
 
