@@ -9,9 +9,10 @@ seed in each round, and prints the medians of the rates and of each round's
 own ratio (load from other work that comes and goes cancels within a round).
 
 Workloads: ``s3``/``rvb``/12 robots at the defaults (the issue's), the other
-three rules on the same point, then what the anchor cannot run: the general
-path (100 robots; 1,000 objects), both cores, and the rules with memory (their event path
-against the scan of every robot).
+three rules on the same point, then what the anchor cannot run: the event
+loop against the general loop on the issue's workload, more than 64 robots
+(the general loop) and 1,000 objects (the event loop with wide sets), both
+cores, and the rules with memory (the event loop against the general loop).
 
 Usage::
 
@@ -65,7 +66,7 @@ def anchor_args(p: wb.Params, seed: int, first: int, count: int) -> list[str]:
     lasts = [min(getattr(p, name), limit + 1) for name in ("s_time", "f_time", "w_time", "b_time")]
     units = ",".join(repr(float(u)) for u in base_units(p))
     values = [RULE_CODES[p.rule], units, int(p.layout == "shuffled"),
-              int(point_seed(seed, p.canonical_json())), first, count,  # its decimal, not its repr
+              int(point_seed(p.canonical_json(), seed)), first, count,  # its decimal, not its repr
               p.robots, min(p.n0, p.robots + 1), min(p.capacity, p.robots), *lasts,
               min(p.release_interval, limit), limit, repr(float(p.alpha)), repr(float(p.ke_base)),
               int(p.reset_wait), int(p.rvb_on_equal)]
@@ -156,7 +157,7 @@ def main() -> None:
             print(f"{name:<34}{a:>11,.0f}{e:>11,.0f}{r:>14.3f}{f'({lo:.2f}-{hi:.2f})':>13}"
                   f"{rc:>10.3f}{ok.mean():>7.3f}{mean:>10}")
 
-    print("\nthe event kernel against the general one (engines/_kernels.py) on the issue's workload, "
+    print("\nthe event loop against the general loop (engines/_general.py) on the issue's workload, "
           f"one core, median of {args.rounds} interleaved rounds")
     from unittest import mock
 
@@ -170,15 +171,16 @@ def main() -> None:
         with mock.patch.object(_events, "supports", return_value=False):
             general, g_rate, _ = run_engine(base, seed, args.trials)
         if not batch.equals(general):
-            sys.exit(f"error: the event and general kernels differ on seed {seed}")
+            sys.exit(f"error: the event and general loops differ on seed {seed}")
         event_rates.append(e_rate)
         general_rates.append(g_rate)
         gains.append(e_rate / g_rate)
-    print(f"event kernel {statistics.median(event_rates):,.0f} trials/s, general kernel "
+    print(f"event loop {statistics.median(event_rates):,.0f} trials/s, general loop "
           f"{statistics.median(general_rates):,.0f} trials/s: {statistics.median(gains):.2f}x "
           "(identical outcomes)")
 
-    print("\nthe general path (beyond 64 robots or objects; no anchor), one core, median of 3 runs")
+    print("\nbeyond the anchor's limits (no anchor): more than 64 robots (the general loop), more than 64 "
+          "objects (the event loop, sets of objects in several words), one core, median of 3 runs")
     units = [float(u) for u in np.resize([1.0, 3.0, 5.0, 8.0, 12.0, 15.0], 999)] + [18.0]
     general = [("s3, rvb, 100 robots", base.replace(robots=100), max(1, args.trials // 10)),
                ("1,000 objects, rvb, 12 robots", base.replace(state_units=units),
@@ -199,28 +201,29 @@ def main() -> None:
     from weaverbots.rules.memory import memory_of
 
     memory = [name for name in registry.names() if memory_of(registry.get(name)) is not None]
-    print("\nrules with memory (their own waits; engines/_memory.py), s3, 12 robots, one core, median of "
-          f"{max(3, args.rounds // 2)} interleaved rounds: the event path (FIFO queues, a heap for the "
-          "give-ups) against the scan of every robot each visited step (outcomes checked identical)")
+    print("\nrules with memory (their own waits), s3, 12 robots, one core, median of "
+          f"{max(3, args.rounds // 2)} interleaved rounds: the event loop (FIFO queues, a heap for the "
+          "give-ups) against the general loop's scan of every robot each visited step (outcomes checked "
+          "identical), and their rate against rvb's in the same rounds")
     if not memory:
         print("none registered")
-    from weaverbots.engines import _memory
-
     for name in memory:
         p = base.replace(rule=name)
         trials = max(1, args.trials // 4)
-        rates = {True: [], False: []}
+        rates = {True: [], False: [], "rvb": []}
         for seed in range(1, max(3, args.rounds // 2) + 1):
             batches = {}
             for events in (True, False):
-                with mock.patch.object(_memory, "EVENTS", events):
-                    run_engine(p, 0, 200)  # compile or load this path
+                with mock.patch.object(_events, "supports", return_value=events):
+                    run_engine(p, 0, 200)  # compile or load this loop
                     batches[events], rate, _ = run_engine(p, seed, trials)
                 rates[events].append(rate)
+            rates["rvb"].append(run_engine(base, seed, trials)[1])
             if not batches[True].equals(batches[False]):
-                sys.exit(f"error: the memory kernel's two paths differ on {name}, seed {seed}")
-        ev, sc = statistics.median(rates[True]), statistics.median(rates[False])
-        print(f"{name:<34}{ev:>12,.0f} trials/s event path{sc:>12,.0f} trials/s scan: {ev / sc:.2f}x")
+                sys.exit(f"error: the two loops differ on {name}, seed {seed}")
+        ev, sc, rvb = (statistics.median(rates[k]) for k in (True, False, "rvb"))
+        print(f"{name:<34}{ev:>12,.0f} trials/s event loop{sc:>12,.0f} trials/s general: {ev / sc:.2f}x; "
+              f"{ev / rvb:.2f}x rvb's")
     print(f"load average at the end: {os.getloadavg()[0]:.2f} (2 cores; other work skews the rates, "
           "less so the ratios)")
 

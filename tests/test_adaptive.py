@@ -228,13 +228,16 @@ def reference_with_draws(p, trials, seed, first=0):
 
 
 def fast_with_draws(p, trials, seed, first=0):
-    """The fast engine's outcomes (through its dispatch) and the memory kernel's draw counts."""
-    from weaverbots.engines import _memory
+    """The fast engine's outcomes and draw counts; asserts the event loop ran, compiled for the rule."""
+    from test_fast_engine import loops_run
+    from weaverbots.engines import _rules
 
     draws = np.zeros(trials, dtype=np.uint64)
-    counted = _memory.run_trials(p, memory_of(registry.get(p.rule)), trials, seed, first, draws)
-    batch = fast.run_trials(p, trials, seed, first)
-    assert batch.equals(counted)
+    with loops_run() as used:
+        batch = fast.run_trials(p, trials, seed, first, out_draws=draws)
+    code = _rules.RULE_ADAPTIVE if p.rule in ADAPTIVE else _rules.RULE_MEMORY
+    assert used == [("events", code, False)], used
+    assert batch.equals(fast.run_trials(p, trials, seed, first))  # counting draws changes nothing
     return batch, draws
 
 
@@ -264,7 +267,10 @@ def test_configurations_cover_every_rule_and_variant():
 @pytest.mark.parametrize("rule", RULES)
 def test_identical_outcomes_on_s3_at_twelve_robots(rule):
     p = _params(rule=rule)
-    assert reference.run_trials(p, 25, 7).equals(fast.run_trials(p, 25, 7))
+    a, d_ref = reference_with_draws(p, 25, 7)
+    b, d_fast = fast_with_draws(p, 25, 7)
+    assert a.equals(b) and a.success.sum() >= 10
+    np.testing.assert_array_equal(d_ref, d_fast)
 
 
 def test_outcomes_do_not_depend_on_workers_or_chunking():

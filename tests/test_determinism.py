@@ -32,7 +32,7 @@ def test_the_streams_of_trials_and_points_never_overlap():
     trials, 6,000 starts: by chance the smallest gap is about 2**64 / 6000**2,
     5e11 draws; a trial draws a few thousand at most."""
     golden_inverse = pow(GOLDEN, -1, 1 << 64)
-    starts = [(trial_key(point_seed(0, p.canonical_json()), i) * golden_inverse) % (1 << 64)
+    starts = [(trial_key(point_seed(p.canonical_json(), 0), i) * golden_inverse) % (1 << 64)
               for p in (params(), params(w_time=151), params(alpha=0.5)) for i in range(2000)]
     starts.sort()
     gaps = [b - a for a, b in zip(starts, starts[1:])] + [starts[0] + (1 << 64) - starts[-1]]
@@ -41,9 +41,9 @@ def test_the_streams_of_trials_and_points_never_overlap():
 
 def test_point_seed_depends_on_parameters_and_seed():
     p = params()
-    assert point_seed(0, p.canonical_json()) == point_seed(0, params().canonical_json())
-    assert point_seed(0, p.canonical_json()) != point_seed(1, p.canonical_json())
-    assert point_seed(0, p.canonical_json()) != point_seed(0, params(w_time=151).canonical_json())
+    assert point_seed(p.canonical_json(), 0) == point_seed(params().canonical_json(), 0)
+    assert point_seed(p.canonical_json(), 0) != point_seed(p.canonical_json(), 1)
+    assert point_seed(p.canonical_json(), 0) != point_seed(params(w_time=151).canonical_json(), 0)
 
 
 def test_run_trial_is_trial_i_of_the_point():

@@ -1,9 +1,10 @@
-"""The event-driven kernel (engines/_events.py) is the reference engine's twin.
+"""The event-driven trial loop (engines/_events.py) is the reference engine's twin.
 
-For up to 64 robots and 64 objects the fast engine runs ``_events``; every
+For up to 64 robots the fast engine runs ``_events``, for every rule; every
 comparison below runs it and the reference engine on the same points and
 seeds and asserts each trial's success, time consumption, object and unit
-finished at and number of draws are equal.
+finished at and number of draws are equal, and asserts which loop ran
+(the :func:`kernels_used` fixture).
 """
 
 from __future__ import annotations
@@ -16,31 +17,23 @@ import pytest
 from numba import njit
 
 import weaverbots as wb
-from weaverbots.engines import _events, _kernels, fast, reference
+from weaverbots.engines import _compile, _events, _rules, _steps, fast, reference
 from weaverbots.rules import builtin
+
+from test_fast_engine import loops_run
 
 _LEVELS = [1.0, 2.0, 3.0, 4.0, 8.0, 0.5, 1.5, 0.1, 0.3, 18.0]
 
 
 @pytest.fixture
-def events_only(monkeypatch):
-    """Records the rule codes the fast engine runs ``_events`` for, and fails on its refusal."""
-    original = _events.events_kernel
-    used = []
+def kernels_used():
+    """The compiled loops the fast engine runs, one ``(loop, rule code, wide)`` per call; fails on a refusal."""
+    with loops_run() as used:
+        yield used
 
-    def spy(rule):
-        used.append(rule)
-        run = original(rule)
 
-        def checked(*args):
-            status = run(*args)
-            assert status != _events.STATUS_UNSUPPORTED
-            return status
-
-        return checked
-
-    monkeypatch.setattr(_events, "events_kernel", spy)
-    yield used
+def code_of(rule: str) -> int:
+    return _rules.BUILTIN_RULE_CODES[rule]
 
 
 def _twin(p: wb.Params, trials: int, seed: int, first: int = 0) -> wb.TrialBatch:
@@ -93,17 +86,16 @@ def _config(i: int):
 
 
 @pytest.mark.parametrize("batch", range(8))
-def test_identical_outcomes_and_draws_on_random_points(batch, events_only):
+def test_identical_outcomes_and_draws_on_random_points(batch, kernels_used):
     configs = [_config(batch * 20 + j) for j in range(20)]
     successes = trials = 0
     for p, seed, first in configs:
-        assert _events.supports(p.robots, p.n_objects)
         got = _twin(p, 4, seed, first)
         successes += int(got.success.sum())
         trials += len(got)
     # the comparisons mean something only if many trials get to the end
     assert successes >= trials / 3, (successes, trials)
-    assert len(events_only) == len(configs)
+    assert kernels_used == [("events", code_of(p.rule), False) for p, _, _ in configs]
 
 
 def test_random_points_cover_the_model():
@@ -118,9 +110,10 @@ def test_random_points_cover_the_model():
 
 
 @pytest.mark.parametrize("rule", ["random", "local", "exploring", "rvb"])
-def test_the_paper_scenarios(rule, events_only):
+def test_the_paper_scenarios(rule, kernels_used):
     for name in ("s1", "s2", "s3", "s4"):
         _twin(wb.load_scenario(name).params(rule=rule, robots=12), 3, 4)
+    assert kernels_used == [("events", code_of(rule), False)] * 4
 
 
 @pytest.mark.parametrize("changes", [
@@ -136,23 +129,27 @@ def test_the_paper_scenarios(rule, events_only):
     {"robots": 3, "n0": 4, "capacity": 0},  # n0 > robots: can never finish
     {"robots": 10, "state_units": [5.0], "n0": 3},  # one object
 ])
-def test_edges_of_the_event_queues(changes, events_only):
+def test_edges_of_the_event_queues(changes, kernels_used):
     for layout in ("leaf", "shuffled"):
         p = wb.load_scenario("s3").params(**{"rule": "rvb", "robots": 12, "layout": layout, **changes})
         _twin(p, 3, 8, first=2**62 - 5 if "w_time" in changes else 0)
+    assert kernels_used == [("events", _rules.RULE_RVB, False)] * 2
 
 
-def test_many_trials_agree_with_the_general_kernel(monkeypatch):
+@pytest.mark.parametrize("rule", ["rvb", "rvb-selftune"])
+def test_many_trials_agree_with_the_general_loop(rule, monkeypatch, kernels_used):
     """Thousands of trials of the issue's workload, where the reference would take minutes:
-    the general kernel (itself twin-tested in test_fast_engine.py) is the twin here."""
-    p = wb.load_scenario("s3").params(rule="rvb", robots=12, reset_wait=True, layout="shuffled")
-    draws = [np.zeros(4000, np.uint64) for _ in range(2)]
-    with monkeypatch.context() as m:  # the general kernel, whatever the size
+    the general loop (itself twin-tested in test_fast_engine.py) is the twin here."""
+    p = wb.load_scenario("s3").params(rule=rule, robots=12, reset_wait=True, layout="shuffled")
+    draws = [np.zeros(3000, np.uint64) for _ in range(2)]
+    with monkeypatch.context() as m:  # the general loop, whatever the size
         m.setattr(_events, "supports", lambda robots, n_objects: False)
-        general = fast.run_trials(p, 4000, 3, out_draws=draws[0])
-    events = fast.run_trials(p, 4000, 3, out_draws=draws[1])  # the event kernel
+        general = fast.run_trials(p, 3000, 3, out_draws=draws[0])
+    events = fast.run_trials(p, 3000, 3, out_draws=draws[1])  # the event loop
     assert events.equals(general) and np.array_equal(draws[0], draws[1])
-    assert 0.2 < events.success.mean() < 0.9
+    assert 0.2 < events.success.mean() < 0.95
+    code = code_of(rule) if rule in _rules.BUILTIN_RULE_CODES else _rules.RULE_ADAPTIVE
+    assert kernels_used == [("general", -1, False), ("events", code, False)]
 
 
 # -- rvb's heading -------------------------------------------------------------------
@@ -191,8 +188,9 @@ def test_rvb_heading_is_the_reference_s_even_at_half_way():
                 mid = (lo + hi) // 2
                 lo, hi = (mid + 1, hi) if _reference_floor(mid, b, ke, n) < m else (lo, mid)
             qs += [c for c in range(lo - 2, lo + 3) if 0 <= c < 2**53]
+        eps = _rules.heading_margin(n)
         for q in qs:
-            got = _events._heading(float(q), b, ke, line_a, line_b, n)
+            got = _rules.heading(float(q), b, ke, line_a, line_b, n, eps)
             assert 0 <= got < 3 * n
             assert got - n == _reference_floor(q, b, ke, n), (q, b, ke, n)
             assert got % n == _reference_heading(q, b, ke, n), (q, b, ke, n)
@@ -226,18 +224,18 @@ def _too_far(values, state, alpha, ke_base, rvb_on_equal):
     return values.size + 2
 
 
-def test_compiled_user_rules_run_in_the_event_kernel(events_only):
+def test_compiled_user_rules_run_in_the_event_loop(kernels_used):
     fast.kernel_rule("test-events-pick", _pick_by_values, replace=True)
     try:
         for changes in ({}, {"layout": "shuffled", "reset_wait": True}, {"robots": 64, "capacity": 0}):
             p = wb.load_scenario("s3").params(**{"rule": "test-events-pick", "robots": 12, **changes})
             _twin(p, 4, 2)
-        assert set(events_only) == {_kernels.RULE_USER}
+        assert kernels_used == [("events", _rules.RULE_USER, False)] * 3
     finally:
         wb.rules.unregister("test-events-pick")
 
 
-def test_a_user_rule_out_of_range_is_an_error(events_only):
+def test_a_user_rule_out_of_range_is_an_error(kernels_used):
     fast.kernel_rule("test-events-far", _too_far, replace=True)
     try:
         with pytest.raises(wb.RuleError, match="returned 17 in trial 0"):
@@ -246,19 +244,21 @@ def test_a_user_rule_out_of_range_is_an_error(events_only):
         wb.rules.unregister("test-events-far")
 
 
-def test_the_kernel_refuses_points_beyond_its_limits():
-    assert _events.supports(64, 64) and not _events.supports(65, 10) and not _events.supports(10, 65)
-    run = _events.events_kernel(_kernels.RULE_RANDOM)
+def test_the_loop_refuses_points_beyond_its_limits():
+    assert _events.supports(64, 64) and _events.supports(10, 1000) and not _events.supports(65, 10)
+    run, loop = _compile.entry_point("events", _rules.RULE_RANDOM, False)
+    kernel, mkernel = _compile.placeholders()
     out = np.zeros(1, np.int64)
-    status = run(_kernels.RULE_RANDOM, _events.placeholder(), np.ones(65), False, np.uint64(1), 0, 1,
-                 10, 3, 3, 2, 3, 150, 3, 10, 600, 1.0, 180.0, False, False, out, out.copy(),
-                 np.zeros(1), np.empty(0, np.uint64), np.zeros(2, np.int64))
-    assert status == _events.STATUS_UNSUPPORTED
+    for robots, units in ((65, np.ones(5)), (10, np.ones(0))):
+        status = run(loop, _rules.RULE_RANDOM, kernel, mkernel, np.zeros(0), 1, units, False, np.uint64(1), 0, 1,
+                     robots, 3, 3, 2, 3, 150, 3, 10, 600, 1.0, 180.0, False, False, out, out.copy(),
+                     np.zeros(1), np.empty(0, np.uint64), np.zeros(2, np.int64))
+        assert status == _steps.STATUS_UNSUPPORTED
+        assert out[0] == 0  # not run
 
 
-# -- rules with memory in the event-driven machinery (engines/_memory.py) -----------
+# -- rules with memory in the event loop ---------------------------------------------
 
-from weaverbots.engines import _memory  # noqa: E402
 from weaverbots.engines.fast import below  # noqa: E402  (the compiled draw)
 from weaverbots.rules.adaptive import ADAPTIVE  # noqa: E402
 from weaverbots.rules.memory import (EV_CHOOSE, EV_FULL, EV_GIVE_UP, EV_JOIN,  # noqa: E402
@@ -266,7 +266,7 @@ from weaverbots.rules.memory import (EV_CHOOSE, EV_FULL, EV_GIVE_UP, EV_JOIN,  #
 
 
 @njit
-def _moody(event, t, memory, values, target, occupancy, state, rule_params):
+def _moody(event, t, memory, values, occupancy, state, rule_params):
     """Waits that depend on the robot's history (no first-in-first-out order), choices on its memory.
 
     memory: joins, others-join events heard, full objects met, last occupancy at a give-up.
@@ -281,7 +281,6 @@ def _moody(event, t, memory, values, target, occupancy, state, rule_params):
         return below(state, values.size)
     if event == EV_JOIN:
         memory[0] += 1.0
-        memory[2] += target + 1  # the reference hands -1 at the events other than choose
         return np.int64(1 + (7 * np.int64(memory[0]) + 3 * occupancy + t) % 41)
     if event == EV_OTHERS_JOIN:
         memory[1] += 1.0
@@ -292,56 +291,45 @@ def _moody(event, t, memory, values, target, occupancy, state, rule_params):
     return np.int64(0)
 
 
-@pytest.fixture
-def memory_events_only(monkeypatch):
-    """Counts the fast engine's calls of the memory event kernel and fails on its refusal."""
-    original = _memory.memory_events_kernel
-    used = []
-
-    def spy():
-        run = original()
-
-        def checked(*args):
-            used.append(args[8])  # robots
-            status = run(*args)
-            assert status != _memory.STATUS_UNSUPPORTED
-            return status
-
-        return checked
-
-    monkeypatch.setattr(_memory, "memory_events_kernel", spy)
-    yield used
-
-
 @pytest.mark.parametrize("changes", [
     {}, {"reset_wait": True}, {"capacity": 2, "n0": 2}, {"capacity": 0, "n0": 4, "reset_wait": True},
     {"layout": "shuffled", "release_interval": 0, "robots": 64}, {"time_limit": 17, "f_time": 1},
 ])
-def test_a_memory_rule_with_its_own_waits_runs_in_the_event_machinery(changes, memory_events_only):
+def test_a_memory_rule_with_its_own_waits_runs_in_the_event_loop(changes, kernels_used):
     memory_kernel_rule("test-events-moody", _moody, size=4, fields=(), replace=True)
     try:
         p = wb.load_scenario("s3").params(**{"rule": "test-events-moody", "robots": 12,
                                              "release_interval": 2, **changes})
         _twin(p, 6, 11)
-        assert memory_events_only == [p.robots]
+        assert kernels_used == [("events", _rules.RULE_MEMORY, False)]
     finally:
         wb.rules.unregister("test-events-moody")
 
 
 @pytest.mark.parametrize("rule", list(ADAPTIVE))
-def test_the_adaptive_rules_agree_with_the_scan_of_every_robot(rule, monkeypatch):
-    # the memory kernel's first path (one step at a time, every robot scanned) on 300 trials
+def test_the_adaptive_rules_agree_with_the_general_loop(rule, monkeypatch, kernels_used):
+    # the general loop (one step at a time, every robot scanned) on 300 trials
     p = wb.load_scenario("s3").params(rule=rule, robots=12, reset_wait=rule.endswith("wait"))
     draws = np.zeros(300, dtype=np.uint64)
     events = fast.run_trials(p, 300, 5, out_draws=draws)
-    monkeypatch.setattr(_memory, "EVENTS", False)
+    monkeypatch.setattr(_events, "supports", lambda robots, n_objects: False)
     scan_draws = np.zeros(300, dtype=np.uint64)
     assert events.equals(fast.run_trials(p, 300, 5, out_draws=scan_draws))
     np.testing.assert_array_equal(draws, scan_draws)
+    assert kernels_used == [("events", _rules.RULE_ADAPTIVE, False), ("general", -1, False)]
 
 
-def test_memory_rules_beyond_64_robots_keep_the_scan(memory_events_only):
+def test_memory_rules_beyond_64_robots_run_in_the_general_loop(kernels_used):
     p = wb.load_scenario("s3").params(rule="rvb-wait", robots=65, time_limit=120)
-    assert not _memory.supports(65, 15) and not _memory.supports(12, 65) and _memory.supports(64, 64)
     _twin(p, 2, 3)
-    assert memory_events_only == []
+    assert kernels_used == [("general", -1, False)]
+
+
+def test_more_than_64_objects_run_in_the_event_loop_with_wide_sets(kernels_used):
+    units = [18.0 if i % 9 == 0 else float(1 + i % 5) for i in range(100)]  # two words, 12 best
+    for rule in ("rvb", "exploring", "rvb-adaptive"):
+        p = wb.load_scenario("s3").params(rule=rule, robots=24, state_units=units, n0=2, layout="shuffled",
+                                          time_limit=1500)
+        got = _twin(p, 3, 5)
+        assert got.success.all(), rule
+    assert [used[0] for used in kernels_used] == ["events"] * 3 and all(used[2] for used in kernels_used)

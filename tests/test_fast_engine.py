@@ -23,7 +23,7 @@ from numba import config as numba_config, njit
 
 import weaverbots as wb
 from weaverbots import rng as pyrng
-from weaverbots.engines import _events, fast, reference
+from weaverbots.engines import _compile, _events, _steps, fast, reference
 from weaverbots.engines.fast import (
     ReferenceFallbackWarning, below, kernel_rule, next_double, next_u64,
 )
@@ -121,18 +121,42 @@ def _assert_same(a: wb.TrialBatch, b: wb.TrialBatch, what) -> None:
 
 
 def general_kernel():
-    """Within this context the fast engine runs every point on the general chunk
-    kernel (engines/_kernels.py), which it otherwise keeps for points too large
-    for the event kernel (engines/_events.py)."""
+    """Within this context the fast engine runs every point on the general loop
+    (engines/_general.py), which it otherwise keeps for more than 64 robots."""
     return mock.patch.object(_events, "supports", lambda robots, n_objects: False)
+
+
+@contextlib.contextmanager
+def loops_run():
+    """The compiled loops the fast engine runs in this context, one ``(loop, rule code, wide)`` a call.
+
+    A loop that refuses its point (``STATUS_UNSUPPORTED``) fails the test.
+    """
+    original = _compile.entry_point
+    used = []
+
+    def spy(loop, code, wide):
+        run, trials = original(loop, code, wide)
+
+        def checked(*args):
+            used.append((loop, code, wide))
+            status = run(*args)
+            assert status != _steps.STATUS_UNSUPPORTED
+            return status
+
+        return checked, trials
+
+    with mock.patch.object(_compile, "entry_point", spy):
+        yield used
 
 
 def twin(p: wb.Params, trials: int, seed: int = 0, first: int = 0, what=None) -> wb.TrialBatch:
     """Run both engines; assert identical outcomes and draws, trial for trial.
 
-    The fast engine runs twice, as dispatched and on the general kernel, so
-    both of its kernels are compared. Equal draw counts catch wrong dynamics
-    that do not change an outcome (a failing trial that should have failed
+    The fast engine runs twice, as dispatched (the event loop up to 64 robots)
+    and on the general loop, so both of its loops are compared, and each time
+    the loop that ran is checked. Equal draw counts catch wrong dynamics that
+    do not change an outcome (a failing trial that should have failed
     otherwise). Returns the fast batch.
     """
     what = what if what is not None else (p, seed, first)
@@ -141,8 +165,10 @@ def twin(p: wb.Params, trials: int, seed: int = 0, first: int = 0, what=None) ->
     a = None
     for kernel in ("dispatched", "general"):
         fast_draws = np.zeros(trials, dtype=np.uint64)
-        with general_kernel() if kernel == "general" else contextlib.nullcontext():
+        with general_kernel() if kernel == "general" else contextlib.nullcontext(), loops_run() as used:
             got = fast.run_trials(p, trials, seed, first, out_draws=fast_draws)
+        loop = "events" if kernel == "dispatched" and p.robots <= 64 else "general"
+        assert [u[0] for u in used] == [loop] and used[0][2] == (p.n_objects > 64), (kernel, used, what)
         _assert_same(got, b, (kernel, what))
         np.testing.assert_array_equal(fast_draws, ref_draws, err_msg=f"draws of {kernel}, {what}")
         if a is None:
@@ -209,13 +235,13 @@ def test_rvb_variants_and_shuffled_on_s3():
 @pytest.mark.parametrize("changes", [
     {"robots": 64}, {"robots": 65}, {"robots": 64, "release_interval": 0},
     {"robots": 65, "release_interval": 0, "capacity": 0},
-    {"robots": 5, "w_time": 40_000, "time_limit": 3000},   # wheel of 65536 slots
-    {"robots": 5, "w_time": 70_000, "time_limit": 3000},   # too long for the wheel: scan
+    {"robots": 5, "w_time": 40_000, "time_limit": 3000},   # waits longer than the trial
+    {"robots": 5, "w_time": 70_000, "time_limit": 3000},
     {"robots": 6, "release_interval": 700, "time_limit": 4000, "w_time": 300},
     {"robots": 40, "s_time": 1, "f_time": 1, "b_time": 1, "w_time": 1, "n0": 1, "capacity": 1},
 ])
 def test_event_queue_boundaries(changes):
-    """Both event queues (timing wheel up to 64 robots, scan above) and their edges."""
+    """Both loops' queues of next steps (event queues up to 64 robots, the scan above) and their edges."""
     for layout in ("leaf", "shuffled"):
         p = wb.load_scenario("s3").params(**{"rule": "rvb", "robots": 12, "layout": layout,
                                              "reset_wait": layout == "shuffled", **changes})
@@ -229,7 +255,7 @@ def test_event_queue_boundaries(changes):
     {"robots": 70, "n0": 4, "capacity": 4, "w_time": 10, "release_interval": 3},
 ])
 def test_long_trials_of_large_swarms(rule, changes):
-    """More than 64 robots (the scanned event queue) over long trials."""
+    """More than 64 robots (the general loop) over long trials."""
     p = wb.load_scenario("s2").params(rule=rule, **changes)
     twin(p, 2, 1, what=(rule, changes))
 
@@ -500,7 +526,7 @@ def test_memory_is_flat_however_many_trials_run():
     alloc, free, rss_early, rss_late = map(int, out.stdout.split())
     # every allocation the kernel makes (its work arrays, once per chunk) is freed
     assert alloc == free
-    assert alloc <= 4 * 8 * 20  # per chunk, not per trial
+    assert alloc <= 4 * 8 * 40  # per chunk (4 runs of 8 chunks: its work arrays), not per trial
     assert rss_late - rss_early < 20_000  # kB: repeated runs do not grow the process
 
 

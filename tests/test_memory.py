@@ -114,7 +114,7 @@ def test_memory_rule_objects_are_refused_without_an_engine():
 
 
 @njit
-def patient(event, t, memory, values, target, occupancy, state, rule_params):
+def patient(event, t, memory, values, occupancy, state, rule_params):
     """exploring-like, doubling its wait after each wait that ended alone."""
     w_time = rule_params[0]
     if event == EV_START:
@@ -161,7 +161,7 @@ def test_a_compiled_memory_rule_runs_alike_in_both_engines():
 
 
 @njit
-def draws_at_join(event, t, memory, values, target, occupancy, state, rule_params):
+def draws_at_join(event, t, memory, values, occupancy, state, rule_params):
     """Draws where it may not."""
     if event == EV_JOIN:
         next_double(state)

@@ -50,7 +50,7 @@ def test_a_sweeps_rows_carry_the_seed_the_engine_ran_with_and_no_chunk_hashes_ag
         assert isinstance(ps, rng.PointSeed) and ps.root == 5 and ps.identity == ident
     for _, p in _points():
         row = df[(df.robots == p.robots)].iloc[0]
-        assert row["point_seed"] == by_identity[p.canonical_json()] == f"{real_hash(5, p.canonical_json()):016x}"
+        assert row["point_seed"] == by_identity[p.canonical_json()] == f"{real_hash(p.canonical_json(), 5):016x}"
     assert sorted((first, n) for _, first, n, _ in calls) == [(0, 3), (0, 3), (3, 3), (3, 3), (6, 3), (6, 3)]
     # and the outcomes are those of the engine computing the seed itself
     monkeypatch.undo()
@@ -129,7 +129,22 @@ def test_the_engines_checks_are_those_of_checks_py():
         assert message(lambda: engines.run_trials(p, 1, first=bad)) == message(lambda: checks.check_first(bad))
         assert message(lambda: fast.run_trials(p, 1, first=bad)) == message(lambda: checks.check_first(bad))
     for bad in (-1, True, 2**63, "7"):
-        assert message(lambda: rng.point_seed(bad, p.canonical_json())) == message(lambda: checks.check_seed(bad))
+        assert message(lambda: rng.point_seed(p.canonical_json(), bad)) == message(lambda: checks.check_seed(bad))
     # a NumPy integer is a count (trial indices out of arrays), as before
     batch = fast.run_trials(p, np.int64(3), 0, np.int64(2))
     assert batch.first == 2 and len(batch.time) == 3
+
+
+def test_workers_none_is_every_core_checks_py_counts(monkeypatch):
+    """``workers=None`` runs on :func:`weaverbots.checks.default_workers` threads, not a number of its own."""
+    p = wb.load_scenario("s3").params(rule="rvb", robots=6)
+    pieces = []
+    real = fast.run_trials
+    monkeypatch.setattr(fast, "run_trials", lambda *a, **kw: pieces.append(a[1]) or real(*a, **kw))
+    for cores in (3, 5):
+        monkeypatch.setattr(checks, "default_workers", lambda: cores)
+        pieces.clear()
+        batch = engines.run_trials(p, 6400, 1, workers=None)
+        # a few pieces per thread (engines.MIN_PIECE trials at least), the same trials
+        assert len(pieces) == 4 * cores and sum(pieces) == 6400
+        assert batch.equals(real(p, 6400, 1))

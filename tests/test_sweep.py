@@ -45,7 +45,7 @@ def test_row_carries_its_parameters_seeds_engine_and_version():
     assert row["params"] == p.to_dict()
     assert list(row["state_units"]) == list(p.state_units)
     assert (row["scenario"], row["rule"], row["robots"], row["seed"], row["trials"]) == ("s1", "rvb", 6, 7, TRIALS)
-    assert row["point_seed"] == f"{point_seed(7, p.canonical_json()):016x}"
+    assert row["point_seed"] == f"{point_seed(p.canonical_json(), 7):016x}"
     assert row["engine"] == "reference"
     assert row["version"] == wb.__version__
     assert not row["reused"]
@@ -303,7 +303,7 @@ def test_local_runs_tick_while_every_task_computes():
     from weaverbots.experiments.execution import Chunk, pack, run_local
 
     p = wb.load_scenario("s3").params(rule="rvb", robots=12)
-    chunks = [Chunk(i, p, 0, 0, 5000, point_seed(0, p.canonical_json())) for i in range(2)]
+    chunks = [Chunk(i, p, 0, 0, 5000, point_seed(p.canonical_json(), 0)) for i in range(2)]
     tasks = pack(chunks, 5000)
     ticked = list(run_local(tasks, "fast", 2, "threads", tick=0.0005))
     plain = list(run_local(tasks, "fast", 2, "threads"))

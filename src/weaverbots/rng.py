@@ -7,9 +7,10 @@ trials are split into chunks or workers. So each trial owns a SplitMix64
 stream (Steele, Lea & Flood 2014; the generator NumPy and Java use to seed
 others), keyed by a 64-bit hash of the point's seed and the trial's index:
 
-* ``point_seed(seed, identity)``: 64 bits from BLAKE2b of the root seed and the
-  canonical text of the parameters (``point_seed_of(params, seed)`` for a
-  :class:`~weaverbots.params.Params`). A point's numbers depend only on its
+* ``point_seed(identity, seed)``: 64 bits from BLAKE2b of the canonical text
+  of the parameters and the root seed (``point_seed_of(params, seed)`` for a
+  :class:`~weaverbots.params.Params`; both take the point first, then the
+  root seed, as the engines' ``run_trials(params, ..., seed)`` do). A point's numbers depend only on its
   own parameters and the root seed, never on what else is in a sweep. This is
   the only place the hash is computed: a sweep computes it once per point, for
   its rows, its store and its Dask keys, and hands the same value to the
@@ -42,6 +43,9 @@ MIX2 = 0x94D049BB133111EB
 #: Separates trial indices from point seeds in :func:`trial_key`.
 TRIAL_SALT = 0xD1B54A32D192ED03
 TWO_M53 = 1.0 / 9007199254740992.0  # 2**-53
+#: Every draw adds the odd GOLDEN to the state, so GOLDEN has an inverse modulo
+#: 2**64 and the number of draws between two states of a stream is exact.
+GOLDEN_INV = pow(GOLDEN, -1, 1 << 64)
 
 
 def mix64(z: int) -> int:
@@ -85,17 +89,17 @@ class PointSeed(int):
         return int.__repr__(self)
 
 
-def point_seed(seed: int, identity: str) -> PointSeed:
-    """64-bit seed material of a point from the root seed and the point's identity.
+def point_seed(identity: str, seed: int) -> PointSeed:
+    """64-bit seed material of a point from its identity and the root seed.
 
     Parameters
     ----------
-    seed : int
-        The root seed of the run, checked by :func:`weaverbots.checks.check_seed`
-        (an integer from 0 to 2**63 - 1).
     identity : str
         The canonical JSON of the point's parameters
         (:meth:`weaverbots.params.Params.canonical_json`).
+    seed : int
+        The root seed of the run, checked by :func:`weaverbots.checks.check_seed`
+        (an integer from 0 to 2**63 - 1).
 
     Returns
     -------
@@ -120,7 +124,7 @@ def point_seed_of(params, seed: int) -> PointSeed:
     seed : int
         The root seed of the run.
     """
-    pseed = point_seed(seed, params.canonical_json())
+    pseed = point_seed(params.canonical_json(), seed)
     pseed.checked = params  # made from these very parameters: no need to check it against them
     return pseed
 
@@ -152,6 +156,24 @@ def resolve_point_seed(params, seed: int, given: PointSeed | None = None) -> Poi
                                                   "of the same parameters and root seed, or None")
     given.checked = params
     return given
+
+
+def draws_between(start: int, end: int) -> int:
+    """How many draws take a stream from state ``start`` to state ``end``: ``(end - start) / GOLDEN``.
+
+    Parameters
+    ----------
+    start : int
+        A stream's state before (a trial's key, say).
+    end : int
+        Its state after some draws.
+
+    Returns
+    -------
+    int
+        The number of draws, modulo 2**64.
+    """
+    return ((int(end) - int(start)) * GOLDEN_INV) & MASK64
 
 
 def trial_key(pseed: int, trial: int) -> int:

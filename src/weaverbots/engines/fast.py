@@ -5,20 +5,22 @@
 object and unit finished at), seed for seed: it runs the same step schema
 (Fig. 8, MODEL.md section 4) and consumes each trial's SplitMix64 stream in the
 reference's order, with the same ``uint64`` and ``float64`` arithmetic
-(:mod:`weaverbots.rng`, eqs. 3-5 of the paper). The kernel skips steps in
-which no robot makes a transition (event jumping) and decides on a summary of
-each value snapshot; see :mod:`weaverbots.engines._kernels`.
+(:mod:`weaverbots.rng`, eqs. 3-5 of the paper). One trial loop does it for
+every rule: event by event up to 64 robots (:mod:`._events`), by a scan of
+the robots' next steps beyond (:mod:`._general`), both through the step
+schema's pieces (:mod:`._steps`); ``docs/fast-engine.md`` tells how.
 
-The kernel is compiled on first use, not at import, and cached on disk, so
-later processes load it in a fraction of a second. It releases the GIL, so
-callers may run :func:`run_trials` from several threads at once
-(:func:`weaverbots.engines.run_trials` does, with ``workers``).
+The loops are compiled on first use, not at import, and cached on disk
+(:mod:`._compile`), so later processes load them in a fraction of a second.
+They release the GIL, so callers may run :func:`run_trials` from several
+threads at once (:func:`weaverbots.engines.run_trials` does, with ``workers``).
 
 A rule with a compiled kernel (:func:`weaverbots.rules.compiled.kernel_rule`,
 re-exported here with the draw helpers :func:`next_double`, :func:`below` and
 :func:`next_u64` a kernel draws through; see ``docs/rules.md``) runs at full
-speed. A rule without one (plain Python) still runs: it falls back to the
-reference engine with a :class:`ReferenceFallbackWarning`.
+speed, and so does a compiled rule with memory. A rule without one (plain
+Python) still runs: it falls back to the reference engine with a
+:class:`ReferenceFallbackWarning`.
 """
 
 from __future__ import annotations
@@ -33,21 +35,25 @@ from ..model import TrialBatch, base_units
 from ..params import Params
 from ..rng import PointSeed, resolve_point_seed
 from ..rules import registry
-from ..rules.memory import memory_of
+from ..rules.adaptive import BUILTIN_KERNEL
 from ..rules.compiled import kernel_choose, kernel_rule
-from . import _events, _kernels
-from ._kernels import KERNEL_SIGNATURE, below, mix64, next_double, next_u64, trial_key
+from ..rules.memory import memory_of
+from . import _compile, _events
+from ._compile import KERNEL_SIGNATURE
+from ._draws import below, mix64, next_double, next_u64, trial_key
+from ._rules import BUILTIN_RULE_CODES, RULE_ADAPTIVE, RULE_MEMORY, RULE_USER
+from ._steps import STATUS_BAD_TARGET, STATUS_DREW, STATUS_OK
 
 __all__ = [
     "run_trials", "kernel_rule", "kernel_choose", "ReferenceFallbackWarning",
     "next_u64", "next_double", "below", "mix64", "trial_key", "KERNEL_SIGNATURE",
 ]
 
-_SIGNATURE_TEXT = ("kernel(values: float64[::1], state: uint64[::1], alpha: float64, "
-                   "ke_base: float64, rvb_on_equal: bool) -> int64")
-
 #: Largest trial index and time_limit the kernel's int64 arithmetic takes.
 _MAX_STEP = 2**62
+
+#: The memory kernels the engines hold, by the name a rule gives (rules/adaptive.py).
+_NAMED_MEMORY_KERNELS = {BUILTIN_KERNEL: RULE_ADAPTIVE}
 
 
 class ReferenceFallbackWarning(UserWarning):
@@ -58,59 +64,55 @@ class ReferenceFallbackWarning(UserWarning):
 _fallback_registry: dict = {}
 
 
-def _compiled(rule):
-    """The rule's kernel, compiled for :data:`KERNEL_SIGNATURE`, or a clear error."""
-    kernel = rule.kernel
-    if _kernels._numba_config.DISABLE_JIT:  # kernels run as Python
-        return kernel
-    if not callable(getattr(kernel, "compile", None)):
-        raise RuleError(f"rule {rule.name!r}: its kernel must be a numba @njit function, "
-                        f"not {type(kernel).__name__}")
-    try:
-        kernel.compile(KERNEL_SIGNATURE.args)
-    except Exception as exc:
-        first_line = (str(exc).strip().splitlines() or [""])[0]
-        raise RuleError(
-            f"rule {rule.name!r}: its kernel does not compile as {_SIGNATURE_TEXT}: "
-            f"{type(exc).__name__}: {first_line}"
-        ) from exc
-    from numba.core import types
+def _rule_of(params: Params):
+    """``(code, kernel, mkernel, rparams, msize)`` of the point's rule, or None to fall back.
 
-    # A float result would fail deep in the chunk kernel, and be truncated by the
-    # Python twin: refused here, for both engines (the reference engine asks too).
-    result = kernel.overloads[KERNEL_SIGNATURE.args].signature.return_type
-    if not isinstance(result, types.Integer):
-        raise RuleError(f"rule {rule.name!r}: its kernel returns {result}, not an integer; "
-                        "allowed: a kernel that returns an object index (int64)")
-    return kernel
+    ``kernel`` and ``mkernel`` are a user's compiled kernels where the rule has
+    one, else placeholders; ``rparams`` and ``msize`` a memory rule's
+    parameters and numbers per robot.
+    """
+    rule = registry.get(params.rule)
+    kernel, mkernel = _compile.placeholders()
+    memory = memory_of(rule)
+    if memory is not None:  # a rule with memory
+        compiled = memory.compiled(params)
+        if compiled is None:
+            return None
+        k, rparams = compiled
+        if isinstance(k, str):  # a kernel the engines hold, by name
+            if k not in _NAMED_MEMORY_KERNELS:
+                raise RuleError(f"rule {params.rule!r}: no memory kernel is named {k!r}; "
+                                f"allowed: {', '.join(sorted(_NAMED_MEMORY_KERNELS))}")
+            code = _NAMED_MEMORY_KERNELS[k]
+        else:
+            code = RULE_MEMORY
+            mkernel = _compile.compiled_kernel(params.rule, k, _compile.MEMORY_KERNEL_SIGNATURE,
+                                               _compile.MEMORY_KERNEL_SIGNATURE_TEXT, "memory kernel")
+        return code, kernel, mkernel, np.ascontiguousarray(rparams, dtype=np.float64), int(memory.size)
+    if rule.builtin and rule.name in BUILTIN_RULE_CODES:
+        code = BUILTIN_RULE_CODES[rule.name]
+    elif rule.kernel is not None:
+        code = RULE_USER
+        kernel = _compile.compiled_kernel(params.rule, rule.kernel, KERNEL_SIGNATURE,
+                                          _compile.KERNEL_SIGNATURE_TEXT)
+    else:
+        return None
+    return code, kernel, mkernel, _NO_PARAMS, 1
+
+
+_NO_PARAMS = np.zeros(0, dtype=np.float64)
 
 
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
                out_draws: np.ndarray | None = None, *, point_seed: PointSeed | None = None) -> TrialBatch:
-    """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``.
+    """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``, on one thread.
 
     Trial ``i`` uses the stream ``trial_key(point_seed_of(params, seed), i)``,
-    exactly as :func:`weaverbots.engines.reference.run_trials`.
-
-    Parameters
-    ----------
-    params : Params
-    trials : int
-        Number of trials, >= 1.
-    seed : int
-        Root seed, >= 0.
-    first : int
-        Index of the first trial, >= 0.
-    out_draws : uint64 array of length ``trials``, optional
-        Receives each trial's number of draws from its stream (to compare the
-        engines draw for draw); not counted when omitted.
-    point_seed : PointSeed, optional
-        The point's seed from :func:`weaverbots.rng.point_seed_of`, when the
-        caller holds it (a sweep); checked to be this point's, not recomputed.
-
-    Returns
-    -------
-    TrialBatch
+    exactly as :func:`weaverbots.engines.reference.run_trials`. The arguments
+    are :func:`weaverbots.engines.run_trials`'s (without ``engine`` and
+    ``workers``), and ``out_draws``, a ``uint64`` array of length ``trials``
+    that receives each trial's number of draws from its stream (to compare
+    the engines draw for draw); not counted when omitted.
     """
     trials, first = check_trials(trials), check_first(first)
     pseed = resolve_point_seed(params, seed, point_seed)
@@ -119,44 +121,28 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     if params.time_limit > _MAX_STEP:
         raise ParameterError("time_limit", params.time_limit,
                              f"allowed in the fast engine: at most {_MAX_STEP}")
-    rule = registry.get(params.rule)
-    memory = memory_of(rule)
-    if memory is not None:  # rules with memory have a kernel of their own (engines._memory)
-        from . import _memory
-
-        if out_draws is not None and (out_draws.dtype != np.uint64 or out_draws.shape != (trials,)):
-            raise ValueError(f"out_draws must be a uint64 array of shape ({trials},)")
-        batch = _memory.run_trials(params, memory, trials, seed, first, out_draws, point_seed=pseed)
-        if batch is not None:
-            return batch
-    if rule.builtin and rule.name in _kernels.BUILTIN_RULE_CODES:
-        code, kernel = _kernels.BUILTIN_RULE_CODES[rule.name], None
-    elif rule.kernel is not None:
-        code, kernel = _kernels.RULE_USER, _compiled(rule)
-    else:
+    if out_draws is not None and (out_draws.dtype != np.uint64 or out_draws.shape != (trials,)):
+        raise ValueError(f"out_draws must be a uint64 array of shape ({trials},)")
+    rule = _rule_of(params)
+    if rule is None:
         # one line, once per rule: where the call came from would not help
         warnings.warn_explicit(
-            f"rule {rule.name!r} has no compiled kernel; running it on the reference "
+            f"rule {params.rule!r} has no compiled kernel; running it on the reference "
             "engine (slow). See weaverbots.rules.compiled to write one.",
             ReferenceFallbackWarning, "weaverbots", 0, module="weaverbots",
             registry=_fallback_registry)
         from . import reference
 
         return reference.run_trials(params, trials, seed, first, out_draws, point_seed=pseed)
-
+    code, kernel, mkernel, rparams, msize = rule
+    # up to 64 robots: event by event; beyond, the scan (one loop for every rule)
+    wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
+    run, loop = (_compile.entry_point("events", code, wide) if _events.supports(params.robots, params.n_objects)
+                 else _compile.entry_point("general", code if code in _compile.USER_CODES else -1, wide))
     base = np.ascontiguousarray(base_units(params), dtype=np.float64)
     batch = TrialBatch.empty(trials, first)
     if out_draws is None:
-        out_draws = np.empty(0, dtype=np.uint64)
-    elif out_draws.dtype != np.uint64 or out_draws.shape != (trials,):
-        raise ValueError(f"out_draws must be a uint64 array of shape ({trials},)")
-    if _events.supports(params.robots, params.n_objects):
-        # up to 64 robots and objects: the event kernel (engines/_events.py, issue 15)
-        run, placeholder = _events.events_kernel(code), _events.placeholder()
-    else:
-        run, placeholder = _kernels.chunk_kernel()
-    if kernel is None:
-        kernel = placeholder
+        out_draws = _NO_DRAWS
     # Values past what can matter are shortened to a value with the same effect,
     # so that any integer a Params holds fits the kernel's int64 arithmetic:
     # a state lasting longer than the trial never ends within it (time_limit + 1
@@ -169,17 +155,29 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     err = np.zeros(2, dtype=np.int64)
     # exact argument types: ``run`` is the compiled entry point, no dispatcher
     status = run(
-        code, kernel, base, params.layout == "shuffled", np.uint64(pseed), first, trials,
-        params.robots, min(params.n0, params.robots + 1), min(params.capacity, params.robots),
+        loop, code, kernel, mkernel, rparams, msize, base, params.layout == "shuffled", np.uint64(pseed),
+        first, trials, params.robots, min(params.n0, params.robots + 1), min(params.capacity, params.robots),
         *lasts, min(params.release_interval, limit), limit,
         float(params.alpha), float(params.ke_base),
         bool(params.reset_wait), bool(params.rvb_on_equal),
         batch.time, batch.finished_at, batch.finished_unit, out_draws, err,
     )
-    if status != _kernels.STATUS_OK:
-        raise RuleError(
-            f"rule {params.rule!r} returned {int(err[1])} in trial {int(err[0])}; "
-            f"a rule must return an object index in 0..{params.n_objects - 1}"
-        )
+    if status != STATUS_OK:
+        raise _error(status, err, params)
     np.greater_equal(batch.time, 0, out=batch.success)
     return batch
+
+
+_NO_DRAWS = np.empty(0, dtype=np.uint64)
+
+
+def _error(status: int, err: np.ndarray, params: Params) -> Exception:
+    """What a loop's ``status`` (not ``STATUS_OK``) means, as the exception to raise."""
+    if status == STATUS_BAD_TARGET:
+        return RuleError(f"rule {params.rule!r} returned {int(err[1])} in trial {int(err[0])}; "
+                         f"a rule must return an object index in 0..{params.n_objects - 1}")
+    if status == STATUS_DREW:
+        return RuleError(f"rule {params.rule!r} drew from the stream outside its choose event "
+                         f"in trial {int(err[0])}; only EV_CHOOSE may draw")
+    # STATUS_UNSUPPORTED: the dispatch above never asks a loop beyond its limits
+    return RuntimeError(f"a trial loop refused the point (status {status})")

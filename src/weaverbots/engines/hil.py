@@ -148,7 +148,7 @@ def _memory_kernel(address: int, rule_params: np.ndarray):
     expected = rule_params.copy()
 
     @njit(nogil=True)
-    def kernel(event, t, memory, values, target, occupancy, state, rule_params_):
+    def kernel(event, t, memory, values, occupancy, state, rule_params_):
         if rule_params_.size != expected.size or not np.all(rule_params_ == expected):
             return OTHER_PARAMETERS
         return event_fn(address, event, ffi.from_buffer(memory), ffi.from_buffer(values), values.size,

@@ -141,7 +141,7 @@ def _check_kernel_result(rule) -> None:
     kernel = rule.kernel
     if not callable(getattr(kernel, "compile", None)):
         return  # kernels run as Python (NUMBA_DISABLE_JIT): nothing compiled to ask
-    from ._kernels import KERNEL_SIGNATURE
+    from ._compile import KERNEL_SIGNATURE
 
     try:
         kernel.compile(KERNEL_SIGNATURE.args)

@@ -298,7 +298,7 @@ def _chunks(plan: SweepPlan, todo: Mapping[str, list[int]]) -> list[Chunk]:
         # The point's seed, computed once here: the rows, the store, the Dask
         # keys and the engine's streams (each chunk hands it to the engine,
         # which checks it is this point's) all take it from this one place.
-        ps = point_seed(plan.seed, ident)
+        ps = point_seed(ident, plan.seed)
         chunks.extend(Chunk(idxs[0], params, plan.seed, first, n, ps, whole) for first, n in pieces)
     return chunks
 

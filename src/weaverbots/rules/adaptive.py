@@ -39,9 +39,14 @@ K_MIN, K_MAX = 1.0 / 16.0, 16.0
 BUILTIN_KERNEL = "adaptive"
 #: Memory slots.
 K, FAILS, STANDOUT, COMPANY, LAST_KE = range(5)
-#: The parameters the adaptive rules read (and the compiled kernel, in this order).
+#: The parameters the adaptive rules read.
 FIELDS = ("alpha", "ke_base", "rvb_on_equal", "w_time", "time_limit",
           "tune_step", "fail_growth", "wait_base", "wait_gamma")
+#: A rule's features (:class:`Adaptive`'s attributes).
+FEATURES = ("rvb", "selftune", "failures", "wait")
+#: What the compiled twin's parameter array holds, in order: the features (1.0
+#: or 0.0), then the values of :data:`FIELDS`. The engines find each by name here.
+RULE_PARAMS = FEATURES + FIELDS
 
 
 def standout(values: np.ndarray, g: int) -> float:
@@ -105,9 +110,6 @@ class Adaptive(MemoryRule):
             unused.update(("wait_base", "wait_gamma"))
         return frozenset(FIELDS) - unused
 
-    def flags(self) -> tuple[float, ...]:
-        """The rule's features as the compiled kernel reads them (its first four numbers)."""
-        return tuple(float(f) for f in (self.rvb, self.selftune, self.failures, self.wait))
 
     def start(self, memory, params):
         """At release: the Ke scale ``k`` starts at 1, and no decision has set a Ke yet.
@@ -241,15 +243,16 @@ class Adaptive(MemoryRule):
                 memory[K] = min(K_MAX, memory[K] * (1.0 + params.tune_step))
 
     def compiled(self, params):
-        """The compiled twin's name and its numbers: the four feature flags, then the values of ``FIELDS``.
+        """The compiled twin's name and its numbers: the feature flags (``FEATURES``), then the values of ``FIELDS``.
 
         Parameters
         ----------
         params : Params
             The point's parameters.
         """
-        # the compiled twin lives in the engines (weaverbots.engines._memory), named here
-        return BUILTIN_KERNEL, np.array(self.flags() + tuple(float(getattr(params, f)) for f in FIELDS))
+        # the compiled twin lives in the engines (weaverbots.engines._adaptive), named here
+        return BUILTIN_KERNEL, np.array([float(getattr(self, name)) for name in FEATURES]
+                                        + [float(getattr(params, name)) for name in FIELDS])
 
     def display(self, memory, params):
         """What the trial views show of a robot: the Ke of its last decision, and ``k``, ``fails`` or ``standout`` where its rule uses them.

@@ -26,22 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..rng import GOLDEN, MASK64
+from ..rng import draws_between
 from . import Rule, registry
 
 __all__ = ["kernel_rule", "kernel_choose"]
-
-# GOLDEN is odd, so the number of draws between two states is recoverable.
-_GOLDEN_INV = pow(GOLDEN, -1, 1 << 64)
-
-
-def draws_between(start: int, end: int) -> int:
-    """How many draws take a stream from state ``start`` to state ``end``.
-
-    Every draw adds ``GOLDEN`` to the state modulo ``2**64``, and ``GOLDEN`` is
-    odd, so the count is ``(end - start) / GOLDEN`` in that ring.
-    """
-    return ((int(end) - int(start)) * _GOLDEN_INV) & MASK64
 
 
 class kernel_choose:

@@ -37,16 +37,7 @@ import numpy as np
 
 from ..errors import RuleError
 from . import Rule, registry
-from ..rng import GOLDEN, MASK64
-
-# Every draw adds the odd GOLDEN to a stream's state, so the draws between two
-# states are their difference times GOLDEN's inverse modulo 2**64.
-_GOLDEN_INV = pow(GOLDEN, -1, 1 << 64)
-
-
-def draws_between(start: int, end: int) -> int:
-    """How many draws take a stream from state ``start`` to state ``end``."""
-    return ((int(end) - int(start)) * _GOLDEN_INV) & MASK64
+from ..rng import draws_between
 
 __all__ = [
     "MemoryRule", "KernelMemoryRule", "memory_rule", "memory_kernel_rule", "memory_of", "parameters_read",
@@ -215,7 +206,7 @@ class KernelMemoryRule(MemoryRule):
     Parameters
     ----------
     kernel : numba dispatcher
-        ``kernel(event, t, memory, values, target, occupancy, state, rule_params) -> int64``
+        ``kernel(event, t, memory, values, occupancy, state, rule_params) -> int64``
         (see ``docs/rules.md``).
     size : int
         Numbers kept per robot.
@@ -268,11 +259,11 @@ class KernelMemoryRule(MemoryRule):
             return {name: float(memory[j]) for j, name in enumerate(self.shown) if name}
         return super().display(memory, params)
 
-    def _call(self, event, t, memory, values, target, occupancy, params, rng=None):
+    def _call(self, event, t, memory, values, occupancy, params, rng=None):
         state = np.array([rng.state if rng is not None else 0], dtype=np.uint64)
         before = int(state[0])
-        out = self.kernel(np.int64(event), np.int64(t), memory, values, np.int64(target),
-                          np.int64(occupancy), state, self.rule_params(params))
+        out = self.kernel(np.int64(event), np.int64(t), memory, values, np.int64(occupancy), state,
+                          self.rule_params(params))
         after = int(state[0])
         if rng is not None:
             rng.draws += draws_between(before, after)
@@ -284,23 +275,23 @@ class KernelMemoryRule(MemoryRule):
     _NO_VALUES = np.zeros(0, dtype=np.float64)
 
     def start(self, memory, params):
-        self._call(EV_START, 0, memory, self._NO_VALUES, -1, 0, params)
+        self._call(EV_START, 0, memory, self._NO_VALUES, 0, params)
 
     def choose(self, values, rng, params, memory, t):
-        return self._call(EV_CHOOSE, t, memory, np.array(values, dtype=np.float64), -1, 0, params, rng)
+        return self._call(EV_CHOOSE, t, memory, np.array(values, dtype=np.float64), 0, params, rng)
 
     def join(self, memory, occupancy, t, params):
-        w = self._call(EV_JOIN, t, memory, self._NO_VALUES, -1, occupancy, params)
+        w = self._call(EV_JOIN, t, memory, self._NO_VALUES, occupancy, params)
         return w if w > 0 else None
 
     def full(self, memory, t, params):
-        self._call(EV_FULL, t, memory, self._NO_VALUES, -1, 0, params)
+        self._call(EV_FULL, t, memory, self._NO_VALUES, 0, params)
 
     def others_join(self, memory, occupancy, t, params):
-        self._call(EV_OTHERS_JOIN, t, memory, self._NO_VALUES, -1, occupancy, params)
+        self._call(EV_OTHERS_JOIN, t, memory, self._NO_VALUES, occupancy, params)
 
     def give_up(self, memory, occupancy, t, params):
-        self._call(EV_GIVE_UP, t, memory, self._NO_VALUES, -1, occupancy, params)
+        self._call(EV_GIVE_UP, t, memory, self._NO_VALUES, occupancy, params)
 
 
 def memory_rule(name: str, rule: MemoryRule, *, description: str = "", replace: bool = False) -> Rule:
@@ -336,7 +327,7 @@ def memory_kernel_rule(name: str, kernel, *, size: int, fields: Sequence[str] = 
     name : str
         The rule's name.
     kernel : numba dispatcher
-        ``kernel(event, t, memory, values, target, occupancy, state, rule_params) -> int64``.
+        ``kernel(event, t, memory, values, occupancy, state, rule_params) -> int64``.
     size : int
         Numbers kept per robot.
     fields : sequence of str

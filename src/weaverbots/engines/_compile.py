@@ -1,0 +1,223 @@
+"""How the fast engine's trial loops are compiled and cached: the one place that says it.
+
+**What is compiled.** An *entry point* is one trial loop (:mod:`._events`,
+:mod:`._general`) specialised by its ``specialise(key)`` for one rule code:
+the rule is a constant of the compiled code, so the loop calls the rule's
+compiled twin directly (inlined, no function pointer) and holds only that
+rule's work. Everything the loops call is a *piece* (``inline="always"``,
+in :mod:`._draws`, :mod:`._rules`, :mod:`._adaptive`, :mod:`._steps` and the
+loops' own modules): Numba inlines it into each entry point, where a call
+would cost a reference count per array argument. A user's kernel is the one
+thing called through a pointer (a ``FunctionType`` argument), as it is not
+known when the loop is compiled.
+
+**What is cached, and why it is never stale.** Only the entry points (and
+the placeholder kernels, which call nothing) are compiled with
+``cache=True``. Numba invalidates a cached function when *its own file*
+changes, not when a file it inlines from does; so each entry point is a
+closure whose ``key`` holds :func:`digest`, a hash of every source its code
+is made of (:data:`SOURCES`): Numba's cache is keyed by the closure's
+contents, and a change of any of those files makes a new key. Pieces are
+never cached on their own; a test that calls one from Python compiles it.
+The cache lives in ``engines/__pycache__`` (or ``NUMBA_CACHE_DIR``).
+
+**How they are called.** :func:`entry_point` compiles (or loads) the one
+overload of :data:`ENTRY_SIGNATURE` on first use and returns its entry point,
+which :mod:`.fast` calls directly, without the dispatcher's per-call type
+matching (which would cost more than a small chunk of trials); its arguments
+must have exactly these types.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from pathlib import Path
+
+import numpy as np
+from numba import cfunc, njit, types
+from numba import config as _numba_config
+
+from ..errors import RuleError
+from . import _events, _general
+from ._jit import KERNEL_SIGNATURE, MEMORY_KERNEL_SIGNATURE
+from ._rules import RULE_MEMORY, RULE_USER
+from ._steps import MEMORY, OBJECTS, STATUS_UNSUPPORTED, memory_arrays, object_arrays
+
+#: The files the entry points are compiled from (relative to the package):
+#: the loops, their pieces, and the modules whose constants they hold.
+SOURCES = ("engines/_compile.py", "engines/_events.py", "engines/_general.py", "engines/_steps.py",
+           "engines/_rules.py", "engines/_adaptive.py", "engines/_draws.py", "engines/_jit.py",
+           "rng.py", "rules/memory.py", "rules/adaptive.py")
+
+KERNEL_SIGNATURE_TEXT = ("kernel(values: float64[::1], state: uint64[::1], alpha: float64, "
+                         "ke_base: float64, rvb_on_equal: bool) -> int64")
+MEMORY_KERNEL_SIGNATURE_TEXT = ("kernel(event: int64, t: int64, memory: float64[::1], values: float64[::1], "
+                                "occupancy: int64, state: uint64[::1], rule_params: float64[::1]) -> int64")
+
+#: The trial loops, by name, and their kind in an entry's key.
+LOOPS = {"events": _events, "general": _general}
+_KIND = {"events": 0, "general": 1}
+
+_POINT = (
+    types.float64[::1], types.boolean,            # base_units, shuffled
+    types.uint64, types.int64, types.int64,       # pseed, first, count
+    types.int64, types.int64, types.int64,        # robots, n0, capacity
+    types.int64, types.int64, types.int64, types.int64,  # s, f, w, b times
+)
+_RULE = (types.float64, types.float64, types.boolean, types.boolean)  # alpha, ke_base, reset_wait, rvb_on_equal
+_OUT = (
+    types.int64[::1], types.int64[::1], types.float64[::1],  # out_time, out_at, out_unit
+    types.uint64[::1],                            # out_draws (empty: not counted)
+    types.int64[::1],                             # err
+)
+_KERNELS = (types.FunctionType(KERNEL_SIGNATURE),         # kernel: a user's rule, else a placeholder
+            types.FunctionType(MEMORY_KERNEL_SIGNATURE))  # mkernel: a user's memory rule, else a placeholder
+
+
+def loop_signature(loop: str):
+    """Signature of a compiled trial loop: the point, then its work arrays (allocated by the entry)."""
+    return types.int64(types.int64, *_KERNELS, types.float64[::1], *_POINT, types.int64, *_RULE, *_OUT,
+                       OBJECTS, MEMORY, LOOPS[loop].OWN)
+
+
+def entry_signature(loop: str):
+    """Signature of an entry point: the loop to run (a function pointer), the rule and the point.
+
+    ``(loop, rule, kernel, mkernel, rparams, msize, base_units, shuffled, pseed,
+    first, count, robots, n0, capacity, s_time, f_time, w_time, b_time,
+    release_interval, time_limit, alpha, ke_base, reset_wait, rvb_on_equal,
+    out_time, out_at, out_unit, out_draws, err)``.
+    """
+    return types.int64(types.FunctionType(loop_signature(loop)), types.int64, *_KERNELS,
+                       types.float64[::1], types.int64, *_POINT, types.int64, types.int64, *_RULE, *_OUT)
+
+
+#: The rule codes of a user's kernel, which may raise. A ``cfunc`` cannot pass an exception
+#: up (it prints "Exception ignored" and goes on), so their loops (each loop specialised for
+#: the code, the general loop too) are compiled as dispatchers: handed to the entry as a
+#: ``FunctionType``, a dispatcher is called in Numba's own calling convention, which carries
+#: the kernel's exception to the caller (:mod:`weaverbots.rules.usercode` turns it into one
+#: line). Every other loop stays a ``cfunc``: a dispatcher costs about 0.2 ms a call to pass.
+USER_CODES = (RULE_USER, RULE_MEMORY)
+
+_lock = threading.Lock()
+_compiled: dict = {}
+
+
+def digest() -> int:
+    """A 60-bit hash of :data:`SOURCES`: part of every compiled loop's and entry's cache key."""
+    value = _compiled.get("digest")
+    if value is None:
+        root = Path(__file__).resolve().parent.parent
+        h = hashlib.sha256()
+        for name in SOURCES:
+            h.update(name.encode() + b"\0" + (root / name).read_bytes())
+        value = _compiled["digest"] = int(h.hexdigest()[:15], 16)
+    return value
+
+
+def _entry(key):
+    """The entry of loop kind ``key[0]`` (``key = (kind, digest)``): allocate the work arrays, run the loop."""
+    KIND = key[0]
+
+    def run(loop, rule, kernel, mkernel, rparams, msize, base_units, shuffled, pseed, first, count,
+            robots, n0, capacity, s_time, f_time, w_time, b_time, release_interval, time_limit,
+            alpha, ke_base, reset_wait, rvb_on_equal, out_time, out_at, out_unit, out_draws, err):
+        n = base_units.size
+        if n < 1 or key[1] < 0:  # (key[1], the digest, keys the cache)
+            return STATUS_UNSUPPORTED
+        if KIND == 0:
+            own = _events.own_arrays(n, robots, release_interval, s_time, time_limit)
+        else:
+            own = _general.own_arrays(n, robots, release_interval, s_time, time_limit)
+        return loop(rule, kernel, mkernel, rparams, base_units, shuffled, pseed, first, count,
+                    robots, n0, capacity, s_time, f_time, w_time, b_time, time_limit,
+                    alpha, ke_base, reset_wait, rvb_on_equal, out_time, out_at, out_unit, out_draws, err,
+                    object_arrays(base_units), memory_arrays(rule, robots, msize, n), own)
+
+    return run
+
+
+def entry_point(loop: str, code: int, wide: bool):
+    """``(run, trials)``: the entry of ``loop`` (``"events"``, ``"general"``) and its compiled loop for rule ``code``.
+
+    Both are built, or loaded from the disk cache, on first call. ``code`` -1
+    (the general loop only) leaves the rule to the call's ``rule`` argument;
+    a user's rule (:data:`USER_CODES`) takes its own, in both loops.
+    Call ``run(trials, rule, ...)`` with exactly :func:`entry_signature`'s types.
+    """
+    pair = _compiled.get((loop, code, wide))
+    if pair is None:
+        with _lock:
+            pair = _compiled.get((loop, code, wide))
+            if pair is None:
+                run = _compiled.get(loop)
+                if run is None:
+                    run = _entry((_KIND[loop], digest()))
+                    if not _numba_config.DISABLE_JIT:
+                        disp = njit(entry_signature(loop), nogil=True, cache=True, error_model="numpy")(run)
+                        run = disp.overloads[disp.signatures[0]].entry_point
+                    _compiled[loop] = run
+                trials = LOOPS[loop].specialise((code, bool(wide), digest()))
+                if not _numba_config.DISABLE_JIT:  # kernels run as Python (coverage) otherwise
+                    options = dict(cache=True, error_model="numpy", _nrt=False)
+                    if code in USER_CODES:  # a dispatcher: the entry calls it in Numba's own convention
+                        trials = njit(loop_signature(loop), nogil=True, **options)(trials)
+                    else:
+                        trials = cfunc(loop_signature(loop), nopython=True, **options)(trials)
+                pair = _compiled[(loop, code, wide)] = (run, trials)
+    return pair
+
+
+def _no_rule(values, state, alpha, ke_base, rvb_on_equal):
+    """The ``kernel`` argument when no user rule runs (never called)."""
+    return np.int64(-1)
+
+
+def _no_memory_rule(event, t, memory, values, occupancy, state, rule_params):
+    """The ``mkernel`` argument when no user memory rule runs (never called)."""
+    return np.int64(-1)
+
+
+def placeholders():
+    """``(kernel, mkernel)`` placeholders, as C callbacks: the cheapest values to pass."""
+    pair = _compiled.get("placeholders")
+    if pair is None:
+        with _lock:
+            pair = _compiled.get("placeholders")
+            if pair is None:
+                if _numba_config.DISABLE_JIT:
+                    pair = (_no_rule, _no_memory_rule)
+                else:
+                    pair = (cfunc(KERNEL_SIGNATURE, nopython=True, cache=True)(_no_rule),
+                            cfunc(MEMORY_KERNEL_SIGNATURE, nopython=True, cache=True)(_no_memory_rule))
+                _compiled["placeholders"] = pair
+    return pair
+
+
+def compiled_kernel(rule_name: str, kernel, signature, text: str, what: str = "kernel"):
+    """A user's ``kernel``, compiled for ``signature``, or a :class:`RuleError` that says why not.
+
+    ``text`` spells the signature for the message; ``what`` names the kernel
+    (``"kernel"``, ``"memory kernel"``). A kernel that returns a float is
+    refused too: it would fail deep in a loop, and be truncated by its Python
+    twin (the reference engine asks the same, through this function).
+    """
+    if _numba_config.DISABLE_JIT:  # kernels run as Python
+        return kernel
+    if not callable(getattr(kernel, "compile", None)):
+        raise RuleError(f"rule {rule_name!r}: its {what} must be a numba @njit function, "
+                        f"not {type(kernel).__name__}")
+    if signature.args not in kernel.overloads:
+        try:
+            kernel.compile(signature.args)
+        except Exception as exc:
+            first_line = (str(exc).strip().splitlines() or [""])[0]
+            raise RuleError(f"rule {rule_name!r}: its {what} does not compile as {text}: "
+                            f"{type(exc).__name__}: {first_line}") from exc
+    result = kernel.overloads[signature.args].signature.return_type
+    if not isinstance(result, types.Integer):
+        raise RuleError(f"rule {rule_name!r}: its {what} returns {result}, not an integer; "
+                        f"allowed: a {what} that returns an object index (int64)")
+    return kernel
