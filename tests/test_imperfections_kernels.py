@@ -76,7 +76,8 @@ def test_the_paper_rules_on_perceived_values_draw_as_their_twins(rule, bits, bia
         g = choose(v, src, p)
         if not src.aimed and sigma:
             g = nearest_object(int(g), src.heading_error(), 15)
-        s, h, aimed = imp.paper_rule(CODES[rule], v, p.alpha, p.ke_base, True, np.uint64(k), bits, bias, sigma)
+        s, h, aimed = imp.paper_rule(CODES[rule], v, imp.look(v), p.alpha, p.ke_base, True, np.uint64(k), bits,
+                                     bias, sigma)
         s, h = imp.body_turn(h, aimed, 15, np.uint64(s), sigma)
         assert (h, int(s)) == (g, src.stream.state), (rule, k)
 
@@ -95,8 +96,8 @@ def test_the_adaptive_rules_on_perceived_values_draw_as_their_twins(name):
         g = rule.choose(v, src, p, mem_py[0], 0)
         if not src.aimed:
             g = nearest_object(int(g), src.heading_error(), 15)
-        s, h, aimed = imp.adaptive_rule(v, mem_c, 1, rule.rvb, scale, p.alpha, p.ke_base, False, np.uint64(k),
-                                        5, 0.0, 12.0)
+        s, h, aimed = imp.adaptive_rule(v, imp.look(v), mem_c, 1, rule.rvb, scale, p.alpha, p.ke_base, False,
+                                        np.uint64(k), 5, 0.0, 12.0)
         s, h = imp.body_turn(h, aimed, 15, np.uint64(s), 12.0)
         assert (h, int(s)) == (g, src.stream.state)
         assert mem_c[1, STANDOUT] == mem_py[0, STANDOUT] and mem_c[1, LAST_KE] == mem_py[0, LAST_KE]

@@ -21,12 +21,13 @@ import numpy as np
 
 from ..rng import TWO_M32, TWO_M53, TWO_PI
 from ..rules.adaptive import LAST_KE, STANDOUT
-from numba import njit
-
-from ._kernels import mix64
-
-inline = njit(inline="always", error_model="numpy")  # (as engines/_jit.py's, once merged)
-leaf = njit(nogil=True, error_model="numpy")
+from ..rules.memory import EV_CHOOSE
+from . import _adaptive
+from ._draws import mix64
+from ._jit import inline, leaf
+from ._rules import RULE_ADAPTIVE, RULE_RVB, RULE_USER
+from ._sets import ONE, ZERO, empty, lowest, n_words, word
+from ._steps import BIG
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M32 = np.uint64(0xFFFFFFFF)
@@ -42,6 +43,11 @@ def imperfections_of(params) -> np.ndarray:
     return np.array([params.sense_noise, params.sense_step, params.sense_threshold, params.sense_range,
                      params.heading_noise, params.rng_bits, params.rng_bias, params.fail_rate,
                      1.0 if params.fail_mode == "leave" else 0.0, params.reshuffle_at], dtype=np.float64)
+
+
+def changes_the_schedule(params) -> bool:
+    """Whether breakdowns or a reshuffle move the point's events (only the general loop follows them)."""
+    return params.fail_rate > 0.0 or params.reshuffle_at > 0
 
 
 # -- draws -------------------------------------------------------------------------------
@@ -145,54 +151,55 @@ def exact_sensor(imp):
 
 
 @inline
-def lifted_range(values):
-    """``(count, max, min)`` of the lifted values (``values > 0``)."""
+def look(values):
+    """What the rules read of the perceived values: ``(lifted, vmax, vmin, at_top)``.
+
+    ``lifted`` counts the values > 0, ``vmax`` and ``vmin`` are their largest
+    and smallest (0 and inf when none), ``at_top`` counts the values equal to
+    the largest of all (``vmax``, or 0 when nothing is lifted).
+    """
     k = 0
     vmax = 0.0
     vmin = np.inf
+    top = 0
     for v in values:
         if v > 0.0:
             k += 1
-            vmax = max(vmax, v)
+            if v > vmax:
+                vmax = v
+                top = 0
+            if v == vmax:
+                top += 1
             vmin = min(vmin, v)
-    return k, vmax, vmin
+    return k, vmax, vmin, (top if k > 0 else values.size)
 
 
 @inline
-def best_object(values, s, bits, bias):
+def _nth_equal(values, x, j):
+    """The index of the ``j``-th value equal to ``x`` (from 0)."""
+    for i in range(values.size):
+        if values[i] == x:
+            if j == 0:
+                return np.int64(i)
+            j -= 1
+    return np.int64(-1)
+
+
+@inline
+def best_object(values, seen, s, bits, bias):
     """:func:`weaverbots.rules.builtin.best_object`: the largest value, ties by the timer."""
-    vmax = values[0]
-    for v in values:
-        vmax = max(vmax, v)
-    k = 0
-    for v in values:
-        if v == vmax:
-            k += 1
-    s, j = timer_pick(s, k, bits, bias)
-    for i in range(values.size):
-        if values[i] == vmax:
-            if j == 0:
-                return s, np.int64(i)
-            j -= 1
-    return s, np.int64(-1)
+    s, j = timer_pick(s, seen[3], bits, bias)
+    return s, _nth_equal(values, seen[1] if seen[0] > 0 else 0.0, j)
 
 
 @inline
-def random_unlifted(values, s, bits, bias):
+def random_unlifted(values, seen, s, bits, bias):
     """:func:`weaverbots.rules.builtin.random_unlifted` through the timer."""
-    k = 0
-    for v in values:
-        if v == 0.0:
-            k += 1
-    if k == 0:
+    zeros = values.size - seen[0]
+    if zeros == 0:
         return timer_pick(s, values.size, bits, bias)
-    s, j = timer_pick(s, k, bits, bias)
-    for i in range(values.size):
-        if values[i] == 0.0:
-            if j == 0:
-                return s, np.int64(i)
-            j -= 1
-    return s, np.int64(-1)
+    s, j = timer_pick(s, zeros, bits, bias)
+    return s, _nth_equal(values, 0.0, j)
 
 
 @leaf
@@ -211,64 +218,69 @@ def turn_to(b, theta, n, s, sigma):
 
 
 @inline
-def explore(values, vmax, vmin, scale, alpha, ke_base, s, bits, bias, sigma):
+def explore(values, seen, scale, alpha, ke_base, s, bits, bias, sigma):
     """rvb's steps 1-5 (eqs. 3-5), ``Ke`` times the robot's factor ``scale`` (1 for rvb), at most 180.
 
     Returns ``(s, object, Ke)``; ``Ke <= KeBase <= 180`` at ``scale = 1``, so
     the bound changes nothing for rvb.
     """
-    s, b = best_object(values, s, bits, bias)
-    ke = min(180.0, ke_base / (vmax / vmin) ** alpha * scale)  # eqs. 3-4
+    s, b = best_object(values, seen, s, bits, bias)
+    rv = seen[1] / seen[2]  # eq. 3
+    ke = min(180.0, ke_base / (rv if alpha == 1.0 else rv**alpha) * scale)  # eq. 4 (pow(rv, 1) is rv)
     s, u = timer(s, bits, bias)
     s, g = turn_to(b, ke * (2.0 * u - 1.0), values.size, s, sigma)  # eq. 5, the body's turn
     return s, g, ke
 
 
 @inline
-def paper_rule(code, values, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma):
-    """The paper's rule ``code`` (0 random, 1 local, 2 exploring, 3 rvb) on ``values``: ``(s, object, aimed)``."""
+def paper_rule(code, values, seen, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma):
+    """The paper's rule ``code`` (0 random, 1 local, 2 exploring, 3 rvb) on ``values``: ``(s, object, aimed)``.
+
+    ``seen`` is :func:`look` of ``values``.
+    """
     n = values.size
     if code == 0:
         s, g = timer_pick(s, n, bits, bias)
         return s, g, False
-    k, vmax, vmin = lifted_range(values)
+    k, vmax, vmin = seen[0], seen[1], seen[2]
     if code == 1:
         if k > 0:
-            s, g = best_object(values, s, bits, bias)
+            s, g = best_object(values, seen, s, bits, bias)
         else:
             s, g = timer_pick(s, n, bits, bias)
         return s, g, False
     if k >= 2 and (vmax > vmin or (code == 3 and rvb_on_equal)):
         if code == 3:
-            s, g, ke = explore(values, vmax, vmin, 1.0, alpha, ke_base, s, bits, bias, sigma)
+            s, g, ke = explore(values, seen, 1.0, alpha, ke_base, s, bits, bias, sigma)
             return s, g, True
-        s, g = best_object(values, s, bits, bias)
+        s, g = best_object(values, seen, s, bits, bias)
         return s, g, False
-    s, g = random_unlifted(values, s, bits, bias)
+    s, g = random_unlifted(values, seen, s, bits, bias)
     return s, g, False
 
 
 @inline
-def adaptive_rule(values, memory, r, rvb, scale, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma):
+def adaptive_rule(values, seen, memory, r, rvb, scale, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma):
     """:meth:`weaverbots.rules.adaptive.Adaptive.choose` on ``values``: ``(s, object, aimed)``.
 
-    ``scale`` is the robot's factor on ``Ke`` (:func:`._adaptive.scale`); the
-    stand-out and the last ``Ke`` go into the robot's memory row.
+    ``seen`` is :func:`look` of ``values``; ``scale`` the robot's factor on
+    ``Ke`` (:func:`._adaptive.scale`); the stand-out and the last ``Ke`` go
+    into the robot's memory row.
     """
-    k, vmax, vmin = lifted_range(values)
+    k, vmax, vmin = seen[0], seen[1], seen[2]
     aimed = False
     if rvb:
         if k >= 2 and (vmax > vmin or rvb_on_equal):
-            s, g, ke = explore(values, vmax, vmin, scale, alpha, ke_base, s, bits, bias, sigma)
+            s, g, ke = explore(values, seen, scale, alpha, ke_base, s, bits, bias, sigma)
             memory[r, LAST_KE] = ke
             aimed = True
         else:
-            s, g = random_unlifted(values, s, bits, bias)
+            s, g = random_unlifted(values, seen, s, bits, bias)
             memory[r, LAST_KE] = -1.0
     elif k >= 2 and vmax > vmin:
-        s, g = best_object(values, s, bits, bias)
+        s, g = best_object(values, seen, s, bits, bias)
     else:
-        s, g = random_unlifted(values, s, bits, bias)
+        s, g = random_unlifted(values, seen, s, bits, bias)
     memory[r, STANDOUT] = values[g] / vmin if values[g] > 0.0 else 1.0
     return s, g, aimed
 
@@ -296,3 +308,112 @@ def reshuffle(units, s):
         units[i] = units[j]
         units[j] = tmp
     return s
+
+
+# -- the loop's side (engines/_general.py) ---------------------------------------------------
+
+
+@inline
+def imperfections(imp, time_limit):
+    """What the loop needs of them: ``(perceives, exact, rate_log, leaves, shuffle_at)``.
+
+    ``perceives``: a decision goes through :func:`decide` (the sensor is not
+    exact, or the timer or the turning error is on); ``exact``, the sensor
+    reads the snapshot as it is (:func:`seen_snapshot` serves every robot); ``rate_log``,
+    ``ln(1 - fail_rate)`` (0: no breakdowns); ``leaves``, ``fail_mode`` is
+    ``leave``; ``shuffle_at``, the reshuffle's step (``BIG``: none within the trial).
+    """
+    exact = exact_sensor(imp)
+    perceives = not exact or imp[RNG_BITS] != 0.0 or imp[RNG_BIAS] != 0.0 or imp[HEADING_NOISE] != 0.0
+    rate_log = math.log1p(-imp[FAIL_RATE]) if imp[FAIL_RATE] > 0.0 else 0.0
+    at = np.int64(imp[RESHUFFLE_AT])
+    return perceives, exact, rate_log, imp[FAIL_LEAVE] != 0.0, (at if 0 < at < time_limit else BIG)
+
+
+@inline
+def breakdowns(fail, rel, s_time, time_limit, rate_log, s):
+    """Each robot's breakdown step into ``fail`` (one draw per robot, in index order); the new state.
+
+    ``rel`` holds the robots' first decisions (release + ``s_time`` - 1, or
+    ``BIG`` for a robot never released, which still draws).
+    """
+    for r in range(fail.size):
+        release = rel[r] - (s_time - 1) if rel[r] < BIG else time_limit
+        s, fail[r] = lifetime(s, release, rate_log, time_limit + 1)
+    return s
+
+
+@inline
+def no_look(n):
+    """:func:`look` of nothing lifted, before a trial's first snapshot."""
+    return np.int64(0), 0.0, np.inf, np.int64(n)
+
+
+@inline
+def seen_snapshot(units, occ, snap):
+    """The exact sensor's view of a snapshot: ``snap = U N`` (eq. 2) and :func:`look` of it, for every
+    decision on that snapshot (the loops recompute it when ``N`` changed)."""
+    for i in range(units.size):
+        snap[i] = units[i] * occ[i]
+    return look(snap)
+
+
+@inline
+def decide(code, t, r, s, units, occ, snap, seen, values, came, memory, rng, kernel, mkernel, rparams,
+           alpha, ke_base, rvb_on_equal, imp):
+    """Robot ``r``'s choice at step ``t`` through its sensor, its timer and its body: ``(state, object)``.
+
+    The draws of ``docs/design.md``: the first scan's heading, the sensor's
+    noise, the rule's, the turning error. With an exact sensor every robot
+    sees ``snap`` and ``seen`` (:func:`seen_snapshot`, the loop's); otherwise
+    its own perceived values, made here into ``values``. A user's kernel
+    gets a copy of what it perceived and the stream (its result unchecked
+    here, as :func:`._steps.decide`'s).
+    """
+    n = units.size
+    if exact_sensor(imp):
+        if code >= RULE_USER and code != RULE_ADAPTIVE:
+            for i in range(n):
+                values[i] = snap[i]
+        else:
+            values = snap
+    else:
+        if imp[SENSE_RANGE] < 180.0 and came[r] < 0.0:  # the first scan: facing anywhere
+            s, u = uniform(s)
+            came[r] = n * u
+        s = perceive(values, units, occ, s, imp, came[r])
+        seen = look(values)
+    bits, bias, sigma = np.int64(imp[RNG_BITS]), imp[RNG_BIAS], imp[HEADING_NOISE]
+    aimed = False
+    if code <= RULE_RVB:
+        s, g, aimed = paper_rule(code, values, seen, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma)
+    elif code == RULE_ADAPTIVE:
+        s, g, aimed = adaptive_rule(values, seen, memory, r, _adaptive.explores_around_best(rparams),
+                                    _adaptive.scale(memory, r, rparams), alpha, ke_base, rvb_on_equal,
+                                    s, bits, bias, sigma)
+    else:
+        rng[0] = s
+        if code == RULE_USER:
+            g = kernel(values, rng, alpha, ke_base, rvb_on_equal)
+        else:
+            g = mkernel(EV_CHOOSE, t, memory[r], values, 0, rng, rparams)
+        s = rng[0]
+        if g < 0 or g >= n:
+            return s, g  # the loop refuses it
+    s, g = body_turn(g, aimed, n, s, sigma)
+    came[r] = g  # its next scan is around the object it comes back from
+    return s, g
+
+
+@inline
+def complete_any(t, best, occ, n0, words, wide):
+    """The completion test over every best object (after a reshuffle, all are new):
+    ``(time consumption, object, joined emptied)``, -1 and -1 when not complete."""
+    for w in range(n_words(best, wide)):
+        x = word(best, w, wide)
+        while x != ZERO:
+            g = (w << 6) + lowest(x)
+            x &= x - ONE
+            if occ[g] >= n0:
+                return t + 1, g, empty(words[2], wide)
+    return -1, -1, empty(words[2], wide)
