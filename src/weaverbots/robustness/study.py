@@ -132,12 +132,25 @@ def run_robustness(out: str | Path | None, plan: RobustnessPlan | None = None, *
     found: dict[str, dict[str, Curve]] = {d.name: curves(rows, d, plan.rules) for d in DEGRADATIONS}
     result = RobustnessResult(rows, found, plan, seed, folder)
     if folder is not None:
-        write_text(folder / "robustness.json", json.dumps(result.to_json(), indent=2) + "\n")
+        text = json.dumps(result.to_json(), indent=2) + "\n"
+        drawn = [folder / name for name in OUTPUTS if name.endswith((".png", ".svg"))]
+        # the figures are drawn from robustness.json alone: unchanged (a rerun), they stand
+        unchanged = _same_text(folder / "robustness.json", text) and all(p.is_file() for p in drawn)
+        write_text(folder / "robustness.json", text)
         write_text(folder / "robustness.csv", rows.to_csv(index=False))
-        if figures:
+        if figures and unchanged:
+            result.figures = drawn
+        elif figures:
             from ..plotting import robustness as figs
 
             result.figures = figs.save(figs.curves(result.to_json()), folder, "curves") + \
                 figs.save(figs.breaking_points(result.to_json()), folder, "breaking_points")
         write_text(folder / "report.md", report(result))
     return result
+
+
+def _same_text(path: Path, text: str) -> bool:
+    try:
+        return path.is_file() and path.read_text(encoding="utf-8") == text
+    except (OSError, UnicodeDecodeError):
+        return False
