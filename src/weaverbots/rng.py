@@ -261,7 +261,13 @@ class TrialRandom(_Choices):
 
 
 def normal_of(x: int) -> float:
-    """The standard normal number :meth:`TrialRandom.normal` makes of the 64-bit draw ``x``."""
+    """The standard normal number :meth:`TrialRandom.normal` makes of the 64-bit draw ``x``.
+
+    Parameters
+    ----------
+    x : int
+        One 64-bit output of a stream.
+    """
     u1 = ((x >> 32) + 1) * TWO_M32  # (0, 1]: the logarithm is finite
     u2 = (x & MASK32) * TWO_M32
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(TWO_PI * u2)
@@ -274,6 +280,15 @@ def timer_uniform(x: int, bits: int, bias: float) -> float:
     ``1 <= bits <= 16``: the top ``bits`` bits, ``u = (x >> (64 - bits)) 2**-bits``,
     as the firmware's ``timer16`` at 16 bits (``docs/firmware.md``).
     ``bias > 0`` skews it toward low values: ``u ** (1 + bias)``.
+
+    Parameters
+    ----------
+    x : int
+        One 64-bit output of a stream.
+    bits : int
+        ``rng_bits``: 0, or 1 to 16.
+    bias : float
+        ``rng_bias``, >= 0.
     """
     u = (x >> 11) * TWO_M53 if bits == 0 else (x >> (64 - bits)) * (2.0 ** -bits)
     return u ** (1.0 + bias) if bias else u
@@ -313,23 +328,13 @@ class RobotRandom(_Choices):
         self.aimed = False
 
     # a compiled rule draws from the stream's state itself (only allowed with bits = 0, no bias)
-    @property
-    def state(self) -> int:
-        return self.stream.state
-
-    @state.setter
-    def state(self, value: int) -> None:
-        self.stream.state = value
-
-    @property
-    def draws(self) -> int:
-        return self.stream.draws
-
-    @draws.setter
-    def draws(self, value: int) -> None:
-        self.stream.draws = value
+    state = property(lambda self: self.stream.state, lambda self, v: setattr(self.stream, "state", v),
+                     doc="The trial stream's state.")
+    draws = property(lambda self: self.stream.draws, lambda self, v: setattr(self.stream, "draws", v),
+                     doc="The trial stream's count of draws.")
 
     def next_u64(self) -> int:
+        """The trial stream's next 64-bit output (as a compiled rule would draw it)."""
         return self.stream.next_u64()
 
     def random(self) -> float:

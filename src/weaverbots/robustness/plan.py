@@ -49,7 +49,13 @@ class Degradation:
     fixed: dict = field(default_factory=dict)
 
     def changes(self, level) -> dict[str, Any]:
-        """The parameters of one level; the ideal level changes nothing (the ideal point itself)."""
+        """The parameters of one level; the ideal level changes nothing (the ideal point itself).
+
+        Parameters
+        ----------
+        level
+            One of :attr:`levels`.
+        """
         if level == self.levels[0]:
             return {}
         return {self.parameter: level, **self.fixed}
@@ -82,11 +88,24 @@ DEGRADATIONS = (
 
 @dataclass(frozen=True)
 class RobustnessPlan:
-    """What the study runs (the default: the issue's study; :meth:`quick`: a first look)."""
+    """What the study runs (the default: the issue's study; :meth:`quick`: a first look).
+
+    Attributes
+    ----------
+    scenarios : tuple of str
+        The scenarios, each under the ``leaf`` layout and ``orders`` fixed random orders.
+    robots : tuple of int
+        The robot counts.
+    orders : int
+        Fixed random orders (``layout_seed`` 1..orders) besides the leaf layout.
+    trials : int
+        Trials per point.
+    rules : tuple of str
+        The rules compared.
+    """
 
     scenarios: tuple[str, ...] = ("s1", "s3")
     robots: tuple[int, ...] = (12, 16)
-    #: fixed random orders (layout_seed 1..orders) besides the leaf layout
     orders: int = 8
     trials: int = 200
     rules: tuple[str, ...] = RULES

@@ -38,10 +38,25 @@ KIND = "robustness"
 
 @dataclass
 class RobustnessResult:
-    """The study's rows and curves."""
+    """The study's rows and curves.
 
-    rows: pd.DataFrame  #: one row per (degradation, level, rule, environment)
-    curves: dict  #: degradation name -> rule -> Curve
+    Attributes
+    ----------
+    rows : pandas.DataFrame
+        One row per (degradation, level, rule, environment), with its measures.
+    curves : dict
+        Degradation name -> rule -> :class:`~weaverbots.robustness.analysis.Curve` (pooled).
+    plan : RobustnessPlan
+    seed : int
+        The root seed.
+    out : Path or None
+        The study's folder.
+    figures : list of Path
+        The figures written.
+    """
+
+    rows: pd.DataFrame
+    curves: dict
     plan: RobustnessPlan
     seed: int
     out: Path | None = None

@@ -191,6 +191,22 @@ def turn_to(b: int, theta_e: float, n: int, rng) -> int:
     is added to the heading before the nearest object is taken, when the
     robot's random source has one (:meth:`weaverbots.rng.RobotRandom.heading_error`);
     the ideal robot's stream has none, and this is :func:`nearest_object`.
+
+    Parameters
+    ----------
+    b : int
+        The object turned to (rvb's best object).
+    theta_e : float
+        The variation of eq. 5, degrees.
+    n : int
+        The number of objects.
+    rng
+        The robot's random source.
+
+    Returns
+    -------
+    int
+        The object nearest the heading the robot ends up on.
     """
     error = getattr(rng, "heading_error", None)
     if error is not None:
