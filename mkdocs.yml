@@ -98,6 +98,7 @@ nav:
     - Writing your own decision rule: rules.md
     - Robots that adapt: adaptive.md
     - The embodied world: embodied.md
+    - Imperfect robots: imperfections.md
     - The firmware: firmware.md
     - The explorer: explore.md
   - Concepts:
@@ -126,6 +127,7 @@ nav:
       - The paper's study: reference/reproduce.md
       - Tuning: reference/tuning.md
       - Comparing rules: reference/compare.md
+      - Robustness: reference/robustness.md
       - The embodied world: reference/embodied.md
       - The firmware: reference/firmware.md
       - The explorer: reference/explore.md

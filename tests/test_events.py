@@ -252,7 +252,7 @@ def test_the_loop_refuses_points_beyond_its_limits():
     for robots, units in ((65, np.ones(5)), (10, np.ones(0))):
         status = run(loop, _rules.RULE_RANDOM, kernel, mkernel, np.zeros(0), 1, units, False, np.uint64(1), 0, 1,
                      robots, 3, 3, 2, 3, 150, 3, 10, 600, 1.0, 180.0, False, False, out, out.copy(),
-                     np.zeros(1), np.empty(0, np.uint64), np.zeros(2, np.int64))
+                     np.zeros(1), np.empty(0, np.uint64), np.zeros(2, np.int64), fast._IDEAL)
         assert status == _steps.STATUS_UNSUPPORTED
         assert out[0] == 0  # not run
 

@@ -135,8 +135,8 @@ def loops_run():
     original = _compile.entry_point
     used = []
 
-    def spy(loop, code, wide):
-        run, trials = original(loop, code, wide)
+    def spy(loop, code, wide, imperfect=False):
+        run, trials = original(loop, code, wide, imperfect)
 
         def checked(*args):
             used.append((loop, code, wide))

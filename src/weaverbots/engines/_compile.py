@@ -47,7 +47,7 @@ from ._steps import MEMORY, OBJECTS, STATUS_UNSUPPORTED, memory_arrays, object_a
 #: The files the entry points are compiled from (relative to the package):
 #: the loops, their pieces, and the modules whose constants they hold.
 SOURCES = ("engines/_compile.py", "engines/_events.py", "engines/_general.py", "engines/_steps.py",
-           "engines/_rules.py", "engines/_adaptive.py", "engines/_draws.py", "engines/_jit.py",
+           "engines/_rules.py", "engines/_adaptive.py", "engines/_imperfect.py", "engines/_draws.py", "engines/_jit.py",
            "rng.py", "rules/memory.py", "rules/adaptive.py")
 
 KERNEL_SIGNATURE_TEXT = ("kernel(values: float64[::1], state: uint64[::1], alpha: float64, "
@@ -71,6 +71,8 @@ _OUT = (
     types.uint64[::1],                            # out_draws (empty: not counted)
     types.int64[::1],                             # err
 )
+#: The point's imperfections (engines/_imperfect.py, imperfections_of): the general loop reads them.
+_IMPERFECTIONS = types.float64[::1]
 _KERNELS = (types.FunctionType(KERNEL_SIGNATURE),         # kernel: a user's rule, else a placeholder
             types.FunctionType(MEMORY_KERNEL_SIGNATURE))  # mkernel: a user's memory rule, else a placeholder
 
@@ -78,7 +80,7 @@ _KERNELS = (types.FunctionType(KERNEL_SIGNATURE),         # kernel: a user's rul
 def loop_signature(loop: str):
     """Signature of a compiled trial loop: the point, then its work arrays (allocated by the entry)."""
     return types.int64(types.int64, *_KERNELS, types.float64[::1], *_POINT, types.int64, *_RULE, *_OUT,
-                       OBJECTS, MEMORY, LOOPS[loop].OWN)
+                       OBJECTS, MEMORY, LOOPS[loop].OWN, _IMPERFECTIONS)
 
 
 def entry_signature(loop: str):
@@ -90,7 +92,8 @@ def entry_signature(loop: str):
     out_time, out_at, out_unit, out_draws, err)``.
     """
     return types.int64(types.FunctionType(loop_signature(loop)), types.int64, *_KERNELS,
-                       types.float64[::1], types.int64, *_POINT, types.int64, types.int64, *_RULE, *_OUT)
+                       types.float64[::1], types.int64, *_POINT, types.int64, types.int64, *_RULE, *_OUT,
+                       _IMPERFECTIONS)
 
 
 #: The rule codes of a user's kernel, which may raise. A ``cfunc`` cannot pass an exception
@@ -123,7 +126,7 @@ def _entry(key):
 
     def run(loop, rule, kernel, mkernel, rparams, msize, base_units, shuffled, pseed, first, count,
             robots, n0, capacity, s_time, f_time, w_time, b_time, release_interval, time_limit,
-            alpha, ke_base, reset_wait, rvb_on_equal, out_time, out_at, out_unit, out_draws, err):
+            alpha, ke_base, reset_wait, rvb_on_equal, out_time, out_at, out_unit, out_draws, err, imp):
         n = base_units.size
         if n < 1 or key[1] < 0:  # (key[1], the digest, keys the cache)
             return STATUS_UNSUPPORTED
@@ -134,23 +137,25 @@ def _entry(key):
         return loop(rule, kernel, mkernel, rparams, base_units, shuffled, pseed, first, count,
                     robots, n0, capacity, s_time, f_time, w_time, b_time, time_limit,
                     alpha, ke_base, reset_wait, rvb_on_equal, out_time, out_at, out_unit, out_draws, err,
-                    object_arrays(base_units), memory_arrays(rule, robots, msize, n), own)
+                    object_arrays(base_units), memory_arrays(rule, robots, msize, n), own, imp)
 
     return run
 
 
-def entry_point(loop: str, code: int, wide: bool):
+def entry_point(loop: str, code: int, wide: bool, imperfect: bool = False):
     """``(run, trials)``: the entry of ``loop`` (``"events"``, ``"general"``) and its compiled loop for rule ``code``.
 
     Both are built, or loaded from the disk cache, on first call. ``code`` -1
     (the general loop only) leaves the rule to the call's ``rule`` argument;
     a user's rule (:data:`USER_CODES`) takes its own, in both loops.
+    ``imperfect``: the loop with the robots' imperfections (``engines/_imperfect.py``),
+    compiled apart, so that the ideal loop holds none of their code.
     Call ``run(trials, rule, ...)`` with exactly :func:`entry_signature`'s types.
     """
-    pair = _compiled.get((loop, code, wide))
+    pair = _compiled.get((loop, code, wide, imperfect))
     if pair is None:
         with _lock:
-            pair = _compiled.get((loop, code, wide))
+            pair = _compiled.get((loop, code, wide, imperfect))
             if pair is None:
                 run = _compiled.get(loop)
                 if run is None:
@@ -159,14 +164,14 @@ def entry_point(loop: str, code: int, wide: bool):
                         disp = njit(entry_signature(loop), nogil=True, cache=True, error_model="numpy")(run)
                         run = disp.overloads[disp.signatures[0]].entry_point
                     _compiled[loop] = run
-                trials = LOOPS[loop].specialise((code, bool(wide), digest()))
+                trials = LOOPS[loop].specialise((code, bool(wide), digest(), bool(imperfect)))
                 if not _numba_config.DISABLE_JIT:  # kernels run as Python (coverage) otherwise
                     options = dict(cache=True, error_model="numpy", _nrt=False)
                     if code in USER_CODES:  # a dispatcher: the entry calls it in Numba's own convention
                         trials = njit(loop_signature(loop), nogil=True, **options)(trials)
                     else:
                         trials = cfunc(loop_signature(loop), nopython=True, **options)(trials)
-                pair = _compiled[(loop, code, wide)] = (run, trials)
+                pair = _compiled[(loop, code, wide, imperfect)] = (run, trials)
     return pair
 
 

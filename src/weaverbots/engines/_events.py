@@ -46,6 +46,7 @@ from numba import types
 
 from ..rules.memory import EV_FULL, EV_GIVE_UP
 from ._jit import inline
+from ._imperfect import decide as decide_imperfect, imperfections, no_look, seen_snapshot
 from ._rules import RULE_ADAPTIVE, RULE_USER, fixed_choice, heading_margin
 from ._sets import lowest, n_words, word
 from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, bad_target, complete,
@@ -139,7 +140,7 @@ def _pop_due(hp, pos, gs, hn, t):
 _I8, _U8 = types.int64[::1], types.uint64[::1]
 #: The loop's own work arrays (:func:`own_arrays`): tgt, gs, hp, pos, the three
 #: queues' steps and robots, waiting, rel.
-OWN = types.Tuple((_I8, _I8, _I8, _I8, _I8, _U8, _I8, _U8, _I8, _U8, _U8, _I8))
+OWN = types.Tuple((_I8, _I8, _I8, _I8, _I8, _U8, _I8, _U8, _I8, _U8, _U8, _I8, types.float64[::1]))
 
 
 @inline
@@ -155,7 +156,7 @@ def own_arrays(n, robots, release_interval, s_time, time_limit):
             np.zeros(MAX_ROBOTS, np.int64), np.empty(_RING, np.int64), np.empty(_RING, np.uint64),
             np.empty(_RING, np.int64), np.empty(_RING, np.uint64), np.empty(_RING, np.int64),
             np.empty(_RING, np.uint64), np.zeros(n, np.uint64),
-            first_decisions(robots, release_interval, s_time, time_limit))
+            first_decisions(robots, release_interval, s_time, time_limit), np.empty(MAX_ROBOTS, np.float64))
 
 
 @inline
@@ -191,11 +192,12 @@ def specialise(key):
     CODE = key[0]
     MEM = CODE >= RULE_ADAPTIVE
     WIDE = key[1]
+    IMPERFECT = key[3]  # the point has a robot's imperfections (engines/_imperfect.py); else none of their code
 
     def run_events(rule, kernel, mkernel, rparams, base_units, shuffled, pseed, first, count,
                    robots, n0, capacity, s_time, f_time, w_time, b_time, time_limit,
                    alpha, ke_base, reset_wait, rvb_on_equal, out_time, out_at, out_unit, out_draws, err,
-                   objects, mem_arrays, own):
+                   objects, mem_arrays, own, imp):
         """Run trials ``first .. first + count - 1`` of a point, event by event."""
         code = CODE
         mem = MEM
@@ -203,13 +205,19 @@ def specialise(key):
         n = base_units.size
         units, occ, words, snap, values, wrap, rng = objects
         memory, wait, sensed, arrivals, scratch, no_values = mem_arrays
-        tgt, gs, hp, pos, d_t, d_m, a_t, a_m, g_t, g_m, waiting, rel = own
+        tgt, gs, hp, pos, d_t, d_m, a_t, a_m, g_t, g_m, waiting, rel, came = own
         geo = (wrap, heading_margin(n))
         umax = largest(base_units)
         ring = _RING - 1
         # back in S and scanning: b_time + s_time, shortened past the limit (no overflow)
         bs = min(b_time, time_limit + 1 - s_time) + s_time
         track_waiting = reset_wait or mem
+        # a robot's sensor, timer and body (docs/imperfections.md); breakdowns and reshuffles run in _general
+        if IMPERFECT:
+            perceives, exact = imperfections(imp, time_limit)[:2]
+        else:
+            perceives, exact = False, True
+        seen = no_look(n)
         if robots > MAX_ROBOTS or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
 
@@ -221,6 +229,9 @@ def specialise(key):
                     waiting[i] = _ZERO
             if mem:
                 memory_start(code, memory, wait, sensed, arrivals, w_time, mkernel, rparams, scratch, no_values)
+            if IMPERFECT:
+                for r in range(robots):
+                    came[r] = -1.0
             n_lifted = 0
             dirty = True  # the snapshot changed since the last summary
             summary = (0, 0, 0.0, 0.0, -1.0, 0.0, 0.0)
@@ -261,9 +272,12 @@ def specialise(key):
                     at = _push(a_t, a_m, at, dstep + f_time, m)
                     t = min(t, dstep + f_time)
                     if dirty:
-                        summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
-                                           alpha, ke_base, rvb_on_equal, wide)
-                        fixed = fixed_choice(code, summary, ties, wide)
+                        if not perceives:
+                            summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
+                                               alpha, ke_base, rvb_on_equal, wide)
+                            fixed = fixed_choice(code, summary, ties, wide)
+                        elif exact:  # every robot reads the snapshot as it is (its timer, its body its own)
+                            seen = seen_snapshot(units, occ, snap)
                         dirty = False
                     if fixed >= 0:  # every decision takes this object, drawing nothing
                         while m != _ZERO:
@@ -272,8 +286,14 @@ def specialise(key):
                     while m != _ZERO:
                         r = lowest(m)
                         m &= m - _ONE
-                        s, g = decide(code, dstep, r, s, summary, lifted, ties, geo, units, occ, snap, values,
-                                      memory, rng, kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal, wide)
+                        if perceives:  # through the robot's sensor, timer and body
+                            s, g = decide_imperfect(code, dstep, r, s, units, occ, snap, seen, values, came,
+                                                    memory, rng, kernel, mkernel, rparams, alpha, ke_base,
+                                                    rvb_on_equal, imp)
+                        else:
+                            s, g = decide(code, dstep, r, s, summary, lifted, ties, geo, units, occ, snap, values,
+                                          memory, rng, kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal,
+                                          wide)
                         if code >= RULE_USER and (g < 0 or g >= n):
                             return bad_target(err, first + k, g)
                         tgt[r] = g

@@ -30,19 +30,22 @@ from numba import types
 from ..rules.memory import EV_FULL, EV_GIVE_UP
 from ._jit import inline
 from ._rules import RULE_USER, heading_margin
-from ._sets import has
+from ._imperfect import (breakdowns, complete_any, decide as decide_imperfect, imperfections, no_look, reshuffle,
+                          seen_snapshot)
+from ._sets import add, empty, has
 from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, bad_target, complete,
                      decide, drew, finish_trial, first_decisions, largest, has_memory, leave, memory_event,
                      memory_join, memory_others_join, memory_start, snapshot, start_trial)
 
 # Robot state codes (S/F/W/B of Fig. 7; robots not yet released are S robots
 # whose first decision is due at their release step + s_time - 1).
-_S, _F, _W, _B = 1, 2, 3, 4
+_OFF, _S, _F, _W, _B = 0, 1, 2, 3, 4
 
 
 _I8 = types.int64[::1]
-#: The loop's own work arrays (:func:`own_arrays`): st, nxt, tgt, due, pend, rel.
-OWN = types.Tuple((_I8, _I8, _I8, _I8, _I8, _I8))
+#: The loop's own work arrays (:func:`own_arrays`): st, nxt, tgt, due, pend, rel, and for the
+#: imperfections each robot's breakdown step and the heading it came back from.
+OWN = types.Tuple((_I8, _I8, _I8, _I8, _I8, _I8, _I8, types.float64[::1]))
 
 
 @inline
@@ -51,7 +54,8 @@ def own_arrays(n, robots, release_interval, s_time, time_limit):
     them not deciding; the robots' first decisions (:data:`OWN`)."""
     return (np.empty(robots, np.int64), np.empty(robots, np.int64), np.empty(robots, np.int64),
             np.empty(robots, np.int64), np.empty(robots, np.int64),
-            first_decisions(robots, release_interval, s_time, time_limit))
+            first_decisions(robots, release_interval, s_time, time_limit),
+            np.empty(robots, np.int64), np.empty(robots, np.float64))
 
 
 def specialise(key):
@@ -62,11 +66,12 @@ def specialise(key):
     it its work arrays.
     """
     WIDE = key[1]  # a plain constant of the closure: Numba drops the other form before typing
+    IMPERFECT = key[3]  # the point has imperfections (engines/_imperfect.py); else none of their code
 
     def run_general(rule, kernel, mkernel, rparams, base_units, shuffled, pseed, first, count,
                     robots, n0, capacity, s_time, f_time, w_time, b_time, time_limit,
                     alpha, ke_base, reset_wait, rvb_on_equal, out_time, out_at, out_unit, out_draws, err,
-                    objects, mem_arrays, own):
+                    objects, mem_arrays, own, imp):
         """Run trials ``first .. first + count - 1`` of a point."""
         code = key[0] if key[0] >= 0 else rule
         mem = has_memory(code)
@@ -74,13 +79,22 @@ def specialise(key):
         n = base_units.size
         units, occ, words, snap, values, wrap, rng = objects
         memory, wait, sensed, arrivals, scratch, no_values = mem_arrays
-        st, nxt, tgt, due, pend, rel = own
+        st, nxt, tgt, due, pend, rel, fail, came = own
         geo = (wrap, heading_margin(n))
         umax = largest(base_units)
         if n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
+        # the imperfections (docs/imperfections.md): all off on the ideal path
+        if IMPERFECT:
+            perceives, exact, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
+        else:
+            perceives, exact, rate_log, leaves, shuffle_at = False, True, 0.0, False, BIG
+        seen = no_look(n)
 
         for k in range(count):
+            if shuffle_at < BIG:  # the last trial's reshuffle moved them
+                for i in range(n):
+                    units[i] = base_units[i]
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
                                                               shuffled, occ, words, wide)
             if mem:
@@ -89,14 +103,28 @@ def specialise(key):
                 st[r] = _S
                 tgt[r] = -1
                 nxt[r] = rel[r]
+                fail[r] = BIG
+                came[r] = -1.0
+            if rate_log < 0.0:  # each robot's breakdown step, before step 0
+                s = breakdowns(fail, rel, s_time, time_limit, rate_log, s)
             released = 0  # robots [0, released) are on the field
             n_lifted = 0
             dirty = True
             summary = (0, 0, 0.0, 0.0, -1.0, 0.0, 0.0)
             res_t = -1
             res_at = -1
-            t = rel[0]  # robot 0 decides first (release steps ascend)
+            turn = shuffle_at  # the step of the reshuffle still to come (BIG: none)
+            t = min(rel[0], turn)  # robot 0 decides first (release steps ascend)
             while t < time_limit:
+                turned = t == turn
+                if turned:  # the leaf is turned: the units move, the robots stay
+                    s = reshuffle(units, s)
+                    best = empty(words[0], wide)
+                    for i in range(n):
+                        if units[i] == umax:
+                            best = add(best, i, wide)
+                    dirty = True
+                    turn = BIG
                 # the robots due at step t, in index order; the next step of the others
                 nd = 0
                 newmin = BIG
@@ -115,16 +143,23 @@ def specialise(key):
                 npend = 0
                 for d in range(nd):
                     r = due[d]
-                    if st[r] != _S:
+                    if st[r] != _S or fail[r] <= t:  # a robot broken down goes to the second pass
                         pend[npend] = r
                         npend += 1
                         continue
                     if dirty:
-                        summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
-                                           alpha, ke_base, rvb_on_equal, wide)
+                        if not perceives:
+                            summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
+                                               alpha, ke_base, rvb_on_equal, wide)
+                        elif exact:
+                            seen = seen_snapshot(units, occ, snap)
                         dirty = False
-                    s, g = decide(code, t, r, s, summary, lifted, ties, geo, units, occ, snap, values,
-                                  memory, rng, kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal, wide)
+                    if perceives:
+                        s, g = decide_imperfect(code, t, r, s, units, occ, snap, seen, values, came, memory, rng,
+                                                kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal, imp)
+                    else:
+                        s, g = decide(code, t, r, s, summary, lifted, ties, geo, units, occ, snap, values,
+                                      memory, rng, kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal, wide)
                     if code >= RULE_USER and (g < 0 or g >= n):
                         return bad_target(err, first + k, g)
                     tgt[r] = g
@@ -132,12 +167,20 @@ def specialise(key):
                     nxt[r] = t + f_time
                     newmin = min(newmin, nxt[r])
 
-                # arrivals, give-ups, returns, in robot order
+                # breakdowns, arrivals, give-ups, returns, in robot order
                 any_joined = False
                 for p in range(npend):
                     r = pend[p]
                     g = tgt[r]
-                    if st[r] == _F:
+                    if fail[r] <= t:  # broke down: stop (frozen; in W it holds g) or leave
+                        if leaves:
+                            if st[r] == _W:
+                                lifted, n_lifted = leave(g, occ, lifted, n_lifted, wide)
+                                dirty = True
+                            st[r] = _OFF
+                            tgt[r] = -1
+                        nxt[r] = BIG
+                    elif st[r] == _F:
                         ok, lifted, n_lifted, joined = arrive(g, capacity, occ, lifted, n_lifted, joined, wide)
                         if ok:
                             dirty = True
@@ -148,6 +191,8 @@ def specialise(key):
                                 memory_join(code, r, g, t, occ, memory, wait, sensed, arrivals, w_time,
                                             time_limit, mkernel, rparams, scratch, no_values)
                                 nxt[r] = t + wait[r]
+                            if leaves:  # it leaves at its breakdown if that comes first
+                                nxt[r] = min(nxt[r], fail[r])
                         else:  # full: turn back
                             st[r] = _B
                             nxt[r] = t + b_time
@@ -168,20 +213,25 @@ def specialise(key):
                     newmin = min(newmin, nxt[r])
 
                 if any_joined:
-                    if reset_wait or mem:  # the waiters at an object joined now
+                    if reset_wait or mem:  # the waiters at an object joined now (broken ones hear nothing)
                         for r in range(released):
-                            if st[r] == _W and has(joined, tgt[r], wide):
+                            if st[r] == _W and has(joined, tgt[r], wide) and fail[r] > t:
                                 if reset_wait:  # restarts its wait; newmin stays a lower bound
                                     nxt[r] = t + (wait[r] if mem else w_time)
+                                    if leaves:
+                                        nxt[r] = min(nxt[r], fail[r])
                                 if mem:
                                     memory_others_join(code, r, tgt[r], t, occ, memory, sensed, arrivals,
                                                        mkernel, rparams, scratch, no_values)
+                if turned:  # every best object is new: all are tested
+                    res_t, res_at, joined = complete_any(t, best, occ, n0, words, wide)
+                elif any_joined:
                     res_t, res_at, joined = complete(t, joined, best, occ, n0, words, wide)
-                    if res_t >= 0:
-                        break
+                if res_t >= 0:
+                    break
 
-                # the next step in which some robot makes a transition
-                t = min(newmin, nxt[released] if released < robots else BIG)
+                # the next step in which some robot makes a transition (or the leaf turns)
+                t = min(newmin, nxt[released] if released < robots else BIG, turn)
 
             if mem and scratch[0] != np.uint64(0):
                 return drew(err, first + k)

@@ -26,19 +26,20 @@ Python) still runs: it falls back to the reference engine with a
 from __future__ import annotations
 
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 
 from ..checks import check_first, check_trials
 from ..errors import ParameterError, RuleError
 from ..model import TrialBatch, base_units
-from ..params import Params
+from ..params import Params, defaults
 from ..rng import PointSeed, resolve_point_seed
 from ..rules import registry
 from ..rules.adaptive import BUILTIN_KERNEL
 from ..rules.compiled import kernel_choose, kernel_rule
 from ..rules.memory import memory_of
-from . import _compile, _events
+from . import _compile, _events, _imperfect
 from ._compile import KERNEL_SIGNATURE
 from ._draws import below, mix64, next_double, next_u64, trial_key
 from ._rules import BUILTIN_RULE_CODES, RULE_ADAPTIVE, RULE_MEMORY, RULE_USER
@@ -137,8 +138,12 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     code, kernel, mkernel, rparams, msize = rule
     # up to 64 robots: event by event; beyond, the scan (one loop for every rule)
     wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
-    run, loop = (_compile.entry_point("events", code, wide) if _events.supports(params.robots, params.n_objects)
-                 else _compile.entry_point("general", code if code in _compile.USER_CODES else -1, wide))
+    # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code);
+    # breakdowns and a turning leaf move events off the event queues' order: the general loop has those
+    imperfect = params.imperfect
+    run, loop = (_compile.entry_point("events", code, wide, imperfect)
+                 if _events.supports(params.robots, params.n_objects) and not _imperfect.changes_the_schedule(params)
+                 else _compile.entry_point("general", code if code in _compile.USER_CODES else -1, wide, imperfect))
     base = np.ascontiguousarray(base_units(params), dtype=np.float64)
     batch = TrialBatch.empty(trials, first)
     if out_draws is None:
@@ -161,6 +166,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         float(params.alpha), float(params.ke_base),
         bool(params.reset_wait), bool(params.rvb_on_equal),
         batch.time, batch.finished_at, batch.finished_unit, out_draws, err,
+        _imperfect.imperfections_of(params) if imperfect else _IDEAL,
     )
     if status != STATUS_OK:
         raise _error(status, err, params)
@@ -169,6 +175,8 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
 
 
 _NO_DRAWS = np.empty(0, dtype=np.uint64)
+#: The imperfections of an ideal point (none on), as the loops take them.
+_IDEAL = _imperfect.imperfections_of(SimpleNamespace(**defaults()))
 
 
 def _error(status: int, err: np.ndarray, params: Params) -> Exception:
