@@ -92,6 +92,7 @@ nav:
     - Robots that adapt: tutorials/adapt.md
     - The embodied world: tutorials/embodied.md
     - The firmware: tutorials/firmware.md
+    - Imperfect robots: tutorials/robustness.md
   - Studies and guides:
     - The paper's study: reproduction.md
     - Tuning: tuning.md
