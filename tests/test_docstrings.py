@@ -22,15 +22,11 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "docs" / "reference"
 
-#: Files (relative to src/weaverbots) whose docstrings are not yet held to this:
-#: other branches of the same wave were changing them when the check was written
-#: (the engines, and the parameters), so they were left to be completed after those
-#: merge. ``test_the_files_not_yet_held_still_lack_one`` fails once one of them is
+#: Files (relative to src/weaverbots) whose docstrings are not yet held to this
+#: (none now: the engines and the parameters were completed once their branches
+#: merged). ``test_the_files_not_yet_held_still_lack_one`` fails once one listed is
 #: complete, so that it leaves this list.
-NOT_YET = (
-    "engines/",
-    "params.py",
-)
+NOT_YET: tuple[str, ...] = ()
 
 #: Modules of the package that are not part of its Python API, and why.
 INTERNAL = {

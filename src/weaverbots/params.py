@@ -247,7 +247,13 @@ class Params:
     # -- conversion -----------------------------------------------------------
 
     def replace(self, **changes: Any) -> "Params":
-        """A copy with some parameters changed (validated again)."""
+        """A copy with some parameters changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            New values by MODEL.md name; an unknown name is an error.
+        """
         unknown = set(changes) - set(names())
         if unknown:
             bad = sorted(unknown)[0]
@@ -283,7 +289,14 @@ class Params:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "Params":
-        """Build from a mapping of MODEL.md names; unknown names are an error."""
+        """Build from a mapping of MODEL.md names; unknown names are an error.
+
+        Parameters
+        ----------
+        values : mapping
+            Parameter values by MODEL.md name (``state_units``, ``rule`` and
+            ``robots`` required, the others defaulted).
+        """
         known = set(names())
         for key in values:
             if key not in known:
@@ -367,6 +380,13 @@ def parse_value(name: str, text: str) -> Any:
     """Parse the text of ``--set name=text`` into the parameter's type.
 
     A list is written in brackets: ``[1,1,4,8]``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name.
+    text : str
+        Its value as typed.
     """
     if name not in names():
         raise ParameterError(name, text, f"unknown parameter; known: {', '.join(names())}")

@@ -43,18 +43,44 @@ def register_engine(name: str, params_type: type, run_trials) -> None:
     :class:`~weaverbots.model.TrialBatch`. Such an engine holds the GIL (a
     sweep gives it processes, not threads), runs only its own type of
     parameters, and the model's engines do not run those.
+
+    Parameters
+    ----------
+    name : str
+        The engine's name (as ``engine=`` and ``--engine`` take it).
+    params_type : type
+        The :class:`~weaverbots.params.Params` subclass it runs.
+    run_trials : callable
+        ``run_trials(params, trials, seed, first, *, point_seed)``, as above.
     """
     FAMILIES[name] = (params_type, run_trials)
 
 
 def check_engine(engine: str) -> str:
+    """``engine`` if it is a known engine's name, else a :class:`~weaverbots.errors.ParameterError`.
+
+    Parameters
+    ----------
+    engine : str
+        ``fast``, ``reference`` or a registered engine family's name.
+
+    Returns
+    -------
+    str
+    """
     if engine not in ENGINES and engine not in FAMILIES:
         raise ParameterError("engine", engine, f"allowed: {', '.join((*ENGINES, *FAMILIES))}")
     return engine
 
 
 def holds_gil(engine: str) -> bool:
-    """True for an engine whose trials run as Python (processes, not threads, run them side by side)."""
+    """True for an engine whose trials run as Python (processes, not threads, run them side by side).
+
+    Parameters
+    ----------
+    engine : str
+        An engine's name.
+    """
     return engine == "reference" or engine in FAMILIES
 
 
@@ -122,5 +148,22 @@ def run_point(params: Params, trials: int = 500, seed: int = 0,
     """The measures of MODEL.md section 6 for ``trials`` trials of one point.
 
     ``workers=None`` uses all cores (fast engine only).
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    trials : int
+        How many trials, from trial 0.
+    seed : int
+        The root seed.
+    engine : str
+        ``fast``, ``reference`` or a registered engine family's name.
+    workers : int, optional
+        Threads for the fast engine (None: all cores).
+
+    Returns
+    -------
+    PointMeasures
     """
     return summarise(run_trials(params, trials, seed, 0, engine, workers))

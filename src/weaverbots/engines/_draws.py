@@ -77,7 +77,13 @@ def draws_made(key, s):
 
 @njit(nogil=True, error_model="numpy")
 def next_u64(state):
-    """The next 64-bit output of the stream held in ``state[0]`` (advances it)."""
+    """The next 64-bit output of the stream held in ``state[0]`` (advances it).
+
+    Parameters
+    ----------
+    state : ndarray of uint64, shape (1,)
+        The stream's state (advanced by one draw).
+    """
     s = state[0] + _GOLDEN
     state[0] = s
     return mix64(s)
@@ -85,7 +91,13 @@ def next_u64(state):
 
 @njit(nogil=True, error_model="numpy")
 def next_double(state):
-    """A float uniform on [0, 1) from the top 53 bits of one draw (``rng.random()``)."""
+    """A float uniform on [0, 1) from the top 53 bits of one draw (``rng.random()``).
+
+    Parameters
+    ----------
+    state : ndarray of uint64, shape (1,)
+        The stream's state (advanced by one draw).
+    """
     s, q = draw53(state[0])
     state[0] = s
     return q * TWO_M53
@@ -93,7 +105,15 @@ def next_double(state):
 
 @njit(nogil=True, error_model="numpy")
 def below(state, k):
-    """An integer uniform on ``{0, ..., k-1}``: ``floor(u * k)``; no draw when ``k <= 1``."""
+    """An integer uniform on ``{0, ..., k-1}``: ``floor(u * k)``; no draw when ``k <= 1``.
+
+    Parameters
+    ----------
+    state : ndarray of uint64, shape (1,)
+        The stream's state (advanced by one draw when ``k > 1``).
+    k : int
+        How many integers to choose among.
+    """
     s, j = pick(state[0], k)
     state[0] = s
     return j

@@ -114,6 +114,21 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     ``workers``), and ``out_draws``, a ``uint64`` array of length ``trials``
     that receives each trial's number of draws from its stream (to compare
     the engines draw for draw); not counted when omitted.
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    trials : int
+        How many trials.
+    seed : int
+        The root seed.
+    first : int
+        The index of the first trial (a chunk of a point starts past 0).
+    out_draws : ndarray of uint64, optional
+        Receives each trial's number of draws from its stream.
+    point_seed : PointSeed, optional
+        The point's seed, when the caller has it (checked to be this point's).
     """
     trials, first = check_trials(trials), check_first(first)
     pseed = resolve_point_seed(params, seed, point_seed)

@@ -97,6 +97,13 @@ class Controller:
         ``states`` (``uint64``, one per row) are the rows' stream states, each
         advanced by one draw per 16-bit number. Returns the sectors and the
         ``wb_detail`` of each decision (heading and wait, times 2^32).
+
+        Parameters
+        ----------
+        values : ndarray of float64, shape (m, N)
+            The scans, one row per decision.
+        states : ndarray of uint64, shape (m,)
+            Each row's stream state (advanced in place).
         """
         values = np.ascontiguousarray(np.atleast_2d(values), dtype=np.float64)
         m, n = values.shape
@@ -115,7 +122,13 @@ class Controller:
 
 
 def controller(config: FirmwareConfig) -> Controller:
-    """The one :class:`Controller` of ``config`` in this process (the kernels hold its address)."""
+    """The one :class:`Controller` of ``config`` in this process (the kernels hold its address).
+
+    Parameters
+    ----------
+    config : FirmwareConfig
+        The rule and parameters the C library is built for.
+    """
     key = _key(config)
     with _lock:
         if key not in _controllers:
@@ -161,6 +174,11 @@ def hil_rule(config: FirmwareConfig) -> str:
     """Register (once per process) the rule whose every decision is the C controller's; its name.
 
     The name is ``hil-<rule>-<digest of the controller's parameters>``.
+
+    Parameters
+    ----------
+    config : FirmwareConfig
+        The rule and parameters the C library is built for.
     """
     key = _key(config)
     if key in _rules:
@@ -192,6 +210,11 @@ def check_heights(params) -> None:
     """Refuse a point whose perceived values are not whole heights the C scan takes (0..65535).
 
     ``V_i = U_i N_i`` is whole for every occupancy only if every ``U_i`` is.
+
+    Parameters
+    ----------
+    params : Params
+        The point.
     """
     most = params.capacity or params.robots
     for u in params.state_units:
@@ -218,6 +241,21 @@ def run_trials(params, trials: int, seed: int = 0, first: int = 0, engine: str =
     FirmwareError
         A rule or parameter the C controller cannot represent, or state units
         that are not whole heights.
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    trials : int
+        How many trials.
+    seed : int
+        The root seed.
+    first : int
+        The index of the first trial.
+    engine : str
+        The engine that runs the world around the controller.
+    workers : int, optional
+        Threads for the fast engine.
     """
     from . import run_trials as engine_run
 
@@ -234,6 +272,17 @@ def run_timer16_trials(params, trials: int, seed: int = 0, first: int = 0) -> tu
     The same decisions as the controller's, made in floating point
     (:func:`weaverbots.firmware.generate.decide16`). Returns the trials and,
     per trial, whether any of its decisions fell in the rounding band.
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    trials : int
+        How many trials.
+    seed : int
+        The root seed.
+    first : int
+        The index of the first trial.
     """
     from .reference import simulate_trial
 

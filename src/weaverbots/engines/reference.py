@@ -104,6 +104,10 @@ class Trace:
     memory : list of list of dict, or None
         For a rule with memory: per step, each robot's memory as the rule
         shows it (:meth:`~weaverbots.rules.memory.MemoryRule.display`).
+    seed : int
+        The root seed the trial ran under.
+    trial : int
+        The trial's index within its point.
     """
 
     params: Params
@@ -193,6 +197,13 @@ def lifetimes(params: Params, rng: TrialRandom) -> list[int]:
     update in step ``release + L``. A lifetime past the time limit is cut to
     ``time_limit + 1`` (it never breaks down within the trial). Without
     failures nothing is drawn and no robot breaks down.
+
+    Parameters
+    ----------
+    params : Params
+        The point (``fail_rate``, ``robots``, ``time_limit``).
+    rng : TrialRandom
+        The trial's stream.
     """
     never = params.time_limit + 1
     if params.fail_rate == 0.0:
@@ -206,7 +217,17 @@ def lifetimes(params: Params, rng: TrialRandom) -> list[int]:
 
 
 def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None = None) -> TrialResult:
-    """Run one trial on a given random stream (MODEL.md sections 3-4, and the imperfections)."""
+    """Run one trial on a given random stream (MODEL.md sections 3-4, and the imperfections).
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    rng : TrialRandom
+        The trial's stream (see :func:`trial_stream`).
+    recorder : optional
+        Receives every step's situation (how :func:`trace_trial` records a trace).
+    """
     choose = registry.get(params.rule).choose
     rule = registry.get(params.rule)
     if rule.kernel is not None and not rule.builtin:
@@ -320,7 +341,17 @@ def simulate_trial(params: Params, rng: TrialRandom, recorder: _Recorder | None 
 
 
 def trial_stream(params: Params, seed: int, trial: int = 0) -> TrialRandom:
-    """The random stream of trial ``trial`` of the point ``(params, seed)``."""
+    """The random stream of trial ``trial`` of the point ``(params, seed)``.
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    seed : int
+        The root seed.
+    trial : int
+        The trial's index within the point, from 0.
+    """
     return TrialRandom(trial_key(point_seed_of(params, seed), trial))
 
 
@@ -329,12 +360,31 @@ def run_trial(params: Params, seed: int = 0, trial: int = 0) -> TrialResult:
 
     ``run_trial(p, s, i)`` is exactly trial ``i`` of ``run_point(p, trials, s)``,
     in every engine.
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    seed : int
+        The root seed.
+    trial : int
+        The trial's index within the point, from 0.
     """
     return simulate_trial(params, trial_stream(params, seed, trial))
 
 
 def trace_trial(params: Params, seed: int = 0, trial: int = 0) -> Trace:
-    """Run one trial and record its full trace (see :class:`Trace`)."""
+    """Run one trial and record its full trace (see :class:`Trace`).
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    seed : int
+        The root seed.
+    trial : int
+        The trial's index within the point, from 0.
+    """
     rec = _Recorder()
     rng = trial_stream(params, seed, trial)
     result = simulate_trial(params, rng, rec)
@@ -351,6 +401,21 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     ``out_draws``, when given (length ``trials``), receives each trial's number
     of draws from its stream. ``point_seed``, when given, is the point's seed
     from :func:`weaverbots.rng.point_seed_of` (checked to be this point's).
+
+    Parameters
+    ----------
+    params : Params
+        The point.
+    trials : int
+        How many trials.
+    seed : int
+        The root seed.
+    first : int
+        The index of the first trial (a chunk of a point starts past 0).
+    out_draws : ndarray of uint64, optional
+        Receives each trial's number of draws from its stream.
+    point_seed : PointSeed, optional
+        The point's seed, when the caller has it (checked to be this point's).
     """
     pseed = resolve_point_seed(params, seed, point_seed)
     batch = TrialBatch.empty(trials, first)
