@@ -247,6 +247,22 @@ class TrialBatch:
             np.full(trials, np.nan, dtype=np.float64),
         )
 
+    def record(self, k: int, result: "TrialResult") -> None:
+        """Fill in trial ``k`` of the batch (counted from ``first``) from one trial's result.
+
+        Parameters
+        ----------
+        k : int
+            The trial's place in the batch.
+        result : TrialResult
+            What the trial gave; a failure leaves the batch's failed entry.
+        """
+        self.success[k] = result.success
+        if result.success:
+            self.time[k] = result.time
+            self.finished_at[k] = result.finished_at
+            self.finished_unit[k] = result.finished_unit
+
     def __len__(self) -> int:
         return self.success.size
 

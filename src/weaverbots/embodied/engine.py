@@ -681,10 +681,5 @@ def run_trials(params: EmbodiedParams, trials: int, seed: int = 0, first: int = 
     pseed = resolve_point_seed(params, seed, point_seed)
     batch = TrialBatch.empty(trials, first)
     for j in range(trials):
-        res = simulate_trial(params, TrialRandom(trial_key(pseed, first + j))).result
-        batch.success[j] = res.success
-        if res.success:
-            batch.time[j] = res.time
-            batch.finished_at[j] = res.finished_at
-            batch.finished_unit[j] = res.finished_unit
+        batch.record(j, simulate_trial(params, TrialRandom(trial_key(pseed, first + j))).result)
     return batch

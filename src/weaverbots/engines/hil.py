@@ -296,9 +296,5 @@ def run_timer16_trials(params, trials: int, seed: int = 0, first: int = 0) -> tu
         counter.reset()
         res = simulate_trial(p16, TrialRandom(trial_key(pseed, first + k)))
         band[k] = counter.in_band > 0
-        batch.success[k] = res.success
-        if res.success:
-            batch.time[k] = res.time
-            batch.finished_at[k] = res.finished_at
-            batch.finished_unit[k] = res.finished_unit
+        batch.record(k, res)
     return batch, band

@@ -423,9 +423,5 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         res = simulate_trial(params, TrialRandom(trial_key(pseed, first + k)))
         if out_draws is not None:
             out_draws[k] = res.draws
-        batch.success[k] = res.success
-        if res.success:
-            batch.time[k] = res.time
-            batch.finished_at[k] = res.finished_at
-            batch.finished_unit[k] = res.finished_unit
+        batch.record(k, res)
     return batch
