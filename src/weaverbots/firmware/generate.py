@@ -33,6 +33,7 @@ import numpy as np
 from .._io import OutputError, ensure_folder, write_text
 from ..study_folder import StudyFolder, claim
 from ..errors import ParameterError, WeaverbotsError
+from ..rng import RobotRandom
 from ..rules import registry
 from ..rules.adaptive import ADAPTIVE, FAILS, K_MAX, K_MIN, LAST_KE, STANDOUT, Adaptive
 from ..rules.builtin import exploration_angle, sees_a_better_object
@@ -319,13 +320,14 @@ def configure(params) -> FirmwareConfig:
 # -- the model on the C code's 16-bit random numbers ---------------------------------
 
 
-class Timer16:
+class Timer16(RobotRandom):
     """A trial's stream as the robot's timer gives it: each number is the top 16 bits of one 64-bit draw.
 
-    ``random()`` is ``r / 2**16`` and ``below(k)`` is ``floor(r k / 2**16)``
-    (no draw when ``k == 1``), as in weaverbots.c, so the model's rules
+    :class:`weaverbots.rng.RobotRandom` at ``rng_bits=16`` (``random()`` is
+    ``r / 2**16``, ``below(k)`` is ``floor(r k / 2**16)``, no draw when
+    ``k == 1``, as in weaverbots.c), so the model's rules
     (:mod:`weaverbots.rules.builtin`) run unchanged on the same numbers as
-    the C code. ``drawn`` lists the numbers drawn.
+    the C code; and ``drawn`` lists the numbers drawn.
 
     Parameters
     ----------
@@ -333,43 +335,21 @@ class Timer16:
         The trial's stream.
     """
 
-    __slots__ = ("rng", "drawn")
+    __slots__ = ("drawn",)
 
     def __init__(self, rng):
-        self.rng = rng
+        super().__init__(rng, bits=16)
         self.drawn: list[int] = []
 
     def sample(self) -> int:
         """The next 16-bit number: the top 16 bits of one draw."""
-        r = self.rng.next_u64() >> 48
+        r = self.stream.next_u64() >> 48
         self.drawn.append(r)
         return r
 
     def random(self) -> float:
-        """A number on [0, 1) from one 16-bit sample: ``r / 2**16``."""
+        """A number on [0, 1) from one 16-bit sample: ``r / 2**16`` (:func:`weaverbots.rng.timer_uniform`)."""
         return self.sample() * 2.0**-16
-
-    def below(self, k: int) -> int:
-        """``floor(r k / 2**16)``, uniform on ``{0, ..., k-1}`` up to the 16 bits; no draw when ``k == 1``.
-
-        Parameters
-        ----------
-        k : int
-            How many integers to choose among.
-        """
-        if k <= 1:
-            return 0
-        return int(self.random() * k)  # exact: r k < 2^32, and r / 2^16 is exact
-
-    def choice(self, candidates):
-        """One element of a non-empty sequence, via :meth:`below`.
-
-        Parameters
-        ----------
-        candidates : sequence
-            What to choose among.
-        """
-        return candidates[self.below(len(candidates))]
 
 
 @dataclass
