@@ -7,7 +7,9 @@ compiled twin directly (inlined, no function pointer) and holds only that
 rule's work. Everything the loops call is a *piece* (``inline="always"``,
 in :mod:`._draws`, :mod:`._rules`, :mod:`._adaptive`, :mod:`._steps` and the
 loops' own modules): Numba inlines it into each entry point, where a call
-would cost a reference count per array argument. A user's kernel is the one
+would cost a reference count per array argument; :mod:`._inlining` inlines
+them level by level, pruning first, so that a loop compiles only the pieces
+its constants lead to. A user's kernel is the one
 thing called through a pointer (a ``FunctionType`` argument), as it is not
 known when the loop is compiled.
 
@@ -40,13 +42,14 @@ from numba import config as _numba_config
 
 from ..errors import RuleError
 from . import _events, _general
+from ._inlining import PrunedInlining
 from ._jit import KERNEL_SIGNATURE, MEMORY_KERNEL_SIGNATURE
 from ._rules import RULE_MEMORY, RULE_USER
 from ._steps import MEMORY, OBJECTS, STATUS_UNSUPPORTED, memory_arrays, object_arrays
 
 #: The files the entry points are compiled from (relative to the package):
 #: the loops, their pieces, and the modules whose constants they hold.
-SOURCES = ("engines/_compile.py", "engines/_events.py", "engines/_general.py", "engines/_steps.py",
+SOURCES = ("engines/_compile.py", "engines/_inlining.py", "engines/_events.py", "engines/_general.py", "engines/_steps.py",
            "engines/_rules.py", "engines/_adaptive.py", "engines/_imperfect.py", "engines/_draws.py", "engines/_jit.py",
            "rng.py", "rules/memory.py", "rules/adaptive.py")
 
@@ -161,12 +164,13 @@ def entry_point(loop: str, code: int, wide: bool, imperfect: bool = False):
                 if run is None:
                     run = _entry((_KIND[loop], digest()))
                     if not _numba_config.DISABLE_JIT:
-                        disp = njit(entry_signature(loop), nogil=True, cache=True, error_model="numpy")(run)
+                        disp = njit(entry_signature(loop), nogil=True, cache=True, error_model="numpy",
+                                    pipeline_class=PrunedInlining)(run)
                         run = disp.overloads[disp.signatures[0]].entry_point
                     _compiled[loop] = run
                 trials = LOOPS[loop].specialise((code, bool(wide), digest(), bool(imperfect)))
                 if not _numba_config.DISABLE_JIT:  # kernels run as Python (coverage) otherwise
-                    options = dict(cache=True, error_model="numpy", _nrt=False)
+                    options = dict(cache=True, error_model="numpy", _nrt=False, pipeline_class=PrunedInlining)
                     if code in USER_CODES:  # a dispatcher: the entry calls it in Numba's own convention
                         trials = njit(loop_signature(loop), nogil=True, **options)(trials)
                     else:

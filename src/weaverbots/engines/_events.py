@@ -215,8 +215,9 @@ def specialise(key):
         # a robot's sensor, timer and body (docs/imperfections.md); breakdowns and reshuffles run in _general
         if IMPERFECT:
             perceives, exact = imperfections(imp, time_limit)[:2]
-        else:
-            perceives, exact = False, True
+        else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
+            perceives = False
+            exact = True
         seen = no_look(n)
         if robots > MAX_ROBOTS or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED

@@ -87,8 +87,12 @@ def specialise(key):
         # the imperfections (docs/imperfections.md): all off on the ideal path
         if IMPERFECT:
             perceives, exact, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
-        else:
-            perceives, exact, rate_log, leaves, shuffle_at = False, True, 0.0, False, BIG
+        else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
+            perceives = False
+            exact = True
+            rate_log = 0.0
+            leaves = False
+            shuffle_at = BIG
         seen = no_look(n)
 
         for k in range(count):

@@ -2,8 +2,9 @@
 
 * :data:`inline`: a piece inlined into each loop at Numba's IR level, before
   typing, so that a branch on the loop's rule code, or on whether the rule
-  has memory, is dropped where the loop's constants rule it out. Most
-  pieces are these.
+  has memory, is dropped where the loop's constants rule it out, before
+  the pieces it alone calls are copied in (:mod:`._inlining`). Most pieces
+  are these.
 * :data:`leaf`: a small function of scalars at the bottom of the call tree
   (the random stream, eqs. 3-5, the heading), compiled once per process and
   left to LLVM to inline: inlining it at the IR level into every caller
@@ -21,7 +22,9 @@ from numba import config as _numba_config
 from numba import njit, types
 from numba.cpython.unsafe.numbers import trailing_zeros  # cttz; Numba is pinned
 
-inline = njit(inline="always", error_model="numpy")
+from ._inlining import PrunedInlining
+
+inline = njit(inline="always", error_model="numpy", pipeline_class=PrunedInlining)
 leaf = njit(nogil=True, error_model="numpy")
 
 #: Signature of a user's rule kernel (:mod:`weaverbots.rules.compiled`).
