@@ -544,3 +544,34 @@ def test_importing_weaverbots_compiles_nothing():
             "print('numba' in sys.modules, 'weaverbots.engines.fast' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+_PREPARE = """
+import sys, weaverbots as wb
+from weaverbots.engines import _compile, fast
+points = [wb.load_scenario("s1").params(rule=r, robots=8) for r in ("random", "local")]
+keys = [fast._loop_key(p, c) for p, c in zip(points, (0, 1))]
+print(*[_compile.on_disk(*k) for k in keys])
+fast.prepare(points, 2)
+print(*[_compile.on_disk(*k) for k in keys])
+print(sorted(k for k in _compile._compiled if isinstance(k, tuple)) == keys[:1])
+for p in points:
+    b = wb.run_trials(p, 300, seed=5, engine="fast", workers=1)
+    r = wb.run_trials(p, 300, seed=5, engine="reference", workers=1)
+    print(bool((b.time == r.time).all() and (b.finished_at == r.finished_at).all()))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(numba_config.DISABLE_JIT, reason="compiles into a new cache")
+def test_prepare_compiles_a_cold_sweeps_loops_side_by_side(tmp_path):
+    """A cold cache: fast.prepare compiles the two loops, one here and one in a helper process, each in its own index."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", _PREPARE], env=env, capture_output=True, text=True, check=True)
+    lines = out.stdout.split("\n")
+    assert lines[0] == "False False"  # a new cache: neither is on disk
+    assert lines[1] == "True True"  # both are, after prepare
+    assert lines[2] == "True"  # this process compiled its share only (the other came from the helper)
+    assert lines[3:5] == ["True", "True"]  # and the loops give the reference's outcomes
+    indexes = sorted(p.name for p in tmp_path.rglob("*.nbi") if "run_events" in p.name)
+    assert len(indexes) == 2 and all(".one.ideal" in name for name in indexes)  # one index per loop

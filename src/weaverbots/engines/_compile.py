@@ -21,7 +21,21 @@ closure whose ``key`` holds :func:`digest`, a hash of every source its code
 is made of (:data:`SOURCES`): Numba's cache is keyed by the closure's
 contents, and a change of any of those files makes a new key. Pieces are
 never cached on their own; a test that calls one from Python compiles it.
-The cache lives in ``engines/__pycache__`` (or ``NUMBA_CACHE_DIR``).
+The cache lives in ``engines/__pycache__`` (or ``NUMBA_CACHE_DIR``). Each
+specialisation has a name of its own (:func:`cache_name`), so its own index
+file: Numba's index is read, extended and rewritten without a lock, and two
+processes saving different overloads of one index at once could leave an
+entry naming the other's code. With one overload per index, processes that
+race can only save the same code.
+
+**The first run compiles in parallel.** A cold cache costs a few seconds of
+compiling per specialisation. :func:`prepare` takes the specialisations a
+run will need (a sweep's, :func:`weaverbots.engines.fast.prepare`) and, where
+two or more are not on disk, compiles them on the run's cores at once: this
+process some, helper processes (:func:`_helper`)
+the rest, into the same cache, from which this process then loads them. A
+helper that fails costs nothing but time: what it did not save is compiled
+here, on first use, as without it.
 
 **How they are called.** :func:`entry_point` compiles (or loads) the one
 overload of :data:`ENTRY_SIGNATURE` on first use and returns its entry point,
@@ -33,6 +47,10 @@ must have exactly these types.
 from __future__ import annotations
 
 import hashlib
+import json
+import os
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -168,15 +186,85 @@ def entry_point(loop: str, code: int, wide: bool, imperfect: bool = False):
                                     pipeline_class=PrunedInlining)(run)
                         run = disp.overloads[disp.signatures[0]].entry_point
                     _compiled[loop] = run
-                trials = LOOPS[loop].specialise((code, bool(wide), digest(), bool(imperfect)))
-                if not _numba_config.DISABLE_JIT:  # kernels run as Python (coverage) otherwise
-                    options = dict(cache=True, error_model="numpy", _nrt=False, pipeline_class=PrunedInlining)
-                    if code in USER_CODES:  # a dispatcher: the entry calls it in Numba's own convention
-                        trials = njit(loop_signature(loop), nogil=True, **options)(trials)
-                    else:
-                        trials = cfunc(loop_signature(loop), nopython=True, **options)(trials)
-                pair = _compiled[(loop, code, wide, imperfect)] = (run, trials)
+                pair = _compiled[(loop, code, wide, imperfect)] = (run, _loop(loop, code, wide, imperfect))
     return pair
+
+
+def _loop(loop: str, code: int, wide: bool, imperfect: bool):
+    """The compiled loop of one specialisation (:func:`entry_point`), built or loaded from the disk cache."""
+    trials = _specialised(loop, code, wide, imperfect)
+    if _numba_config.DISABLE_JIT:  # the loops run as Python (coverage)
+        return trials
+    options = dict(cache=True, error_model="numpy", _nrt=False, pipeline_class=PrunedInlining)
+    if code in USER_CODES:  # a dispatcher: the entry calls it in Numba's own convention
+        return njit(loop_signature(loop), nogil=True, **options)(trials)
+    return cfunc(loop_signature(loop), nopython=True, **options)(trials)
+
+
+def cache_name(loop: str, code: int, wide: bool, imperfect: bool) -> str:
+    """The name a specialisation is cached under (its own index file), e.g. ``run_events.c3.one.ideal``."""
+    return (f"run_{loop}.c{code}.{'wide' if wide else 'one'}.{'imperfect' if imperfect else 'ideal'}")
+
+
+def _specialised(loop: str, code: int, wide: bool, imperfect: bool):
+    """The Python function of one specialisation, named for its own cache entry."""
+    trials = LOOPS[loop].specialise((code, bool(wide), digest(), bool(imperfect)))
+    trials.__qualname__ = f"{trials.__qualname__}.{cache_name(loop, code, wide, imperfect)}"
+    return trials
+
+
+def on_disk(loop: str, code: int, wide: bool, imperfect: bool) -> bool:
+    """Whether the specialisation's cache index is on disk (so that loading it costs no compile)."""
+    from numba.core.caching import FunctionCache
+
+    try:
+        return os.path.exists(FunctionCache(_specialised(loop, code, wide, imperfect))._cache_file._index_path)
+    except Exception:  # no cache folder Numba can use: nothing to prepare
+        return True
+
+
+def prepare(keys, workers: int) -> None:
+    """Compile the specialisations ``keys`` (``(loop, code, wide, imperfect)``) on ``workers`` cores at once.
+
+    Only those neither loaded nor on disk, and only when there are two or
+    more of them: this process compiles its share, ``min(workers, cold) - 1``
+    helper processes the rest, into the same cache; this process waits for
+    them. A user's rule's loops are compiled where they run, as before.
+    """
+    if _numba_config.DISABLE_JIT or workers < 2:
+        return
+    cold = [k for k in sorted(set(keys)) if k[1] not in USER_CODES and k not in _compiled and not on_disk(*k)]
+    helpers = min(workers, len(cold)) - 1
+    if helpers < 1:
+        return
+    shares = [cold[i::helpers + 1] for i in range(helpers + 1)]
+    env = dict(os.environ)
+    package_root = str(Path(__file__).resolve().parent.parent.parent)  # where this weaverbots is imported from
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")]))
+    procs = []
+    try:
+        for share in shares[1:]:
+            procs.append(subprocess.Popen([sys.executable, "-c", _HELPER, json.dumps(share)],
+                                          env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
+    except OSError:  # no process to help: each is compiled on first use
+        pass
+    try:
+        for key in shares[0]:
+            entry_point(*key)
+    finally:
+        for proc in procs:
+            proc.wait()
+
+
+_HELPER = "import sys; from weaverbots.engines import _compile; sys.exit(_compile._helper(sys.argv[1:]))"
+
+
+def _helper(argv) -> int:
+    """A helper of :func:`prepare`: compile the specialisations in ``argv[0]`` (JSON) into the cache."""
+    for loop, code, wide, imperfect in json.loads(argv[0]):
+        _loop(str(loop), int(code), bool(wide), bool(imperfect))  # (the entry: compiled by the caller)
+    return 0
 
 
 def _no_rule(values, state, alpha, ke_base, rvb_on_equal):
@@ -230,3 +318,4 @@ def compiled_kernel(rule_name: str, kernel, signature, text: str, what: str = "k
         raise RuleError(f"rule {rule_name!r}: its {what} returns {result}, not an integer; "
                         f"allowed: a {what} that returns an object index (int64)")
     return kernel
+

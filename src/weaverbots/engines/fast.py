@@ -46,7 +46,7 @@ from ._rules import BUILTIN_RULE_CODES, RULE_ADAPTIVE, RULE_MEMORY, RULE_USER
 from ._steps import STATUS_BAD_TARGET, STATUS_DREW, STATUS_OK
 
 __all__ = [
-    "run_trials", "kernel_rule", "kernel_choose", "ReferenceFallbackWarning",
+    "run_trials", "prepare", "kernel_rule", "kernel_choose", "ReferenceFallbackWarning",
     "next_u64", "next_double", "below", "mix64", "trial_key", "KERNEL_SIGNATURE",
 ]
 
@@ -104,6 +104,39 @@ def _rule_of(params: Params):
 _NO_PARAMS = np.zeros(0, dtype=np.float64)
 
 
+def _loop_key(params: Params, code: int) -> tuple[str, int, bool, bool]:
+    """``(loop, code, wide, imperfect)``: the compiled loop that runs the point (:func:`._compile.entry_point`)."""
+    # up to 64 robots: event by event; beyond, the scan (one loop for every rule)
+    wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
+    # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code);
+    # breakdowns and a turning leaf move events off the event queues' order: the general loop has those
+    imperfect = params.imperfect
+    if _events.supports(params.robots, params.n_objects) and not _imperfect.changes_the_schedule(params):
+        return "events", code, wide, imperfect
+    return "general", code if code in _compile.USER_CODES else -1, wide, imperfect
+
+
+def prepare(points, workers: int) -> None:
+    """Compile the loops that ``points`` (:class:`~weaverbots.params.Params`) need, on ``workers`` cores at once.
+
+    A sweep calls it before its first chunk: on a cold cache the loops of
+    its rules compile side by side (:func:`._compile.prepare`) instead of one
+    after another in the first chunks; on a warm one it costs a look at the
+    cache. Points of a user's or a plain-Python rule are left as they are.
+    """
+    keys = set()
+    for params in points:
+        rule = registry.get(params.rule)
+        if rule.builtin and rule.name in BUILTIN_RULE_CODES:
+            keys.add(_loop_key(params, BUILTIN_RULE_CODES[rule.name]))
+        else:
+            memory = memory_of(rule)
+            compiled = memory.compiled(params) if memory is not None else None
+            if compiled is not None and isinstance(compiled[0], str) and compiled[0] in _NAMED_MEMORY_KERNELS:
+                keys.add(_loop_key(params, _NAMED_MEMORY_KERNELS[compiled[0]]))
+    _compile.prepare(keys, workers)
+
+
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
                out_draws: np.ndarray | None = None, *, point_seed: PointSeed | None = None) -> TrialBatch:
     """Trials ``first .. first + trials - 1`` of the point ``(params, seed)``, on one thread.
@@ -151,14 +184,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
 
         return reference.run_trials(params, trials, seed, first, out_draws, point_seed=pseed)
     code, kernel, mkernel, rparams, msize = rule
-    # up to 64 robots: event by event; beyond, the scan (one loop for every rule)
-    wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
-    # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code);
-    # breakdowns and a turning leaf move events off the event queues' order: the general loop has those
-    imperfect = params.imperfect
-    run, loop = (_compile.entry_point("events", code, wide, imperfect)
-                 if _events.supports(params.robots, params.n_objects) and not _imperfect.changes_the_schedule(params)
-                 else _compile.entry_point("general", code if code in _compile.USER_CODES else -1, wide, imperfect))
+    run, loop = _compile.entry_point(*_loop_key(params, code))
     base = np.ascontiguousarray(base_units(params), dtype=np.float64)
     batch = TrialBatch.empty(trials, first)
     if out_draws is None:
@@ -181,7 +207,7 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         float(params.alpha), float(params.ke_base),
         bool(params.reset_wait), bool(params.rvb_on_equal),
         batch.time, batch.finished_at, batch.finished_unit, out_draws, err,
-        _imperfect.imperfections_of(params) if imperfect else _IDEAL,
+        _imperfect.imperfections_of(params) if params.imperfect else _IDEAL,
     )
     if status != STATUS_OK:
         raise _error(status, err, params)

@@ -310,6 +310,10 @@ def _execute(plan: SweepPlan, chunks: Sequence[Chunk], tick: float | None):
     backend = choose_backend(plan.engine, plan.workers, client, used_rules)
     parallelism = sum(client.nthreads().values()) if backend == "dask" else plan.workers
     tasks = pack(chunks, plan.chunk_trials, parallelism)
+    if backend == "threads" and plan.engine == "fast":  # a cold cache: the rules' loops compile side by side
+        from ..engines import fast
+
+        fast.prepare([c.params for c in chunks], plan.workers)
     if backend == "dask":
         return run_dask(tasks, plan.engine, client)
     return run_local(tasks, plan.engine, plan.workers, backend, plugin_specs(plugins_for(used_rules)[0]), tick=tick)
