@@ -237,7 +237,7 @@ def prepare(keys, workers: int) -> None:
     helpers = min(workers, len(cold)) - 1
     if helpers < 1:
         return
-    shares = [cold[i::helpers + 1] for i in range(helpers + 1)]
+    shares = _shares(cold, helpers + 1)
     env = dict(os.environ)
     package_root = str(Path(__file__).resolve().parent.parent.parent)  # where this weaverbots is imported from
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")]))
@@ -255,6 +255,24 @@ def prepare(keys, workers: int) -> None:
     finally:
         for proc in procs:
             proc.wait()
+
+
+#: Rough compile times, relative (measured cold): an event loop, the general loop (every rule at
+#: once), and how much more a loop with the imperfections takes.
+_COST = {"events": 1.0, "general": 3.0}
+_IMPERFECT_COST = 1.5
+
+
+def _shares(cold, n: int) -> list[list]:
+    """``cold`` cut into ``n`` shares of about equal compile time, the longest first (share 0 is this process's)."""
+    loads = [0.0] * n
+    shares: list[list] = [[] for _ in range(n)]
+    cost = {k: _COST[k[0]] * (_IMPERFECT_COST if k[3] else 1.0) for k in cold}
+    for key in sorted(cold, key=lambda k: (-cost[k], k)):
+        i = loads.index(min(loads))
+        shares[i].append(key)
+        loads[i] += cost[key]
+    return shares
 
 
 _HELPER = "import sys; from weaverbots.engines import _compile; sys.exit(_compile._helper(sys.argv[1:]))"
