@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -227,3 +229,27 @@ def test_trials_run_from_several_threads_take_turns_and_give_the_same_outcomes()
     with cf.ThreadPoolExecutor(2) as pool:
         together = list(pool.map(lambda s: run_trials(p, 2, seed=s), range(4)))
     assert all(a.equals(b) for a, b in zip(alone, together))
+
+
+_GC_STRESS = """
+import concurrent.futures as cf, gc
+gc.set_threshold(20, 2, 2)  # the cycle collector runs often, in whichever thread allocates
+import weaverbots as wb
+from weaverbots.embodied import EmbodiedParams
+from weaverbots.embodied.engine import run_trials
+p = EmbodiedParams.from_model(wb.load_scenario("s3").params(rule="rvb", robots=5, time_limit=40))
+with cf.ThreadPoolExecutor(2) as pool:
+    list(pool.map(lambda s: run_trials(p, 3, seed=s), range(30)))
+print("ok")
+"""
+
+
+def test_trials_in_two_threads_survive_the_cycle_collector():
+    """pymunk's finalizers run where the collector runs: a finished trial's world is emptied first.
+
+    Before World.close this crashed the process 3 times in 3 (a body's
+    finalizer in one thread, its space's in the other, both inside Chipmunk).
+    """
+    out = subprocess.run([sys.executable, "-c", _GC_STRESS], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "ok"

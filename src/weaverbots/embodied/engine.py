@@ -605,8 +605,11 @@ def simulate_trial(params: EmbodiedParams, rng: TrialRandom, recorder: tr.Record
                              "allowed: EmbodiedParams (weaverbots.embodied.EmbodiedParams.from_model(params))")
     with _ONE_AT_A_TIME:
         run = Trial(params, rng, recorder)
-        run.result, run.last = run.run()
-        run.world = None  # its pymunk objects go now, in this thread, while no other steps
+        try:
+            run.result, run.last = run.run()
+        finally:  # its pymunk objects out of the space now, in this thread, while no other steps (World.close)
+            run.world.close()
+            run.world = run.hot = None
     return run
 
 

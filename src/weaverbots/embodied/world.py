@@ -114,6 +114,28 @@ class World:
             self._in_space[r] = True
         self._brake(r, True)
 
+    def close(self) -> None:
+        """Take every motor, disc and body out of the space; the world is not stepped again.
+
+        Chipmunk's objects are freed by pymunk's finalizers, which the cycle
+        collector may run in any thread, and a body's finalizer takes the body
+        out of its space while the space's finalizer takes everything out of
+        itself: the two at once in two threads crash the process (cffi drops
+        the GIL in each C call). Emptied here, in the thread of the trial and
+        under its lock (:func:`weaverbots.embodied.engine.simulate_trial`), each
+        finalizer frees only its own object.
+        """
+        items: list = []
+        for r, placed in enumerate(self._in_space):
+            if placed:
+                items += [*self.motors[r], self.shapes[r]] if self.collide else [self.shapes[r]]
+        for r, placed in enumerate(self._in_space):
+            if placed:
+                items += [self.bodies[r], self.controls[r]] if self.collide else [self.bodies[r]]
+        if items:
+            self.space.remove(*items)
+        self._in_space = [False] * len(self._in_space)
+
     def _brake(self, r: int, on: bool) -> None:
         if self.collide:
             k = BRAKE if on else 1.0
