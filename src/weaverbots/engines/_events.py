@@ -277,8 +277,8 @@ def specialise(key):
                             summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
                                                alpha, ke_base, rvb_on_equal, wide)
                             fixed = fixed_choice(code, summary, ties, wide)
-                        elif exact:  # every robot reads the snapshot as it is (its timer, its body its own)
-                            seen = seen_snapshot(units, occ, snap)
+                        elif exact:  # every robot perceives the snapshot alike (its timer, its body its own)
+                            seen = seen_snapshot(units, occ, snap, imp)
                         dirty = False
                     if fixed >= 0:  # every decision takes this object, drawing nothing
                         while m != _ZERO:

@@ -156,7 +156,7 @@ def specialise(key):
                             summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
                                                alpha, ke_base, rvb_on_equal, wide)
                         elif exact:
-                            seen = seen_snapshot(units, occ, snap)
+                            seen = seen_snapshot(units, occ, snap, imp)
                         dirty = False
                     if perceives:
                         s, g = decide_imperfect(code, t, r, s, units, occ, snap, seen, values, came, memory, rng,

@@ -147,6 +147,13 @@ def exact_sensor(imp):
             and imp[SENSE_RANGE] >= 180.0)
 
 
+@inline
+def shared_sensor(imp):
+    """Whether every robot perceives the same values of a snapshot, drawing nothing: no noise and
+    every object in range (a resolution and a threshold are the same for all)."""
+    return imp[SENSE_NOISE] == 0.0 and imp[SENSE_RANGE] >= 180.0
+
+
 # -- the rules on perceived values (rules/builtin.py, through the robot's timer) ------------
 
 
@@ -318,16 +325,17 @@ def imperfections(imp, time_limit):
     """What the loop needs of them: ``(perceives, exact, rate_log, leaves, shuffle_at)``.
 
     ``perceives``: a decision goes through :func:`decide` (the sensor is not
-    exact, or the timer or the turning error is on); ``exact``, the sensor
-    reads the snapshot as it is (:func:`seen_snapshot` serves every robot); ``rate_log``,
+    exact, or the timer or the turning error is on); ``shared``, every robot
+    perceives the same values of a snapshot (:func:`shared_sensor`; :func:`seen_snapshot`
+    serves them all); ``rate_log``,
     ``ln(1 - fail_rate)`` (0: no breakdowns); ``leaves``, ``fail_mode`` is
     ``leave``; ``shuffle_at``, the reshuffle's step (``BIG``: none within the trial).
     """
-    exact = exact_sensor(imp)
-    perceives = not exact or imp[RNG_BITS] != 0.0 or imp[RNG_BIAS] != 0.0 or imp[HEADING_NOISE] != 0.0
+    perceives = (not exact_sensor(imp) or imp[RNG_BITS] != 0.0 or imp[RNG_BIAS] != 0.0
+                 or imp[HEADING_NOISE] != 0.0)
     rate_log = math.log1p(-imp[FAIL_RATE]) if imp[FAIL_RATE] > 0.0 else 0.0
     at = np.int64(imp[RESHUFFLE_AT])
-    return perceives, exact, rate_log, imp[FAIL_LEAVE] != 0.0, (at if 0 < at < time_limit else BIG)
+    return perceives, shared_sensor(imp), rate_log, imp[FAIL_LEAVE] != 0.0, (at if 0 < at < time_limit else BIG)
 
 
 @inline
@@ -350,11 +358,15 @@ def no_look(n):
 
 
 @inline
-def seen_snapshot(units, occ, snap):
-    """The exact sensor's view of a snapshot: ``snap = U N`` (eq. 2) and :func:`look` of it, for every
-    decision on that snapshot (the loops recompute it when ``N`` changed)."""
-    for i in range(units.size):
-        snap[i] = units[i] * occ[i]
+def seen_snapshot(units, occ, snap, imp):
+    """A shared sensor's view of a snapshot (:func:`shared_sensor`): the perceived values into ``snap``
+    (``U N``, eq. 2, for an exact sensor) and :func:`look` of them, for every decision on that
+    snapshot (the loops recompute it when ``N`` changed). It draws nothing, as each robot's would not."""
+    if exact_sensor(imp):
+        for i in range(units.size):
+            snap[i] = units[i] * occ[i]
+    else:  # a resolution, a threshold: the same for every robot, and no draw (no noise, all in range)
+        perceive(snap, units, occ, np.uint64(0), imp, 0.0)
     return look(snap)
 
 
@@ -364,14 +376,14 @@ def decide(code, t, r, s, units, occ, snap, seen, values, came, memory, rng, ker
     """Robot ``r``'s choice at step ``t`` through its sensor, its timer and its body: ``(state, object)``.
 
     The draws of ``docs/design.md``: the first scan's heading, the sensor's
-    noise, the rule's, the turning error. With an exact sensor every robot
+    noise, the rule's, the turning error. With a shared sensor every robot
     sees ``snap`` and ``seen`` (:func:`seen_snapshot`, the loop's); otherwise
     its own perceived values, made here into ``values``. A user's kernel
     gets a copy of what it perceived and the stream (its result unchecked
     here, as :func:`._steps.decide`'s).
     """
     n = units.size
-    if exact_sensor(imp):
+    if shared_sensor(imp):
         if code >= RULE_USER and code != RULE_ADAPTIVE:
             for i in range(n):
                 values[i] = snap[i]
