@@ -361,12 +361,9 @@ def no_look(n):
 def seen_snapshot(units, occ, snap, imp):
     """A shared sensor's view of a snapshot (:func:`shared_sensor`): the perceived values into ``snap``
     (``U N``, eq. 2, for an exact sensor) and :func:`look` of them, for every decision on that
-    snapshot (the loops recompute it when ``N`` changed). It draws nothing, as each robot's would not."""
-    if exact_sensor(imp):
-        for i in range(units.size):
-            snap[i] = units[i] * occ[i]
-    else:  # a resolution, a threshold: the same for every robot, and no draw (no noise, all in range)
-        perceive(snap, units, occ, np.uint64(0), imp, 0.0)
+    snapshot (the loops recompute it when ``N`` changed). It draws nothing, as each robot's would not
+    (no noise, every object in range)."""
+    perceive(snap, units, occ, np.uint64(0), imp, 0.0)
     return look(snap)
 
 
