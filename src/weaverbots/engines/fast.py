@@ -80,24 +80,23 @@ def _rule_of(params: Params):
         if compiled is None:
             return None
         k, rparams = compiled
+        code = _held_code(rule, compiled)
         if isinstance(k, str):  # a kernel the engines hold, by name
-            if k not in _NAMED_MEMORY_KERNELS:
+            if code is None:
                 raise RuleError(f"rule {params.rule!r}: no memory kernel is named {k!r}; "
                                 f"allowed: {', '.join(sorted(_NAMED_MEMORY_KERNELS))}")
-            code = _NAMED_MEMORY_KERNELS[k]
         else:
             code = RULE_MEMORY
             mkernel = _compile.compiled_kernel(params.rule, k, _compile.MEMORY_KERNEL_SIGNATURE,
                                                _compile.MEMORY_KERNEL_SIGNATURE_TEXT, "memory kernel")
         return code, kernel, mkernel, np.ascontiguousarray(rparams, dtype=np.float64), int(memory.size)
-    if rule.builtin and rule.name in BUILTIN_RULE_CODES:
-        code = BUILTIN_RULE_CODES[rule.name]
-    elif rule.kernel is not None:
+    code = _held_code(rule, None)
+    if code is None:
+        if rule.kernel is None:
+            return None
         code = RULE_USER
         kernel = _compile.compiled_kernel(params.rule, rule.kernel, KERNEL_SIGNATURE,
                                           _compile.KERNEL_SIGNATURE_TEXT)
-    else:
-        return None
     return code, kernel, mkernel, _NO_PARAMS, 1
 
 
@@ -127,14 +126,22 @@ def prepare(points, workers: int) -> None:
     keys = set()
     for params in points:
         rule = registry.get(params.rule)
-        if rule.builtin and rule.name in BUILTIN_RULE_CODES:
-            keys.add(_loop_key(params, BUILTIN_RULE_CODES[rule.name]))
-        else:
-            memory = memory_of(rule)
-            compiled = memory.compiled(params) if memory is not None else None
-            if compiled is not None and isinstance(compiled[0], str) and compiled[0] in _NAMED_MEMORY_KERNELS:
-                keys.add(_loop_key(params, _NAMED_MEMORY_KERNELS[compiled[0]]))
+        memory = memory_of(rule)
+        compiled = memory.compiled(params) if memory is not None else None
+        code = None if memory is not None and compiled is None else _held_code(rule, compiled)
+        if code is not None:
+            keys.add(_loop_key(params, code))
     _compile.prepare(keys, workers)
+
+
+def _held_code(rule, compiled) -> int | None:
+    """The code of a rule whose loop is the engines' own, or None (a user's kernel or memory kernel, plain Python).
+
+    ``compiled``: a memory rule's ``compiled(params)`` (None for a rule without memory, or one without it).
+    """
+    if compiled is not None:
+        return _NAMED_MEMORY_KERNELS.get(compiled[0]) if isinstance(compiled[0], str) else None
+    return BUILTIN_RULE_CODES.get(rule.name) if rule.builtin else None
 
 
 def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
