@@ -125,15 +125,15 @@ class World:
         under its lock (:func:`weaverbots.embodied.engine.simulate_trial`), each
         finalizer frees only its own object.
         """
-        items: list = []
-        for r, placed in enumerate(self._in_space):
-            if placed:
-                items += [*self.motors[r], self.shapes[r]] if self.collide else [self.shapes[r]]
-        for r, placed in enumerate(self._in_space):
-            if placed:
-                items += [self.bodies[r], self.controls[r]] if self.collide else [self.bodies[r]]
-        if items:
-            self.space.remove(*items)
+        placed = [r for r, there in enumerate(self._in_space) if there]
+        bodies = [self.bodies[r] for r in placed]
+        if self.collide:  # the motors go first, then the discs, then the bodies they join
+            motors = [m for r in placed for m in self.motors[r]]
+            bodies += [self.controls[r] for r in placed]
+        else:
+            motors = []
+        if placed:
+            self.space.remove(*motors, *[self.shapes[r] for r in placed], *bodies)
         self._in_space = [False] * len(self._in_space)
 
     def _brake(self, r: int, on: bool) -> None:

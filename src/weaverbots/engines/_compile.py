@@ -336,4 +336,3 @@ def compiled_kernel(rule_name: str, kernel, signature, text: str, what: str = "k
         raise RuleError(f"rule {rule_name!r}: its {what} returns {result}, not an integer; "
                         f"allowed: a {what} that returns an object index (int64)")
     return kernel
-
