@@ -9,6 +9,7 @@ import pytest
 
 import weaverbots as wb
 from weaverbots.engines import _imperfect as imp
+from weaverbots.engines._jit import inline
 from weaverbots.engines.reference import lifetimes
 from weaverbots.engines.sensing import offsets_from, perceive
 from weaverbots.model import _fisher_yates
@@ -31,6 +32,29 @@ def _snapshots(rng, count, n=15):
     return out
 
 
+def _lifted(values):
+    """The one-word set (engines/_sets.py) of the objects with a value > 0."""
+    return np.uint64(sum(1 << i for i in np.flatnonzero(np.asarray(values) > 0)))
+
+
+def _one_word():
+    """The sensor's pieces over one-word sets, as the loops inline them (``wide`` a constant)."""
+    WIDE = False
+
+    @inline
+    def perceive(values, units, occ, lifted, s, arr, heading):
+        return imp.perceive(values, units, occ, lifted, WIDE, s, arr, heading)
+
+    @inline
+    def look(values, lifted, alpha, ke_base):
+        return imp.look(values, lifted, WIDE, alpha, ke_base)
+
+    return perceive, look
+
+
+_perceive, _look = _one_word()
+
+
 def test_the_draws_are_the_streams():
     for key in (0, 1, 2**63 + 5, MASK64):
         py, s = TrialRandom(key), np.uint64(key)
@@ -47,6 +71,16 @@ def test_the_draws_are_the_streams():
         assert u == py.random() and int(s) == py.state
 
 
+def test_the_nearest_object_is_pythons_for_turns_of_any_size():
+    """The compare-based wrap (within a turn either way) and its modulo beyond it: Python's result
+    for headings from -4 to +4 turns around every object of 1, 7 and 15 (a mutation of either
+    branch, e.g. ``g - n`` into ``g + n``, fails it)."""
+    for n in (1, 7, 15):
+        for b in range(n):
+            for theta in np.concatenate([np.linspace(-1440.0, 1440.0, 2881), [-180.0, 180.0, 179.99, -359.9]]):
+                assert imp.nearest_object(b, float(theta), n) == nearest_object(b, float(theta), n), (n, b, theta)
+
+
 @pytest.mark.parametrize("sets", [dict(sense_noise=0.4), dict(sense_step=2.0), dict(sense_threshold=3.5),
                                   dict(sense_range=60.0), dict(sense_noise=1.0, sense_step=1.0,
                                                                sense_threshold=2.0, sense_range=100.0)])
@@ -59,7 +93,7 @@ def test_the_compiled_sensor_is_perceive(sets):
         heading = float(rng.integers(0, 15)) if k % 2 else rng.random() * 15
         py = TrialRandom(k)
         want = perceive(units * occ, py, p, offsets_from(heading, 15))
-        s = imp.perceive(out, units, occ, np.uint64(k), arr, heading)
+        s = _perceive(out, units, occ, _lifted(occ), np.uint64(k), arr, heading)
         assert np.array_equal(out, want) and int(s) == py.state
 
 
@@ -76,7 +110,7 @@ def test_the_paper_rules_on_perceived_values_draw_as_their_twins(rule, bits, bia
         g = choose(v, src, p)
         if not src.aimed and sigma:
             g = nearest_object(int(g), src.heading_error(), 15)
-        s, h, aimed = imp.paper_rule(CODES[rule], v, imp.look(v), p.alpha, p.ke_base, True, np.uint64(k), bits,
+        s, h, aimed = imp.paper_rule(CODES[rule], v, _look(v, _lifted(v), p.alpha, p.ke_base), True, np.uint64(k), bits,
                                      bias, sigma)
         s, h = imp.body_turn(h, aimed, 15, np.uint64(s), sigma)
         assert (h, int(s)) == (g, src.stream.state), (rule, k)
@@ -96,7 +130,7 @@ def test_the_adaptive_rules_on_perceived_values_draw_as_their_twins(name):
         g = rule.choose(v, src, p, mem_py[0], 0)
         if not src.aimed:
             g = nearest_object(int(g), src.heading_error(), 15)
-        s, h, aimed = imp.adaptive_rule(v, imp.look(v), mem_c, 1, rule.rvb, scale, p.alpha, p.ke_base, False,
+        s, h, aimed = imp.adaptive_rule(v, _look(v, _lifted(v), p.alpha, p.ke_base), mem_c, 1, rule.rvb, scale, False,
                                         np.uint64(k), 5, 0.0, 12.0)
         s, h = imp.body_turn(h, aimed, 15, np.uint64(s), 12.0)
         assert (h, int(s)) == (g, src.stream.state)

@@ -46,7 +46,8 @@ from numba import types
 
 from ..rules.memory import EV_FULL, EV_GIVE_UP
 from ._jit import inline
-from ._imperfect import decide as decide_imperfect, imperfections, no_look, seen_snapshot
+from ._imperfect import (breakdowns, broken_by, complete_any, decide as decide_imperfect, imperfections, no_look,
+                          seen_snapshot, turn_leaf)
 from ._rules import RULE_ADAPTIVE, RULE_USER, fixed_choice, heading_margin
 from ._sets import lowest, n_words, word
 from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, bad_target, complete,
@@ -139,8 +140,9 @@ def _pop_due(hp, pos, gs, hn, t):
 
 _I8, _U8 = types.int64[::1], types.uint64[::1]
 #: The loop's own work arrays (:func:`own_arrays`): tgt, gs, hp, pos, the three
-#: queues' steps and robots, waiting, rel.
-OWN = types.Tuple((_I8, _I8, _I8, _I8, _I8, _U8, _I8, _U8, _I8, _U8, _U8, _I8, types.float64[::1]))
+#: queues' steps and robots, waiting, rel, and for the imperfections the heading each
+#: robot came back from and its breakdown step.
+OWN = types.Tuple((_I8, _I8, _I8, _I8, _I8, _U8, _I8, _U8, _I8, _U8, _U8, _I8, types.float64[::1], _I8))
 
 
 @inline
@@ -150,13 +152,15 @@ def own_arrays(n, robots, release_interval, s_time, time_limit):
     Each robot's chosen object; for a rule with memory, its give-up step while
     it waits, the heap of the waiting robots by ``(step, robot)`` and each
     one's place in it; the decision, arrival and give-up queues; the robots
-    in W at each object; the robots' first decisions.
+    in W at each object; the robots' first decisions; the heading each came back
+    from and its breakdown step.
     """
     return (np.zeros(MAX_ROBOTS, np.int64), np.zeros(MAX_ROBOTS, np.int64), np.zeros(MAX_ROBOTS, np.int64),
             np.zeros(MAX_ROBOTS, np.int64), np.empty(_RING, np.int64), np.empty(_RING, np.uint64),
             np.empty(_RING, np.int64), np.empty(_RING, np.uint64), np.empty(_RING, np.int64),
             np.empty(_RING, np.uint64), np.zeros(n, np.uint64),
-            first_decisions(robots, release_interval, s_time, time_limit), np.empty(MAX_ROBOTS, np.float64))
+            first_decisions(robots, release_interval, s_time, time_limit), np.empty(MAX_ROBOTS, np.float64),
+            np.empty(min(robots, MAX_ROBOTS), np.int64))
 
 
 @inline
@@ -205,24 +209,31 @@ def specialise(key):
         n = base_units.size
         units, occ, words, snap, values, wrap, rng = objects
         memory, wait, sensed, arrivals, scratch, no_values = mem_arrays
-        tgt, gs, hp, pos, d_t, d_m, a_t, a_m, g_t, g_m, waiting, rel, came = own
+        tgt, gs, hp, pos, d_t, d_m, a_t, a_m, g_t, g_m, waiting, rel, came, fail = own
         geo = (wrap, heading_margin(n))
         umax = largest(base_units)
         ring = _RING - 1
         # back in S and scanning: b_time + s_time, shortened past the limit (no overflow)
         bs = min(b_time, time_limit + 1 - s_time) + s_time
         track_waiting = reset_wait or mem
-        # a robot's sensor, timer and body (docs/imperfections.md); breakdowns and reshuffles run in _general
+        # the imperfections (docs/imperfections.md): a robot's sensor, timer and body, its breakdown, the
+        # leaf turned; all off on the ideal path
         if IMPERFECT:
-            perceives, exact = imperfections(imp, time_limit)[:2]
+            perceives, exact, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
         else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
             perceives = False
             exact = True
+            rate_log = 0.0
+            leaves = False
+            shuffle_at = BIG
         seen = no_look(n)
         if robots > MAX_ROBOTS or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
 
         for k in range(count):
+            if shuffle_at < BIG:  # the last trial's reshuffle moved them
+                for i in range(n):
+                    units[i] = base_units[i]
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
                                                               shuffled, occ, words, wide)
             if track_waiting:
@@ -230,9 +241,19 @@ def specialise(key):
                     waiting[i] = _ZERO
             if mem:
                 memory_start(code, memory, wait, sensed, arrivals, w_time, mkernel, rparams, scratch, no_values)
+            # broken: the robots broken down by the last step visited; after: the next breakdown (BIG:
+            # none); inw: with fail_mode leave, the robots in W (a breakdown there empties a place)
+            broken = _ZERO
+            after = BIG
+            inw = _ZERO
             if IMPERFECT:
                 for r in range(robots):
                     came[r] = -1.0
+                if rate_log < 0.0:  # each robot's breakdown step, before step 0
+                    s = breakdowns(fail, rel, s_time, time_limit, rate_log, s)
+                    broken, after = broken_by(fail, -1)
+            turn = shuffle_at  # the reshuffle still to come (BIG: none)
+            turned = False  # the leaf was turned in the step being visited
             n_lifted = 0
             dirty = True  # the snapshot changed since the last summary
             summary = (0, 0, 0.0, 0.0, -1.0, 0.0, 0.0)
@@ -252,6 +273,8 @@ def specialise(key):
                         gh += 1
                     gstep = _step_at(g_t, gh, gt)
                 t = min(_step_at(a_t, ah, at), gstep)
+                if IMPERFECT:  # the leaf's turn and, where a breakdown empties a place, each breakdown
+                    t = min(t, turn, after if leaves else BIG)
 
                 # Lazy decisions: all those due at steps up to t (and before the
                 # limit), in step order, each on the snapshot of its step's start,
@@ -270,6 +293,17 @@ def specialise(key):
                     while rel[nrel] == dstep:
                         m |= _bit(nrel)
                         nrel += 1
+                    if IMPERFECT:
+                        if dstep == turn:  # the leaf is turned before the step's decisions
+                            s, best = turn_leaf(units, s, umax, words, wide)
+                            dirty = True
+                            turn = BIG
+                            turned = True
+                        if dstep >= after:
+                            broken, after = broken_by(fail, dstep)
+                        m &= ~broken  # a broken robot decides nothing
+                        if m == _ZERO:
+                            continue
                     at = _push(a_t, a_m, at, dstep + f_time, m)
                     t = min(t, dstep + f_time)
                     if dirty:
@@ -278,7 +312,7 @@ def specialise(key):
                                                alpha, ke_base, rvb_on_equal, wide)
                             fixed = fixed_choice(code, summary, ties, wide)
                         elif exact:  # every robot perceives the snapshot alike (its timer, its body its own)
-                            seen = seen_snapshot(units, occ, snap, imp)
+                            seen = seen_snapshot(units, occ, lifted, wide, snap, imp, alpha, ke_base)
                         dirty = False
                     if fixed >= 0:  # every decision takes this object, drawing nothing
                         while m != _ZERO:
@@ -288,8 +322,8 @@ def specialise(key):
                         r = lowest(m)
                         m &= m - _ONE
                         if perceives:  # through the robot's sensor, timer and body
-                            s, g = decide_imperfect(code, dstep, r, s, units, occ, snap, seen, values, came,
-                                                    memory, rng, kernel, mkernel, rparams, alpha, ke_base,
+                            s, g = decide_imperfect(code, dstep, r, s, units, occ, lifted, wide, snap, seen, values,
+                                                    came, memory, rng, kernel, mkernel, rparams, alpha, ke_base,
                                                     rvb_on_equal, imp)
                         else:
                             s, g = decide(code, dstep, r, s, summary, lifted, ties, geo, units, occ, snap, values,
@@ -302,7 +336,7 @@ def specialise(key):
                 if t >= time_limit:
                     break
 
-                # the step t: arrivals and give-ups, robots in index order
+                # the step t: arrivals and give-ups (and breakdowns in W), robots in index order
                 am = _ZERO
                 if _step_at(a_t, ah, at) == t:
                     am = a_m[ah & ring]
@@ -313,7 +347,22 @@ def specialise(key):
                 elif gstep == t:
                     gm = g_m[gh & ring]
                     gh += 1
+                fm = _ZERO  # the robots in W that break down now and leave (fail_mode leave)
+                if IMPERFECT:
+                    if t == turn:  # no decision in this step: the leaf is turned now
+                        s, best = turn_leaf(units, s, umax, words, wide)
+                        dirty = True
+                        turn = BIG
+                        turned = True
+                    if t >= after:
+                        broken, after = broken_by(fail, t)
+                    am &= ~broken  # broken on the way: it never arrives
+                    gm &= ~broken  # stop: it holds its object for ever; leave: it left (or leaves now)
+                    if leaves:
+                        fm = inw & broken
+                        inw &= ~fm
                 back = gm
+                gm |= fm
                 joined_r = _ZERO
                 if mem or (capacity > 0 and am != _ZERO and gm != _ZERO):
                     # interleaved: a lower-indexed give-up frees room for an arrival,
@@ -324,7 +373,7 @@ def specialise(key):
                         x &= x - _ONE
                         g = tgt[r]
                         if (gm & _bit(r)) != _ZERO:
-                            if mem:  # it senses its object with itself still there
+                            if mem and (fm & _bit(r)) == _ZERO:  # it senses its object with itself still there
                                 memory_event(code, EV_GIVE_UP, r, t, occ[g], memory, mkernel, rparams, scratch,
                                              no_values)
                             lifted, n_lifted = leave(g, occ, lifted, n_lifted, wide)
@@ -363,36 +412,45 @@ def specialise(key):
                     dirty = True  # N changed
                 if back != _ZERO:
                     dt = _push(d_t, d_m, dt, t + bs, back)
-                if joined_r == _ZERO:
+                if leaves:
+                    inw = (inw & ~back) | joined_r
+                if joined_r == _ZERO and not turned:
                     continue
 
-                # after the step's arrivals: reset_wait, others_join, completion
-                wj = joined_r  # the robots waiting at an object joined now
-                if track_waiting:
-                    for w in range(n_words(joined, wide)):
-                        x = word(joined, w, wide)
+                # after the step's arrivals: reset_wait, others_join, completion (and after the leaf's turn)
+                if joined_r != _ZERO:
+                    wj = joined_r  # the robots waiting at an object joined now
+                    if track_waiting:
+                        for w in range(n_words(joined, wide)):
+                            x = word(joined, w, wide)
+                            while x != _ZERO:
+                                wj |= waiting[(w << 6) + lowest(x)]
+                                x &= x - _ONE
+                    if IMPERFECT:
+                        wj &= ~broken  # a broken robot hears nothing
+                    if mem:
+                        x = wj
                         while x != _ZERO:
-                            wj |= waiting[(w << 6) + lowest(x)]
+                            r = lowest(x)
                             x &= x - _ONE
-                if mem:
-                    x = wj
-                    while x != _ZERO:
-                        r = lowest(x)
-                        x &= x - _ONE
-                        g = tgt[r]
-                        if reset_wait and gs[r] != t + wait[r]:  # restarts its wait: a later key
-                            gs[r] = t + wait[r]
-                            _sift(hp, pos, gs, hn, pos[r])
-                        memory_others_join(code, r, g, t, occ, memory, sensed, arrivals, mkernel, rparams,
-                                           scratch, no_values)
+                            g = tgt[r]
+                            if reset_wait and gs[r] != t + wait[r]:  # restarts its wait: a later key
+                                gs[r] = t + wait[r]
+                                _sift(hp, pos, gs, hn, pos[r])
+                            memory_others_join(code, r, g, t, occ, memory, sensed, arrivals, mkernel, rparams,
+                                               scratch, no_values)
+                    else:
+                        if reset_wait:  # the waiters leave their older entries for the newest
+                            moved = wj & ~joined_r
+                            if moved != _ZERO:
+                                for e in range(gh, gt):
+                                    g_m[e & ring] &= ~moved
+                        gt = _push(g_t, g_m, gt, t + w_time, wj)
+                if turned:  # every best object is new: all are tested
+                    res_t, res_at, joined = complete_any(t, best, occ, n0, words, wide)
+                    turned = False
                 else:
-                    if reset_wait:  # the waiters leave their older entries for the newest
-                        moved = wj & ~joined_r
-                        if moved != _ZERO:
-                            for e in range(gh, gt):
-                                g_m[e & ring] &= ~moved
-                    gt = _push(g_t, g_m, gt, t + w_time, wj)
-                res_t, res_at, joined = complete(t, joined, best, occ, n0, words, wide)
+                    res_t, res_at, joined = complete(t, joined, best, occ, n0, words, wide)
                 if res_t >= 0:
                     break
 

@@ -30,9 +30,9 @@ from numba import types
 from ..rules.memory import EV_FULL, EV_GIVE_UP
 from ._jit import inline
 from ._rules import RULE_USER, heading_margin
-from ._imperfect import (breakdowns, complete_any, decide as decide_imperfect, imperfections, no_look, reshuffle,
-                          seen_snapshot)
-from ._sets import add, empty, has
+from ._imperfect import (breakdowns, complete_any, decide as decide_imperfect, imperfections, no_look,
+                          seen_snapshot, turn_leaf)
+from ._sets import has
 from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, bad_target, complete,
                      decide, drew, finish_trial, first_decisions, largest, has_memory, leave, memory_event,
                      memory_join, memory_others_join, memory_start, snapshot, start_trial)
@@ -122,11 +122,7 @@ def specialise(key):
             while t < time_limit:
                 turned = t == turn
                 if turned:  # the leaf is turned: the units move, the robots stay
-                    s = reshuffle(units, s)
-                    best = empty(words[0], wide)
-                    for i in range(n):
-                        if units[i] == umax:
-                            best = add(best, i, wide)
+                    s, best = turn_leaf(units, s, umax, words, wide)
                     dirty = True
                     turn = BIG
                 # the robots due at step t, in index order; the next step of the others
@@ -156,11 +152,12 @@ def specialise(key):
                             summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
                                                alpha, ke_base, rvb_on_equal, wide)
                         elif exact:
-                            seen = seen_snapshot(units, occ, snap, imp)
+                            seen = seen_snapshot(units, occ, lifted, wide, snap, imp, alpha, ke_base)
                         dirty = False
                     if perceives:
-                        s, g = decide_imperfect(code, t, r, s, units, occ, snap, seen, values, came, memory, rng,
-                                                kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal, imp)
+                        s, g = decide_imperfect(code, t, r, s, units, occ, lifted, wide, snap, seen, values, came,
+                                                memory, rng, kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal,
+                                                imp)
                     else:
                         s, g = decide(code, t, r, s, summary, lifted, ties, geo, units, occ, snap, values,
                                       memory, rng, kernel, mkernel, rparams, alpha, ke_base, rvb_on_equal, wide)

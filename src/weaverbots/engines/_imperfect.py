@@ -26,7 +26,7 @@ from . import _adaptive
 from ._draws import mix64
 from ._jit import inline, leaf
 from ._rules import RULE_ADAPTIVE, RULE_RVB, RULE_USER
-from ._sets import ONE, ZERO, empty, lowest, n_words, word
+from ._sets import ONE, ZERO, add, empty, lowest, n_words, word
 from ._steps import BIG
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -43,11 +43,6 @@ def imperfections_of(params) -> np.ndarray:
     return np.array([params.sense_noise, params.sense_step, params.sense_threshold, params.sense_range,
                      params.heading_noise, params.rng_bits, params.rng_bias, params.fail_rate,
                      1.0 if params.fail_mode == "leave" else 0.0, params.reshuffle_at], dtype=np.float64)
-
-
-def changes_the_schedule(params) -> bool:
-    """Whether breakdowns or a reshuffle move the point's events (only the general loop follows them)."""
-    return params.fail_rate > 0.0 or params.reshuffle_at > 0
 
 
 # -- draws -------------------------------------------------------------------------------
@@ -82,8 +77,8 @@ def timer(s, bits, bias):
     s, x = draw64(s)
     if bits == 0:
         u = np.float64(np.int64(x >> np.uint64(11))) * TWO_M53
-    else:
-        u = np.float64(np.int64(x >> np.uint64(64 - bits))) * (2.0 ** -bits)
+    else:  # the top bits times 2**-bits, exactly: shifted up to 53 bits (no power computed)
+        u = np.float64(np.int64((x >> np.uint64(64 - bits)) << np.uint64(53 - bits))) * TWO_M53
     if bias != 0.0:
         u = u ** (1.0 + bias)
     return s, u
@@ -121,23 +116,31 @@ def in_range(offset, n, sense_range):
 
 
 @inline
-def perceive(values, units, occ, s, imp, heading):
-    """The perceived values of the snapshot ``U N`` into ``values`` (:func:`weaverbots.engines.sensing.perceive`)."""
+def perceive(values, units, occ, lifted, wide, s, imp, heading):
+    """The perceived values of the snapshot ``U N`` into ``values`` (:func:`weaverbots.engines.sensing.perceive`).
+
+    ``lifted`` is the set of objects with ``N_i > 0`` (:mod:`._sets`): only they
+    can be seen, so only they are visited, in index order (the twin's draw order).
+    """
     n = units.size
     noise, step, threshold, srange = imp[SENSE_NOISE], imp[SENSE_STEP], imp[SENSE_THRESHOLD], imp[SENSE_RANGE]
     every = srange >= 180.0
     for i in range(n):
-        v = units[i] * occ[i]  # eq. 2
-        out = 0.0
-        if v > 0.0 and (every or in_range(i - heading, n, srange)):
-            if noise != 0.0:
-                s, z = normal(s)
-                v *= math.exp(noise * z)
-            if step != 0.0:
-                v = step * math.floor(v / step + 0.5)
-            if v >= threshold:
-                out = v
-        values[i] = out
+        values[i] = 0.0
+    for w in range(n_words(lifted, wide)):
+        x = word(lifted, w, wide)
+        while x != ZERO:
+            i = (w << 6) + lowest(x)
+            x &= x - ONE
+            v = units[i] * occ[i]  # eq. 2
+            if v > 0.0 and (every or in_range(i - heading, n, srange)):
+                if noise != 0.0:
+                    s, z = normal(s)
+                    v *= math.exp(noise * z)
+                if step != 0.0:
+                    v = step * math.floor(v / step + 0.5)
+                if v >= threshold:
+                    values[i] = v
     return s
 
 
@@ -158,27 +161,38 @@ def shared_sensor(imp):
 
 
 @inline
-def look(values):
-    """What the rules read of the perceived values: ``(lifted, vmax, vmin, at_top)``.
+def look(values, lifted, wide, alpha, ke_base):
+    """What the rules read of the perceived values: ``(lifted, vmax, vmin, at_top, ke)``.
 
-    ``lifted`` counts the values > 0, ``vmax`` and ``vmin`` are their largest
+    Only the objects of the set ``lifted`` (:mod:`._sets`) may hold a value > 0
+    (:func:`perceive`), so only they are read. The tuple's ``lifted`` counts the values > 0, ``vmax`` and ``vmin`` are their largest
     and smallest (0 and inf when none), ``at_top`` counts the values equal to
-    the largest of all (``vmax``, or 0 when nothing is lifted).
+    the largest of all (``vmax``, or 0 when nothing is lifted); ``ke`` is eq. 4's
+    ``KeBase / Rv**alpha`` (``Rv = vmax / vmin``, eq. 3) where two are lifted, else -1:
+    the same for every robot of a shared sensor, so computed once per snapshot.
     """
     k = 0
     vmax = 0.0
     vmin = np.inf
     top = 0
-    for v in values:
-        if v > 0.0:
-            k += 1
-            if v > vmax:
-                vmax = v
-                top = 0
-            if v == vmax:
-                top += 1
-            vmin = min(vmin, v)
-    return k, vmax, vmin, (top if k > 0 else values.size)
+    for w in range(n_words(lifted, wide)):
+        x = word(lifted, w, wide)
+        while x != ZERO:
+            v = values[(w << 6) + lowest(x)]
+            x &= x - ONE
+            if v > 0.0:
+                k += 1
+                if v > vmax:
+                    vmax = v
+                    top = 0
+                if v == vmax:
+                    top += 1
+                vmin = min(vmin, v)
+    ke = -1.0
+    if k >= 2:
+        rv = vmax / vmin  # eq. 3
+        ke = ke_base / (rv if alpha == 1.0 else rv**alpha)  # eq. 4 (pow(rv, 1) is rv)
+    return k, vmax, vmin, (top if k > 0 else values.size), ke
 
 
 @inline
@@ -211,8 +225,16 @@ def random_unlifted(values, seen, s, bits, bias):
 
 @leaf
 def nearest_object(b, theta, n):
-    """:func:`weaverbots.rules.builtin.nearest_object` (Python's modulo)."""
-    return np.int64(math.floor(b + theta * n / 360.0 + 0.5)) % n
+    """:func:`weaverbots.rules.builtin.nearest_object` (Python's modulo; within one turn either way of
+    ``[0, n)``, as every turn of at most 180 degrees is, by a compare instead of a division)."""
+    g = np.int64(math.floor(b + theta * n / 360.0 + 0.5))
+    if 0 <= g < n:
+        return g
+    if n <= g < 2 * n:
+        return g - n
+    if -n <= g < 0:
+        return g + n
+    return g % n
 
 
 @inline
@@ -225,22 +247,21 @@ def turn_to(b, theta, n, s, sigma):
 
 
 @inline
-def explore(values, seen, scale, alpha, ke_base, s, bits, bias, sigma):
+def explore(values, seen, scale, s, bits, bias, sigma):
     """rvb's steps 1-5 (eqs. 3-5), ``Ke`` times the robot's factor ``scale`` (1 for rvb), at most 180.
 
     Returns ``(s, object, Ke)``; ``Ke <= KeBase <= 180`` at ``scale = 1``, so
-    the bound changes nothing for rvb.
+    the bound changes nothing for rvb. ``seen[4]`` is eq. 4's ``Ke`` (:func:`look`).
     """
     s, b = best_object(values, seen, s, bits, bias)
-    rv = seen[1] / seen[2]  # eq. 3
-    ke = min(180.0, ke_base / (rv if alpha == 1.0 else rv**alpha) * scale)  # eq. 4 (pow(rv, 1) is rv)
+    ke = min(180.0, seen[4] * scale)  # (KeBase / Rv**alpha) * scale, the twin's order
     s, u = timer(s, bits, bias)
     s, g = turn_to(b, ke * (2.0 * u - 1.0), values.size, s, sigma)  # eq. 5, the body's turn
     return s, g, ke
 
 
 @inline
-def paper_rule(code, values, seen, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma):
+def paper_rule(code, values, seen, rvb_on_equal, s, bits, bias, sigma):
     """The paper's rule ``code`` (0 random, 1 local, 2 exploring, 3 rvb) on ``values``: ``(s, object, aimed)``.
 
     ``seen`` is :func:`look` of ``values``.
@@ -258,7 +279,7 @@ def paper_rule(code, values, seen, alpha, ke_base, rvb_on_equal, s, bits, bias, 
         return s, g, False
     if k >= 2 and (vmax > vmin or (code == 3 and rvb_on_equal)):
         if code == 3:
-            s, g, ke = explore(values, seen, 1.0, alpha, ke_base, s, bits, bias, sigma)
+            s, g, ke = explore(values, seen, 1.0, s, bits, bias, sigma)
             return s, g, True
         s, g = best_object(values, seen, s, bits, bias)
         return s, g, False
@@ -267,7 +288,7 @@ def paper_rule(code, values, seen, alpha, ke_base, rvb_on_equal, s, bits, bias, 
 
 
 @inline
-def adaptive_rule(values, seen, memory, r, rvb, scale, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma):
+def adaptive_rule(values, seen, memory, r, rvb, scale, rvb_on_equal, s, bits, bias, sigma):
     """:meth:`weaverbots.rules.adaptive.Adaptive.choose` on ``values``: ``(s, object, aimed)``.
 
     ``seen`` is :func:`look` of ``values``; ``scale`` the robot's factor on
@@ -278,7 +299,7 @@ def adaptive_rule(values, seen, memory, r, rvb, scale, alpha, ke_base, rvb_on_eq
     aimed = False
     if rvb:
         if k >= 2 and (vmax > vmin or rvb_on_equal):
-            s, g, ke = explore(values, seen, scale, alpha, ke_base, s, bits, bias, sigma)
+            s, g, ke = explore(values, seen, scale, s, bits, bias, sigma)
             memory[r, LAST_KE] = ke
             aimed = True
         else:
@@ -317,7 +338,18 @@ def reshuffle(units, s):
     return s
 
 
-# -- the loop's side (engines/_general.py) ---------------------------------------------------
+@inline
+def turn_leaf(units, s, umax, words, wide):
+    """The leaf turned at its step (:func:`reshuffle`) and the objects at ``umax`` anew: ``(state, best)``."""
+    s = reshuffle(units, s)
+    best = empty(words[0], wide)
+    for i in range(units.size):
+        if units[i] == umax:
+            best = add(best, i, wide)
+    return s, best
+
+
+# -- the loops' side (engines/_events.py, engines/_general.py) --------------------------------
 
 
 @inline
@@ -352,24 +384,38 @@ def breakdowns(fail, rel, s_time, time_limit, rate_log, s):
 
 
 @inline
-def no_look(n):
-    """:func:`look` of nothing lifted, before a trial's first snapshot."""
-    return np.int64(0), 0.0, np.inf, np.int64(n)
+def broken_by(fail, x):
+    """The robots broken down by step ``x`` (``fail[r] <= x``) as a mask of at most 64, and the
+    first breakdown after ``x`` (``BIG``: none)."""
+    m = ZERO
+    after = BIG
+    for r in range(fail.size):
+        if fail[r] <= x:
+            m |= ONE << np.uint64(r)
+        elif fail[r] < after:
+            after = fail[r]
+    return m, after
 
 
 @inline
-def seen_snapshot(units, occ, snap, imp):
+def no_look(n):
+    """:func:`look` of nothing lifted, before a trial's first snapshot."""
+    return np.int64(0), 0.0, np.inf, np.int64(n), -1.0
+
+
+@inline
+def seen_snapshot(units, occ, lifted, wide, snap, imp, alpha, ke_base):
     """A shared sensor's view of a snapshot (:func:`shared_sensor`): the perceived values into ``snap``
     (``U N``, eq. 2, for an exact sensor) and :func:`look` of them, for every decision on that
     snapshot (the loops recompute it when ``N`` changed). It draws nothing, as each robot's would not
     (no noise, every object in range)."""
-    perceive(snap, units, occ, np.uint64(0), imp, 0.0)
-    return look(snap)
+    perceive(snap, units, occ, lifted, wide, np.uint64(0), imp, 0.0)
+    return look(snap, lifted, wide, alpha, ke_base)
 
 
 @inline
-def decide(code, t, r, s, units, occ, snap, seen, values, came, memory, rng, kernel, mkernel, rparams,
-           alpha, ke_base, rvb_on_equal, imp):
+def decide(code, t, r, s, units, occ, lifted, wide, snap, seen, values, came, memory, rng, kernel, mkernel,
+           rparams, alpha, ke_base, rvb_on_equal, imp):
     """Robot ``r``'s choice at step ``t`` through its sensor, its timer and its body: ``(state, object)``.
 
     The draws of ``docs/design.md``: the first scan's heading, the sensor's
@@ -390,15 +436,15 @@ def decide(code, t, r, s, units, occ, snap, seen, values, came, memory, rng, ker
         if imp[SENSE_RANGE] < 180.0 and came[r] < 0.0:  # the first scan: facing anywhere
             s, u = uniform(s)
             came[r] = n * u
-        s = perceive(values, units, occ, s, imp, came[r])
-        seen = look(values)
+        s = perceive(values, units, occ, lifted, wide, s, imp, came[r])
+        seen = look(values, lifted, wide, alpha, ke_base)
     bits, bias, sigma = np.int64(imp[RNG_BITS]), imp[RNG_BIAS], imp[HEADING_NOISE]
     aimed = False
     if code <= RULE_RVB:
-        s, g, aimed = paper_rule(code, values, seen, alpha, ke_base, rvb_on_equal, s, bits, bias, sigma)
+        s, g, aimed = paper_rule(code, values, seen, rvb_on_equal, s, bits, bias, sigma)
     elif code == RULE_ADAPTIVE:
         s, g, aimed = adaptive_rule(values, seen, memory, r, _adaptive.explores_around_best(rparams),
-                                    _adaptive.scale(memory, r, rparams), alpha, ke_base, rvb_on_equal,
+                                    _adaptive.scale(memory, r, rparams), rvb_on_equal,
                                     s, bits, bias, sigma)
     else:
         rng[0] = s

@@ -107,10 +107,9 @@ def _loop_key(params: Params, code: int) -> tuple[str, int, bool, bool]:
     """``(loop, code, wide, imperfect)``: the compiled loop that runs the point (:func:`._compile.entry_point`)."""
     # up to 64 robots: event by event; beyond, the scan (one loop for every rule)
     wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
-    # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code);
-    # breakdowns and a turning leaf move events off the event queues' order: the general loop has those
+    # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code)
     imperfect = params.imperfect
-    if _events.supports(params.robots, params.n_objects) and not _imperfect.changes_the_schedule(params):
+    if _events.supports(params.robots, params.n_objects):
         return "events", code, wide, imperfect
     return "general", code if code in _compile.USER_CODES else -1, wide, imperfect
 
