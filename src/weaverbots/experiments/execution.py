@@ -295,6 +295,12 @@ def stop(pool: cf.Executor, finished: bool) -> None:
             proc.join(1.0)
     for thread in list(getattr(pool, "_threads", ()) or ()):
         thread.join(max(0.0, deadline - time.monotonic()))
+    # A process pool's manager thread ends once its processes are gone, closing its queues. Left
+    # running, it made the command line leave without Python's exit (stuck threads), and the
+    # queues' semaphores were then reported leaked on stderr by multiprocessing's resource tracker.
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(2.0)
 
 
 def _as_finished(pool: cf.Executor, tasks: Sequence[Sequence[Chunk]], engine: str,
