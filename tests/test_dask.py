@@ -262,3 +262,17 @@ def test_a_task_that_raises_on_a_worker_ends_the_sweep_with_its_error(cluster, t
             == _measures(run_sweep(fine, TRIALS, 0, engine="reference", workers=1))
     finally:
         wb.rules.unregister("test-dask-broken")
+
+
+def test_the_robustness_study_on_a_cluster_is_the_local_one(cluster):
+    """Issue 21's ``--scheduler``: the study's points run on the cluster's workers, and every rate,
+    interval and breaking point is the one computed here."""
+    import dataclasses
+
+    from weaverbots.robustness import RobustnessPlan, run_robustness
+
+    plan = dataclasses.replace(RobustnessPlan.quick(), orders=0, trials=4, rules=("exploring", "rvb"))
+    remote = run_robustness(None, plan, scheduler=cluster.scheduler_address, figures=False)
+    local = run_robustness(None, plan, workers=1, figures=False)
+    assert remote.to_json() == local.to_json()
+    assert remote.rows["successes"].sum() > 0
