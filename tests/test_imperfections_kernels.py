@@ -71,6 +71,21 @@ def test_the_draws_are_the_streams():
         assert u == py.random() and int(s) == py.state
 
 
+def test_in_range_is_the_sensors_for_offsets_either_side():
+    """The compare-based ``offset % n`` (on ``(-n, n)``) and its modulo beyond: the Python sensor's
+    answer for offsets of whole and fractional spacings, edges included (``offset + n`` mutated into
+    ``offset - n`` fails it: offset -7 of 15 objects is then seen at a range of 15 degrees)."""
+    from weaverbots.engines.sensing import in_range
+
+    rng = np.random.default_rng(5)
+    for n in (1, 7, 15, 100):
+        offsets = np.concatenate([np.arange(-3 * n, 3 * n + 1, 0.5), rng.uniform(-2 * n, 2 * n, 400),
+                                  [n - 1e-12, -n + 1e-12, -1e-300, 0.0, -0.0]])
+        for srange in (15.0, 60.0, 90.0, 179.0):
+            for off in offsets:
+                assert imp.in_range(float(off), n, srange) == in_range(float(off), n, srange), (n, off, srange)
+
+
 def test_the_nearest_object_is_pythons_for_turns_of_any_size():
     """The compare-based wrap (within a turn either way) and its modulo beyond it: Python's result
     for headings from -4 to +4 turns around every object of 1, 7 and 15 (a mutation of either

@@ -109,8 +109,15 @@ def lifetime(s, release, rate_log, never):
 
 @leaf
 def in_range(offset, n, sense_range):
-    """:func:`weaverbots.engines.sensing.in_range`."""
-    d = offset % n
+    """:func:`weaverbots.engines.sensing.in_range`. Python's ``offset % n`` is ``offset`` on
+    ``[0, n)`` and ``offset + n`` (rounded) on ``(-n, 0)``, where every offset of an object from a
+    heading in ``[0, n)`` lies: so taken there by a compare, without the division."""
+    if 0.0 <= offset < n:
+        d = offset
+    elif -n < offset < 0.0:
+        d = offset + n
+    else:
+        d = offset % n
     d = min(d, n - d)
     return 360.0 * d <= sense_range * n
 
