@@ -5,6 +5,9 @@ A script, not a test. It prints:
 * the engine: the paper workload (``s3``/``rvb``/12 robots, defaults) on one
   core, ideal against each imperfection at its realistic level (and all of
   them at once), interleaved rounds, the median of each round's ratio;
+* the floor under the sensor noise and the timer skew: the library calls
+  the model itself makes (a normal and an ``exp`` per perceived value, a
+  ``pow`` per timer number), counted per trial and priced alone;
 * ``weaverbots robustness --quick`` into a new folder (medians of
   ``--quick-runs``, each a fresh process, so compilation loaded from Numba's
   cache is included);
@@ -63,6 +66,90 @@ def engine(trials: int, rounds: int) -> None:
         print(f"  {name}: {statistics.median(ratios[name]):.2f} of the ideal's speed")
 
 
+def _libm_loops():
+    """Compiled loops that make only the sensor noise's and the timer skew's library calls."""
+    import math
+
+    import numpy as np
+    from numba import njit
+
+    from weaverbots.engines import _imperfect as imp
+
+    @njit
+    def noise(count, sigma):  # one normal (log, sqrt, cos) and one exp per perceived value
+        s, acc = np.uint64(1), 0.0
+        for _ in range(count):
+            s, z = imp.normal(s)
+            acc += math.exp(sigma * z)
+        return acc
+
+    @njit
+    def timer(count, bias):  # the robot's timer: u ** (1 + bias) when skewed
+        s, acc = np.uint64(1), 0.0
+        for _ in range(count):
+            s, u = imp.timer(s, 0, bias)
+            acc += u
+        return acc
+
+    return noise, timer
+
+
+def _per_call(f, arg, count=2_000_000, repeats=5) -> float:
+    f(1000, arg)
+    best = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        f(count, arg)
+        best.append((time.perf_counter() - t) / count)
+    return statistics.median(best)
+
+
+def floors(trials: int) -> None:
+    """What the model's own library calls cost: the sensor noise draws a normal number and takes an
+    ``exp`` for each lifted object in every scan, the skewed timer takes a ``pow`` per number. Counted
+    in the reference engine (the same draws as the fast one), priced in compiled loops of those calls
+    alone, against the ideal trial's whole time: the speed each can reach at most, whatever the loop
+    (added to the ideal trial's own work, or alone)."""
+    from weaverbots.engines import reference
+    from weaverbots.rng import RobotRandom, TrialRandom
+
+    ideal = wb.load_scenario("s3").params(rule="rvb", robots=12)
+    wb.run_trials(ideal, 200, seed=0, workers=1)
+    ideal_s = statistics.median([1.0 / rate(ideal, trials, r) for r in range(3)])
+    counts = {"normal": 0, "timer": 0}
+    normal, timer_random = TrialRandom.normal, RobotRandom.random
+
+    def counted_normal(self):
+        counts["normal"] += 1
+        return normal(self)
+
+    def counted_random(self):
+        counts["timer"] += 1
+        return timer_random(self)
+
+    by = {d.name: d for d in DEGRADATIONS}
+    TrialRandom.normal, RobotRandom.random = counted_normal, counted_random
+    try:
+        n_ref = 400
+        noisy, skewed = (ideal.replace(**by[k].changes(by[k].realistic)) for k in ("sensor noise", "timer skew"))
+        reference.run_trials(noisy, n_ref, seed=1)
+        normals = counts["normal"] / n_ref
+        counts["timer"] = 0
+        reference.run_trials(skewed, n_ref, seed=1)
+        pows = counts["timer"] / n_ref
+    finally:
+        TrialRandom.normal, RobotRandom.random = normal, timer_random
+    noise, timer = _libm_loops()
+    c_noise = _per_call(noise, by["sensor noise"].realistic)
+    c_pow = _per_call(timer, by["timer skew"].realistic) - _per_call(timer, 0.0)
+    print(f"the model's library calls against the ideal trial ({ideal_s * 1e6:.2f} us, s3/rvb/12):")
+    for name, calls, each in (("sensor noise", normals, c_noise), ("timer skew", pows, c_pow)):
+        spent = calls * each
+        print(f"  {name}: {calls:.0f} calls per trial x {each * 1e9:.1f} ns = {spent * 1e6:.2f} us: at most "
+              f"{ideal_s / (ideal_s + spent):.2f} of the ideal's speed on top of the ideal trial's work, "
+              f"{ideal_s / spent:.2f} were the rest of the trial free")
+
+
 def timed(args: list[str]) -> float:
     t = time.perf_counter()
     subprocess.run([EXE, *args], check=True, stdout=subprocess.DEVNULL)
@@ -107,6 +194,7 @@ def main() -> None:
     print(f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}")
     if not a.no_engine:
         engine(a.trials, a.rounds)
+        floors(a.trials)
     if not a.no_study:
         study(a.quick_runs, a.full_runs, a.rerun_runs)
 
