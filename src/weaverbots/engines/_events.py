@@ -414,7 +414,7 @@ def specialise(key):
                     dt = _push(d_t, d_m, dt, t + bs, back)
                 if leaves:
                     inw = (inw & ~back) | joined_r
-                if joined_r == _ZERO and not turned:
+                if joined_r == _ZERO and not (IMPERFECT and turned):  # (pruned to a constant when ideal)
                     continue
 
                 # after the step's arrivals: reset_wait, others_join, completion (and after the leaf's turn)
@@ -446,7 +446,7 @@ def specialise(key):
                                 for e in range(gh, gt):
                                     g_m[e & ring] &= ~moved
                         gt = _push(g_t, g_m, gt, t + w_time, wj)
-                if turned:  # every best object is new: all are tested
+                if IMPERFECT and turned:  # every best object is new: all are tested
                     res_t, res_at, joined = complete_any(t, best, occ, n0, words, wide)
                     turned = False
                 else:
