@@ -32,6 +32,7 @@ def tiny(tmp_path_factory):
     return out, run_compare(out, TINY, rules=["exploring", "rvb", "rvb-wait"], figures=False)
 
 
+@pytest.mark.slow
 def test_the_study_computes_regret_from_its_rows(tiny):
     out, res = tiny
     r = res.results
@@ -53,6 +54,7 @@ def test_the_study_computes_regret_from_its_rows(tiny):
     assert any("smallest regret" in h for h in res.headline)
 
 
+@pytest.mark.slow
 def test_the_short_wait_control_is_rvb_with_the_short_fixed_wait(tiny):
     # rvb-shortwait must be rvb itself with w_time = round(w_time * wait_base), here
     # round(150 * 0.05) = 8 steps, run on the study's trials: recompute each of its rows
@@ -70,6 +72,7 @@ def test_the_short_wait_control_is_rvb_with_the_short_fixed_wait(tiny):
         assert row.successes == expected.successes and row.time_mean == pytest.approx(expected.time_mean, nan_ok=True)
 
 
+@pytest.mark.slow
 def test_a_rerun_reuses_the_tuning_and_the_store(tiny):
     out, res = tiny
     again = run_compare(out, TINY, rules=["exploring", "rvb", "rvb-wait"], figures=False)

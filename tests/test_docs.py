@@ -317,6 +317,7 @@ def test_the_readme_shows_examples_run_here():
 
 
 @pytest.mark.parametrize("kind, code, shown", _readme_examples(), ids=lambda v: str(v).split("\n")[0][:40])
+@pytest.mark.slow
 def test_a_readme_example_prints_what_the_readme_shows(kind, code, shown, tmp_path, monkeypatch, capsys):
     from weaverbots.cli import _common, main
 

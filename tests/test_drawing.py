@@ -24,6 +24,7 @@ def _draw(out, jobs, workers=1):
     return made, drawer
 
 
+@pytest.mark.slow
 def test_only_figures_whose_data_changed_are_drawn_again(tmp_path):
     made, first = _draw(tmp_path, [_job("one", "first"), _job("two", "second")])
     assert sorted(p.name for ps in made.values() for p in ps) == ["one.png", "one.svg", "two.png", "two.svg"]
@@ -54,6 +55,7 @@ def test_lazy_arguments_are_computed_only_to_draw(tmp_path):
         FigureJob("bad", "fig_heatmap", args).key()
 
 
+@pytest.mark.slow
 def test_worker_processes_draw_the_same_figure_and_report_a_failure(tmp_path):
     (tmp_path / "here").mkdir()
     _draw(tmp_path / "here", [_job("one", "first")])

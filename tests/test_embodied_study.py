@@ -161,6 +161,7 @@ CHROMIUM = Path("/usr/bin/chromium")
 
 @pytest.mark.browser
 @pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium")
+@pytest.mark.slow
 def test_the_embodied_player_shows_the_robots_where_the_physics_put_them(tmp_path):
     sync_api = pytest.importorskip("playwright.sync_api")
     p = EmbodiedParams(state_units=(1.0,) * 6 + (4.0,) * 5 + (8.0,), rule="rvb", robots=6, time_limit=80)

@@ -224,6 +224,7 @@ def _too_far(values, state, alpha, ke_base, rvb_on_equal):
     return values.size + 2
 
 
+@pytest.mark.slow
 def test_compiled_user_rules_run_in_the_event_loop(kernels_used):
     fast.kernel_rule("test-events-pick", _pick_by_values, replace=True)
     try:

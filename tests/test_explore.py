@@ -157,6 +157,7 @@ def test_the_csv_of_the_page_is_the_sweeps(tmp_path, capsys):
     assert csv_text(df) == (tmp_path / "p.csv").read_text()
 
 
+@pytest.mark.slow
 def test_a_trials_view_is_views_player_and_chart():
     point = read_form(Form(scenario="s3", rules=("rvb",), robots="20", trials="1")).point("rvb", 20)
     tv = work.trial_view(point, 1, 0)

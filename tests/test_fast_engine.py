@@ -395,6 +395,7 @@ def test_compiled_user_rule_agrees_across_engines(user_rules):
             assert res.draws > 0
 
 
+@pytest.mark.slow
 def test_kernel_registered_as_its_own_choose_runs_in_both_engines():
     wb.register_rule("test-own-twin", _near_best, kernel=_near_best, replace=True)
     try:

@@ -174,6 +174,7 @@ def _scan_equality(gen, plain, memory):
     return tally
 
 
+@pytest.mark.slow
 def test_scans_the_c_code_decides_as_the_model_on_the_same_16_bit_numbers():
     tally = _scan_equality(np.random.default_rng(2023), plain=10_000, memory=2_000)
     tally.report("scans")
@@ -309,6 +310,7 @@ def _identity(points, trials, seed):
     return total, band_trials
 
 
+@pytest.mark.slow
 def test_trials_in_the_loop_are_the_models_on_16_bit_numbers():
     points = POINTS + [("s1", "rvb-adaptive", 8), ("s3", "rvb-failures", 8), ("s1", "exploring-wait", 8)]
     total, band = _identity(points, 6, seed=7)

@@ -370,22 +370,26 @@ def test_the_corpus_ids_are_unique():
 
 
 @pytest.mark.parametrize("cid, args, env, prefix", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.slow
 def test_hostile_study_input_is_one_error_line(fast_corpus, world, cid, args, env, prefix):
     results, _, _ = fast_corpus
     _one_error_line(results[cid], prefix.replace("{world}", str(world)))
 
 
+@pytest.mark.slow
 def test_no_study_folder_changed(fast_corpus):
     _, before, after = fast_corpus
     assert after == before  # every file of every study folder, byte for byte
 
 
+@pytest.mark.slow
 def test_nothing_was_made_for_a_refused_study(fast_corpus, world):
     for cid in ("tune-space-fullwidth", "tune-confirm-trials-huge", "reproduce-seed-overflows"):
         d = world / "cases-fast" / cid
         assert not (d / "NEW_T").exists() and not (d / "NEW_R").exists(), cid
 
 
+@pytest.mark.slow
 def test_an_export_leaves_no_side_files_in_the_store(fast_corpus, world):
     r = fast_corpus[0]["export-leaves-no-side-files"]
     assert r["code"] == 0, r["err"]

@@ -52,6 +52,7 @@ def test_every_imperfection_stays_out_of_the_seed_at_its_default_and_enters_it_a
         assert point_seed_of(q, 0) != point_seed_of(ideal, 0)
 
 
+@pytest.mark.slow
 def test_level_zero_of_every_degradation_is_the_ideal_point_with_its_rows():
     from weaverbots.robustness.plan import DEGRADATIONS
 
@@ -266,6 +267,7 @@ def test_a_robot_that_leaves_is_gone_and_never_counted():
     assert left >= 10
 
 
+@pytest.mark.slow
 def test_breakdowns_lower_the_completion_rate():
     """Fixed seed, 150 trials: rvb on s1 loses more than 0.2 of its rate at fail_rate 0.01 either way."""
     base = run_trials(_p(), 150, seed=1, engine="reference").success.mean()

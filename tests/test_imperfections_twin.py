@@ -36,8 +36,23 @@ def _configurations(count: int, seed: int):
         yield case, SCENARIOS[str(rng.choice(list(SCENARIOS)))].params(**kw)
 
 
-@pytest.mark.parametrize("seed", [21, pytest.param(22, marks=pytest.mark.slow),
-                                  pytest.param(23, marks=pytest.mark.slow)])
+def test_ten_random_configurations_with_imperfections_are_twins():
+    """The edit-test loop's share of the test below: 10 random points of 24 trials (fixed seed), the
+    same outcome and draws in each trial; among them breakdowns both ways, a reshuffle, noise and range."""
+    seen = set()
+    for case, p in _configurations(10, seed=32):
+        da, db = np.zeros(24, np.uint64), np.zeros(24, np.uint64)
+        a = fast.run_trials(p, 24, seed=case, out_draws=da)
+        b = reference.run_trials(p, 24, seed=case, out_draws=db)
+        assert a.equals(b) and np.array_equal(da, db), p
+        seen |= {name for name in IMPERFECTIONS if getattr(p, name) != wb.Params.__dataclass_fields__[name].default}
+        if p.fail_rate > 0:
+            seen.add(p.fail_mode)
+    assert {"stop", "leave", "reshuffle_at", "sense_noise", "sense_range"} <= seen, seen
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [21, 22, 23])
 def test_random_configurations_with_every_imperfection_are_twins(seed):
     """50 random points of 24 trials: the same outcome and the same number of draws in each trial.
 

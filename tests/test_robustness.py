@@ -48,6 +48,7 @@ def test_an_advantage_is_held_only_when_its_interval_excludes_zero():
     assert advantage(b, a, 0, 0).verdict == "reversed"
 
 
+@pytest.mark.slow
 def test_the_study_writes_its_folder_in_the_issues_shape_and_a_rerun_reuses_the_store(tmp_path):
     out = tmp_path / "robust"
     res = run_robustness(out, TINY, engine="reference", workers=1, figures=False)

@@ -144,6 +144,7 @@ def test_chart_files(tmp_path, capsys, ext, magic):
     assert [p.name for p in tmp_path.iterdir()] == [out.name]  # no temporary left
 
 
+@pytest.mark.slow
 def test_png_is_not_blank(tmp_path, trace):
     from PIL import Image
 
@@ -156,6 +157,7 @@ def test_png_is_not_blank(tmp_path, trace):
     assert (sat > 100).mean() > 0.005
 
 
+@pytest.mark.slow
 def test_gif_animation(tmp_path, capsys):
     from PIL import Image
 
