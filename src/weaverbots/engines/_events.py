@@ -136,6 +136,26 @@ def _pop_due(hp, pos, gs, hn, t):
     return m, hn
 
 
+# -- the imperfections' events ----------------------------------------------------------
+
+
+@inline
+def _visit(x, turn, after, broken, s, best, units, umax, words, wide, fail):
+    """At a visited step ``x``: the leaf turned if ``x`` is its step (``turn``), and the robots broken
+    down by ``x`` once a breakdown step (``after``) is passed.
+
+    Returns ``(turned now, turn, after, broken, state, best)``.
+    """
+    now = False
+    if x == turn:
+        s, best = turn_leaf(units, s, umax, words, wide)
+        turn = BIG
+        now = True
+    if x >= after:
+        broken, after = broken_by(fail, x)
+    return now, turn, after, broken, s, best
+
+
 # -- the loop ------------------------------------------------------------------------
 
 _I8, _U8 = types.int64[::1], types.uint64[::1]
@@ -293,14 +313,11 @@ def specialise(key):
                     while rel[nrel] == dstep:
                         m |= _bit(nrel)
                         nrel += 1
-                    if IMPERFECT:
-                        if dstep == turn:  # the leaf is turned before the step's decisions
-                            s, best = turn_leaf(units, s, umax, words, wide)
-                            dirty = True
-                            turn = BIG
-                            turned = True
-                        if dstep >= after:
-                            broken, after = broken_by(fail, dstep)
+                    if IMPERFECT:  # the leaf is turned before the step's decisions
+                        now, turn, after, broken, s, best = _visit(dstep, turn, after, broken, s, best, units,
+                                                                   umax, words, wide, fail)
+                        dirty |= now
+                        turned |= now
                         m &= ~broken  # a broken robot decides nothing
                         if m == _ZERO:
                             continue
@@ -348,14 +365,11 @@ def specialise(key):
                     gm = g_m[gh & ring]
                     gh += 1
                 fm = _ZERO  # the robots in W that break down now and leave (fail_mode leave)
-                if IMPERFECT:
-                    if t == turn:  # no decision in this step: the leaf is turned now
-                        s, best = turn_leaf(units, s, umax, words, wide)
-                        dirty = True
-                        turn = BIG
-                        turned = True
-                    if t >= after:
-                        broken, after = broken_by(fail, t)
+                if IMPERFECT:  # no decision in this step: the leaf is turned now
+                    now, turn, after, broken, s, best = _visit(t, turn, after, broken, s, best, units, umax,
+                                                               words, wide, fail)
+                    dirty |= now
+                    turned |= now
                     am &= ~broken  # broken on the way: it never arrives
                     gm &= ~broken  # stop: it holds its object for ever; leave: it left (or leaves now)
                     if leaves:

@@ -26,7 +26,7 @@ from . import _adaptive
 from ._draws import mix64
 from ._jit import inline, leaf
 from ._rules import RULE_ADAPTIVE, RULE_RVB, RULE_USER
-from ._sets import ONE, ZERO, add, empty, lowest, n_words, word
+from ._sets import ONE, ZERO, add, empty, lowest, n_words, pop_lowest, word
 from ._steps import BIG
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -137,8 +137,7 @@ def perceive(values, units, occ, lifted, wide, s, imp, heading):
     for w in range(n_words(lifted, wide)):
         x = word(lifted, w, wide)
         while x != ZERO:
-            i = (w << 6) + lowest(x)
-            x &= x - ONE
+            i, x = pop_lowest(x, w)
             v = units[i] * occ[i]  # eq. 2
             if v > 0.0 and (every or in_range(i - heading, n, srange)):
                 if noise != 0.0:
@@ -185,8 +184,8 @@ def look(values, lifted, wide, alpha, ke_base):
     for w in range(n_words(lifted, wide)):
         x = word(lifted, w, wide)
         while x != ZERO:
-            v = values[(w << 6) + lowest(x)]
-            x &= x - ONE
+            i, x = pop_lowest(x, w)
+            v = values[i]
             if v > 0.0:
                 k += 1
                 if v > vmax:

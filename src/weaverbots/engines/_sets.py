@@ -85,6 +85,13 @@ def lowest(x):
 
 
 @inline
+def pop_lowest(x, w):
+    """The lowest member of ``x``, the bits of word ``w``, as an index of the set, and ``x`` without
+    it: ``(index, rest)``."""
+    return (w << 6) + lowest(x), x & (x - ONE)
+
+
+@inline
 def nth(s, j, wide):
     """The ``j``-th member of ``s`` (from 0, ascending); ``s`` has more than ``j`` members."""
     for w in range(n_words(s, wide)):
