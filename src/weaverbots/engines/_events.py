@@ -239,10 +239,10 @@ def specialise(key):
         # the imperfections (docs/imperfections.md): a robot's sensor, timer and body, its breakdown, the
         # leaf turned; all off on the ideal path
         if IMPERFECT:
-            perceives, exact, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
+            perceives, shared, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
         else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
             perceives = False
-            exact = True
+            shared = True
             rate_log = 0.0
             leaves = False
             shuffle_at = BIG
@@ -328,7 +328,7 @@ def specialise(key):
                             summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
                                                alpha, ke_base, rvb_on_equal, wide)
                             fixed = fixed_choice(code, summary, ties, wide)
-                        elif exact:  # every robot perceives the snapshot alike (its timer, its body its own)
+                        elif shared:  # every robot perceives the snapshot alike (its timer, its body its own)
                             seen = seen_snapshot(units, occ, lifted, wide, snap, imp, alpha, ke_base)
                         dirty = False
                     if fixed >= 0:  # every decision takes this object, drawing nothing

@@ -86,10 +86,10 @@ def specialise(key):
             return STATUS_UNSUPPORTED
         # the imperfections (docs/imperfections.md): all off on the ideal path
         if IMPERFECT:
-            perceives, exact, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
+            perceives, shared, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
         else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
             perceives = False
-            exact = True
+            shared = True
             rate_log = 0.0
             leaves = False
             shuffle_at = BIG
@@ -151,7 +151,7 @@ def specialise(key):
                         if not perceives:
                             summary, ties = snapshot(code, units, occ, lifted, n_lifted, ties, snap, rparams,
                                                alpha, ke_base, rvb_on_equal, wide)
-                        elif exact:
+                        elif shared:
                             seen = seen_snapshot(units, occ, lifted, wide, snap, imp, alpha, ke_base)
                         dirty = False
                     if perceives:

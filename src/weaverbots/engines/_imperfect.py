@@ -171,7 +171,8 @@ def look(values, lifted, wide, alpha, ke_base):
     """What the rules read of the perceived values: ``(lifted, vmax, vmin, at_top, ke)``.
 
     Only the objects of the set ``lifted`` (:mod:`._sets`) may hold a value > 0
-    (:func:`perceive`), so only they are read. The tuple's ``lifted`` counts the values > 0, ``vmax`` and ``vmin`` are their largest
+    (:func:`perceive`), so only they are read. The tuple's ``lifted`` counts the
+    values > 0, ``vmax`` and ``vmin`` are their largest
     and smallest (0 and inf when none), ``at_top`` counts the values equal to
     the largest of all (``vmax``, or 0 when nothing is lifted); ``ke`` is eq. 4's
     ``KeBase / Rv**alpha`` (``Rv = vmax / vmin``, eq. 3) where two are lifted, else -1:
@@ -360,13 +361,12 @@ def turn_leaf(units, s, umax, words, wide):
 
 @inline
 def imperfections(imp, time_limit):
-    """What the loop needs of them: ``(perceives, exact, rate_log, leaves, shuffle_at)``.
+    """What the loop needs of them: ``(perceives, shared, rate_log, leaves, shuffle_at)``.
 
     ``perceives``: a decision goes through :func:`decide` (the sensor is not
     exact, or the timer or the turning error is on); ``shared``, every robot
     perceives the same values of a snapshot (:func:`shared_sensor`; :func:`seen_snapshot`
-    serves them all); ``rate_log``,
-    ``ln(1 - fail_rate)`` (0: no breakdowns); ``leaves``, ``fail_mode`` is
+    serves them all); ``rate_log``, ``ln(1 - fail_rate)`` (0: no breakdowns); ``leaves``, ``fail_mode`` is
     ``leave``; ``shuffle_at``, the reshuffle's step (``BIG``: none within the trial).
     """
     perceives = (not exact_sensor(imp) or imp[RNG_BITS] != 0.0 or imp[RNG_BIAS] != 0.0
