@@ -378,3 +378,32 @@ def test_one_point_under_two_labels_is_computed_once_and_reported_under_each(tmp
     computed.clear()
     again = run_sweep([("second", p), ("first", p)], TRIALS, 0, workers=1, store=tmp_path / "s")
     assert computed == [] and list(again["scenario"]) == ["second", "first"] and again["reused"].all()
+
+
+#: After a process pool, a semaphore the tracker must unlink but cannot (already gone), as after an exit
+#: that cut a finalizer short; then the process leaves without its exit handlers.
+_GONE_SEMAPHORE = (
+    "import os, sys\n"
+    "from multiprocessing import resource_tracker\n"
+    "if sys.argv[1] == 'sweep':\n"
+    "    from weaverbots.experiments import sweep\n"
+    "    grid = {'scenarios': 's1', 'rules': ['rvb'], 'robots': '5,6'}\n"
+    "    sweep(grid, trials=2, engine='reference', workers=2, chunk_trials=1)\n"
+    "else:\n"
+    "    resource_tracker.ensure_running()\n"
+    "resource_tracker.register('/wb-test-never-made', 'semaphore')\n"
+    "os._exit(0)\n"
+)
+
+
+@pytest.mark.slow
+def test_a_process_pools_resource_tracker_reports_nothing_after_the_one_error_line():
+    # The tracker started by a sweep's process pool still unlinks what is left, without warnings on
+    # the command line's stderr (where they came after the one error line). The control: a tracker
+    # started as multiprocessing starts it warns of the same semaphore, so the check can fail.
+    plain = subprocess.run([sys.executable, "-c", _GONE_SEMAPHORE, "plain"], capture_output=True, text=True,
+                           timeout=60)
+    assert plain.returncode == 0 and "resource_tracker: There appear to be 1 leaked" in plain.stderr, plain.stderr
+    ours = subprocess.run([sys.executable, "-c", _GONE_SEMAPHORE, "sweep"], capture_output=True, text=True,
+                          timeout=120)
+    assert ours.returncode == 0 and ours.stderr == "", ours.stderr

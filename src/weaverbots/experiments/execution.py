@@ -231,6 +231,7 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
 
         # spawn, chosen here and not globally: forking a process that may hold
         # threads (a Dask client, a thread pool) is unsafe.
+        start_resource_tracker()
         pool = cf.ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("spawn"),
                                       initializer=start_worker, initargs=(list(plugins),))
     else:
@@ -241,6 +242,34 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
         finished = True
     finally:
         stop(pool, finished)
+
+
+#: The warnings filter the resource tracker of a sweep's process pool starts with (see below).
+TRACKER_WARNINGS = "ignore:resource_tracker:UserWarning"
+
+
+def start_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker, if it is not running, deaf to its shutdown report.
+
+    A spawned pool's queues hold named semaphores, which the tracker (a process
+    of its own, writing on this process's stderr) unlinks at the end if this
+    process did not. After an error or an interrupt the pool's workers are ended
+    and the command line leaves; now and then the tracker then printed, after the
+    one error line, that semaphores had leaked and that one was already gone (its
+    finalizer, most likely, cut short by the exit between unlinking it and telling
+    the tracker). The tracker
+    still unlinks every semaphore left; only its report of them is silenced, by
+    a warnings filter passed to that process alone (it takes this process's
+    ``-W`` options when it starts). A tracker already running is left as it is.
+    """
+    from multiprocessing import resource_tracker
+
+    saved = sys.warnoptions[:]
+    sys.warnoptions.append(TRACKER_WARNINGS)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        sys.warnoptions[:] = saved
 
 
 def start_worker(plugins: Sequence[tuple[str, str, str]]) -> None:
