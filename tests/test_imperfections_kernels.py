@@ -49,10 +49,28 @@ def _one_word():
     def look(values, lifted, alpha, ke_base):
         return imp.look(values, lifted, WIDE, alpha, ke_base)
 
-    return perceive, look
+    @inline
+    def paper_rule(code, values, seen, lifted, rvb_on_equal, s, bits, bias, sigma):
+        return imp.paper_rule(code, values, seen, lifted, WIDE, rvb_on_equal, s, bits, bias, sigma)
+
+    @inline
+    def adaptive_rule(values, seen, lifted, memory, r, rvb, scale, rvb_on_equal, s, bits, bias, sigma):
+        return imp.adaptive_rule(values, seen, lifted, WIDE, memory, r, rvb, scale, rvb_on_equal, s, bits, bias,
+                                 sigma)
+
+    return perceive, look, paper_rule, adaptive_rule
 
 
-_perceive, _look = _one_word()
+_perceive, _look, _paper_rule, _adaptive_rule = _one_word()
+
+
+def _perceived(rng, units, occ):
+    """``U N`` as a sensor with a threshold may perceive it: now and then a lifted object reads 0 (the rules
+    then count it among the zeros, though it is in the set of lifted objects they are given)."""
+    v = units * occ
+    if rng.random() < 0.5:
+        v = np.where(rng.random(v.size) < 0.3, 0.0, v)
+    return v
 
 
 def test_the_draws_are_the_streams():
@@ -120,13 +138,14 @@ def test_the_paper_rules_on_perceived_values_draw_as_their_twins(rule, bits, bia
     choose = registry.get(rule).choose
     rng = np.random.default_rng(1)
     for k, (units, occ) in enumerate(_snapshots(rng, 400)):
-        v = units * occ
+        v = _perceived(rng, units, occ)
         src = RobotRandom(TrialRandom(k), bits, bias, sigma)
         g = choose(v, src, p)
         if not src.aimed and sigma:
             g = nearest_object(int(g), src.heading_error(), 15)
-        s, h, aimed = imp.paper_rule(CODES[rule], v, _look(v, _lifted(v), p.alpha, p.ke_base), True, np.uint64(k), bits,
-                                     bias, sigma)
+        lifted = _lifted(occ)
+        s, h, aimed = _paper_rule(CODES[rule], v, _look(v, lifted, p.alpha, p.ke_base), lifted, True, np.uint64(k),
+                                  bits, bias, sigma)
         s, h = imp.body_turn(h, aimed, 15, np.uint64(s), sigma)
         assert (h, int(s)) == (g, src.stream.state), (rule, k)
 
@@ -138,15 +157,16 @@ def test_the_adaptive_rules_on_perceived_values_draw_as_their_twins(name):
     rng = np.random.default_rng(2)
     mem_py, mem_c = np.zeros((1, rule.size)), np.zeros((2, rule.size))
     for k, (units, occ) in enumerate(_snapshots(rng, 300)):
-        v = units * occ
+        v = _perceived(rng, units, occ)
         mem_py[0] = mem_c[1] = rng.random(rule.size) * 3
         src = RobotRandom(TrialRandom(k), 5, 0.0, 12.0)
         scale = rule.scale(mem_py[0], p)
         g = rule.choose(v, src, p, mem_py[0], 0)
         if not src.aimed:
             g = nearest_object(int(g), src.heading_error(), 15)
-        s, h, aimed = imp.adaptive_rule(v, _look(v, _lifted(v), p.alpha, p.ke_base), mem_c, 1, rule.rvb, scale, False,
-                                        np.uint64(k), 5, 0.0, 12.0)
+        lifted = _lifted(occ)
+        s, h, aimed = _adaptive_rule(v, _look(v, lifted, p.alpha, p.ke_base), lifted, mem_c, 1, rule.rvb, scale, False,
+                                     np.uint64(k), 5, 0.0, 12.0)
         s, h = imp.body_turn(h, aimed, 15, np.uint64(s), 12.0)
         assert (h, int(s)) == (g, src.stream.state)
         assert mem_c[1, STANDOUT] == mem_py[0, STANDOUT] and mem_c[1, LAST_KE] == mem_py[0, LAST_KE]

@@ -203,31 +203,54 @@ def look(values, lifted, wide, alpha, ke_base):
 
 
 @inline
-def _nth_equal(values, x, j):
-    """The index of the ``j``-th value equal to ``x`` (from 0)."""
-    for i in range(values.size):
-        if values[i] == x:
-            if j == 0:
-                return np.int64(i)
-            j -= 1
+def _nth_top(values, lifted, wide, x, j):
+    """The index of the ``j``-th (from 0) object whose value is ``x > 0``, ascending: only the objects
+    of ``lifted`` can hold a value > 0 (:func:`perceive`), so only they are visited."""
+    for w in range(n_words(lifted, wide)):
+        y = word(lifted, w, wide)
+        while y != ZERO:
+            i, y = pop_lowest(y, w)
+            if values[i] == x:
+                if j == 0:
+                    return np.int64(i)
+                j -= 1
     return np.int64(-1)
 
 
 @inline
-def best_object(values, seen, s, bits, bias):
-    """:func:`weaverbots.rules.builtin.best_object`: the largest value, ties by the timer."""
-    s, j = timer_pick(s, seen[3], bits, bias)
-    return s, _nth_equal(values, seen[1] if seen[0] > 0 else 0.0, j)
+def _nth_zero(values, lifted, wide, j):
+    """The index of the ``j``-th (from 0) object whose value is 0: ``j``, stepped over the objects of
+    ``lifted`` with a value > 0 at or below it, ascending (:func:`._rules.random_unlifted`'s walk; a
+    lifted object perceived as 0 is one of the zeros)."""
+    g = np.int64(j)
+    for w in range(n_words(lifted, wide)):
+        y = word(lifted, w, wide)
+        while y != ZERO:
+            i, y = pop_lowest(y, w)
+            if values[i] > 0.0:
+                if i > g:
+                    return g
+                g += 1
+    return g
 
 
 @inline
-def random_unlifted(values, seen, s, bits, bias):
+def best_object(values, seen, lifted, wide, s, bits, bias):
+    """:func:`weaverbots.rules.builtin.best_object`: the largest value, ties by the timer."""
+    s, j = timer_pick(s, seen[3], bits, bias)
+    if seen[0] > 0:
+        return s, _nth_top(values, lifted, wide, seen[1], j)
+    return s, _nth_zero(values, lifted, wide, j)  # nothing seen: every value is the largest, 0
+
+
+@inline
+def random_unlifted(values, seen, lifted, wide, s, bits, bias):
     """:func:`weaverbots.rules.builtin.random_unlifted` through the timer."""
     zeros = values.size - seen[0]
     if zeros == 0:
         return timer_pick(s, values.size, bits, bias)
     s, j = timer_pick(s, zeros, bits, bias)
-    return s, _nth_equal(values, 0.0, j)
+    return s, _nth_zero(values, lifted, wide, j)
 
 
 @leaf
@@ -254,13 +277,13 @@ def turn_to(b, theta, n, s, sigma):
 
 
 @inline
-def explore(values, seen, scale, s, bits, bias, sigma):
+def explore(values, seen, lifted, wide, scale, s, bits, bias, sigma):
     """rvb's steps 1-5 (eqs. 3-5), ``Ke`` times the robot's factor ``scale`` (1 for rvb), at most 180.
 
     Returns ``(s, object, Ke)``; ``Ke <= KeBase <= 180`` at ``scale = 1``, so
     the bound changes nothing for rvb. ``seen[4]`` is eq. 4's ``Ke`` (:func:`look`).
     """
-    s, b = best_object(values, seen, s, bits, bias)
+    s, b = best_object(values, seen, lifted, wide, s, bits, bias)
     ke = min(180.0, seen[4] * scale)  # (KeBase / Rv**alpha) * scale, the twin's order
     s, u = timer(s, bits, bias)
     s, g = turn_to(b, ke * (2.0 * u - 1.0), values.size, s, sigma)  # eq. 5, the body's turn
@@ -268,7 +291,7 @@ def explore(values, seen, scale, s, bits, bias, sigma):
 
 
 @inline
-def paper_rule(code, values, seen, rvb_on_equal, s, bits, bias, sigma):
+def paper_rule(code, values, seen, lifted, wide, rvb_on_equal, s, bits, bias, sigma):
     """The paper's rule ``code`` (0 random, 1 local, 2 exploring, 3 rvb) on ``values``: ``(s, object, aimed)``.
 
     ``seen`` is :func:`look` of ``values``.
@@ -280,22 +303,22 @@ def paper_rule(code, values, seen, rvb_on_equal, s, bits, bias, sigma):
     k, vmax, vmin = seen[0], seen[1], seen[2]
     if code == 1:
         if k > 0:
-            s, g = best_object(values, seen, s, bits, bias)
+            s, g = best_object(values, seen, lifted, wide, s, bits, bias)
         else:
             s, g = timer_pick(s, n, bits, bias)
         return s, g, False
     if k >= 2 and (vmax > vmin or (code == 3 and rvb_on_equal)):
         if code == 3:
-            s, g, ke = explore(values, seen, 1.0, s, bits, bias, sigma)
+            s, g, ke = explore(values, seen, lifted, wide, 1.0, s, bits, bias, sigma)
             return s, g, True
-        s, g = best_object(values, seen, s, bits, bias)
+        s, g = best_object(values, seen, lifted, wide, s, bits, bias)
         return s, g, False
-    s, g = random_unlifted(values, seen, s, bits, bias)
+    s, g = random_unlifted(values, seen, lifted, wide, s, bits, bias)
     return s, g, False
 
 
 @inline
-def adaptive_rule(values, seen, memory, r, rvb, scale, rvb_on_equal, s, bits, bias, sigma):
+def adaptive_rule(values, seen, lifted, wide, memory, r, rvb, scale, rvb_on_equal, s, bits, bias, sigma):
     """:meth:`weaverbots.rules.adaptive.Adaptive.choose` on ``values``: ``(s, object, aimed)``.
 
     ``seen`` is :func:`look` of ``values``; ``scale`` the robot's factor on
@@ -306,16 +329,16 @@ def adaptive_rule(values, seen, memory, r, rvb, scale, rvb_on_equal, s, bits, bi
     aimed = False
     if rvb:
         if k >= 2 and (vmax > vmin or rvb_on_equal):
-            s, g, ke = explore(values, seen, scale, s, bits, bias, sigma)
+            s, g, ke = explore(values, seen, lifted, wide, scale, s, bits, bias, sigma)
             memory[r, LAST_KE] = ke
             aimed = True
         else:
-            s, g = random_unlifted(values, seen, s, bits, bias)
+            s, g = random_unlifted(values, seen, lifted, wide, s, bits, bias)
             memory[r, LAST_KE] = -1.0
     elif k >= 2 and vmax > vmin:
-        s, g = best_object(values, seen, s, bits, bias)
+        s, g = best_object(values, seen, lifted, wide, s, bits, bias)
     else:
-        s, g = random_unlifted(values, seen, s, bits, bias)
+        s, g = random_unlifted(values, seen, lifted, wide, s, bits, bias)
     memory[r, STANDOUT] = values[g] / vmin if values[g] > 0.0 else 1.0
     return s, g, aimed
 
@@ -447,9 +470,9 @@ def decide(code, t, r, s, units, occ, lifted, wide, snap, seen, values, came, me
     bits, bias, sigma = np.int64(imp[RNG_BITS]), imp[RNG_BIAS], imp[HEADING_NOISE]
     aimed = False
     if code <= RULE_RVB:
-        s, g, aimed = paper_rule(code, values, seen, rvb_on_equal, s, bits, bias, sigma)
+        s, g, aimed = paper_rule(code, values, seen, lifted, wide, rvb_on_equal, s, bits, bias, sigma)
     elif code == RULE_ADAPTIVE:
-        s, g, aimed = adaptive_rule(values, seen, memory, r, _adaptive.explores_around_best(rparams),
+        s, g, aimed = adaptive_rule(values, seen, lifted, wide, memory, r, _adaptive.explores_around_best(rparams),
                                     _adaptive.scale(memory, r, rparams), rvb_on_equal,
                                     s, bits, bias, sigma)
     else:
