@@ -163,14 +163,31 @@ def _entry(key):
     return run
 
 
-def entry_point(loop: str, code: int, wide: bool, imperfect: bool = False):
+#: A loop's imperfections (its key's last field, :func:`imperfection_kind`): none (the ideal loop); a robot's
+#: senses only (its sensor, timer and body: what it decides); any, breakdowns and the leaf's turn among them.
+IDEAL, SENSES, ANY = 0, 1, 2
+_KIND_NAMES = {IDEAL: "ideal", SENSES: "senses", ANY: "imperfect"}
+
+
+def imperfection_kind(params) -> int:
+    """Which loop a point's imperfections need (:data:`IDEAL`, :data:`SENSES`, :data:`ANY`).
+
+    A loop compiled for a robot's senses alone holds no code of the breakdowns
+    and the leaf's turn, which every step of the loop would otherwise visit.
+    """
+    if not params.imperfect:
+        return IDEAL
+    return ANY if params.fail_rate > 0.0 or params.reshuffle_at > 0 else SENSES
+
+
+def entry_point(loop: str, code: int, wide: bool, imperfect: int = IDEAL):
     """``(run, trials)``: the entry of ``loop`` (``"events"``, ``"general"``) and its compiled loop for rule ``code``.
 
     Both are built, or loaded from the disk cache, on first call. ``code`` -1
     (the general loop only) leaves the rule to the call's ``rule`` argument;
     a user's rule (:data:`USER_CODES`) takes its own, in both loops.
-    ``imperfect``: the loop with the robots' imperfections (``engines/_imperfect.py``),
-    compiled apart, so that the ideal loop holds none of their code.
+    ``imperfect``: the loop with the robots' imperfections (``engines/_imperfect.py``) of that
+    kind (:func:`imperfection_kind`), compiled apart, so that the ideal loop holds none of their code.
     Call ``run(trials, rule, ...)`` with exactly :func:`entry_signature`'s types.
     """
     pair = _compiled.get((loop, code, wide, imperfect))
@@ -190,7 +207,7 @@ def entry_point(loop: str, code: int, wide: bool, imperfect: bool = False):
     return pair
 
 
-def _loop(loop: str, code: int, wide: bool, imperfect: bool):
+def _loop(loop: str, code: int, wide: bool, imperfect: int):
     """The compiled loop of one specialisation (:func:`entry_point`), built or loaded from the disk cache."""
     trials = _specialised(loop, code, wide, imperfect)
     if _numba_config.DISABLE_JIT:  # the loops run as Python (coverage)
@@ -201,19 +218,19 @@ def _loop(loop: str, code: int, wide: bool, imperfect: bool):
     return cfunc(loop_signature(loop), nopython=True, **options)(trials)
 
 
-def cache_name(loop: str, code: int, wide: bool, imperfect: bool) -> str:
+def cache_name(loop: str, code: int, wide: bool, imperfect: int) -> str:
     """The name a specialisation is cached under (its own index file), e.g. ``run_events.c3.one.ideal``."""
-    return (f"run_{loop}.c{code}.{'wide' if wide else 'one'}.{'imperfect' if imperfect else 'ideal'}")
+    return f"run_{loop}.c{code}.{'wide' if wide else 'one'}.{_KIND_NAMES[int(imperfect)]}"
 
 
-def _specialised(loop: str, code: int, wide: bool, imperfect: bool):
+def _specialised(loop: str, code: int, wide: bool, imperfect: int):
     """The Python function of one specialisation, named for its own cache entry."""
-    trials = LOOPS[loop].specialise((code, bool(wide), digest(), bool(imperfect)))
+    trials = LOOPS[loop].specialise((code, bool(wide), digest(), int(imperfect)))
     trials.__qualname__ = f"{trials.__qualname__}.{cache_name(loop, code, wide, imperfect)}"
     return trials
 
 
-def on_disk(loop: str, code: int, wide: bool, imperfect: bool) -> bool:
+def on_disk(loop: str, code: int, wide: bool, imperfect: int) -> bool:
     """Whether the specialisation's cache index is on disk (so that loading it costs no compile)."""
     from numba.core.caching import FunctionCache
 
@@ -281,7 +298,7 @@ _HELPER = "import sys; from weaverbots.engines import _compile; sys.exit(_compil
 def _helper(argv) -> int:
     """A helper of :func:`prepare`: compile the specialisations in ``argv[0]`` (JSON) into the cache."""
     for loop, code, wide, imperfect in json.loads(argv[0]):
-        _loop(str(loop), int(code), bool(wide), bool(imperfect))  # (the entry: compiled by the caller)
+        _loop(str(loop), int(code), bool(wide), int(imperfect))  # (the entry: compiled by the caller)
     return 0
 
 

@@ -216,7 +216,8 @@ def specialise(key):
     CODE = key[0]
     MEM = CODE >= RULE_ADAPTIVE
     WIDE = key[1]
-    IMPERFECT = key[3]  # the point has a robot's imperfections (engines/_imperfect.py); else none of their code
+    IMPERFECT = key[3] != 0  # the point has a robot's imperfections (engines/_imperfect.py); else none of their code
+    BREAKS = key[3] == 2  # and breakdowns or the leaf's turn (_compile.ANY); else none of their code
 
     def run_events(rule, kernel, mkernel, rparams, base_units, shuffled, pseed, first, count,
                    robots, n0, capacity, s_time, f_time, w_time, b_time, time_limit,
@@ -238,11 +239,14 @@ def specialise(key):
         track_waiting = reset_wait or mem
         # the imperfections (docs/imperfections.md): a robot's sensor, timer and body, its breakdown, the
         # leaf turned; all off on the ideal path
-        if IMPERFECT:
+        if BREAKS:
             perceives, shared, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
         else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
-            perceives = False
-            shared = True
+            if IMPERFECT:
+                perceives, shared = imperfections(imp, time_limit)[:2]
+            else:
+                perceives = False
+                shared = True
             rate_log = 0.0
             leaves = False
             shuffle_at = BIG
@@ -269,6 +273,7 @@ def specialise(key):
             if IMPERFECT:
                 for r in range(robots):
                     came[r] = -1.0
+            if BREAKS:
                 if rate_log < 0.0:  # each robot's breakdown step, before step 0
                     s = breakdowns(fail, rel, s_time, time_limit, rate_log, s)
                     broken, after = broken_by(fail, -1)
@@ -293,7 +298,7 @@ def specialise(key):
                         gh += 1
                     gstep = _step_at(g_t, gh, gt)
                 t = min(_step_at(a_t, ah, at), gstep)
-                if IMPERFECT:  # the leaf's turn and, where a breakdown empties a place, each breakdown
+                if BREAKS:  # the leaf's turn and, where a breakdown empties a place, each breakdown
                     t = min(t, turn, after if leaves else BIG)
 
                 # Lazy decisions: all those due at steps up to t (and before the
@@ -313,7 +318,7 @@ def specialise(key):
                     while rel[nrel] == dstep:
                         m |= _bit(nrel)
                         nrel += 1
-                    if IMPERFECT:  # the leaf is turned before the step's decisions
+                    if BREAKS:  # the leaf is turned before the step's decisions
                         now, turn, after, broken, s, best = _visit(dstep, turn, after, broken, s, best, units,
                                                                    umax, words, wide, fail)
                         dirty |= now
@@ -365,7 +370,7 @@ def specialise(key):
                     gm = g_m[gh & ring]
                     gh += 1
                 fm = _ZERO  # the robots in W that break down now and leave (fail_mode leave)
-                if IMPERFECT:  # no decision in this step: the leaf is turned now
+                if BREAKS:  # no decision in this step: the leaf is turned now
                     now, turn, after, broken, s, best = _visit(t, turn, after, broken, s, best, units, umax,
                                                                words, wide, fail)
                     dirty |= now
@@ -428,7 +433,7 @@ def specialise(key):
                     dt = _push(d_t, d_m, dt, t + bs, back)
                 if leaves:
                     inw = (inw & ~back) | joined_r
-                if joined_r == _ZERO and not (IMPERFECT and turned):  # (pruned to a constant when ideal)
+                if joined_r == _ZERO and not (BREAKS and turned):  # (pruned to a constant when ideal)
                     continue
 
                 # after the step's arrivals: reset_wait, others_join, completion (and after the leaf's turn)
@@ -440,7 +445,7 @@ def specialise(key):
                             while x != _ZERO:
                                 wj |= waiting[(w << 6) + lowest(x)]
                                 x &= x - _ONE
-                    if IMPERFECT:
+                    if BREAKS:
                         wj &= ~broken  # a broken robot hears nothing
                     if mem:
                         x = wj
@@ -460,7 +465,7 @@ def specialise(key):
                                 for e in range(gh, gt):
                                     g_m[e & ring] &= ~moved
                         gt = _push(g_t, g_m, gt, t + w_time, wj)
-                if IMPERFECT and turned:  # every best object is new: all are tested
+                if BREAKS and turned:  # every best object is new: all are tested
                     res_t, res_at, joined = complete_any(t, best, occ, n0, words, wide)
                     turned = False
                 else:

@@ -66,7 +66,7 @@ def specialise(key):
     it its work arrays.
     """
     WIDE = key[1]  # a plain constant of the closure: Numba drops the other form before typing
-    IMPERFECT = key[3]  # the point has imperfections (engines/_imperfect.py); else none of their code
+    IMPERFECT = key[3] != 0  # the point has imperfections (engines/_imperfect.py); else none of their code
 
     def run_general(rule, kernel, mkernel, rparams, base_units, shuffled, pseed, first, count,
                     robots, n0, capacity, s_time, f_time, w_time, b_time, time_limit,

@@ -103,15 +103,17 @@ def _rule_of(params: Params):
 _NO_PARAMS = np.zeros(0, dtype=np.float64)
 
 
-def _loop_key(params: Params, code: int) -> tuple[str, int, bool, bool]:
+def _loop_key(params: Params, code: int) -> tuple[str, int, bool, int]:
     """``(loop, code, wide, imperfect)``: the compiled loop that runs the point (:func:`._compile.entry_point`)."""
     # up to 64 robots: event by event; beyond, the scan (one loop for every rule)
     wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
-    # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code)
-    imperfect = params.imperfect
+    # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code),
+    # the event loop's without the breakdowns' and the leaf's code where neither is on
+    imperfect = _compile.imperfection_kind(params)
     if _events.supports(params.robots, params.n_objects):
         return "events", code, wide, imperfect
-    return "general", code if code in _compile.USER_CODES else -1, wide, imperfect
+    general = _compile.ANY if imperfect else _compile.IDEAL  # (one loop: it visits every robot at each step)
+    return "general", code if code in _compile.USER_CODES else -1, wide, general
 
 
 def prepare(points, workers: int) -> None:
