@@ -31,16 +31,27 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 import weaverbots as wb
 from weaverbots.robustness.plan import DEGRADATIONS
 
 EXE = os.path.join(os.path.dirname(sys.executable), "weaverbots")
 
 
+def rates(p: wb.Params, trials: int, seed: int) -> tuple[float, float]:
+    """Trials, and simulated steps (a failed trial lasts the time limit), per second of this thread's CPU
+    time (``workers=1`` runs them in the calling thread): on a shared machine the wall clock also counts
+    the time other work held the core, which moved the ratios of one round from 0.5 to 2. Steps, for an
+    imperfection that makes the trials longer or shorter."""
+    t = time.thread_time()
+    batch = wb.run_trials(p, trials, seed=seed, workers=1)
+    dt = time.thread_time() - t
+    return trials / dt, float(np.where(batch.success, batch.time + 1, p.time_limit + 1).sum()) / dt
+
+
 def rate(p: wb.Params, trials: int, seed: int) -> float:
-    t = time.perf_counter()
-    wb.run_trials(p, trials, seed=seed, workers=1)
-    return trials / (time.perf_counter() - t)
+    return rates(p, trials, seed)[0]
 
 
 def engine(trials: int, rounds: int) -> None:
@@ -53,21 +64,28 @@ def engine(trials: int, rounds: int) -> None:
     cases.append(("all at once", ideal.replace(**every)))
     for _, p in [("ideal", ideal)] + cases:  # compile every kernel first
         wb.run_trials(p, 200, seed=0, workers=1)
-    print(f"engine, s3/rvb/12, {trials} trials, one thread, {rounds} interleaved rounds (medians):")
+    print(f"engine, s3/rvb/12, {trials} trials, one thread (its CPU time), {rounds} interleaved rounds (medians):")
     base = []
     ratios = {name: [] for name, _ in cases}
+    steps = {name: [] for name, _ in cases}
     for r in range(rounds):
-        b = rate(ideal, trials, r)
+        b, bs = rates(ideal, trials, r)
         base.append(b)
         for name, p in cases:
-            ratios[name].append(rate(p, trials, r) / b)
+            a, a_s = rates(p, trials, r)
+            ratios[name].append(a / b)
+            steps[name].append(a_s / bs)
     print(f"  ideal: {statistics.median(base):,.0f} trials/s")
     for name, _ in cases:
-        print(f"  {name}: {statistics.median(ratios[name]):.2f} of the ideal's speed")
+        print(f"  {name}: {statistics.median(ratios[name]):.2f} of the ideal's speed in trials, "
+              f"{statistics.median(steps[name]):.2f} in simulated steps")
 
 
 def _libm_loops():
-    """Compiled loops that make only the sensor noise's and the timer skew's library calls."""
+    """Compiled loops that make only the sensor noise's and the timer skew's library calls: each call
+    independent of the last (their throughput), and each waiting for the last one's result (their
+    latency, as a decision waits for its number before the trial goes on); and the chained loop's
+    own work without the calls, to take off."""
     import math
 
     import numpy as np
@@ -91,7 +109,32 @@ def _libm_loops():
             acc += u
         return acc
 
-    return noise, timer
+    @njit
+    def noise_chained(count, sigma):
+        s, acc = np.uint64(1), 0.5
+        for _ in range(count):
+            s, z = imp.normal(s ^ np.uint64(acc > 1e300))  # the next draw waits for the last value
+            acc = math.exp(sigma * z)
+        return acc
+
+    @njit
+    def noise_chained_base(count, sigma):  # the same chain with a uniform number and no exp
+        s, acc = np.uint64(1), 0.5
+        for _ in range(count):
+            s, u = imp.uniform(s ^ np.uint64(acc > 1e300))
+            acc = sigma * u
+        return acc
+
+    @njit
+    def timer_chained(count, bias):
+        s, acc = np.uint64(1), 0.5
+        for _ in range(count):
+            s, u = imp.uniform(s)
+            x = 0.5 * acc + 0.5 * u
+            acc = x ** (1.0 + bias) if bias != 0.0 else x
+        return acc
+
+    return noise, timer, noise_chained, noise_chained_base, timer_chained
 
 
 def _per_call(f, arg, count=2_000_000, repeats=5) -> float:
@@ -139,15 +182,20 @@ def floors(trials: int) -> None:
         pows = counts["timer"] / n_ref
     finally:
         TrialRandom.normal, RobotRandom.random = normal, timer_random
-    noise, timer = _libm_loops()
-    c_noise = _per_call(noise, by["sensor noise"].realistic)
-    c_pow = _per_call(timer, by["timer skew"].realistic) - _per_call(timer, 0.0)
-    print(f"the model's library calls against the ideal trial ({ideal_s * 1e6:.2f} us, s3/rvb/12):")
-    for name, calls, each in (("sensor noise", normals, c_noise), ("timer skew", pows, c_pow)):
-        spent = calls * each
-        print(f"  {name}: {calls:.0f} calls per trial x {each * 1e9:.1f} ns = {spent * 1e6:.2f} us: at most "
-              f"{ideal_s / (ideal_s + spent):.2f} of the ideal's speed on top of the ideal trial's work, "
-              f"{ideal_s / spent:.2f} were the rest of the trial free")
+    noise, timer, noise_chained, noise_chained_base, timer_chained = _libm_loops()
+    costs = {
+        "sensor noise": (normals, _per_call(noise, by["sensor noise"].realistic),
+                         _per_call(noise_chained, by["sensor noise"].realistic)
+                         - _per_call(noise_chained_base, by["sensor noise"].realistic)),
+        "timer skew": (pows, _per_call(timer, by["timer skew"].realistic) - _per_call(timer, 0.0),
+                       _per_call(timer_chained, by["timer skew"].realistic) - _per_call(timer_chained, 0.0)),
+    }
+    print(f"the model's library calls against the ideal trial ({ideal_s * 1e6:.2f} us, s3/rvb/12), the speed each "
+          f"allows at most on top of the ideal trial's work:")
+    for name, (calls, each, chained) in costs.items():
+        print(f"  {name}: {calls:.0f} calls per trial; independent {each * 1e9:.1f} ns each: "
+              f"{ideal_s / (ideal_s + calls * each):.2f}; each waiting for the last {chained * 1e9:.1f} ns: "
+              f"{ideal_s / (ideal_s + calls * chained):.2f}")
 
 
 def timed(args: list[str]) -> float:
