@@ -257,10 +257,10 @@ def start_resource_tracker() -> None:
     and the command line leaves; now and then the tracker then printed, after the
     one error line, that semaphores had leaked and that one was already gone (its
     finalizer, most likely, cut short by the exit between unlinking it and telling
-    the tracker). The tracker
-    still unlinks every semaphore left; only its report of them is silenced, by
-    a warnings filter passed to that process alone (it takes this process's
-    ``-W`` options when it starts). A tracker already running is left as it is.
+    the tracker). The tracker still unlinks every semaphore left; only its report
+    of them is silenced, by a warnings filter passed to that process alone (it
+    takes this process's ``-W`` options when it starts). A tracker already
+    running is left as it is.
     """
     from multiprocessing import resource_tracker
 
@@ -325,8 +325,8 @@ def stop(pool: cf.Executor, finished: bool) -> None:
     for thread in list(getattr(pool, "_threads", ()) or ()):
         thread.join(max(0.0, deadline - time.monotonic()))
     # A process pool's manager thread ends once its processes are gone, closing its queues. Left
-    # running, it made the command line leave without Python's exit (stuck threads), and the
-    # queues' semaphores were then reported leaked on stderr by multiprocessing's resource tracker.
+    # running, it would make the command line leave by its stuck-threads exit (os._exit), skipping
+    # the exit handlers that release the queues' semaphores (start_resource_tracker says the rest).
     manager = getattr(pool, "_executor_manager_thread", None)
     if manager is not None:
         manager.join(2.0)
