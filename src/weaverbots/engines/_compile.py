@@ -60,7 +60,7 @@ from numba import config as _numba_config
 
 from ..errors import RuleError
 from . import _events, _general
-from ._inlining import PrunedInlining
+from ._inlining import DistinctArrays, PrunedInlining
 from ._jit import KERNEL_SIGNATURE, MEMORY_KERNEL_SIGNATURE
 from ._rules import RULE_MEMORY, RULE_USER
 from ._steps import MEMORY, OBJECTS, STATUS_UNSUPPORTED, memory_arrays, object_arrays
@@ -215,6 +215,15 @@ def _loop(loop: str, code: int, wide: bool, imperfect: int):
     options = dict(cache=True, error_model="numpy", _nrt=False, pipeline_class=PrunedInlining)
     if code in USER_CODES:  # a dispatcher: the entry calls it in Numba's own convention
         return njit(loop_signature(loop), nogil=True, **options)(trials)
+    # A built-in rule's loop gets arrays that never overlap: its work arrays are
+    # the entry's own allocations, each new (object_arrays, memory_arrays, own_arrays),
+    # and the caller's outputs are new arrays of their own (TrialBatch.empty, err);
+    # the arrays shared between calls (no parameters, no draws, an ideal point's
+    # imperfections) are only read, or empty. It hands no array to code that could
+    # keep it (a user's kernel runs only in the loops above). So its arrays may be
+    # declared not to alias, which lets LLVM keep values in registers across stores
+    # (exploring 1.1x, rvb 1.01x, measured interleaved on the paper workload).
+    options["pipeline_class"] = DistinctArrays
     return cfunc(loop_signature(loop), nopython=True, **options)(trials)
 
 

@@ -127,10 +127,31 @@ class InlinePruned(FunctionPass):
 class PrunedInlining(CompilerBase):
     """Numba's nopython pipeline with :class:`InlinePruned` in place of its inliner."""
 
+    #: Whether the function's array arguments are declared not to alias (LLVM's
+    #: ``noalias``, Numba's ``noalias`` flag): see :class:`DistinctArrays`.
+    noalias = False
+
     def define_pipelines(self):
+        if self.noalias:
+            self.state.flags.noalias = True
         default = DefaultPassBuilder.define_nopython_pipeline(self.state)
         pm = PassManager("weaverbots")
         pm.passes.extend((InlinePruned, "inline pieces, pruning") if p[0] is InlineInlinables else p
                          for p in default.passes)
         pm.finalize()
         return [pm]
+
+
+class DistinctArrays(PrunedInlining):
+    """:class:`PrunedInlining` for a function whose array arguments never share memory.
+
+    With ``noalias``, LLVM may keep a value loaded from one array in a register
+    across a store to another (the loop's queues, its objects' counts and the
+    robots' targets are all arrays), where it must otherwise load it again. It
+    changes no operation's result, only when memory is read: the same program,
+    provided that no two arrays the function gets overlap and that it hands no
+    array to code that keeps it. Only the built-in rules' loops are compiled so
+    (:func:`weaverbots.engines._compile._loop` says why that holds for them).
+    """
+
+    noalias = True
