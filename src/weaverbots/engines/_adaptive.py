@@ -79,7 +79,10 @@ def event(ev, memory, r, occupancy, rp):
         if occupancy > 1:
             memory[r, FAILS] = 0.0
         if rp[_WAIT] != 0.0:  # the value-dependent wait (weaverbots.rules.adaptive.wait_for)
-            x = rp[_W_TIME] * rp[_WAIT_BASE] * memory[r, STANDOUT] ** rp[_WAIT_GAMMA]
+            sd = memory[r, STANDOUT]
+            # pow(1, y) is 1 exactly (C99 F.9.4.4), so skip the call: about three joins in
+            # four are at an object that does not stand out (unlifted, or at Vmin)
+            x = rp[_W_TIME] * rp[_WAIT_BASE] * (1.0 if sd == 1.0 else sd ** rp[_WAIT_GAMMA])
             if x >= rp[_TIME_LIMIT] + 1.0:
                 return np.int64(rp[_TIME_LIMIT] + 1.0)
             return max(np.int64(1), np.int64(math.floor(x + 0.5)))
