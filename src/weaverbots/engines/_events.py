@@ -23,8 +23,12 @@ robots keyed by ``(step, robot)`` instead (``reset_wait`` raises a waiter's
 key in place), and its robots hear their events where the reference has them.
 
 Entries of one queue are pushed in step order, each holds at least one robot
-when pushed and a robot is in at most one entry, so a ring of 128 entries
-never overflows. The next step that changes ``N`` is the smaller head of
+when pushed and a robot is in at most one entry, so a queue holds at most 64
+entries (with ``reset_wait``, entries the resets emptied stay in the give-up
+queue, but each entry there is a join within the last ``w_time`` steps, and a
+robot joins at most once in ``w_time`` steps): a ring of 128 holds them and
+the slot past the tail, which holds ``BIG``, so that the head of an empty
+queue reads as no step at all. The next step that changes ``N`` is the smaller head of
 arrivals and give-ups. The decisions due up to it are taken lazily, just
 before it: in step order, robots in index order (the reference's draw order),
 each on the snapshot of its step's start, which is the snapshot before that
@@ -70,16 +74,18 @@ def supports(robots: int, n_objects: int) -> bool:
 
 
 @inline
-def _step_at(q_t, head, tail):
-    """The step of the queue's head, or ``BIG`` when it is empty."""
-    return q_t[head & (_RING - 1)] if head != tail else BIG
+def _step_at(q_t, head):
+    """The step of the queue's head, ``BIG`` when it is empty: the slot past the tail holds ``BIG``
+    (:func:`_push`, and each trial's start), so reading the head needs no test of emptiness."""
+    return q_t[head & (_RING - 1)]
 
 
 @inline
 def _push(q_t, q_m, tail, step, robots):
-    """Append ``(step, robots)``; the new tail."""
+    """Append ``(step, robots)`` and the ``BIG`` past it; the new tail."""
     q_t[tail & (_RING - 1)] = step
     q_m[tail & (_RING - 1)] = robots
+    q_t[(tail + 1) & (_RING - 1)] = BIG
     return tail + 1
 
 
@@ -284,6 +290,7 @@ def specialise(key):
             summary = (0, 0, 0.0, 0.0, -1.0, 0.0, 0.0)
             fixed = -1  # the summary's decision, where it draws nothing (_rules.fixed_choice)
             dh = dt = ah = at = gh = gt = 0
+            d_t[0] = a_t[0] = g_t[0] = BIG  # the queues are empty
             hn = 0
             nrel = 0
             res_t = -1
@@ -296,8 +303,8 @@ def specialise(key):
                 else:
                     while reset_wait and gh != gt and g_m[gh & ring] == _ZERO:  # emptied by resets
                         gh += 1
-                    gstep = _step_at(g_t, gh, gt)
-                t = min(_step_at(a_t, ah, at), gstep)
+                    gstep = _step_at(g_t, gh)
+                t = min(_step_at(a_t, ah), gstep)
                 if BREAKS:  # the leaf's turn and, where a breakdown empties a place, each breakdown
                     t = min(t, turn, after if leaves else BIG)
 
@@ -307,12 +314,12 @@ def specialise(key):
                 # An arrival they cause before t becomes t.
                 while True:
                     dstep = rel[nrel]
-                    if dh != dt and d_t[dh & ring] < dstep:
+                    if d_t[dh & ring] < dstep:  # (BIG when the queue is empty)
                         dstep = d_t[dh & ring]
                     if dstep > t or dstep >= time_limit:
                         break
                     m = _ZERO
-                    if dh != dt and d_t[dh & ring] == dstep:
+                    if d_t[dh & ring] == dstep:
                         m = d_m[dh & ring]
                         dh += 1
                     while rel[nrel] == dstep:
@@ -360,7 +367,7 @@ def specialise(key):
 
                 # the step t: arrivals and give-ups (and breakdowns in W), robots in index order
                 am = _ZERO
-                if _step_at(a_t, ah, at) == t:
+                if _step_at(a_t, ah) == t:
                     am = a_m[ah & ring]
                     ah += 1
                 gm = _ZERO
