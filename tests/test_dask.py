@@ -272,7 +272,9 @@ def test_the_robustness_study_on_a_cluster_is_the_local_one(cluster):
     from weaverbots.robustness import RobustnessPlan, run_robustness
 
     plan = dataclasses.replace(RobustnessPlan.quick(), orders=0, trials=4, rules=("exploring", "rvb"))
+    # Here first, on both cores: on a cold cache the study's loops compile once, side by side
+    # (fast.prepare), and the cluster's workers load them; run first, each worker compiled them all.
+    local = run_robustness(None, plan, workers=2, figures=False)
     remote = run_robustness(None, plan, scheduler=cluster.scheduler_address, figures=False)
-    local = run_robustness(None, plan, workers=1, figures=False)
     assert remote.to_json() == local.to_json()
     assert remote.rows["successes"].sum() > 0
