@@ -261,11 +261,8 @@ def specialise(key):
             return STATUS_UNSUPPORTED
 
         for k in range(count):
-            if shuffle_at < BIG:  # the last trial's reshuffle moved them
-                for i in range(n):
-                    units[i] = base_units[i]
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
-                                                              shuffled, occ, words, wide)
+                                                              shuffled, shuffle_at < BIG, occ, words, wide)
             if track_waiting:
                 for i in range(n):
                     waiting[i] = _ZERO

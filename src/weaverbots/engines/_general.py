@@ -96,11 +96,8 @@ def specialise(key):
         seen = no_look(n)
 
         for k in range(count):
-            if shuffle_at < BIG:  # the last trial's reshuffle moved them
-                for i in range(n):
-                    units[i] = base_units[i]
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
-                                                              shuffled, occ, words, wide)
+                                                              shuffled, shuffle_at < BIG, occ, words, wide)
             if mem:
                 memory_start(code, memory, wait, sensed, arrivals, w_time, mkernel, rparams, scratch, no_values)
             for r in range(robots):

@@ -109,15 +109,19 @@ def lay_out(units, base_units, s):
 
 
 @inline
-def start_trial(pseed, trial, base_units, umax, units, shuffled, occ, words, wide):
+def start_trial(pseed, trial, base_units, umax, units, shuffled, moved, occ, words, wide):
     """Trial ``trial``: ``(key, state, best, lifted, joined, ties)``; no robot at any object.
 
     ``key`` and ``state``: the stream's start and its state after the layout;
     the sets (:mod:`._sets`, ``words`` their arrays where wide): the objects at
     ``umax`` as laid out, and three empty ones, the lifted objects, those
     joined in the current step (the loops empty it after each step with a
-    join) and the summary's ties.
+    join) and the summary's ties. ``moved``: the trial before may have moved
+    the objects (the leaf's reshuffle): they are put back first.
     """
+    if moved:
+        for i in range(units.size):
+            units[i] = base_units[i]
     key = trial_key(pseed, trial)
     s = key
     if shuffled:
