@@ -202,8 +202,8 @@ def main() -> None:
 
     memory = [name for name in registry.names() if memory_of(registry.get(name)) is not None]
     print("\nrules with memory (their own waits), s3, 12 robots, one core, median of "
-          f"{max(3, args.rounds // 2)} interleaved rounds: the event loop (FIFO queues, a heap for the "
-          "give-ups) against the general loop's scan of every robot each visited step (outcomes checked "
+          f"{max(3, args.rounds // 2)} interleaved rounds: the event loop (FIFO queues, each waiting "
+          "robot's own give-up step) against the general loop's scan of every robot each visited step (outcomes checked "
           "identical), and their rate against rvb's in the same rounds")
     if not memory:
         print("none registered")

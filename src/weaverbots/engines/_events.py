@@ -18,9 +18,11 @@ robots of an entry a ``uint64`` bit mask (one bit per robot, hence the 64):
   ones, so the queue stays first-in-first-out.
 
 A rule with memory sets each robot's wait at its join, so a robot that joins
-later may give up earlier: its give-ups go into a binary heap of the waiting
-robots keyed by ``(step, robot)`` instead (``reset_wait`` raises a waiter's
-key in place), and its robots hear their events where the reference has them.
+later may give up earlier: its give-ups are instead each waiting robot's own
+step ``gs[r]`` beside the mask of the robots waiting and the earliest of their
+steps; at that step one pass over the waiting robots takes those due and finds
+the next (``reset_wait`` sets a waiter's step again and the earliest is found
+anew), and its robots hear their events where the reference has them.
 
 Entries of one queue are pushed in step order, each holds at least one robot
 when pushed and a robot is in at most one entry, so a queue holds at most 64
@@ -94,52 +96,39 @@ def _bit(i):
     return _ONE << np.uint64(i)
 
 
-# -- the heap of give-ups for robots whose rule sets their wait ------------------------
+# -- the give-ups of robots whose rule sets their wait ---------------------------------
+# At most 64 robots wait: one pass over their mask at each give-up step (it takes those
+# due and finds the next) costs less than a binary heap's sifts at every join and
+# give-up, whose branches on the keys predict badly (the wait rules ran 1.2x as fast).
 
 
 @inline
-def _before(gs, a, b):
-    """Whether robot ``a``'s give-up comes before ``b``'s: by step, ties by robot index."""
-    return gs[a] < gs[b] or (gs[a] == gs[b] and a < b)
-
-
-@inline
-def _sift(hp, pos, gs, hn, i):
-    """Move heap entry ``i`` to its place, whichever way its key moved (or it is new, or replaced the root)."""
-    r = hp[i]
-    while i > 0:  # up, while it comes before its parent
-        p = (i - 1) >> 1
-        if not _before(gs, r, hp[p]):
-            break
-        hp[i] = hp[p]
-        pos[hp[i]] = i
-        i = p
-    while True:  # down, while a child comes before it
-        c = 2 * i + 1
-        if c >= hn:
-            break
-        if c + 1 < hn and _before(gs, hp[c + 1], hp[c]):
-            c += 1
-        if not _before(gs, hp[c], r):
-            break
-        hp[i] = hp[c]
-        pos[hp[i]] = i
-        i = c
-    hp[i] = r
-    pos[r] = i
-
-
-@inline
-def _pop_due(hp, pos, gs, hn, t):
-    """Take the robots whose give-up is at step ``t`` off the heap: ``(their mask, new size)``."""
+def _take_due(gs, wm, t):
+    """The waiting robots of ``wm`` whose give-up is at step ``t``, taken out:
+    ``(their mask, the robots still waiting, the earliest give-up among those)``."""
     m = _ZERO
-    while hn > 0 and gs[hp[0]] == t:
-        m |= _bit(hp[0])
-        hn -= 1
-        if hn > 0:
-            hp[0] = hp[hn]
-            _sift(hp, pos, gs, hn, 0)
-    return m, hn
+    nxt = BIG
+    x = wm
+    while x != _ZERO:
+        r = lowest(x)
+        x &= x - _ONE
+        if gs[r] == t:
+            m |= _bit(r)
+        elif gs[r] < nxt:
+            nxt = gs[r]
+    return m, wm & ~m, nxt
+
+
+@inline
+def _earliest(gs, wm):
+    """The earliest give-up step of the waiting robots ``wm`` (``BIG``: none)."""
+    nxt = BIG
+    x = wm
+    while x != _ZERO:
+        r = lowest(x)
+        x &= x - _ONE
+        nxt = min(nxt, gs[r])
+    return nxt
 
 
 # -- the imperfections' events ----------------------------------------------------------
@@ -165,10 +154,10 @@ def _visit(x, turn, after, broken, s, best, units, umax, words, wide, fail):
 # -- the loop ------------------------------------------------------------------------
 
 _I8, _U8 = types.int64[::1], types.uint64[::1]
-#: The loop's own work arrays (:func:`own_arrays`): tgt, gs, hp, pos, the three
+#: The loop's own work arrays (:func:`own_arrays`): tgt, gs, the three
 #: queues' steps and robots, waiting, rel, and for the imperfections the heading each
 #: robot came back from and its breakdown step.
-OWN = types.Tuple((_I8, _I8, _I8, _I8, _I8, _U8, _I8, _U8, _I8, _U8, _U8, _I8, types.float64[::1], _I8))
+OWN = types.Tuple((_I8, _I8, _I8, _U8, _I8, _U8, _I8, _U8, _U8, _I8, types.float64[::1], _I8))
 
 
 @inline
@@ -176,15 +165,13 @@ def own_arrays(n, robots, release_interval, s_time, time_limit):
     """The event loop's work arrays (:data:`OWN`).
 
     Each robot's chosen object; for a rule with memory, its give-up step while
-    it waits, the heap of the waiting robots by ``(step, robot)`` and each
-    one's place in it; the decision, arrival and give-up queues; the robots
-    in W at each object; the robots' first decisions; the heading each came back
-    from and its breakdown step.
+    it waits; the decision, arrival and give-up queues; the robots in W at
+    each object; the robots' first decisions; the heading each came back from
+    and its breakdown step.
     """
-    return (np.zeros(MAX_ROBOTS, np.int64), np.zeros(MAX_ROBOTS, np.int64), np.zeros(MAX_ROBOTS, np.int64),
-            np.zeros(MAX_ROBOTS, np.int64), np.empty(_RING, np.int64), np.empty(_RING, np.uint64),
-            np.empty(_RING, np.int64), np.empty(_RING, np.uint64), np.empty(_RING, np.int64),
-            np.empty(_RING, np.uint64), np.zeros(n, np.uint64),
+    return (np.zeros(MAX_ROBOTS, np.int64), np.zeros(MAX_ROBOTS, np.int64), np.empty(_RING, np.int64),
+            np.empty(_RING, np.uint64), np.empty(_RING, np.int64), np.empty(_RING, np.uint64),
+            np.empty(_RING, np.int64), np.empty(_RING, np.uint64), np.zeros(n, np.uint64),
             first_decisions(robots, release_interval, s_time, time_limit), np.empty(MAX_ROBOTS, np.float64),
             np.empty(min(robots, MAX_ROBOTS), np.int64))
 
@@ -236,7 +223,7 @@ def specialise(key):
         n = base_units.size
         units, occ, words, snap, values, wrap, rng = objects
         memory, wait, sensed, arrivals, scratch, no_values = mem_arrays
-        tgt, gs, hp, pos, d_t, d_m, a_t, a_m, g_t, g_m, waiting, rel, came, fail = own
+        tgt, gs, d_t, d_m, a_t, a_m, g_t, g_m, waiting, rel, came, fail = own
         geo = (wrap, heading_margin(n))
         umax = largest(base_units)
         ring = _RING - 1
@@ -288,7 +275,8 @@ def specialise(key):
             fixed = -1  # the summary's decision, where it draws nothing (_rules.fixed_choice)
             dh = dt = ah = at = gh = gt = 0
             d_t[0] = a_t[0] = g_t[0] = BIG  # the queues are empty
-            hn = 0
+            wm = _ZERO  # a rule with memory: the robots waiting to give up, each at gs[r]
+            gnext = BIG  # the earliest of their give-ups
             nrel = 0
             res_t = -1
             res_at = -1
@@ -296,7 +284,7 @@ def specialise(key):
             while True:
                 # t: the next step that changes N (an arrival or a give-up)
                 if mem:
-                    gstep = gs[hp[0]] if hn > 0 else BIG
+                    gstep = gnext
                 else:
                     while reset_wait and gh != gt and g_m[gh & ring] == _ZERO:  # emptied by resets
                         gh += 1
@@ -369,7 +357,8 @@ def specialise(key):
                     ah += 1
                 gm = _ZERO
                 if mem:
-                    gm, hn = _pop_due(hp, pos, gs, hn, t)
+                    if gnext == t:
+                        gm, wm, gnext = _take_due(gs, wm, t)
                 elif gstep == t:
                     gm = g_m[gh & ring]
                     gh += 1
@@ -412,9 +401,8 @@ def specialise(key):
                             memory_join(code, r, g, t, occ, memory, wait, sensed, arrivals, w_time, time_limit,
                                         mkernel, rparams, scratch, no_values)
                             gs[r] = t + wait[r]
-                            hp[hn] = r
-                            hn += 1
-                            _sift(hp, pos, gs, hn, hn - 1)
+                            wm |= _bit(r)
+                            gnext = min(gnext, gs[r])
                 else:  # the give-ups, then the arrivals: the same outcome, fewer branches
                     x = gm
                     while x != _ZERO:
@@ -452,16 +440,19 @@ def specialise(key):
                     if BREAKS:
                         wj &= ~broken  # a broken robot hears nothing
                     if mem:
+                        raised = False
                         x = wj
                         while x != _ZERO:
                             r = lowest(x)
                             x &= x - _ONE
                             g = tgt[r]
-                            if reset_wait and gs[r] != t + wait[r]:  # restarts its wait: a later key
+                            if reset_wait and gs[r] != t + wait[r]:  # restarts its wait: later
                                 gs[r] = t + wait[r]
-                                _sift(hp, pos, gs, hn, pos[r])
+                                raised = True
                             memory_others_join(code, r, g, t, occ, memory, sensed, arrivals, mkernel, rparams,
                                                scratch, no_values)
+                        if raised:
+                            gnext = _earliest(gs, wm)
                     else:
                         if reset_wait:  # the waiters leave their older entries for the newest
                             moved = wj & ~joined_r
