@@ -9,6 +9,11 @@ its first decision ``s_time - 1`` steps later), and each visited step scans
 makes a transition are skipped: in them nothing changes, no draw is made, and
 the completion test gives the answer of the step before (false).
 
+The return from B to S changes nothing any robot sees and draws nothing, so
+it is no transition of its own: a robot in B is due at its next decision
+(``b_time + s_time`` after it turned back or gave up) and decides as a
+robot in S does, which spares a visited step, and a scan, per cycle.
+
 Within a visited step the decisions (S -> F) are made first, in robot order,
 so they all see the snapshot ``V_i = U_i N_i`` (eq. 2) of the step's start
 and draw in the reference's order. The other transitions follow in robot
@@ -82,6 +87,8 @@ def specialise(key):
         st, nxt, tgt, due, pend, rel, fail, came = own
         geo = (wrap, heading_margin(n))
         umax = largest(base_units)
+        # back in S and scanning: b_time + s_time, shortened past the limit (no overflow)
+        bs = min(b_time, time_limit + 1 - s_time) + s_time
         if n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
         # the imperfections (docs/imperfections.md): all off on the ideal path
@@ -140,7 +147,7 @@ def specialise(key):
                 npend = 0
                 for d in range(nd):
                     r = due[d]
-                    if st[r] != _S or fail[r] <= t:  # a robot broken down goes to the second pass
+                    if (st[r] != _S and st[r] != _B) or fail[r] <= t:  # F, W, broken: the second pass
                         pend[npend] = r
                         npend += 1
                         continue
@@ -193,7 +200,7 @@ def specialise(key):
                                 nxt[r] = min(nxt[r], fail[r])
                         else:  # full: turn back
                             st[r] = _B
-                            nxt[r] = t + b_time
+                            nxt[r] = t + bs  # its next decision
                             if mem:
                                 memory_event(code, EV_FULL, r, t, 0, memory, mkernel, rparams, scratch, no_values)
                     elif st[r] == _W:  # give up, sensing its object with itself still there
@@ -203,11 +210,7 @@ def specialise(key):
                         lifted, n_lifted = leave(g, occ, lifted, n_lifted, wide)
                         dirty = True
                         st[r] = _B
-                        nxt[r] = t + b_time
-                    else:  # B: back at the centre
-                        st[r] = _S
-                        tgt[r] = -1
-                        nxt[r] = t + s_time
+                        nxt[r] = t + bs  # its next decision
                     newmin = min(newmin, nxt[r])
 
                 if any_joined:
