@@ -56,7 +56,7 @@ from ._imperfect import (breakdowns, broken_by, complete_any, decide as decide_i
                           seen_snapshot, turn_leaf)
 from ._rules import RULE_ADAPTIVE, RULE_USER, fixed_choice, heading_margin
 from ._sets import lowest, n_words, word
-from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, bad_target, complete,
+from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, complete,
                      decide, drew, finish_trial, first_decisions, largest, leave, memory_event, memory_join,
                      memory_others_join, memory_start, snapshot, start_trial)
 
@@ -227,8 +227,7 @@ def specialise(key):
         geo = (wrap, heading_margin(n))
         umax = largest(base_units)
         ring = _RING - 1
-        # back in S and scanning: b_time + s_time, shortened past the limit (no overflow)
-        bs = min(b_time, time_limit + 1 - s_time) + s_time
+        bs = back_to_deciding(b_time, s_time, time_limit)
         track_waiting = reset_wait or mem
         # the imperfections (docs/imperfections.md): a robot's sensor, timer and body, its breakdown, the
         # leaf turned; all off on the ideal path

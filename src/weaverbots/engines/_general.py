@@ -38,7 +38,7 @@ from ._rules import RULE_USER, heading_margin
 from ._imperfect import (breakdowns, complete_any, decide as decide_imperfect, imperfections, no_look,
                           seen_snapshot, turn_leaf)
 from ._sets import has
-from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, bad_target, complete,
+from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, complete,
                      decide, drew, finish_trial, first_decisions, largest, has_memory, leave, memory_event,
                      memory_join, memory_others_join, memory_start, snapshot, start_trial)
 
@@ -87,8 +87,7 @@ def specialise(key):
         st, nxt, tgt, due, pend, rel, fail, came = own
         geo = (wrap, heading_margin(n))
         umax = largest(base_units)
-        # back in S and scanning: b_time + s_time, shortened past the limit (no overflow)
-        bs = min(b_time, time_limit + 1 - s_time) + s_time
+        bs = back_to_deciding(b_time, s_time, time_limit)
         if n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
         # the imperfections (docs/imperfections.md): all off on the ideal path

@@ -135,6 +135,15 @@ def start_trial(pseed, trial, base_units, umax, units, shuffled, moved, occ, wor
 
 
 @inline
+def back_to_deciding(b_time, s_time, time_limit):
+    """Steps from a turn-back or a give-up to the robot's next decision: B for ``b_time``, then S
+    for ``s_time`` (the return B -> S changes nothing anyone sees and draws nothing, so the loops
+    give it no step of its own); shortened past the limit, where no decision comes, so that no
+    step overflows."""
+    return min(b_time, time_limit + 1 - s_time) + s_time
+
+
+@inline
 def first_decisions(robots, release_interval, s_time, time_limit):
     """Each robot's first decision (released at ``r * release_interval``, in S for ``s_time``).
 
