@@ -28,7 +28,11 @@ ratios mean more than the rates. Sections (``--only`` picks some):
     (``s3``, 12 robots).
 ``large``
     100 robots against 12 (per robot-step: the steps each released robot was
-    out) and 1,000 objects against 15 (per trial-step), on one core.
+    out) and 1,000 objects against 15 (per trial-step), on one core. In
+    ``s3`` a robot leaves every 10 steps and a trial lasts at most 600, so of
+    100 robots at most 60 are ever on the field (``fast.on_field``); the row
+    "100 robots on the field" releases one every 5 steps, so all 100 can be,
+    and runs in the general loop.
 
 Run::
 
@@ -231,11 +235,15 @@ BASE = "12 robots, 15 objects"
 def large_points() -> dict[str, wb.Params]:
     base = big_point()
     units = [float(u) for u in np.resize([1.0, 3.0, 5.0, 8.0, 12.0, 15.0], 999)] + [18.0]
-    return {BASE: base, "100 robots": base.replace(robots=100), "1,000 objects": base.replace(state_units=units)}
+    return {BASE: base, "100 robots": base.replace(robots=100), ON_FIELD: base.replace(robots=100, release_interval=5),
+            "1,000 objects": base.replace(state_units=units)}
+
+
+ON_FIELD = "100 robots on the field"
 
 
 def round_large(r: Rounds, trials: int, seed: int) -> None:
-    for (name, p), n in zip(large_points().items(), (trials, trials // 10, trials // 20)):
+    for (name, p), n in zip(large_points().items(), (trials, trials // 10, trials // 10, trials // 20)):
         t0 = time.perf_counter()
         batch = wb.run_trials(p, max(1, n), seed)
         dt = time.perf_counter() - t0
@@ -293,7 +301,7 @@ def print_memory(r: Rounds, trials: int) -> None:
 
 def print_large(r: Rounds) -> None:
     print("\nlarge swarms against the event kernel's own rate (s3, rvb, one core)")
-    for name, per in ((BASE, None), ("100 robots", "robot"), ("1,000 objects", "trial")):
+    for name, per in ((BASE, None), ("100 robots", "robot"), (ON_FIELD, "robot"), ("1,000 objects", "trial")):
         for unit in ("robot", "trial"):
             if per in (None, unit):
                 rates, base = r[f"{name} {unit}-steps/s"], r[f"{BASE} {unit}-steps/s"]

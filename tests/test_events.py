@@ -321,7 +321,7 @@ def test_the_adaptive_rules_agree_with_the_general_loop(rule, monkeypatch, kerne
 
 
 def test_memory_rules_beyond_64_robots_run_in_the_general_loop(kernels_used):
-    p = wb.load_scenario("s3").params(rule="rvb-wait", robots=65, time_limit=120)
+    p = wb.load_scenario("s3").params(rule="rvb-wait", robots=65, time_limit=120, release_interval=1)
     _twin(p, 2, 3)
     assert kernels_used == [("general", -1, False)]
 

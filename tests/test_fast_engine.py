@@ -167,7 +167,7 @@ def twin(p: wb.Params, trials: int, seed: int = 0, first: int = 0, what=None) ->
         fast_draws = np.zeros(trials, dtype=np.uint64)
         with general_kernel() if kernel == "general" else contextlib.nullcontext(), loops_run() as used:
             got = fast.run_trials(p, trials, seed, first, out_draws=fast_draws)
-        loop = "events" if kernel == "dispatched" and p.robots <= 64 else "general"
+        loop = "events" if kernel == "dispatched" and fast.on_field(p) <= 64 else "general"
         assert [u[0] for u in used] == [loop] and used[0][2] == (p.n_objects > 64), (kernel, used, what)
         _assert_same(got, b, (kernel, what))
         np.testing.assert_array_equal(fast_draws, ref_draws, err_msg=f"draws of {kernel}, {what}")
@@ -250,14 +250,36 @@ def test_event_queue_boundaries(changes):
 
 @pytest.mark.parametrize("rule", ["random", "local", "exploring", "rvb"])
 @pytest.mark.parametrize("changes", [
-    {"robots": 100, "n0": 20, "capacity": 0, "w_time": 40},
-    {"robots": 90, "n0": 5, "capacity": 6, "w_time": 30, "reset_wait": True, "layout": "shuffled"},
+    {"robots": 100, "n0": 20, "capacity": 0, "w_time": 40, "release_interval": 5},
+    {"robots": 90, "n0": 5, "capacity": 6, "w_time": 30, "reset_wait": True, "layout": "shuffled",
+     "release_interval": 0},
     {"robots": 70, "n0": 4, "capacity": 4, "w_time": 10, "release_interval": 3},
 ])
 def test_long_trials_of_large_swarms(rule, changes):
-    """More than 64 robots (the general loop) over long trials."""
+    """More than 64 robots on the field (the general loop) over long trials."""
     p = wb.load_scenario("s2").params(rule=rule, **changes)
+    assert fast.on_field(p) == p.robots
     twin(p, 2, 1, what=(rule, changes))
+
+
+def test_robots_never_released_take_no_part():
+    """A robot released at or after the time limit makes no transition and no draw, so the loops run the
+    others only: a swarm of the paper's scenarios (a robot every 10 steps, 600 steps) is at most 60 robots
+    on the field and runs in the event loop, with the reference's outcomes and draws for the whole swarm
+    (``n0`` and ``capacity`` beyond the robots on the field included). With breakdowns every robot draws
+    its breakdown step, released or not: all of them run."""
+    p = wb.load_scenario("s3").params(rule="rvb", robots=100)
+    assert fast.on_field(p) == 60  # robots 0..59 leave the base at steps 0..590
+    assert fast.on_field(p.replace(time_limit=601)) == 61  # robot 60 leaves at step 600
+    assert fast.on_field(p.replace(robots=30)) == 30
+    assert fast.on_field(p.replace(release_interval=0)) == 100
+    assert fast.on_field(p.replace(fail_rate=1e-3)) == 100
+    for changes in ({}, {"rule": "rvb-wait"}, {"n0": 61, "capacity": 62, "w_time": 400},
+                    {"time_limit": 601, "release_interval": 10, "rule": "exploring", "reset_wait": True}):
+        twin(p.replace(**changes), 6, 4, what=changes)
+    with loops_run() as used:
+        fast.run_trials(p.replace(fail_rate=1e-3), 1, 0)
+    assert [u[0] for u in used] == ["general"]
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)

@@ -99,8 +99,9 @@ def test_a_point_runs_in_the_loop_its_imperfections_need():
     for kw in (dict(fail_rate=1e-3), dict(fail_rate=1e-3, fail_mode="leave"), dict(reshuffle_at=100),
                dict(reshuffle_at=100, rng_bits=4)):
         assert fast._loop_key(p.replace(**kw), 3) == ("events", 3, False, _compile.ANY), kw
-    assert fast._loop_key(p.replace(robots=100, rng_bits=4), 3) == ("general", -1, False, _compile.ANY)
-    assert fast._loop_key(p.replace(robots=100), 3) == ("general", -1, False, _compile.IDEAL)
+    crowd = p.replace(robots=100, release_interval=1)  # 100 robots on the field
+    assert fast._loop_key(crowd.replace(rng_bits=4), 3) == ("general", -1, False, _compile.ANY)
+    assert fast._loop_key(crowd, 3) == ("general", -1, False, _compile.IDEAL)
     assert [_compile.cache_name("events", 3, False, k) for k in (0, 1, 2)] == [
         "run_events.c3.one.ideal", "run_events.c3.one.senses", "run_events.c3.one.imperfect"]
 

@@ -75,7 +75,7 @@ def test_random_configurations_with_every_imperfection_are_twins(seed):
 @pytest.mark.parametrize("sets", [dict(sense_noise=0.3, sense_range=90.0), dict(rng_bits=4, heading_noise=10.0),
                                   dict(fail_rate=0.003, fail_mode="leave", reshuffle_at=150)])
 def test_a_swarm_beyond_64_robots_with_imperfections_is_a_twin(sets):
-    p = SCENARIOS["s3"].params(rule="rvb", robots=70, time_limit=300, **sets)
+    p = SCENARIOS["s3"].params(rule="rvb", robots=70, time_limit=300, release_interval=2, **sets)
     assert fast.run_trials(p, 8, seed=3).equals(reference.run_trials(p, 8, seed=3))
 
 

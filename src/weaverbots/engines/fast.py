@@ -103,14 +103,31 @@ def _rule_of(params: Params):
 _NO_PARAMS = np.zeros(0, dtype=np.float64)
 
 
+def on_field(params: Params) -> int:
+    """The robots that take part in a trial of the point: those released before its time limit.
+
+    Robot ``r`` leaves the base at step ``r * release_interval``; one released
+    at or after the limit never does, so it makes no transition and no draw,
+    and the trial is the same without it. The loops run only these robots
+    (with ``n0`` and ``capacity`` shortened to the same effect, below), so a
+    point of the paper's scenarios (a robot every 10 steps, 600 steps) never
+    runs more than 60 and stays in the event loop whatever its swarm's size.
+    With breakdowns every robot draws its breakdown step, released or not
+    (:func:`._imperfect.breakdowns`): all of them run.
+    """
+    if params.release_interval <= 0 or params.fail_rate > 0.0:
+        return params.robots
+    return min(params.robots, (params.time_limit - 1) // params.release_interval + 1)
+
+
 def _loop_key(params: Params, code: int) -> tuple[str, int, bool, int]:
     """``(loop, code, wide, imperfect)``: the compiled loop that runs the point (:func:`._compile.entry_point`)."""
-    # up to 64 robots: event by event; beyond, the scan (one loop for every rule)
+    # up to 64 robots on the field: event by event; beyond, the scan (one loop for every rule)
     wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
     # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code),
     # the event loop's without the breakdowns' and the leaf's code where neither is on
     imperfect = _compile.imperfection_kind(params)
-    if _events.supports(params.robots, params.n_objects):
+    if _events.supports(on_field(params), params.n_objects):
         return "events", code, wide, imperfect
     general = _compile.ANY if imperfect else _compile.IDEAL  # (one loop: it visits every robot at each step)
     return "general", code if code in _compile.USER_CODES else -1, wide, general
@@ -202,15 +219,17 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     # a state lasting longer than the trial never ends within it (time_limit + 1
     # does the same); robot 1 released at or after the limit never starts
     # (release_interval = time_limit does the same); n0 > robots can never be
-    # met (robots + 1), and a capacity of robots never turns anyone back.
+    # met (robots + 1), and a capacity of robots never turns anyone back; the
+    # robots never released take no part (on_field).
     limit = params.time_limit
+    robots = on_field(params)
     lasts = tuple(min(getattr(params, name), limit + 1)
                   for name in ("s_time", "f_time", "w_time", "b_time"))
     err = np.zeros(2, dtype=np.int64)
     # exact argument types: ``run`` is the compiled entry point, no dispatcher
     status = run(
         loop, code, kernel, mkernel, rparams, msize, base, params.layout == "shuffled", np.uint64(pseed),
-        first, trials, params.robots, min(params.n0, params.robots + 1), min(params.capacity, params.robots),
+        first, trials, robots, min(params.n0, robots + 1), min(params.capacity, robots),
         *lasts, min(params.release_interval, limit), limit,
         float(params.alpha), float(params.ke_base),
         bool(params.reset_wait), bool(params.rvb_on_equal),
