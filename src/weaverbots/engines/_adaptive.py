@@ -50,21 +50,31 @@ def scale(memory, r, rp):
 
 @inline
 def choose(summary, lifted, ties, n, geo, units, occ, memory, r, rp, rvb_on_equal, wide, s):
-    """``choose``: ``exploring`` or ``rvb`` with the robot's ``Ke``; remembers ``Ke`` and the stand-out."""
+    """``choose``: ``exploring`` or ``rvb`` with the robot's ``Ke``; the stand-out where the wait reads it.
+
+    Of the reference's memory only what a later event reads is kept: the
+    ``Ke`` of the last decision is for the trial views (which run the
+    reference), and the stand-out is read by the value-dependent wait alone.
+    A robot whose factor is 1 explores with the summary's own ``Ke`` and its
+    line (``min(180, Ke * 1)`` is ``Ke``), as ``rvb`` does.
+    """
     n_lifted, n_ties, vmax, vmin, ke = summary[0], summary[1], summary[2], summary[3], summary[4]
     if rp[_RVB] != 0.0:
         if n_lifted >= 2 and (vmax > vmin or rvb_on_equal):
-            ke = min(180.0, ke * scale(memory, r, rp))
-            line_a, line_b = line(ke, n)
+            x = scale(memory, r, rp)
+            if x == 1.0 and ke <= 180.0:  # min(180, Ke * 1) is Ke: the summary's own line
+                line_a, line_b = summary[5], summary[6]
+            else:
+                ke = min(180.0, ke * x)
+                line_a, line_b = line(ke, n)
             s, g = explore(ties, n_ties, ke, line_a, line_b, n, geo, wide, s)
-            memory[r, LAST_KE] = ke
         else:
             s, g = random_unlifted(lifted, n_lifted, n, wide, s)
-            memory[r, LAST_KE] = -1.0
     else:
         s, g = rule_exploring(summary, lifted, ties, n, wide, s)
-    v = units[g] * occ[g]  # eq. 2
-    memory[r, STANDOUT] = v / vmin if v > 0.0 else 1.0
+    if rp[_WAIT] != 0.0:
+        v = units[g] * occ[g]  # eq. 2
+        memory[r, STANDOUT] = v / vmin if v > 0.0 else 1.0
     return s, g
 
 
