@@ -10,9 +10,11 @@ own ratio (load from other work that comes and goes cancels within a round).
 
 Workloads: ``s3``/``rvb``/12 robots at the defaults (the issue's), the other
 three rules on the same point, then what the anchor cannot run: the event
-loop against the general loop on the issue's workload, more than 64 robots
-(the general loop) and 1,000 objects (the event loop with wide sets), both
-cores, and the rules with memory (the event loop against the general loop).
+loop against the general loop on the issue's workload, 100 robots (of which
+``s3`` puts at most 60 on the field, so the event loop runs them) and 100 on
+the field (a robot every 5 steps: the general loop), 1,000 objects (the
+event loop with wide sets), both cores, and the rules with memory (the
+event loop against the general loop).
 
 Usage::
 
@@ -179,10 +181,13 @@ def main() -> None:
           f"{statistics.median(general_rates):,.0f} trials/s: {statistics.median(gains):.2f}x "
           "(identical outcomes)")
 
-    print("\nbeyond the anchor's limits (no anchor): more than 64 robots (the general loop), more than 64 "
-          "objects (the event loop, sets of objects in several words), one core, median of 3 runs")
+    print("\nbeyond the anchor's limits (no anchor): 100 robots (at most 60 on the field: the event loop) and 100 "
+          "on the field (the general loop), more than 64 objects (the event loop, sets of objects in several "
+          "words), one core, median of 3 runs")
     units = [float(u) for u in np.resize([1.0, 3.0, 5.0, 8.0, 12.0, 15.0], 999)] + [18.0]
     general = [("s3, rvb, 100 robots", base.replace(robots=100), max(1, args.trials // 10)),
+               ("100 on the field (one every 5 steps)", base.replace(robots=100, release_interval=5),
+                max(1, args.trials // 10)),
                ("1,000 objects, rvb, 12 robots", base.replace(state_units=units),
                 max(1, args.trials // 20))]
     for name, p, trials in general:
