@@ -105,7 +105,10 @@ def _bit(i):
 @inline
 def _take_due(gs, wm, t):
     """The waiting robots of ``wm`` whose give-up is at step ``t``, taken out:
-    ``(their mask, the robots still waiting, the earliest give-up among those)``."""
+    ``(their mask, the robots still waiting, the earliest give-up among those)``.
+
+    With ``t`` -1 (no robot's step) it takes none and finds the earliest of all.
+    """
     m = _ZERO
     nxt = BIG
     x = wm
@@ -117,18 +120,6 @@ def _take_due(gs, wm, t):
         elif gs[r] < nxt:
             nxt = gs[r]
     return m, wm & ~m, nxt
-
-
-@inline
-def _earliest(gs, wm):
-    """The earliest give-up step of the waiting robots ``wm`` (``BIG``: none)."""
-    nxt = BIG
-    x = wm
-    while x != _ZERO:
-        r = lowest(x)
-        x &= x - _ONE
-        nxt = min(nxt, gs[r])
-    return nxt
 
 
 # -- the imperfections' events ----------------------------------------------------------
@@ -297,13 +288,12 @@ def specialise(key):
                 # which is the snapshot before t's changes: one summary for all.
                 # An arrival they cause before t becomes t.
                 while True:
-                    dstep = rel[nrel]
-                    if d_t[dh & ring] < dstep:  # (BIG when the queue is empty)
-                        dstep = d_t[dh & ring]
+                    head = _step_at(d_t, dh)  # (BIG when the queue is empty)
+                    dstep = min(rel[nrel], head)
                     if dstep > t or dstep >= time_limit:
                         break
                     m = _ZERO
-                    if d_t[dh & ring] == dstep:
+                    if head == dstep:
                         m = d_m[dh & ring]
                         dh += 1
                     while rel[nrel] == dstep:
@@ -450,8 +440,8 @@ def specialise(key):
                                 raised = True
                             memory_others_join(code, r, g, t, occ, memory, sensed, arrivals, mkernel, rparams,
                                                scratch, no_values)
-                        if raised:
-                            gnext = _earliest(gs, wm)
+                        if raised:  # the earliest give-up found anew
+                            gnext = _take_due(gs, wm, -1)[2]
                     else:
                         if reset_wait:  # the waiters leave their older entries for the newest
                             moved = wj & ~joined_r
