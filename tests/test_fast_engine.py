@@ -569,6 +569,29 @@ def test_importing_weaverbots_compiles_nothing():
     assert out.stdout.split() == ["False", "False"]
 
 
+def test_the_cache_key_covers_every_file_the_loops_are_made_of():
+    """A compiled loop's cache key hashes ``_compile.SOURCES``; Numba itself sees only the loop's own file.
+    So every module of the package that a source imports from is a source too, or a change to it
+    would load stale code (``engines/_sets.py`` was missing)."""
+    import ast
+    from pathlib import Path
+
+    root = Path(_compile.__file__).resolve().parent.parent
+    sources = set(_compile.SOURCES)
+    for name in sorted(sources):
+        package = Path(name).parent
+        for node in ast.walk(ast.parse((root / name).read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package
+                for _ in range(node.level - 1):
+                    base = base.parent
+                targets = [node.module] if node.module else [a.name for a in node.names]
+                for target in targets:
+                    module = f"{base.joinpath(*target.split('.')).as_posix()}.py"
+                    if module.startswith("engines/") or module == "rng.py":  # (what the loops are made of)
+                        assert module in sources, (name, module)
+
+
 _PREPARE = """
 import sys, weaverbots as wb
 from weaverbots.engines import _compile, fast

@@ -69,7 +69,7 @@ from ._steps import MEMORY, OBJECTS, STATUS_UNSUPPORTED, memory_arrays, object_a
 #: the loops, their pieces, and the modules whose constants they hold.
 SOURCES = ("engines/_compile.py", "engines/_inlining.py", "engines/_events.py", "engines/_general.py", "engines/_steps.py",
            "engines/_rules.py", "engines/_adaptive.py", "engines/_imperfect.py", "engines/_draws.py", "engines/_jit.py",
-           "rng.py", "rules/memory.py", "rules/adaptive.py")
+           "engines/_sets.py", "rng.py", "rules/memory.py", "rules/adaptive.py")
 
 KERNEL_SIGNATURE_TEXT = ("kernel(values: float64[::1], state: uint64[::1], alpha: float64, "
                          "ke_base: float64, rvb_on_equal: bool) -> int64")
