@@ -12,9 +12,10 @@ Workloads: ``s3``/``rvb``/12 robots at the defaults (the issue's), the other
 three rules on the same point, then what the anchor cannot run: the event
 loop against the general loop on the issue's workload, 100 robots (of which
 ``s3`` puts at most 60 on the field, so the event loop runs them) and 100 on
-the field (a robot every 5 steps: the general loop), 1,000 objects (the
-event loop with wide sets), both cores, and the rules with memory (the
-event loop against the general loop).
+the field (a robot every 5 steps: the event loop with sets of robots in two
+words, and the general loop on the same trials), 1,000 objects (the event
+loop with wide sets), both cores, and the rules with memory (the event loop
+against the general loop).
 
 Usage::
 
@@ -24,6 +25,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import pathlib
 import platform
@@ -182,18 +184,19 @@ def main() -> None:
           "(identical outcomes)")
 
     print("\nbeyond the anchor's limits (no anchor): 100 robots (at most 60 on the field: the event loop) and 100 "
-          "on the field (the general loop), more than 64 objects (the event loop, sets of objects in several "
-          "words), one core, median of 3 runs")
+          "on the field (the event loop, sets of robots in two words; and the general loop), more than 64 objects "
+          "(the event loop, sets of objects in several words), one core, median of 3 runs")
     units = [float(u) for u in np.resize([1.0, 3.0, 5.0, 8.0, 12.0, 15.0], 999)] + [18.0]
-    general = [("s3, rvb, 100 robots", base.replace(robots=100), max(1, args.trials // 10)),
-               ("100 on the field (one every 5 steps)", base.replace(robots=100, release_interval=5),
-                max(1, args.trials // 10)),
-               ("1,000 objects, rvb, 12 robots", base.replace(state_units=units),
-                max(1, args.trials // 20))]
-    for name, p, trials in general:
-        run_engine(p, 0, 200)
-        rates = [run_engine(p, seed, trials)[1] for seed in (1, 2, 3)]
-        print(f"{name:<34}{statistics.median(rates):>12,.0f} trials/s")
+    crowd = base.replace(robots=100, release_interval=5)
+    large = [("s3, rvb, 100 robots", base.replace(robots=100), max(1, args.trials // 10), True),
+             ("100 on the field (one every 5 steps)", crowd, max(1, args.trials // 10), True),
+             ("  the same, the general loop", crowd, max(1, args.trials // 10), False),
+             ("1,000 objects, rvb, 12 robots", base.replace(state_units=units), max(1, args.trials // 20), True)]
+    for name, p, trials, events in large:
+        with contextlib.nullcontext() if events else mock.patch.object(_events, "supports", return_value=False):
+            run_engine(p, 0, 200)
+            rates = [run_engine(p, seed, trials)[1] for seed in (1, 2, 3)]
+        print(f"{name:<38}{statistics.median(rates):>12,.0f} trials/s")
 
     print("\nboth cores (threads), the issue's workload, median of 3 runs")
     run_engine(base, 0, 20_000, workers=2)

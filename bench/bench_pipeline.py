@@ -32,7 +32,8 @@ ratios mean more than the rates. Sections (``--only`` picks some):
     ``s3`` a robot leaves every 10 steps and a trial lasts at most 600, so of
     100 robots at most 60 are ever on the field (``fast.on_field``); the row
     "100 robots on the field" releases one every 5 steps, so all 100 can be,
-    and runs in the general loop.
+    and runs in the event loop with sets of robots in two words (up to 128
+    robots; the general loop beyond).
 
 Run::
 

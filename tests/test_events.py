@@ -245,12 +245,15 @@ def test_a_user_rule_out_of_range_is_an_error(kernels_used):
         wb.rules.unregister("test-events-far")
 
 
-def test_the_loop_refuses_points_beyond_its_limits():
-    assert _events.supports(64, 64) and _events.supports(10, 1000) and not _events.supports(65, 10)
-    run, loop = _compile.entry_point("events", _rules.RULE_RANDOM, False)
+@pytest.mark.parametrize("pair", [False, True])
+def test_the_loop_refuses_points_beyond_its_limits(pair):
+    assert _events.supports(128, 64) and _events.supports(10, 1000) and not _events.supports(129, 10)
+    assert not _events.pair(64) and _events.pair(65)
+    run, loop = _compile.entry_point("events", _rules.RULE_RANDOM, False, _compile.IDEAL, pair)
     kernel, mkernel = _compile.placeholders()
     out = np.zeros(1, np.int64)
-    for robots, units in ((65, np.ones(5)), (10, np.ones(0))):
+    # sets of robots in one word hold 64 of them, in two 128
+    for robots, units in ((129 if pair else 65, np.ones(5)), (10, np.ones(0))):
         status = run(loop, _rules.RULE_RANDOM, kernel, mkernel, np.zeros(0), 1, units, False, np.uint64(1), 0, 1,
                      robots, 3, 3, 2, 3, 150, 3, 10, 600, 1.0, 180.0, False, False, out, out.copy(),
                      np.zeros(1), np.empty(0, np.uint64), np.zeros(2, np.int64), fast._IDEAL)
@@ -320,10 +323,14 @@ def test_the_adaptive_rules_agree_with_the_general_loop(rule, monkeypatch, kerne
     assert kernels_used == [("events", _rules.RULE_ADAPTIVE, False), ("general", -1, False)]
 
 
-def test_memory_rules_beyond_64_robots_run_in_the_general_loop(kernels_used):
+def test_memory_rules_beyond_64_robots_run_in_the_event_loop_with_pairs(kernels_used):
+    """Sets of robots in two words (engines/_robots.py) up to 128 on the field; the general loop beyond."""
     p = wb.load_scenario("s3").params(rule="rvb-wait", robots=65, time_limit=120, release_interval=1)
     _twin(p, 2, 3)
-    assert kernels_used == [("general", -1, False)]
+    _twin(p.replace(robots=128, reset_wait=True, capacity=9), 3, 4)
+    _twin(p.replace(robots=129, release_interval=0), 2, 3)
+    code = _rules.RULE_ADAPTIVE
+    assert kernels_used == [("events", code, False, "pair")] * 2 + [("general", -1, False)]
 
 
 def test_more_than_64_objects_run_in_the_event_loop_with_wide_sets(kernels_used):

@@ -23,7 +23,7 @@ from numba import config as numba_config, njit
 
 import weaverbots as wb
 from weaverbots import rng as pyrng
-from weaverbots.engines import _compile, _events, _steps, fast, reference
+from weaverbots.engines import _compile, _events, _rules, _steps, fast, reference
 from weaverbots.engines.fast import (
     ReferenceFallbackWarning, below, kernel_rule, next_double, next_u64,
 )
@@ -122,24 +122,25 @@ def _assert_same(a: wb.TrialBatch, b: wb.TrialBatch, what) -> None:
 
 def general_kernel():
     """Within this context the fast engine runs every point on the general loop
-    (engines/_general.py), which it otherwise keeps for more than 64 robots."""
+    (engines/_general.py), which it otherwise keeps for more than 128 robots on the field."""
     return mock.patch.object(_events, "supports", lambda robots, n_objects: False)
 
 
 @contextlib.contextmanager
 def loops_run():
-    """The compiled loops the fast engine runs in this context, one ``(loop, rule code, wide)`` a call.
+    """The compiled loops the fast engine runs in this context, one ``(loop, rule code, wide)`` a call
+    (``(loop, rule code, wide, "pair")`` for the event loop with sets of robots in two words).
 
     A loop that refuses its point (``STATUS_UNSUPPORTED``) fails the test.
     """
     original = _compile.entry_point
     used = []
 
-    def spy(loop, code, wide, imperfect=False):
-        run, trials = original(loop, code, wide, imperfect)
+    def spy(loop, code, wide, imperfect=False, pair=False):
+        run, trials = original(loop, code, wide, imperfect, pair)
 
         def checked(*args):
-            used.append((loop, code, wide))
+            used.append((loop, code, wide, "pair") if pair else (loop, code, wide))
             status = run(*args)
             assert status != _steps.STATUS_UNSUPPORTED
             return status
@@ -153,7 +154,7 @@ def loops_run():
 def twin(p: wb.Params, trials: int, seed: int = 0, first: int = 0, what=None) -> wb.TrialBatch:
     """Run both engines; assert identical outcomes and draws, trial for trial.
 
-    The fast engine runs twice, as dispatched (the event loop up to 64 robots)
+    The fast engine runs twice, as dispatched (the event loop up to 128 robots on the field)
     and on the general loop, so both of its loops are compared, and each time
     the loop that ran is checked. Equal draw counts catch wrong dynamics that
     do not change an outcome (a failing trial that should have failed
@@ -167,8 +168,10 @@ def twin(p: wb.Params, trials: int, seed: int = 0, first: int = 0, what=None) ->
         fast_draws = np.zeros(trials, dtype=np.uint64)
         with general_kernel() if kernel == "general" else contextlib.nullcontext(), loops_run() as used:
             got = fast.run_trials(p, trials, seed, first, out_draws=fast_draws)
-        loop = "events" if kernel == "dispatched" and fast.on_field(p) <= 64 else "general"
+        loop = "events" if kernel == "dispatched" and fast.on_field(p) <= 128 else "general"
+        pair = loop == "events" and fast.on_field(p) > 64  # (sets of robots in two words)
         assert [u[0] for u in used] == [loop] and used[0][2] == (p.n_objects > 64), (kernel, used, what)
+        assert (used[0][3:] == ("pair",)) == pair, (kernel, used, what)
         _assert_same(got, b, (kernel, what))
         np.testing.assert_array_equal(fast_draws, ref_draws, err_msg=f"draws of {kernel}, {what}")
         if a is None:
@@ -256,7 +259,8 @@ def test_event_queue_boundaries(changes):
     {"robots": 70, "n0": 4, "capacity": 4, "w_time": 10, "release_interval": 3},
 ])
 def test_long_trials_of_large_swarms(rule, changes):
-    """More than 64 robots on the field (the general loop) over long trials."""
+    """More than 64 robots on the field (the event loop's sets of robots in two words, and the general
+    loop) over long trials."""
     p = wb.load_scenario("s2").params(rule=rule, **changes)
     assert fast.on_field(p) == p.robots
     twin(p, 2, 1, what=(rule, changes))
@@ -279,7 +283,8 @@ def test_robots_never_released_take_no_part():
         twin(p.replace(**changes), 6, 4, what=changes)
     with loops_run() as used:
         fast.run_trials(p.replace(fail_rate=1e-3), 1, 0)
-    assert [u[0] for u in used] == ["general"]
+        fast.run_trials(p.replace(fail_rate=1e-3, robots=129), 1, 0)
+    assert used == [("events", _rules.RULE_RVB, False, "pair"), ("general", -1, False)]
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)

@@ -87,23 +87,28 @@ def test_bad_values_are_refused_naming_field_value_and_what_is_allowed(name, val
 
 def test_a_point_runs_in_the_loop_its_imperfections_need():
     """The event loop of a robot's senses alone holds no code of the breakdowns and the leaf's turn (which
-    its every step would visit); a point with either takes the loop with all of them; beyond 64 robots,
-    the general loop has one form for every imperfection."""
+    its every step would visit); a point with either takes the loop with all of them; beyond 64 robots on
+    the field, the event loop's sets of robots take two words, and beyond 128 the general loop has one form
+    for every imperfection."""
     from weaverbots.engines import _compile, fast
 
     p = S1.params(rule="rvb", robots=12)
-    assert fast._loop_key(p, 3) == ("events", 3, False, _compile.IDEAL)
+    assert fast._loop_key(p, 3) == ("events", 3, False, _compile.IDEAL, False)
     for kw in (dict(sense_noise=0.1), dict(sense_step=1.0), dict(sense_threshold=2.0), dict(sense_range=90.0),
                dict(heading_noise=5.0), dict(rng_bits=4), dict(rng_bias=0.5)):
-        assert fast._loop_key(p.replace(**kw), 3) == ("events", 3, False, _compile.SENSES), kw
+        assert fast._loop_key(p.replace(**kw), 3) == ("events", 3, False, _compile.SENSES, False), kw
     for kw in (dict(fail_rate=1e-3), dict(fail_rate=1e-3, fail_mode="leave"), dict(reshuffle_at=100),
                dict(reshuffle_at=100, rng_bits=4)):
-        assert fast._loop_key(p.replace(**kw), 3) == ("events", 3, False, _compile.ANY), kw
+        assert fast._loop_key(p.replace(**kw), 3) == ("events", 3, False, _compile.ANY, False), kw
     crowd = p.replace(robots=100, release_interval=1)  # 100 robots on the field
-    assert fast._loop_key(crowd.replace(rng_bits=4), 3) == ("general", -1, False, _compile.ANY)
-    assert fast._loop_key(crowd, 3) == ("general", -1, False, _compile.IDEAL)
+    assert fast._loop_key(crowd.replace(rng_bits=4), 3) == ("events", 3, False, _compile.SENSES, True)
+    assert fast._loop_key(crowd, 3) == ("events", 3, False, _compile.IDEAL, True)
+    crowd = crowd.replace(robots=129)
+    assert fast._loop_key(crowd.replace(rng_bits=4), 3) == ("general", -1, False, _compile.ANY, False)
+    assert fast._loop_key(crowd, 3) == ("general", -1, False, _compile.IDEAL, False)
     assert [_compile.cache_name("events", 3, False, k) for k in (0, 1, 2)] == [
         "run_events.c3.one.ideal", "run_events.c3.one.senses", "run_events.c3.one.imperfect"]
+    assert _compile.cache_name("events", 3, False, 0, True) == "run_events.c3.one.ideal.pair"
 
 
 def test_a_fail_mode_without_breakdowns_is_refused():

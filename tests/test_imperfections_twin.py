@@ -75,8 +75,12 @@ def test_random_configurations_with_every_imperfection_are_twins(seed):
 @pytest.mark.parametrize("sets", [dict(sense_noise=0.3, sense_range=90.0), dict(rng_bits=4, heading_noise=10.0),
                                   dict(fail_rate=0.003, fail_mode="leave", reshuffle_at=150)])
 def test_a_swarm_beyond_64_robots_with_imperfections_is_a_twin(sets):
+    """70 robots on the field: the event loop with sets of robots in two words (engines/_robots.py)."""
     p = SCENARIOS["s3"].params(rule="rvb", robots=70, time_limit=300, release_interval=2, **sets)
-    assert fast.run_trials(p, 8, seed=3).equals(reference.run_trials(p, 8, seed=3))
+    assert fast._loop_key(p, 3)[0] == "events" and fast._loop_key(p, 3)[4]
+    da, db = np.zeros(8, np.uint64), np.zeros(8, np.uint64)
+    assert fast.run_trials(p, 8, seed=3, out_draws=da).equals(reference.run_trials(p, 8, seed=3, out_draws=db))
+    np.testing.assert_array_equal(da, db)
 
 
 def test_a_users_kernel_rule_gets_the_perceived_values_and_the_turning_error_in_both_engines():

@@ -69,7 +69,7 @@ from ._steps import MEMORY, OBJECTS, STATUS_UNSUPPORTED, memory_arrays, object_a
 #: the loops, their pieces, and the modules whose constants they hold.
 SOURCES = ("engines/_compile.py", "engines/_inlining.py", "engines/_events.py", "engines/_general.py", "engines/_steps.py",
            "engines/_rules.py", "engines/_adaptive.py", "engines/_imperfect.py", "engines/_draws.py", "engines/_jit.py",
-           "engines/_sets.py", "rng.py", "rules/memory.py", "rules/adaptive.py")
+           "engines/_sets.py", "engines/_robots.py", "rng.py", "rules/memory.py", "rules/adaptive.py")
 
 KERNEL_SIGNATURE_TEXT = ("kernel(values: float64[::1], state: uint64[::1], alpha: float64, "
                          "ke_base: float64, rvb_on_equal: bool) -> int64")
@@ -180,7 +180,7 @@ def imperfection_kind(params) -> int:
     return ANY if params.fail_rate > 0.0 or params.reshuffle_at > 0 else SENSES
 
 
-def entry_point(loop: str, code: int, wide: bool, imperfect: int = IDEAL):
+def entry_point(loop: str, code: int, wide: bool, imperfect: int = IDEAL, pair: bool = False):
     """``(run, trials)``: the entry of ``loop`` (``"events"``, ``"general"``) and its compiled loop for rule ``code``.
 
     Both are built, or loaded from the disk cache, on first call. ``code`` -1
@@ -188,13 +188,15 @@ def entry_point(loop: str, code: int, wide: bool, imperfect: int = IDEAL):
     a user's rule (:data:`USER_CODES`) takes its own, in both loops.
     ``imperfect``: the loop with the robots' imperfections (``engines/_imperfect.py``) of that
     kind (:func:`imperfection_kind`), compiled apart, so that the ideal loop holds none of their code.
+    ``pair`` (the event loop only): sets of robots in two words, for more than 64 robots on the field.
     Call ``run(trials, rule, ...)`` with exactly :func:`entry_signature`'s types.
     """
-    pair = _compiled.get((loop, code, wide, imperfect))
-    if pair is None:
+    key = (loop, code, wide, imperfect, pair)
+    found = _compiled.get(key)
+    if found is None:
         with _lock:
-            pair = _compiled.get((loop, code, wide, imperfect))
-            if pair is None:
+            found = _compiled.get(key)
+            if found is None:
                 run = _compiled.get(loop)
                 if run is None:
                     run = _entry((_KIND[loop], digest()))
@@ -203,13 +205,13 @@ def entry_point(loop: str, code: int, wide: bool, imperfect: int = IDEAL):
                                     pipeline_class=PrunedInlining)(run)
                         run = disp.overloads[disp.signatures[0]].entry_point
                     _compiled[loop] = run
-                pair = _compiled[(loop, code, wide, imperfect)] = (run, _loop(loop, code, wide, imperfect))
-    return pair
+                found = _compiled[key] = (run, _loop(loop, code, wide, imperfect, pair))
+    return found
 
 
-def _loop(loop: str, code: int, wide: bool, imperfect: int):
+def _loop(loop: str, code: int, wide: bool, imperfect: int, pair: bool = False):
     """The compiled loop of one specialisation (:func:`entry_point`), built or loaded from the disk cache."""
-    trials = _specialised(loop, code, wide, imperfect)
+    trials = _specialised(loop, code, wide, imperfect, pair)
     if _numba_config.DISABLE_JIT:  # the loops run as Python (coverage)
         return trials
     options = dict(cache=True, error_model="numpy", _nrt=False, pipeline_class=PrunedInlining)
@@ -227,30 +229,31 @@ def _loop(loop: str, code: int, wide: bool, imperfect: int):
     return cfunc(loop_signature(loop), nopython=True, **options)(trials)
 
 
-def cache_name(loop: str, code: int, wide: bool, imperfect: int) -> str:
-    """The name a specialisation is cached under (its own index file), e.g. ``run_events.c3.one.ideal``."""
-    return f"run_{loop}.c{code}.{'wide' if wide else 'one'}.{_KIND_NAMES[int(imperfect)]}"
+def cache_name(loop: str, code: int, wide: bool, imperfect: int, pair: bool = False) -> str:
+    """The name a specialisation is cached under (its own index file), e.g. ``run_events.c3.one.ideal``
+    (``run_events.c3.one.ideal.pair`` with sets of robots in two words)."""
+    return f"run_{loop}.c{code}.{'wide' if wide else 'one'}.{_KIND_NAMES[int(imperfect)]}{'.pair' if pair else ''}"
 
 
-def _specialised(loop: str, code: int, wide: bool, imperfect: int):
+def _specialised(loop: str, code: int, wide: bool, imperfect: int, pair: bool = False):
     """The Python function of one specialisation, named for its own cache entry."""
-    trials = LOOPS[loop].specialise((code, bool(wide), digest(), int(imperfect)))
-    trials.__qualname__ = f"{trials.__qualname__}.{cache_name(loop, code, wide, imperfect)}"
+    trials = LOOPS[loop].specialise((code, bool(wide), digest(), int(imperfect), bool(pair)))
+    trials.__qualname__ = f"{trials.__qualname__}.{cache_name(loop, code, wide, imperfect, pair)}"
     return trials
 
 
-def on_disk(loop: str, code: int, wide: bool, imperfect: int) -> bool:
+def on_disk(loop: str, code: int, wide: bool, imperfect: int, pair: bool = False) -> bool:
     """Whether the specialisation's cache index is on disk (so that loading it costs no compile)."""
     from numba.core.caching import FunctionCache
 
     try:
-        return os.path.exists(FunctionCache(_specialised(loop, code, wide, imperfect))._cache_file._index_path)
+        return os.path.exists(FunctionCache(_specialised(loop, code, wide, imperfect, pair))._cache_file._index_path)
     except Exception:  # no cache folder Numba can use: nothing to prepare
         return True
 
 
 def prepare(keys, workers: int) -> None:
-    """Compile the specialisations ``keys`` (``(loop, code, wide, imperfect)``) on ``workers`` cores at once.
+    """Compile the specialisations ``keys`` (``(loop, code, wide, imperfect, pair)``) on ``workers`` cores at once.
 
     Only those neither loaded nor on disk, and only when there are two or
     more of them: this process compiles its share, ``min(workers, cold) - 1``
@@ -306,8 +309,8 @@ _HELPER = "import sys; from weaverbots.engines import _compile; sys.exit(_compil
 
 def _helper(argv) -> int:
     """A helper of :func:`prepare`: compile the specialisations in ``argv[0]`` (JSON) into the cache."""
-    for loop, code, wide, imperfect in json.loads(argv[0]):
-        _loop(str(loop), int(code), bool(wide), int(imperfect))  # (the entry: compiled by the caller)
+    for loop, code, wide, imperfect, pair in json.loads(argv[0]):
+        _loop(str(loop), int(code), bool(wide), int(imperfect), bool(pair))  # (the entry: compiled by the caller)
     return 0
 
 

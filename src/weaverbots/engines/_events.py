@@ -1,10 +1,11 @@
-"""The trial loop, event by event: every point of at most 64 robots (the fast engine's main path).
+"""The trial loop, event by event: every point of at most 128 robots (the fast engine's main path).
 
 The loop visits only the steps in which ``N`` changes and takes each
 transition through the step schema's pieces (:mod:`._steps`), so it holds
 nothing of the model but *when* things happen. With fixed state durations
 each kind of event is a first-in-first-out queue of ``(step, robots)``, the
-robots of an entry a ``uint64`` bit mask (one bit per robot, hence the 64):
+robots of an entry a bit mask: one ``uint64`` up to 64 robots, a pair of
+words up to 128, a constant of each compiled loop (:mod:`._robots`):
 
 * **decisions** (S -> F): pushed at a give-up or a turn-back for
   ``t + b_time + s_time``. The return from B (B -> S) changes nothing any
@@ -25,10 +26,10 @@ the next (``reset_wait`` sets a waiter's step again and the earliest is found
 anew), and its robots hear their events where the reference has them.
 
 Entries of one queue are pushed in step order, each holds at least one robot
-when pushed and a robot is in at most one entry, so a queue holds at most 64
-entries (with ``reset_wait``, entries the resets emptied stay in the give-up
+when pushed and a robot is in at most one entry, so a queue holds at most as
+many entries as robots (with ``reset_wait``, entries the resets emptied stay in the give-up
 queue, but each entry there is a join within the last ``w_time`` steps, and a
-robot joins at most once in ``w_time`` steps): a ring of 128 holds them and
+robot joins at most once in ``w_time`` steps): a ring of 256 holds them and
 the slot past the tail, which holds ``BIG``, so that the head of an empty
 queue reads as no step at all. The next step that changes ``N`` is the smaller head of
 arrivals and give-ups. The decisions due up to it are taken lazily, just
@@ -42,7 +43,7 @@ The completion test runs after arrivals only, at the objects joined.
 
 Conventions: integers are ``int64``; bit-mask arithmetic is ``uint64``
 throughout, every constant written as ``np.uint64(...)`` so that no operand is
-promoted to ``float64``.
+promoted to ``float64``; sets of robots go through :mod:`._robots`' pieces.
 """
 
 from __future__ import annotations
@@ -55,21 +56,24 @@ from ._jit import inline
 from ._imperfect import (breakdowns, broken_by, complete_any, decide as decide_imperfect, imperfections, no_look,
                           seen_snapshot, turn_leaf)
 from ._rules import RULE_ADAPTIVE, RULE_USER, fixed_choice, heading_margin
+from ._robots import MAX_ROBOTS, bit, has, load, meet, minus, none, pop, some, store, union
 from ._sets import lowest, n_words, word
 from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, complete,
                      decide, drew, finish_trial, first_decisions, largest, leave, memory_event, memory_join,
                      memory_others_join, memory_start, snapshot, start_trial)
 
-#: Largest swarm (one bit per robot in a ``uint64``).
-MAX_ROBOTS = 64
-
-_RING = 128  # entries per queue (more than 64 robots can ever fill)
+_RING = 256  # entries per queue (more than 128 robots can ever fill)
 _ZERO, _ONE = np.uint64(0), np.uint64(1)
 
 
 def supports(robots: int, n_objects: int) -> bool:
     """Whether this loop runs a point of this size (:mod:`.fast` dispatches on it)."""
     return robots <= MAX_ROBOTS and n_objects >= 1
+
+
+def pair(robots: int) -> bool:
+    """Whether ``robots`` on the field need sets of two words (:mod:`._robots`): the loop's ``pair``."""
+    return robots > 64
 
 
 # -- the first-in-first-out queues of (step, robots) --------------------------------
@@ -83,50 +87,44 @@ def _step_at(q_t, head):
 
 
 @inline
-def _push(q_t, q_m, tail, step, robots):
+def _push(q_t, q_m, tail, step, robots, pair):
     """Append ``(step, robots)`` and the ``BIG`` past it; the new tail."""
     q_t[tail & (_RING - 1)] = step
-    q_m[tail & (_RING - 1)] = robots
+    store(q_m, tail & (_RING - 1), robots, pair)
     q_t[(tail + 1) & (_RING - 1)] = BIG
     return tail + 1
 
 
-@inline
-def _bit(i):
-    return _ONE << np.uint64(i)
-
-
 # -- the give-ups of robots whose rule sets their wait ---------------------------------
-# At most 64 robots wait: one pass over their mask at each give-up step (it takes those
+# At most 128 robots wait: one pass over their mask at each give-up step (it takes those
 # due and finds the next) costs less than a binary heap's sifts at every join and
 # give-up, whose branches on the keys predict badly (the wait rules ran 1.2x as fast).
 
 
 @inline
-def _take_due(gs, wm, t):
+def _take_due(gs, wm, t, pair):
     """The waiting robots of ``wm`` whose give-up is at step ``t``, taken out:
     ``(their mask, the robots still waiting, the earliest give-up among those)``.
 
     With ``t`` -1 (no robot's step) it takes none and finds the earliest of all.
     """
-    m = _ZERO
+    m = none(pair)
     nxt = BIG
     x = wm
-    while x != _ZERO:
-        r = lowest(x)
-        x &= x - _ONE
+    while some(x, pair):
+        r, x = pop(x, pair)
         if gs[r] == t:
-            m |= _bit(r)
+            m = union(m, bit(r, pair), pair)
         elif gs[r] < nxt:
             nxt = gs[r]
-    return m, wm & ~m, nxt
+    return m, minus(wm, m, pair), nxt
 
 
 # -- the imperfections' events ----------------------------------------------------------
 
 
 @inline
-def _visit(x, turn, after, broken, s, best, units, umax, words, wide, fail):
+def _visit(x, turn, after, broken, s, best, units, umax, words, wide, fail, pair):
     """At a visited step ``x``: the leaf turned if ``x`` is its step (``turn``), and the robots broken
     down by ``x`` once a breakdown step (``after``) is passed.
 
@@ -138,7 +136,7 @@ def _visit(x, turn, after, broken, s, best, units, umax, words, wide, fail):
         turn = BIG
         now = True
     if x >= after:
-        broken, after = broken_by(fail, x)
+        broken, after = broken_by(fail, x, pair)
     return now, turn, after, broken, s, best
 
 
@@ -158,41 +156,44 @@ def own_arrays(n, robots, release_interval, s_time, time_limit):
     Each robot's chosen object; for a rule with memory, its give-up step while
     it waits; the decision, arrival and give-up queues; the robots in W at
     each object; the robots' first decisions; the heading each came back from
-    and its breakdown step.
+    and its breakdown step. A set of robots takes two slots, whichever form
+    the loop keeps it in (:mod:`._robots`).
     """
     return (np.zeros(MAX_ROBOTS, np.int64), np.zeros(MAX_ROBOTS, np.int64), np.empty(_RING, np.int64),
-            np.empty(_RING, np.uint64), np.empty(_RING, np.int64), np.empty(_RING, np.uint64),
-            np.empty(_RING, np.int64), np.empty(_RING, np.uint64), np.zeros(n, np.uint64),
+            np.empty(2 * _RING, np.uint64), np.empty(_RING, np.int64), np.empty(2 * _RING, np.uint64),
+            np.empty(_RING, np.int64), np.empty(2 * _RING, np.uint64), np.zeros(2 * n, np.uint64),
             first_decisions(robots, release_interval, s_time, time_limit), np.empty(MAX_ROBOTS, np.float64),
             np.empty(min(robots, MAX_ROBOTS), np.int64))
 
 
 @inline
-def _join(r, g, capacity, occ, lifted, n_lifted, joined, back, joined_r, waiting, track_waiting, wide):
+def _join(r, g, capacity, occ, lifted, n_lifted, joined, back, joined_r, waiting, track_waiting, wide, pair):
     """Robot ``r`` arrives at ``g``: :func:`._steps.arrive`, and the loop's own sets of robots.
 
     Returns ``(whether it joined, lifted, n_lifted, joined, back, joined_r)``:
     a robot turned back at a full object goes into ``back`` (its next
     decision), one that joined into ``joined_r`` and ``waiting[g]``.
     """
-    bit = _bit(r)
+    b = bit(r, pair)
     ok, lifted, n_lifted, joined = arrive(g, capacity, occ, lifted, n_lifted, joined, wide)
     if ok:
-        joined_r |= bit
+        joined_r = union(joined_r, b, pair)
         if track_waiting:
-            waiting[g] |= bit
+            store(waiting, g, union(load(waiting, g, pair), b, pair), pair)
     else:
-        back |= bit
+        back = union(back, b, pair)
     return ok, lifted, n_lifted, joined, back, joined_r
 
 
 def specialise(key):
-    """The loop for ``key = (rule code, wide, digest)``: the rule and the sets' form are constants of its code.
+    """The loop for ``key = (rule code, wide, digest, imperfect, pair)``: the rule and the sets' forms are
+    constants of its code.
 
     One compiled function per rule (:mod:`._compile` builds and caches it), so
     that the generated code holds only that rule's decision and, for a rule
     without memory, none of the memory's bookkeeping; ``wide`` says whether
-    sets of objects take more than one word (:mod:`._sets`). It allocates
+    sets of objects take more than one word (:mod:`._sets`), ``pair`` whether
+    sets of robots take two (:mod:`._robots`). It allocates
     nothing: its entry (:mod:`._compile`) hands it its work arrays.
     """
     # Plain constants of the closure: Numba drops the branches they rule out
@@ -202,6 +203,7 @@ def specialise(key):
     WIDE = key[1]
     IMPERFECT = key[3] != 0  # the point has a robot's imperfections (engines/_imperfect.py); else none of their code
     BREAKS = key[3] == 2  # and breakdowns or the leaf's turn (_compile.ANY); else none of their code
+    PAIR = key[4]  # sets of robots in two words (more than 64 robots)
 
     def run_events(rule, kernel, mkernel, rparams, base_units, shuffled, pseed, first, count,
                    robots, n0, capacity, s_time, f_time, w_time, b_time, time_limit,
@@ -211,6 +213,7 @@ def specialise(key):
         code = CODE
         mem = MEM
         wide = WIDE
+        pair = PAIR
         n = base_units.size
         units, occ, words, snap, values, wrap, rng = objects
         memory, wait, sensed, arrivals, scratch, no_values = mem_arrays
@@ -234,29 +237,29 @@ def specialise(key):
             leaves = False
             shuffle_at = BIG
         seen = no_look(n)
-        if robots > MAX_ROBOTS or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
+        if robots > (MAX_ROBOTS if pair else 64) or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
 
         for k in range(count):
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
                                                               shuffled, shuffle_at < BIG, occ, words, wide)
             if track_waiting:
-                for i in range(n):
+                for i in range(2 * n if pair else n):
                     waiting[i] = _ZERO
             if mem:
                 memory_start(code, memory, wait, sensed, arrivals, w_time, mkernel, rparams, scratch, no_values)
             # broken: the robots broken down by the last step visited; after: the next breakdown (BIG:
             # none); inw: with fail_mode leave, the robots in W (a breakdown there empties a place)
-            broken = _ZERO
+            broken = none(pair)
             after = BIG
-            inw = _ZERO
+            inw = none(pair)
             if IMPERFECT:
                 for r in range(robots):
                     came[r] = -1.0
             if BREAKS:
                 if rate_log < 0.0:  # each robot's breakdown step, before step 0
                     s = breakdowns(fail, rel, s_time, time_limit, rate_log, s)
-                    broken, after = broken_by(fail, -1)
+                    broken, after = broken_by(fail, -1, pair)
             turn = shuffle_at  # the reshuffle still to come (BIG: none)
             turned = False  # the leaf was turned in the step being visited
             n_lifted = 0
@@ -265,7 +268,7 @@ def specialise(key):
             fixed = -1  # the summary's decision, where it draws nothing (_rules.fixed_choice)
             dh = dt = ah = at = gh = gt = 0
             d_t[0] = a_t[0] = g_t[0] = BIG  # the queues are empty
-            wm = _ZERO  # a rule with memory: the robots waiting to give up, each at gs[r]
+            wm = none(pair)  # a rule with memory: the robots waiting to give up, each at gs[r]
             gnext = BIG  # the earliest of their give-ups
             nrel = 0
             res_t = -1
@@ -276,7 +279,8 @@ def specialise(key):
                 if mem:
                     gstep = gnext
                 else:
-                    while reset_wait and gh != gt and g_m[gh & ring] == _ZERO:  # emptied by resets
+                    # (entries emptied by resets)
+                    while reset_wait and gh != gt and not some(load(g_m, gh & ring, pair), pair):
                         gh += 1
                     gstep = _step_at(g_t, gh)
                 t = min(_step_at(a_t, ah), gstep)
@@ -292,22 +296,22 @@ def specialise(key):
                     dstep = min(rel[nrel], head)
                     if dstep > t or dstep >= time_limit:
                         break
-                    m = _ZERO
+                    m = none(pair)
                     if head == dstep:
-                        m = d_m[dh & ring]
+                        m = load(d_m, dh & ring, pair)
                         dh += 1
                     while rel[nrel] == dstep:
-                        m |= _bit(nrel)
+                        m = union(m, bit(nrel, pair), pair)
                         nrel += 1
                     if BREAKS:  # the leaf is turned before the step's decisions
                         now, turn, after, broken, s, best = _visit(dstep, turn, after, broken, s, best, units,
-                                                                   umax, words, wide, fail)
+                                                                   umax, words, wide, fail, pair)
                         dirty |= now
                         turned |= now
-                        m &= ~broken  # a broken robot decides nothing
-                        if m == _ZERO:
+                        m = minus(m, broken, pair)  # a broken robot decides nothing
+                        if not some(m, pair):
                             continue
-                    at = _push(a_t, a_m, at, dstep + f_time, m)
+                    at = _push(a_t, a_m, at, dstep + f_time, m, pair)
                     t = min(t, dstep + f_time)
                     if dirty:
                         if not perceives:
@@ -318,12 +322,11 @@ def specialise(key):
                             seen = seen_snapshot(units, occ, lifted, wide, snap, imp, alpha, ke_base)
                         dirty = False
                     if fixed >= 0:  # every decision takes this object, drawing nothing
-                        while m != _ZERO:
-                            tgt[lowest(m)] = fixed
-                            m &= m - _ONE
-                    while m != _ZERO:
-                        r = lowest(m)
-                        m &= m - _ONE
+                        while some(m, pair):
+                            r, m = pop(m, pair)
+                            tgt[r] = fixed
+                    while some(m, pair):
+                        r, m = pop(m, pair)
                         if perceives:  # through the robot's sensor, timer and body
                             s, g = decide_imperfect(code, dstep, r, s, units, occ, lifted, wide, snap, seen, values,
                                                     came, memory, rng, kernel, mkernel, rparams, alpha, ke_base,
@@ -340,100 +343,96 @@ def specialise(key):
                     break
 
                 # the step t: arrivals and give-ups (and breakdowns in W), robots in index order
-                am = _ZERO
+                am = none(pair)
                 if _step_at(a_t, ah) == t:
-                    am = a_m[ah & ring]
+                    am = load(a_m, ah & ring, pair)
                     ah += 1
-                gm = _ZERO
+                gm = none(pair)
                 if mem:
                     if gnext == t:
-                        gm, wm, gnext = _take_due(gs, wm, t)
+                        gm, wm, gnext = _take_due(gs, wm, t, pair)
                 elif gstep == t:
-                    gm = g_m[gh & ring]
+                    gm = load(g_m, gh & ring, pair)
                     gh += 1
-                fm = _ZERO  # the robots in W that break down now and leave (fail_mode leave)
+                fm = none(pair)  # the robots in W that break down now and leave (fail_mode leave)
                 if BREAKS:  # no decision in this step: the leaf is turned now
                     now, turn, after, broken, s, best = _visit(t, turn, after, broken, s, best, units, umax,
-                                                               words, wide, fail)
+                                                               words, wide, fail, pair)
                     dirty |= now
                     turned |= now
-                    am &= ~broken  # broken on the way: it never arrives
-                    gm &= ~broken  # stop: it holds its object for ever; leave: it left (or leaves now)
+                    am = minus(am, broken, pair)  # broken on the way: it never arrives
+                    gm = minus(gm, broken, pair)  # stop: it holds its object for ever; leave: it left (or now)
                     if leaves:
-                        fm = inw & broken
-                        inw &= ~fm
+                        fm = meet(inw, broken, pair)
+                        inw = minus(inw, fm, pair)
                 back = gm
-                gm |= fm
-                joined_r = _ZERO
-                if mem or (capacity > 0 and am != _ZERO and gm != _ZERO):
+                gm = union(gm, fm, pair)
+                joined_r = none(pair)
+                if mem or (capacity > 0 and some(am, pair) and some(gm, pair)):
                     # interleaved: a lower-indexed give-up frees room for an arrival,
                     # and a rule's events see the robots before them in the step
-                    x = am | gm
-                    while x != _ZERO:
-                        r = lowest(x)
-                        x &= x - _ONE
+                    x = union(am, gm, pair)
+                    while some(x, pair):
+                        r, x = pop(x, pair)
                         g = tgt[r]
-                        if (gm & _bit(r)) != _ZERO:
-                            if mem and (fm & _bit(r)) == _ZERO:  # it senses its object with itself still there
+                        if has(gm, r, pair):
+                            if mem and not has(fm, r, pair):  # it senses its object with itself still there
                                 memory_event(code, EV_GIVE_UP, r, t, occ[g], memory, mkernel, rparams, scratch,
                                              no_values)
                             lifted, n_lifted = leave(g, occ, lifted, n_lifted, wide)
                             if track_waiting:
-                                waiting[g] &= ~_bit(r)
+                                store(waiting, g, minus(load(waiting, g, pair), bit(r, pair), pair), pair)
                             continue
                         ok, lifted, n_lifted, joined, back, joined_r = _join(
                             r, g, capacity, occ, lifted, n_lifted, joined, back, joined_r, waiting,
-                            track_waiting, wide)
+                            track_waiting, wide, pair)
                         if mem and not ok:
                             memory_event(code, EV_FULL, r, t, 0, memory, mkernel, rparams, scratch, no_values)
                         elif mem:
                             memory_join(code, r, g, t, occ, memory, wait, sensed, arrivals, w_time, time_limit,
                                         mkernel, rparams, scratch, no_values)
                             gs[r] = t + wait[r]
-                            wm |= _bit(r)
+                            wm = union(wm, bit(r, pair), pair)
                             gnext = min(gnext, gs[r])
                 else:  # the give-ups, then the arrivals: the same outcome, fewer branches
                     x = gm
-                    while x != _ZERO:
-                        r = lowest(x)
-                        x &= x - _ONE
+                    while some(x, pair):
+                        r, x = pop(x, pair)
                         g = tgt[r]
                         lifted, n_lifted = leave(g, occ, lifted, n_lifted, wide)
                         if track_waiting:
-                            waiting[g] &= ~_bit(r)
+                            store(waiting, g, minus(load(waiting, g, pair), bit(r, pair), pair), pair)
                     x = am
-                    while x != _ZERO:
-                        r = lowest(x)
-                        x &= x - _ONE
+                    while some(x, pair):
+                        r, x = pop(x, pair)
                         ok, lifted, n_lifted, joined, back, joined_r = _join(
                             r, tgt[r], capacity, occ, lifted, n_lifted, joined, back, joined_r, waiting,
-                            track_waiting, wide)
-                if (gm | joined_r) != _ZERO:
+                            track_waiting, wide, pair)
+                if some(union(gm, joined_r, pair), pair):
                     dirty = True  # N changed
-                if back != _ZERO:
-                    dt = _push(d_t, d_m, dt, t + bs, back)
+                if some(back, pair):
+                    dt = _push(d_t, d_m, dt, t + bs, back, pair)
                 if leaves:
-                    inw = (inw & ~back) | joined_r
-                if joined_r == _ZERO and not (BREAKS and turned):  # (pruned to a constant when ideal)
+                    inw = union(minus(inw, back, pair), joined_r, pair)
+                if not some(joined_r, pair) and not (BREAKS and turned):  # (pruned to a constant when ideal)
                     continue
 
                 # after the step's arrivals: reset_wait, others_join, completion (and after the leaf's turn)
-                if joined_r != _ZERO:
+                if some(joined_r, pair):
                     wj = joined_r  # the robots waiting at an object joined now
                     if track_waiting:
                         for w in range(n_words(joined, wide)):
                             x = word(joined, w, wide)
                             while x != _ZERO:
-                                wj |= waiting[(w << 6) + lowest(x)]
+                                wj = union(wj, load(waiting, (w << 6) + lowest(x), pair), pair)
                                 x &= x - _ONE
                     if BREAKS:
-                        wj &= ~broken  # a broken robot hears nothing
+                        wj = minus(wj, broken, pair)  # a broken robot hears nothing
                     if mem:
                         raised = False
                         x = wj
-                        while x != _ZERO:
-                            r = lowest(x)
-                            x &= x - _ONE
+                        while some(x, pair):
+                            r, x = pop(x, pair)
                             g = tgt[r]
                             if reset_wait and gs[r] != t + wait[r]:  # restarts its wait: later
                                 gs[r] = t + wait[r]
@@ -441,14 +440,14 @@ def specialise(key):
                             memory_others_join(code, r, g, t, occ, memory, sensed, arrivals, mkernel, rparams,
                                                scratch, no_values)
                         if raised:  # the earliest give-up found anew
-                            gnext = _take_due(gs, wm, -1)[2]
+                            gnext = _take_due(gs, wm, -1, pair)[2]
                     else:
                         if reset_wait:  # the waiters leave their older entries for the newest
-                            moved = wj & ~joined_r
-                            if moved != _ZERO:
+                            moved = minus(wj, joined_r, pair)
+                            if some(moved, pair):
                                 for e in range(gh, gt):
-                                    g_m[e & ring] &= ~moved
-                        gt = _push(g_t, g_m, gt, t + w_time, wj)
+                                    store(g_m, e & ring, minus(load(g_m, e & ring, pair), moved, pair), pair)
+                        gt = _push(g_t, g_m, gt, t + w_time, wj, pair)
                 if BREAKS and turned:  # every best object is new: all are tested
                     res_t, res_at, joined = complete_any(t, best, occ, n0, words, wide)
                     turned = False

@@ -1,4 +1,4 @@
-"""The trial loop for any size: more than 64 robots (the event loop's masks hold 64).
+"""The trial loop for any size: more than 128 robots on the field (the event loop's masks hold 128).
 
 It takes every transition through the step schema's pieces (:mod:`._steps`),
 as :mod:`._events` does, and differs only in how it finds the robots due: each

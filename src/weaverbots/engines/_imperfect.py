@@ -22,7 +22,7 @@ import numpy as np
 from ..rng import TWO_M32, TWO_M53, TWO_PI
 from ..rules.adaptive import LAST_KE, STANDOUT
 from ..rules.memory import EV_CHOOSE
-from . import _adaptive
+from . import _adaptive, _robots
 from ._draws import mix64
 from ._jit import inline, leaf
 from ._rules import RULE_ADAPTIVE, RULE_RVB, RULE_USER
@@ -413,14 +413,14 @@ def breakdowns(fail, rel, s_time, time_limit, rate_log, s):
 
 
 @inline
-def broken_by(fail, x):
-    """The robots broken down by step ``x`` (``fail[r] <= x``) as a mask of at most 64, and the
-    first breakdown after ``x`` (``BIG``: none)."""
-    m = ZERO
+def broken_by(fail, x, pair):
+    """The robots broken down by step ``x`` (``fail[r] <= x``) as a set of robots (:mod:`._robots`,
+    two words if ``pair``), and the first breakdown after ``x`` (``BIG``: none)."""
+    m = _robots.none(pair)
     after = BIG
     for r in range(fail.size):
         if fail[r] <= x:
-            m |= ONE << np.uint64(r)
+            m = _robots.union(m, _robots.bit(r, pair), pair)
         elif fail[r] < after:
             after = fail[r]
     return m, after

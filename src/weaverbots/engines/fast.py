@@ -6,7 +6,7 @@ object and unit finished at), seed for seed: it runs the same step schema
 (Fig. 8, MODEL.md section 4) and consumes each trial's SplitMix64 stream in the
 reference's order, with the same ``uint64`` and ``float64`` arithmetic
 (:mod:`weaverbots.rng`, eqs. 3-5 of the paper). One trial loop does it for
-every rule: event by event up to 64 robots (:mod:`._events`), by a scan of
+every rule: event by event up to 128 robots (:mod:`._events`), by a scan of
 the robots' next steps beyond (:mod:`._general`), both through the step
 schema's pieces (:mod:`._steps`); ``docs/fast-engine.md`` tells how.
 
@@ -120,17 +120,20 @@ def on_field(params: Params) -> int:
     return min(params.robots, (params.time_limit - 1) // params.release_interval + 1)
 
 
-def _loop_key(params: Params, code: int) -> tuple[str, int, bool, int]:
-    """``(loop, code, wide, imperfect)``: the compiled loop that runs the point (:func:`._compile.entry_point`)."""
-    # up to 64 robots on the field: event by event; beyond, the scan (one loop for every rule)
+def _loop_key(params: Params, code: int) -> tuple[str, int, bool, int, bool]:
+    """``(loop, code, wide, imperfect, pair)``: the compiled loop that runs the point
+    (:func:`._compile.entry_point`)."""
+    # up to 128 robots on the field: event by event (sets of robots in two words beyond 64);
+    # beyond, the scan (one loop for every rule)
     wide = params.n_objects > 64  # sets of objects in more than one word (engines/_sets.py)
     # a point with imperfections runs in loops compiled with them (the ideal ones hold none of their code),
     # the event loop's without the breakdowns' and the leaf's code where neither is on
     imperfect = _compile.imperfection_kind(params)
-    if _events.supports(on_field(params), params.n_objects):
-        return "events", code, wide, imperfect
+    robots = on_field(params)
+    if _events.supports(robots, params.n_objects):
+        return "events", code, wide, imperfect, _events.pair(robots)
     general = _compile.ANY if imperfect else _compile.IDEAL  # (one loop: it visits every robot at each step)
-    return "general", code if code in _compile.USER_CODES else -1, wide, general
+    return "general", code if code in _compile.USER_CODES else -1, wide, general, False
 
 
 def prepare(points, workers: int) -> None:
