@@ -58,8 +58,8 @@ from ._imperfect import (breakdowns, broken_by, complete_any, decide as decide_i
 from ._rules import RULE_ADAPTIVE, RULE_USER, fixed_choice, heading_margin
 from ._robots import MAX_ROBOTS, bit, has, load, meet, minus, none, pop, some, store, union
 from ._sets import lowest, n_words, word
-from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, complete,
-                     decide, drew, finish_trial, first_decisions, largest, leave, memory_event, memory_join,
+from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, best_objects,
+                     complete, decide, drew, finish_trial, first_decisions, largest, leave, memory_event, memory_join,
                      memory_others_join, memory_start, snapshot, start_trial)
 
 _RING = 256  # entries per queue (more than 128 robots can ever fill)
@@ -240,9 +240,10 @@ def specialise(key):
         if robots > (MAX_ROBOTS if pair else 64) or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
 
+        best = best_objects(units, umax, words, wide)  # (found anew in a trial only where the layout moves)
         for k in range(count):
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
-                                                              shuffled, shuffle_at < BIG, occ, words, wide)
+                                                              shuffled, shuffle_at < BIG, occ, words, wide, best)
             if track_waiting:
                 for i in range(2 * n if pair else n):
                     waiting[i] = _ZERO

@@ -38,8 +38,8 @@ from ._rules import RULE_USER, heading_margin
 from ._imperfect import (breakdowns, complete_any, decide as decide_imperfect, imperfections, no_look,
                           seen_snapshot, turn_leaf)
 from ._sets import has
-from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, complete,
-                     decide, drew, finish_trial, first_decisions, largest, has_memory, leave, memory_event,
+from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, best_objects,
+                     complete, decide, drew, finish_trial, first_decisions, largest, has_memory, leave, memory_event,
                      memory_join, memory_others_join, memory_start, snapshot, start_trial)
 
 # Robot state codes (S/F/W/B of Fig. 7; robots not yet released are S robots
@@ -101,9 +101,10 @@ def specialise(key):
             shuffle_at = BIG
         seen = no_look(n)
 
+        best = best_objects(units, umax, words, wide)  # (found anew in a trial only where the layout moves)
         for k in range(count):
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
-                                                              shuffled, shuffle_at < BIG, occ, words, wide)
+                                                              shuffled, shuffle_at < BIG, occ, words, wide, best)
             if mem:
                 memory_start(code, memory, wait, sensed, arrivals, w_time, mkernel, rparams, scratch, no_values)
             for r in range(robots):

@@ -26,8 +26,8 @@ from . import _adaptive, _robots
 from ._draws import mix64
 from ._jit import inline, leaf
 from ._rules import RULE_ADAPTIVE, RULE_RVB, RULE_USER
-from ._sets import ONE, ZERO, add, empty, lowest, n_words, pop_lowest, word
-from ._steps import BIG
+from ._sets import ONE, ZERO, empty, lowest, n_words, pop_lowest, word
+from ._steps import BIG, best_objects
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M32 = np.uint64(0xFFFFFFFF)
@@ -372,11 +372,7 @@ def reshuffle(units, s):
 def turn_leaf(units, s, umax, words, wide):
     """The leaf turned at its step (:func:`reshuffle`) and the objects at ``umax`` anew: ``(state, best)``."""
     s = reshuffle(units, s)
-    best = empty(words[0], wide)
-    for i in range(units.size):
-        if units[i] == umax:
-            best = add(best, i, wide)
-    return s, best
+    return s, best_objects(units, umax, words, wide)
 
 
 # -- the loops' side (engines/_events.py, engines/_general.py) --------------------------------

@@ -109,7 +109,17 @@ def lay_out(units, base_units, s):
 
 
 @inline
-def start_trial(pseed, trial, base_units, umax, units, shuffled, moved, occ, words, wide):
+def best_objects(units, umax, words, wide):
+    """The objects at ``umax`` as ``units`` lays them out: a set (:mod:`._sets`, in ``words[0]`` where wide)."""
+    best = empty(words[0], wide)
+    for i in range(units.size):
+        if units[i] == umax:
+            best = add(best, i, wide)
+    return best
+
+
+@inline
+def start_trial(pseed, trial, base_units, umax, units, shuffled, moved, occ, words, wide, best):
     """Trial ``trial``: ``(key, state, best, lifted, joined, ties)``; no robot at any object.
 
     ``key`` and ``state``: the stream's start and its state after the layout;
@@ -117,7 +127,12 @@ def start_trial(pseed, trial, base_units, umax, units, shuffled, moved, occ, wor
     ``umax`` as laid out, and three empty ones, the lifted objects, those
     joined in the current step (the loops empty it after each step with a
     join) and the summary's ties. ``moved``: the trial before may have moved
-    the objects (the leaf's reshuffle): they are put back first.
+    the objects (the leaf's reshuffle): they are put back first. ``best``:
+    the objects at ``umax`` in the given layout (:func:`best_objects`, found
+    once per call of a loop): sets of several words keep it where the layout
+    does not change (1,000 objects ran 1.04-1.06x as fast, interleaved); a
+    set of one word is found anew as the objects are emptied, as before
+    (keeping it too made ``rvb-wait`` and ``local`` 0.9x as fast).
     """
     if moved:
         for i in range(units.size):
@@ -126,11 +141,15 @@ def start_trial(pseed, trial, base_units, umax, units, shuffled, moved, occ, wor
     s = key
     if shuffled:
         s = lay_out(units, base_units, s)
-    best = empty(words[0], wide)
-    for i in range(occ.size):
-        occ[i] = 0
-        if units[i] == umax:
-            best = add(best, i, wide)
+    if wide and not (shuffled or moved):
+        for i in range(occ.size):
+            occ[i] = 0
+    else:
+        best = empty(words[0], wide)
+        for i in range(occ.size):
+            occ[i] = 0
+            if units[i] == umax:
+                best = add(best, i, wide)
     return key, s, best, empty(words[1], wide), empty(words[2], wide), empty(words[3], wide)
 
 
