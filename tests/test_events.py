@@ -327,7 +327,9 @@ def test_memory_rules_beyond_64_robots_run_in_the_event_loop_with_pairs(kernels_
     """Sets of robots in two words (engines/_robots.py) up to 128 on the field; the general loop beyond."""
     p = wb.load_scenario("s3").params(rule="rvb-wait", robots=65, time_limit=120, release_interval=1)
     _twin(p, 2, 3)
-    _twin(p.replace(robots=128, reset_wait=True, capacity=9), 3, 4)
+    full = p.replace(robots=128, reset_wait=True, capacity=9, release_interval=0)  # all 128 out at step 0
+    assert fast.on_field(full) == 128
+    _twin(full, 3, 4)
     _twin(p.replace(robots=129, release_interval=0), 2, 3)
     code = _rules.RULE_ADAPTIVE
     assert kernels_used == [("events", code, False, "pair")] * 2 + [("general", -1, False)]
