@@ -56,7 +56,7 @@ from ._jit import inline
 from ._imperfect import (breakdowns, broken_by, complete_any, decide as decide_imperfect, imperfections, no_look,
                           seen_snapshot, turn_leaf)
 from ._rules import RULE_ADAPTIVE, RULE_USER, fixed_choice, heading_margin
-from ._robots import MAX_ROBOTS, bit, has, load, meet, minus, none, pop, some, store, union
+from ._robots import MAX_ROBOTS, WORD, bit, clear, has, load, meet, minus, most, none, pop, some, store, union
 from ._sets import lowest, n_words, word
 from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, best_objects,
                      complete, decide, drew, finish_trial, first_decisions, largest, leave, memory_event, memory_join,
@@ -73,7 +73,7 @@ def supports(robots: int, n_objects: int) -> bool:
 
 def pair(robots: int) -> bool:
     """Whether ``robots`` on the field need sets of two words (:mod:`._robots`): the loop's ``pair``."""
-    return robots > 64
+    return robots > WORD
 
 
 # -- the first-in-first-out queues of (step, robots) --------------------------------
@@ -237,7 +237,7 @@ def specialise(key):
             leaves = False
             shuffle_at = BIG
         seen = no_look(n)
-        if robots > (MAX_ROBOTS if pair else 64) or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
+        if robots > most(pair) or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED
 
         best = best_objects(units, umax, words, wide)  # (found anew in a trial only where the layout moves)
@@ -245,8 +245,7 @@ def specialise(key):
             trial_start, s, best, lifted, joined, ties = start_trial(pseed, first + k, base_units, umax, units,
                                                               shuffled, shuffle_at < BIG, occ, words, wide, best)
             if track_waiting:
-                for i in range(2 * n if pair else n):
-                    waiting[i] = _ZERO
+                clear(waiting, n, pair)
             if mem:
                 memory_start(code, memory, wait, sensed, arrivals, w_time, mkernel, rparams, scratch, no_values)
             # broken: the robots broken down by the last step visited; after: the next breakdown (BIG:

@@ -26,8 +26,18 @@ from ._jit import inline, trailing_zeros
 
 ZERO, ONE = np.uint64(0), np.uint64(1)
 
+#: Robots in a word; a set has one word, or two (``pair``).
+WORD = 64
 #: Largest set: two words.
-MAX_ROBOTS = 128
+MAX_ROBOTS = 2 * WORD
+
+
+@inline
+def most(pair):
+    """The most robots a set holds."""
+    if pair:
+        return MAX_ROBOTS
+    return WORD
 
 
 @inline
@@ -106,6 +116,13 @@ def load(q, i, pair):
     if pair:
         return (q[2 * i], q[2 * i + 1])
     return q[i]
+
+
+@inline
+def clear(q, count, pair):
+    """Empty the first ``count`` sets in the array ``q``."""
+    for i in range(2 * count if pair else count):
+        q[i] = ZERO
 
 
 @inline
