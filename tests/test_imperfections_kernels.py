@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 import weaverbots as wb
+from weaverbots.engines import _compile
 from weaverbots.engines import _imperfect as imp
-from weaverbots.engines._jit import inline
 from weaverbots.engines.reference import lifetimes
 from weaverbots.engines.sensing import offsets_from, perceive
 from weaverbots.model import _fisher_yates
@@ -38,23 +39,33 @@ def _lifted(values):
 
 
 def _one_word():
-    """The sensor's pieces over one-word sets, as the loops inline them (``wide`` a constant)."""
-    WIDE = False
+    """The sensor's pieces over one-word sets, as the loops inline them (``wide`` a constant).
 
-    @inline
+    They inline the engine's pieces, so they are cached under the engine's source digest,
+    a constant of each closure (as tests/test_kernels.py's ``_decision``): a change of any
+    piece recompiles them.
+    """
+    WIDE = False
+    digest = _compile.digest()
+
+    @njit(cache=True)
     def perceive(values, units, occ, lifted, s, arr, heading):
+        assert digest >= 0
         return imp.perceive(values, units, occ, lifted, WIDE, s, arr, heading)
 
-    @inline
+    @njit(cache=True)
     def look(values, lifted, alpha, ke_base):
+        assert digest >= 0
         return imp.look(values, lifted, WIDE, alpha, ke_base)
 
-    @inline
+    @njit(cache=True)
     def paper_rule(code, values, seen, lifted, rvb_on_equal, s, bits, bias, sigma):
+        assert digest >= 0
         return imp.paper_rule(code, values, seen, lifted, WIDE, rvb_on_equal, s, bits, bias, sigma)
 
-    @inline
+    @njit(cache=True)
     def adaptive_rule(values, seen, lifted, memory, r, rvb, scale, rvb_on_equal, s, bits, bias, sigma):
+        assert digest >= 0
         return imp.adaptive_rule(values, seen, lifted, WIDE, memory, r, rvb, scale, rvb_on_equal, s, bits, bias,
                                  sigma)
 
