@@ -19,7 +19,7 @@ against the general loop).
 
 Usage::
 
-    python bench/bench_limit.py [--trials 200000] [--rounds 7]
+    python bench/bench_limit.py [--trials 200000] [--rounds 7] [--only memory]
 """
 
 from __future__ import annotations
@@ -58,6 +58,24 @@ def build_anchor(workdir: str) -> str:
     subprocess.run([gcc, "-O3", "-march=native", "-ffp-contract=off", "-o", exe, str(ANCHOR), "-lm"],
                    check=True)
     return exe
+
+
+def events_per_trial(p: wb.Params, seed: int, trials: int = 60) -> tuple[float, float]:
+    """``(robot events, steps at which N changes)`` per trial, on the reference's traces of ``trials`` trials.
+
+    A robot event is a decision, an arrival or a give-up: what the event loop
+    handles one robot at a time. Both engines run the same trials, so these are
+    the counts of the engine's trials too.
+    """
+    from weaverbots.engines.reference import trace_trial
+
+    events = changes = 0
+    for k in range(trials):
+        tr = trace_trial(p, seed=seed, trial=k)
+        before, after = tr.state[:-1], tr.state[1:]
+        events += len(tr.decisions) + int(((before == 2) & (after != 2)).sum() + ((before == 3) & (after == 4)).sum())
+        changes += int((np.diff(tr.occupancy, axis=0) != 0).any(axis=1).sum())
+    return events / trials, changes / trials
 
 
 def anchor_args(p: wb.Params, seed: int, first: int, count: int) -> list[str]:
@@ -126,10 +144,59 @@ def side_by_side(exe: str, p: wb.Params, trials: int, rounds: int):
     return m(anchor), m(engine), m(ratio), m(cpu_ratio), min(ratio), max(ratio), batch
 
 
+def memory_rules(base: wb.Params, args) -> None:
+    """The rules with memory: the event loop against the general loop, and against rvb per trial and per event."""
+    from unittest import mock
+
+    from weaverbots.engines import _events
+    from weaverbots.rules import registry
+    from weaverbots.rules.memory import memory_of
+
+    memory = [name for name in registry.names() if memory_of(registry.get(name)) is not None]
+    print("\nrules with memory (their own waits), s3, 12 robots, one core, median of "
+          f"{max(3, args.rounds // 2)} interleaved rounds: the event loop (FIFO queues, each waiting "
+          "robot's own give-up step) against the general loop's scan of every robot each visited step (outcomes checked "
+          "identical), and their rate against rvb's in the same rounds")
+    if not memory:
+        print("none registered")
+    per_trial, per_rvb = {}, {}
+    for name in memory:
+        p = base.replace(rule=name)
+        trials = max(1, args.trials // 4)
+        rates = {True: [], False: [], "rvb": []}
+        for seed in range(1, max(3, args.rounds // 2) + 1):
+            batches = {}
+            for events in (True, False):
+                with mock.patch.object(_events, "supports", return_value=events):
+                    run_engine(p, 0, 200)  # compile or load this loop
+                    batches[events], rate, _ = run_engine(p, seed, trials)
+                rates[events].append(rate)
+            rates["rvb"].append(run_engine(base, seed, trials)[1])
+            if not batches[True].equals(batches[False]):
+                sys.exit(f"error: the two loops differ on {name}, seed {seed}")
+        ev, sc, rvb = (statistics.median(rates[k]) for k in (True, False, "rvb"))
+        print(f"{name:<34}{ev:>12,.0f} trials/s event loop{sc:>12,.0f} trials/s general: {ev / sc:.2f}x; "
+              f"{ev / rvb:.2f}x rvb's")
+        per_trial[name] = events_per_trial(p, 1)
+        per_rvb[name] = ev / rvb
+    if memory:
+        # a rule that changes the dynamics changes the work of a trial: the same ratios per robot event
+        base_events, base_changes = events_per_trial(base, 1)
+        print(f"\nper robot event (decisions, arrivals, give-ups; counted on the reference's traces of 60 trials): "
+              f"rvb {base_events:.1f} events and {base_changes:.1f} steps changing N per trial")
+        for name in memory:
+            events, changes = per_trial[name]
+            print(f"{name:<34}{events:>7.1f} events{changes:>7.1f} steps changing N per trial: "
+                  f"{per_rvb[name] * events / base_events:.2f}x rvb's rate per event, "
+                  f"{per_rvb[name] * changes / base_changes:.2f}x per step changing N")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--trials", type=int, default=200_000, help="trials per run (issue's workload)")
     ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds per figure (medians printed)")
+    ap.add_argument("--only", choices=("all", "memory"), default="all",
+                    help="memory: only the rules with memory (no anchor)")
     args = ap.parse_args()
     for name in ("trials", "rounds"):
         if getattr(args, name) < 1:
@@ -140,6 +207,10 @@ def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, {cores} cores available; "
           f"load average at start {os.getloadavg()[0]:.2f}")
     base = wb.load_scenario("s3").params(rule="rvb", robots=12)
+    if args.only == "memory":
+        run_engine(base, 0, 2000)  # compile or load the kernels from the cache
+        memory_rules(base, args)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         exe = build_anchor(tmp)
         run_engine(base, 0, 2000)  # compile or load the kernels from the cache
@@ -205,33 +276,7 @@ def main() -> None:
     print(f"1 core {statistics.median(one):,.0f} trials/s, 2 cores {statistics.median(two):,.0f} "
           f"trials/s: {statistics.median(two) / statistics.median(one):.2f}x")
 
-    from weaverbots.rules import registry
-    from weaverbots.rules.memory import memory_of
-
-    memory = [name for name in registry.names() if memory_of(registry.get(name)) is not None]
-    print("\nrules with memory (their own waits), s3, 12 robots, one core, median of "
-          f"{max(3, args.rounds // 2)} interleaved rounds: the event loop (FIFO queues, each waiting "
-          "robot's own give-up step) against the general loop's scan of every robot each visited step (outcomes checked "
-          "identical), and their rate against rvb's in the same rounds")
-    if not memory:
-        print("none registered")
-    for name in memory:
-        p = base.replace(rule=name)
-        trials = max(1, args.trials // 4)
-        rates = {True: [], False: [], "rvb": []}
-        for seed in range(1, max(3, args.rounds // 2) + 1):
-            batches = {}
-            for events in (True, False):
-                with mock.patch.object(_events, "supports", return_value=events):
-                    run_engine(p, 0, 200)  # compile or load this loop
-                    batches[events], rate, _ = run_engine(p, seed, trials)
-                rates[events].append(rate)
-            rates["rvb"].append(run_engine(base, seed, trials)[1])
-            if not batches[True].equals(batches[False]):
-                sys.exit(f"error: the two loops differ on {name}, seed {seed}")
-        ev, sc, rvb = (statistics.median(rates[k]) for k in (True, False, "rvb"))
-        print(f"{name:<34}{ev:>12,.0f} trials/s event loop{sc:>12,.0f} trials/s general: {ev / sc:.2f}x; "
-              f"{ev / rvb:.2f}x rvb's")
+    memory_rules(base, args)
     print(f"load average at the end: {os.getloadavg()[0]:.2f} (2 cores; other work skews the rates, "
           "less so the ratios)")
 
