@@ -78,6 +78,8 @@ def test_level_zero_of_every_degradation_is_the_ideal_point_with_its_rows():
     ("fail_rate", 1.0, "allowed: a probability per robot and step in [0, 1)"),
     ("fail_mode", "explode", "allowed: stop, leave"),
     ("reshuffle_at", -3, "allowed: an integer >= 0"),
+    ("heading_noise", math.nan, "allowed: a number, not NaN"),
+    ("sense_noise", "nan", "allowed: a number, not NaN"),
 ])
 def test_bad_values_are_refused_naming_field_value_and_what_is_allowed(name, value, says):
     with pytest.raises(ParameterError, match=name) as info:

@@ -462,7 +462,7 @@ def _coerce_float(name: str, value: Any) -> float:
     except (TypeError, ValueError):
         raise ParameterError(name, value, "allowed: a number") from None
     if math.isnan(f):
-        raise ParameterError(name, value, "allowed: a number")
+        raise ParameterError(name, value, "allowed: a number, not NaN")
     # -0.0 + 0.0 is 0.0: Params(alpha=-0.0) == Params(alpha=0.0) (and hash alike),
     # so they must have one canonical JSON too, or a point's stored key, its
     # seed and a cache keyed by Params could disagree.
