@@ -291,16 +291,19 @@ def specialise(key):
                 # limit), in step order, each on the snapshot of its step's start,
                 # which is the snapshot before t's changes: one summary for all.
                 # An arrival they cause before t becomes t.
+                # (rel is indexed unsigned, as wrap is in _rules.explore: a signed index costs a
+                # test for a negative one, which LLVM cannot rule out for a counter kept across
+                # loops; the compiled rvb loop lost 20 of its 3,033 instructions)
                 while True:
                     head = _step_at(d_t, dh)  # (BIG when the queue is empty)
-                    dstep = min(rel[nrel], head)
+                    dstep = min(rel[np.uint64(nrel)], head)
                     if dstep > t or dstep >= time_limit:
                         break
                     m = none(pair)
                     if head == dstep:
                         m = load(d_m, dh & ring, pair)
                         dh += 1
-                    while rel[nrel] == dstep:
+                    while rel[np.uint64(nrel)] == dstep:
                         m = union(m, bit(nrel, pair), pair)
                         nrel += 1
                     if BREAKS:  # the leaf is turned before the step's decisions

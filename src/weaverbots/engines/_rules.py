@@ -152,7 +152,8 @@ def explore(ties, n_ties, ke, line_a, line_b, n, geo, wide, s):
     s, j = pick(s, n_ties)
     b = nth(ties, j, wide)
     s, q = draw53(s)
-    return s, geo[0][heading(q, b, ke, line_a, line_b, n, geo[1])]
+    # (the heading indexes wrap unsigned: it is never negative, and a signed index costs a test for it)
+    return s, geo[0][np.uint64(heading(q, b, ke, line_a, line_b, n, geo[1]))]
 
 
 @inline
