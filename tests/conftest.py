@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
@@ -35,6 +36,20 @@ def _always(index):
         return index
 
     return choose
+
+
+@pytest.fixture(scope="session", autouse=True)
+def interruptible_children():
+    """Commands the tests start take Ctrl-C (SIGINT) as from a terminal, however the suite was started.
+
+    A shell starts a command in the background (``nohup ... &``, ``&`` in a script) with SIGINT
+    ignored, and an ignored signal stays ignored across ``exec``: the interrupt tests' commands
+    would then never see their SIGINT. A handled one is reset to the default at ``exec``, so a
+    handler here gives every command the tests start the disposition a terminal gives it.
+    """
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
 
 
 @pytest.fixture(scope="session", autouse=True)
