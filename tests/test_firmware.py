@@ -340,6 +340,8 @@ def run(args, capsys):
 
 
 @pytest.mark.parametrize("rule,sets", [("rvb", ["alpha=1.3", "ke_base=120"]),
+                                       ("rvb", ["alpha=180"]),  # Rv**alpha overflows in some scans: Ke is 0
+                                       ("rvb-wait", ["wait_gamma=255"]),  # and the stand-out's power: the longest wait
                                        pytest.param("rvb-adaptive", [], marks=pytest.mark.slow)])
 def test_firmware_writes_a_harness_that_passes_on_the_host(tmp_path, capsys, rule, sets):
     out = tmp_path / "fw"
@@ -350,7 +352,7 @@ def test_firmware_writes_a_harness_that_passes_on_the_host(tmp_path, capsys, rul
     assert names == {*fw.LIBRARY, fw.CONFIG, fw.HARNESS, fw.SKETCH_FOLDER, MARK_FILE}
     assert {p.name for p in (out / fw.SKETCH_FOLDER).iterdir()} == {*fw.LIBRARY, fw.CONFIG, fw.SKETCH}
     config = (out / fw.CONFIG).read_text()
-    if rule == "rvb":
+    if "alpha=1.3" in sets:
         assert f"#define WB_ALPHA_Q16 {round(1.3 * 65536)}ul" in config and "heading is within" in text
     build = subprocess.run([fw.host_compiler(), *fw.STRICT, "-O2", "weaverbots.c", fw.HARNESS, "-o", "t"],
                            cwd=out, capture_output=True, text=True)

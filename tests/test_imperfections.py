@@ -69,7 +69,8 @@ def test_level_zero_of_every_degradation_is_the_ideal_point_with_its_rows():
     ("sense_noise", -0.1, "allowed: a finite number >= 0"),
     ("sense_step", math.inf, "allowed: a finite number >= 0"),
     ("sense_threshold", -1, "allowed: a finite number >= 0"),
-    ("heading_noise", -5, "allowed: a finite number >= 0"),
+    ("heading_noise", -5, "allowed: degrees in [0, 360]"),
+    ("heading_noise", 361, "allowed: degrees in [0, 360]"),
     ("rng_bias", -1, "allowed: a finite number >= 0"),
     ("sense_range", 0, "allowed: degrees in (0, 180]"),
     ("sense_range", 181, "allowed: degrees in (0, 180]"),
@@ -213,9 +214,9 @@ def test_rvb_turns_once_with_its_error_and_other_choices_get_the_bodys():
 
 
 def test_a_huge_turning_error_sends_local_anywhere():
-    """Fixed seed: with sigma 10^4 degrees local's targets spread over all 15 objects (it goes to the
-    one lifted object without error)."""
-    p = _p(rule="local", heading_noise=1e4)
+    """Fixed seed: with sigma 360 degrees (the most allowed) local's targets spread over more objects
+    than without (it goes to the one lifted object without error)."""
+    p = _p(rule="local", heading_noise=360.0)
     tr = trace_trial(p, seed=1)
     ideal = trace_trial(_p(rule="local"), seed=1)
     assert len({g for _, _, g in tr.decisions}) > len({g for _, _, g in ideal.decisions})

@@ -72,6 +72,24 @@ def test_random_configurations_with_every_imperfection_are_twins(seed):
     assert min(on.values()) >= 7, on
 
 
+@pytest.mark.parametrize("rule, sets", [
+    ("rvb", dict(alpha=500.0)),  # Rv**alpha overflows: Ke is 0 (Python's floats raised OverflowError)
+    ("rvb-selftune", dict(alpha=300.0, ke_base=180.0)),
+    ("rvb-wait", dict(wait_gamma=1000.0)),  # the stand-out's power overflows: the longest wait
+    ("rvb", dict(sense_noise=1000.0)),  # exp overflows: the perceived value is inf
+    ("exploring", dict(sense_noise=5.0, sense_step=1e-17)),  # V / step past 2**63: a float floor, not an int
+    ("local", dict(state_units=[1e300, 2e300, 1.0, 2.0], sense_step=1.0)),  # U N is inf, and so its floor
+    ("rvb", dict(heading_noise=360.0, sense_noise=3.0)),  # the largest turning error allowed
+])
+def test_values_at_the_edge_of_the_floats_are_twins(rule, sets):
+    """Where a power, an exponential or a floor leaves the finite floats both engines take C's
+    results (inf, a float floor), trial for trial, and the reference raises nothing."""
+    p = SCENARIOS["s3"].params(rule=rule, robots=8, **sets)
+    da, db = np.zeros(30, np.uint64), np.zeros(30, np.uint64)
+    assert fast.run_trials(p, 30, seed=1, out_draws=da).equals(reference.run_trials(p, 30, seed=1, out_draws=db))
+    np.testing.assert_array_equal(da, db)
+
+
 @pytest.mark.parametrize("sets", [dict(sense_noise=0.3, sense_range=90.0), dict(rng_bits=4, heading_noise=10.0),
                                   dict(fail_rate=0.003, fail_mode="leave", reshuffle_at=150)])
 def test_a_swarm_beyond_64_robots_with_imperfections_is_a_twin(sets):

@@ -212,10 +212,13 @@ class Params:
             _check_timer_rule(self)
 
     def _validate_imperfections(self) -> None:
-        for name in ("sense_noise", "sense_step", "sense_threshold", "heading_noise", "rng_bias"):
+        for name in ("sense_noise", "sense_step", "sense_threshold", "rng_bias"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ParameterError(name, value, "allowed: a finite number >= 0 (0: ideal)")
+        # a turn's sigma past the whole circle blurs nothing more (and keeps a heading's floor in range)
+        if not (math.isfinite(self.heading_noise) and 0.0 <= self.heading_noise <= 360.0):
+            raise ParameterError("heading_noise", self.heading_noise, "allowed: degrees in [0, 360] (0: ideal)")
         if not (0.0 < self.sense_range <= 180.0):
             raise ParameterError("sense_range", self.sense_range,
                                  "allowed: degrees in (0, 180] (180: the whole zone)")

@@ -144,7 +144,7 @@ def perceive(values, units, occ, lifted, wide, s, imp, heading):
                     s, z = normal(s)
                     v *= math.exp(noise * z)
                 if step != 0.0:
-                    v = step * math.floor(v / step + 0.5)
+                    v = step * np.floor(v / step + 0.5)  # (a float: no integer to overflow)
                 if v >= threshold:
                     values[i] = v
     return s

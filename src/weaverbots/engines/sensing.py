@@ -55,6 +55,19 @@ def offsets_from(heading: float, n: int) -> np.ndarray:
     return np.arange(n, dtype=np.float64) - heading
 
 
+def _exp(x: float) -> float:
+    """``exp(x)`` as C's (the compiled sensor's): ``inf`` where it overflows, where Python's raises."""
+    try:
+        return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
+def _floor(x: float) -> float:
+    """``floor(x)`` as a float, as the compiled sensor's: ``inf`` stays ``inf``, a huge value stays exact."""
+    return float(math.floor(x)) if math.isfinite(x) else x
+
+
 def perceive(values: np.ndarray, rng, params, offsets: np.ndarray | None = None) -> np.ndarray:
     """The values the rule is given for the true values ``values`` (steps 1-5 of the module docstring).
 
@@ -87,9 +100,9 @@ def perceive(values: np.ndarray, rng, params, offsets: np.ndarray | None = None)
         if v <= 0.0 or not (every or in_range(float(offsets[i]), n, params.sense_range)):
             continue
         if noise:
-            v *= math.exp(noise * rng.normal())
+            v *= _exp(noise * rng.normal())
         if step:
-            v = step * math.floor(v / step + 0.5)
+            v = step * _floor(v / step + 0.5)
         if v < threshold:
             v = 0.0
         out[i] = v

@@ -36,7 +36,7 @@ from ..errors import ParameterError, WeaverbotsError
 from ..rng import RobotRandom
 from ..rules import registry
 from ..rules.adaptive import ADAPTIVE, FAILS, K_MAX, K_MIN, LAST_KE, STANDOUT, Adaptive
-from ..rules.builtin import exploration_angle, sees_a_better_object
+from ..rules.builtin import exploration_angle, exploration_coefficient, power, sees_a_better_object
 from ..rules.memory import MemoryRule, memory_rule
 
 #: The C library (package data), and the host-only hardware-in-the-loop harness.
@@ -405,7 +405,7 @@ def decide16(config: FirmwareConfig, values: np.ndarray, rng, memory: np.ndarray
         ties = np.flatnonzero(values == vmax)
         b = int(ties[(timer.drawn[0] * ties.size) >> 16]) if ties.size > 1 else int(ties[0])
         if adaptive is None:
-            ke = params.ke_base / (vmax / vmin) ** params.alpha
+            ke = exploration_coefficient(vmax / vmin, params.alpha, params.ke_base)
         else:
             ke = float(memory[LAST_KE])
         u = timer.drawn[-1] * 2.0**-16
@@ -414,7 +414,7 @@ def decide16(config: FirmwareConfig, values: np.ndarray, rng, memory: np.ndarray
         decision.in_band = _near(x, 0.0, config.heading_error(vmax, vmin, scale, fails))
     if adaptive is not None and adaptive.wait:
         s = float(memory[STANDOUT])
-        w = params.w_time * params.wait_base * s**params.wait_gamma
+        w = params.w_time * params.wait_base * power(s, params.wait_gamma)
         decision.wait = w
         if w < params.time_limit + 1 and _near(w, 0.5, config.wait_error(s)):
             decision.in_band = True

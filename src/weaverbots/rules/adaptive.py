@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from .builtin import (best_object, exploration_angle, exploration_coefficient, random_unlifted,
+from .builtin import (best_object, exploration_angle, exploration_coefficient, power, random_unlifted,
                       relative_value, sees_a_better_object, turn_to)
 from .memory import KernelMemoryRule, MemoryRule, memory_rule
 
@@ -77,7 +77,7 @@ def wait_for(s: float, params) -> int:
     params : Params
         The point: its ``w_time``, ``time_limit``, ``wait_base`` and ``wait_gamma``.
     """
-    x = params.w_time * params.wait_base * s**params.wait_gamma
+    x = params.w_time * params.wait_base * power(s, params.wait_gamma)
     if x >= params.time_limit + 1:
         return params.time_limit + 1
     return max(1, math.floor(x + 0.5))

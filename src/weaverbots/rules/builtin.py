@@ -132,7 +132,26 @@ def relative_value(values: np.ndarray) -> float:
         The scan; at least one value is positive.
     """
     lifted = values[values > 0.0]
-    return float(lifted.max() / lifted.min())
+    return float(lifted.max()) / float(lifted.min())  # (Python's floats: inf where it overflows, no warning)
+
+
+def power(x: float, y: float) -> float:
+    """``x ** y`` as C's ``pow``, which the compiled engine calls: ``inf`` where it overflows.
+
+    Python's floats raise ``OverflowError`` there instead (``3.0 ** 700``);
+    everywhere else the two give the same bits.
+
+    Parameters
+    ----------
+    x : float
+        The base, positive here.
+    y : float
+        The exponent.
+    """
+    try:
+        return float(x) ** y  # (a NumPy scalar would warn and give inf)
+    except OverflowError:
+        return math.inf
 
 
 def exploration_coefficient(rv: float, alpha: float, ke_base: float) -> float:
@@ -147,7 +166,7 @@ def exploration_coefficient(rv: float, alpha: float, ke_base: float) -> float:
     ke_base : float
         KeBase in degrees (``params.ke_base``).
     """
-    return ke_base / rv**alpha
+    return ke_base / power(rv, alpha)  # (0 where rv**alpha overflows, as in the compiled engine)
 
 
 def exploration_angle(ke: float, u: float) -> float:
