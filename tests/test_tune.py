@@ -417,3 +417,22 @@ def test_reproduce_calibrate_bad_input(tmp_path, capsys, extra, field):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"error: {field}")
     assert not out.exists()
+
+
+def test_an_edited_plugins_rule_is_another_study(tmp_path, capsys):
+    """A tuning study of a user's rule is keyed by the rule's code: after the plugin file changes, its
+    folder is refused, never answered with the older code's scores (it was, silently)."""
+    plugin = tmp_path / "mine.py"
+    plugin.write_text("import weaverbots as wb\n\n\n@wb.register_rule('tuned-mine', replace=True)\n"
+                      "def mine(values, rng, params):\n    return 0\n")
+    args = ["tune", "--scenario", "s3", "--rule", "tuned-mine", "--robots", "12", "--space", "alpha=0.5..2",
+            "--trials", "10", "--budget", "2", "--batch", "2", "--confirm-top", "1", "--confirm-trials", "10",
+            "--no-figures", "--workers", "1", "--json", "--out", str(tmp_path / "study")]
+    assert main(["--plugin", str(plugin)] + args) == 0
+    capsys.readouterr()
+    assert main(["--plugin", str(plugin)] + args) == 0  # the same code: its own study, resumed
+    capsys.readouterr()
+    plugin.write_text(plugin.read_text().replace("return 0", "return 1"))
+    assert main(["--plugin", str(plugin)] + args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: out:") and 'other settings (rule_code "plugin mine.py:' in err, err

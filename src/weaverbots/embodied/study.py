@@ -35,6 +35,7 @@ import pandas as pd
 from .._io import write_text
 from ..study_folder import StudyFolder, claim
 from ..experiments import run_sweep
+from ..rules import code_identity
 from ..statistics import newcombe_diff
 from . import ENGINE
 from .config import PROVENANCE, EmbodiedParams
@@ -88,6 +89,9 @@ def _timings(plan: EmbodiedPlan, seed: int, folder: Path | None,
     key = {"plan": json.loads(json.dumps(asdict(plan))), "seed": seed,
            "physical": EmbodiedParams(state_units=(1.0,), rule="rvb", robots=1).embodied_dict(),
            "version": _version()}
+    codes = {r: c for r in plan.rules if (c := code_identity(r))}
+    if codes:  # a user's rule's code: an edited plugin's trips are measured again
+        key["rule_code"] = codes
     path = None if folder is None else folder / "timings.json"
     saved: dict = {}
     if path is not None and path.is_file():

@@ -252,11 +252,29 @@ def store_key(identity: str, rule_name: str) -> str:
     rule_name : str
         The point's rule.
     """
-    rule = registry._rules.get(rule_name)
-    if rule is None or rule.shipped or not rule.identity:
+    code = code_identity(rule_name)
+    if not code:
         return identity
     # "~" sorts after every parameter's name: the key is still canonical (sorted) JSON
-    return f'{identity[:-1]},"{CODE_MEMBER}":{json.dumps(rule.identity)}}}'
+    return f'{identity[:-1]},"{CODE_MEMBER}":{json.dumps(code)}}}'
+
+
+def code_identity(rule_name: str) -> str:
+    """The identity of a user's rule's code (:attr:`Rule.identity`); ``""`` for weaverbots' own rules.
+
+    What a stored result of the rule is keyed by beside its parameters
+    (:func:`store_key`, a tuning study's record), so that an edited plugin's
+    rule is never answered with its older version's results.
+
+    Parameters
+    ----------
+    rule_name : str
+        A registered rule's name.
+    """
+    rule = registry._rules.get(rule_name)
+    if rule is None or rule.shipped:
+        return ""
+    return rule.identity
 
 
 def register_rule(name: str, choose: ChooseFn | None = None, *, kernel: Any = None,

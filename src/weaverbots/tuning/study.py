@@ -41,6 +41,7 @@ from typing import Any, Callable, Mapping, Sequence
 from ..errors import ParameterError, WeaverbotsError
 from ..experiments import Point
 from ..params import Params
+from ..rules import code_identity
 from ..scenarios import Scenario, load_scenario
 from .objectives import Objective, parse_objectives
 from .space import Dimension, check_space, parse_space
@@ -173,6 +174,8 @@ class TuneSpec:
             "batch": self.batch,
             "over": [[n, list(v)] for n, v in self.over],
             **({"stream": self.stream} if self.stream else {}),
+            # a user's rule's code (weaverbots' own rules: none, as ever): an edited plugin is another study
+            **({"rule_code": code} if (code := code_identity(self.rule)) else {}),
         }
 
 
