@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -288,6 +289,10 @@ def world(tmp_path_factory):
         text = json.dumps(tr)
         assert '"value": [[' in text
         (w / f"t_{name}.json").write_text(text.replace('"value": [[', f'"value": [[{constant}, ', 1))
+    for name, number in _TRACE_NUMBERS.items():  # in place of the first value: the row stays its width
+        text = re.sub(r'"value": \[\[[^,\]]+', f'"value": [[{number}', json.dumps(tr), count=1)
+        assert number in text
+        (w / f"t_{name}.json").write_text(text)
     return w
 
 
@@ -335,6 +340,9 @@ _TRACE_BREAKS = {
 
 #: Traces with a number JSON does not have in their first value row.
 _TRACE_CONSTANTS = {"value_nan": "NaN", "value_infinity": "Infinity", "value_minus_infinity": "-Infinity"}
+
+#: Traces whose first value is a number JSON has but no float or 64-bit integer holds (it read as inf).
+_TRACE_NUMBERS = {"value_past_the_floats": "1e400", "value_past_64_bits": "9" * 400}
 
 
 # -- the corpus ----------------------------------------------------------------------
@@ -443,6 +451,9 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("simulate-set-fullwidth-units", SIM + ["--set", "state_units=[1,２,4]"], "state_units", False),
     ("simulate-set-nan", SIM + ["--set", "alpha=nan"], "alpha", False),
     ("simulate-set-inf-ke", SIM + ["--set", "ke_base=inf"], "ke_base", False),
+    ("simulate-set-int-past-the-floats", SIM + ["--set", f"alpha={10**400}"], "alpha", False),
+    ("simulate-set-units-int-past-the-floats", SIM + ["--set", f"state_units=[1,{10**400}]"], "state_units", False),
+    ("sweep-set-int-past-64-bits", SWEEP + ["--set", f"w_time={10**30}", "--out", "S64"], "w_time", False),
     ("simulate-set-unknown", SIM + ["--set", "warp=9"], "warp", False),
     ("simulate-set-no-equals", SIM + ["--set", "w_time"], "--set", False),
     ("simulate-set-empty-value", SIM + ["--set", "w_time="], "w_time", False),
@@ -579,6 +590,8 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("trace-with-robots", ["view", "--trace", "trace.json", "--robots", "3", "--out", "v.png"], "trace", False),
     *[(f"trace-{name.replace('_', '-')}", ["view", "--trace", f"t_{name}.json", "--out", "v.html"],
        f"t_{name}.json", False) for name in [*_TRACE_BREAKS, *_TRACE_CONSTANTS]],
+    *[(f"trace-{name.replace('_', '-')}", ["view", "--trace", f"t_{name}.json", "--out", "v.png"],
+       f"t_{name}.json", False) for name in _TRACE_NUMBERS],
     # -- cluster addresses (malformed: at once, before any work) --
     ("scheduler-port-letters", SWEEP + ["--scheduler", "tcp://127.0.0.1:abc"], "scheduler", False),
     ("scheduler-scheme", SWEEP + ["--scheduler", "foo://127.0.0.1:8786"], "scheduler", False),

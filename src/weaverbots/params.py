@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 from .errors import ParameterError
+from .limits import check_int
 
 LAYOUTS = ("leaf", "given", "shuffled", "fixed")
 
@@ -429,7 +430,10 @@ def _coerce_units(value: Any) -> tuple[float, ...]:
     for u in value:
         if isinstance(u, bool) or not isinstance(u, (int, float)) and not hasattr(u, "__float__"):
             raise ParameterError("state_units", list(value), "allowed: a non-empty list of positive finite numbers")
-        f = float(u)
+        try:
+            f = float(u)
+        except OverflowError:  # an integer past the largest float
+            f = math.inf
         if not (math.isfinite(f) and f > 0.0):
             raise ParameterError("state_units", u, "allowed: each unit a positive finite number")
         units.append(f)
@@ -446,11 +450,11 @@ def _coerce_int(name: str, value: Any) -> int:
     if isinstance(value, float):
         if not value.is_integer():
             raise ParameterError(name, value, "allowed: an integer")
-        return int(value)
+        return check_int(name, int(value))
     try:
         import operator
 
-        return operator.index(value)
+        return check_int(name, operator.index(value))  # (a store and the engines hold 64 bits)
     except TypeError:
         raise ParameterError(name, value, "allowed: an integer") from None
 
@@ -464,6 +468,8 @@ def _coerce_float(name: str, value: Any) -> float:
         f = float(value)
     except (TypeError, ValueError):
         raise ParameterError(name, value, "allowed: a number") from None
+    except OverflowError:  # an integer past the largest float (10**400)
+        raise ParameterError(name, value, "allowed: a finite number") from None
     if math.isnan(f):
         raise ParameterError(name, value, "allowed: a number, not NaN")
     # -0.0 + 0.0 is 0.0: Params(alpha=-0.0) == Params(alpha=0.0) (and hash alike),

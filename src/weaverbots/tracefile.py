@@ -25,6 +25,7 @@ Row ``t`` is the situation at the end of step ``t``.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,7 @@ import numpy as np
 from ._io import write_text
 from .engines.reference import Trace
 from .errors import WeaverbotsError
+from .limits import MAX_INT
 from .model import STATE_LETTERS, TrialResult
 from .params import Params
 
@@ -137,6 +139,22 @@ def _no_constants(name: str):
     raise ValueError(f"{name} is not a number JSON allows")
 
 
+def _finite(text: str) -> float:
+    """A JSON number with a fraction or exponent, refused past the floats (``1e400`` reads as inf)."""
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError(f"{text[:40]} is past the largest float")
+    return v
+
+
+def _int64(text: str) -> int:
+    """A JSON integer, refused past 64 bits (no count, step or seed of a trace is larger)."""
+    v = int(text)
+    if not -MAX_INT - 1 <= v <= MAX_INT:
+        raise ValueError(f"{text[:40]}{'...' if len(text) > 40 else ''} is past a 64-bit integer")
+    return v
+
+
 def _int(path, where: str, v, low: int | None = None, high: int | None = None, none_ok: bool = False):
     if v is None and none_ok:
         return v
@@ -232,7 +250,7 @@ def _load(path) -> dict:
                              f"{_ALLOWED}") from None
     protect(p)
     try:
-        d = json.loads(text, parse_constant=_no_constants)
+        d = json.loads(text, parse_constant=_no_constants, parse_float=_finite, parse_int=_int64)
     except (ValueError, RecursionError) as exc:
         raise TraceFileError(f"trace: {str(path)!r} is not JSON ({' '.join(str(exc).split())[:120]}); "
                              f"{_ALLOWED}") from None
