@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import os
 import re
 import subprocess
 import sys
@@ -190,6 +191,34 @@ def test_json_is_utf8_with_non_ascii_as_it_is(tmp_path, capsysbinary):
                           capture_output=True, env={"PYTHONIOENCODING": "ascii", "PATH": ""}, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.decode("utf-8"))["title"] == "Élan — œuvre"
+
+
+def test_json_of_a_path_that_is_not_utf8_is_json_escaped(tmp_path, capsysbinary):
+    """A folder named by bytes that are not UTF-8 (Python holds them as surrogates) is written as JSON's
+    own escape, which reads back to the same name; it was an internal error (UnicodeEncodeError)."""
+    out = Path(os.fsdecode(bytes(tmp_path) + b"/bad\xff"))
+    assert main(["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "3", "--trials", "3", "--workers", "1",
+                 "--engine", "reference", "--out", str(out)]) == 0
+    capsysbinary.readouterr()
+    assert main(["export", str(out), "--json"]) == 0
+    raw = capsysbinary.readouterr().out
+    assert b"bad\\udcff" in raw
+    assert os.fsencode(json.dumps(json.loads(raw.decode("utf-8")))).count(b"bad") >= 1
+
+
+@pytest.mark.parametrize("args", [["scenarios", "show", "s3"],
+                                  ["simulate", "--scenario", "s1", "--rule", "rvb", "--robots", "3"]])
+def test_a_reader_gone_is_exit_141_and_nothing_said(args):
+    """Standard output a closed pipe (``| head`` gone): 141 and no line, as shell tools; rich's console
+    made it exit 1 (an internal error's status) without a word."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "weaverbots.cli", *args], stdout=write,
+                              stderr=subprocess.PIPE, text=True, timeout=120)
+    finally:
+        os.close(write)
+    assert (proc.returncode, proc.stderr) == (141, "")
 
 
 class _FakeCompare:

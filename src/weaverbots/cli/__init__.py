@@ -60,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     _common.state.debug = _debug_requested(args)
     _common.state.quiet = False  # set by --quiet while the command line is parsed
+    _printable_paths()
     previous = _install_sigterm()
     try:
         # Warnings (e.g. a plain Python rule falling back to the reference
@@ -167,6 +168,15 @@ def _check_environment() -> None:
             del os.environ["NUMBA_CACHE_DIR"]
             warnings.warn(f"NUMBA_CACHE_DIR {cache!r} {why}; ignored: Numba caches its compiled code in its "
                           "default places (set it to a writable folder, or unset it)")
+
+
+def _printable_paths() -> None:
+    """A path that is not UTF-8 (its bytes held as surrogates) printed as ``\\udcff`` where the output's
+    encoding is strict, not an internal error: the command's lines and its one error line get through."""
+    for stream in (sys.stdout, sys.stderr):
+        if getattr(stream, "errors", None) == "strict":
+            with contextlib.suppress(AttributeError, ValueError, OSError):
+                stream.reconfigure(errors="backslashreplace")
 
 
 def _run(args: list[str]) -> int:

@@ -74,14 +74,16 @@ The rest of the convention:
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
 import typer
-from rich.console import Console
+from rich.console import Console as _RichConsole
 
 from ..errors import ParameterError, WeaverbotsError
 from ..params import names, parse_value
@@ -95,6 +97,20 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
+
+
+class Console(_RichConsole):
+    """Rich's console, whose broken pipe (``| head``) is the command line's: exit 141, quietly.
+
+    Rich's own ends the program with exit status 1, which means an internal
+    error here (docs/errors.md), and says nothing.
+    """
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True
+        raise BrokenPipeError(errno.EPIPE, os.strerror(errno.EPIPE))
+
+
 console = Console(markup=False, highlight=False)
 err_console = Console(stderr=True, markup=False, highlight=False)
 
@@ -234,7 +250,8 @@ def emit_json(obj: Any) -> None:
         out.write(text)
         return
     out.flush()  # what was printed before goes first
-    buffer.write(text.encode("utf-8"))
+    # a path that is not UTF-8 (its bytes as surrogates) as JSON's own escape, "\\udcff"
+    buffer.write(text.encode("utf-8", "backslashreplace"))
     buffer.flush()
 
 

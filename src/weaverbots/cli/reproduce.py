@@ -120,7 +120,7 @@ def run_calibration(out: Path, *, calibrate: bool, budget: str | None, trials: s
     if json_out:
         emit_json(res.json)
         return
-    from rich.console import Console
+    from ._common import Console
 
     wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
     wide.print(summary(res))

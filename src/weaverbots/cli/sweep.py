@@ -152,7 +152,7 @@ def sweep_cmd(
     if console.is_terminal:
         console.print(_table(df, varying, title))
     else:
-        from rich.console import Console
+        from ._common import Console
 
         Console(width=160, markup=False, highlight=False).print(_table(df, varying, title))
     console.print(summary)

@@ -140,7 +140,7 @@ def tune_cmd(
     if json_out:
         emit_json(res.to_json())
         return
-    from rich.console import Console
+    from ._common import Console
 
     wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
     wide.print(_table(res))
@@ -178,7 +178,7 @@ def conjecture_cmd(
         return
     from ..tuning.conjecture import describe
 
-    from rich.console import Console
+    from ._common import Console
 
     wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
     for t in res.tests:
