@@ -588,6 +588,8 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("trace-string", ["view", "--trace", "string.json", "--out", "v.png"], "string.json", False),
     ("trace-empty-object", ["view", "--trace", "object.json", "--out", "v.png"], "object.json", False),
     ("trace-with-robots", ["view", "--trace", "trace.json", "--robots", "3", "--out", "v.png"], "trace", False),
+    ("trace-with-seed", ["view", "--trace", "trace.json", "--seed", "5", "--out", "v.png"], "trace", False),
+    ("trace-with-trial", ["view", "--trace", "trace.json", "--trial", "2", "--out", "v.png"], "trace", False),
     *[(f"trace-{name.replace('_', '-')}", ["view", "--trace", f"t_{name}.json", "--out", "v.html"],
        f"t_{name}.json", False) for name in [*_TRACE_BREAKS, *_TRACE_CONSTANTS]],
     *[(f"trace-{name.replace('_', '-')}", ["view", "--trace", f"t_{name}.json", "--out", "v.png"],

@@ -15,6 +15,7 @@ MAX_FRAMES = 5_000
 
 @app.command("view")
 def view_cmd(
+    ctx: typer.Context,
     out: Path = typer.Option(..., "--out", metavar="FILE",
                              help="Output file; its extension picks the view: .png/.svg/.pdf behaviour chart "
                                   "(Fig. 9), .html animated view (standalone, offline), .gif/.mp4 animation."),
@@ -60,6 +61,8 @@ def view_cmd(
     if trace is not None:
         given = [name for name, v in (("--scenario", scenario), ("--rule", rule or None), ("--robots", robots),
                                       ("--set", set_ or None), ("--engine", engine)) if v is not None]
+        # (each has a default: given only if typed)
+        given += [f"--{n}" for n in ("seed", "trial") if getattr(ctx.get_parameter_source(n), "name", "") == "COMMANDLINE"]
         if given:
             raise WeaverbotsError(f"trace: {str(trace)!r} cannot be combined with {', '.join(given)}; "
                                   "allowed: --trace alone (a trace file holds its own parameters)")
@@ -89,3 +92,4 @@ def view_cmd(
     console.print(f"{kind} written to {out}", soft_wrap=True)
     console.print(f"{name}, rule {tr.params.rule}, {tr.params.robots} robots, seed {tr.seed}, trial {tr.trial}: "
                   f"{tr.steps} steps, {outcome}", soft_wrap=True)
+
