@@ -451,6 +451,11 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("simulate-set-fullwidth-units", SIM + ["--set", "state_units=[1,２,4]"], "state_units", False),
     ("simulate-set-nan", SIM + ["--set", "alpha=nan"], "alpha", False),
     ("simulate-set-inf-ke", SIM + ["--set", "ke_base=inf"], "ke_base", False),
+    ("sweep-out-empty", SWEEP + ["--out", ""], "out", False),  # an unset variable: not the current folder
+    ("sweep-out-equals-empty", SWEEP + ["--out="], "out", False),
+    ("firmware-out-empty", ["firmware", "--out", ""], "out", False),  # (it wrote the C files here)
+    ("sweep-csv-empty", SWEEP + ["--out", "S", "--csv", ""], "csv", True),
+    ("simulate-trace-empty", SIM + ["--trace", ""], "trace", False),
     ("simulate-set-int-past-the-floats", SIM + ["--set", f"alpha={10**400}"], "alpha", False),
     ("simulate-set-units-int-past-the-floats", SIM + ["--set", f"state_units=[1,{10**400}]"], "state_units", False),
     ("sweep-set-int-past-64-bits", SWEEP + ["--set", f"w_time={10**30}", "--out", "S64"], "w_time", False),

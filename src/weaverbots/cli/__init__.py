@@ -179,8 +179,22 @@ def _printable_paths() -> None:
                 stream.reconfigure(errors="backslashreplace")
 
 
+#: The options that name a file or folder to write or read: an empty value is refused, not taken as ".".
+_PATH_OPTIONS = ("--out", "--csv", "--parquet", "--trace", "--plugin")
+
+
+def _empty_path(args: list[str]) -> None:
+    """Refuse ``--out ''`` (an unset variable): the path would read as the current folder, and a
+    command would write there unasked."""
+    for i, a in enumerate(args):
+        name, eq, value = a.partition("=")
+        if name in _PATH_OPTIONS and ((eq and not value) or (not eq and i + 1 < len(args) and args[i + 1] == "")):
+            raise WeaverbotsError(f"{name[2:]}: '' is not allowed; allowed: a path (an empty value is not one)")
+
+
 def _run(args: list[str]) -> int:
     try:
+        _empty_path(args)
         _load_commands()
         # The click command is driven here, not through ``app()``: typer's own
         # main turns Ctrl-C into a bare exit 130 and a broken pipe into exit 1
