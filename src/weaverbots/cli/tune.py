@@ -145,10 +145,10 @@ def tune_cmd(
     wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
     wide.print(_table(res))
     for line in _summary(res):
-        wide.print(line)
+        wide.print(line, soft_wrap=True)  # (a line of its own: never broken where the output is not a terminal)
     if out is not None:
-        wide.print(f"written to {out}: trials.csv, confirmed.csv, result.json, "
-                      f"{len(res.figures)} figure files (PNG and SVG)")
+        figures = f"{len(res.figures)} figure files (PNG and SVG)" if not no_figures else "no figures (--no-figures)"
+        wide.print(f"written to {out}: trials.csv, confirmed.csv, result.json, {figures}", soft_wrap=True)
 
 
 @app.command("conjecture")
@@ -176,12 +176,12 @@ def conjecture_cmd(
     if json_out:
         emit_json({"optima": res.optima.to_dict(orient="records"), "tests": res.tests})
         return
-    from ..tuning.conjecture import describe
+    from ..tuning.conjecture import claim_is, describe
 
     from ._common import Console
 
     wide = console if console.is_terminal else Console(width=160, markup=False, highlight=False)
     for t in res.tests:
-        wide.print(f"layout {t['layout']}: the claim {t['verdict']}. {describe(t)}")
+        wide.print(f"layout {t['layout']}: {claim_is(t['verdict'])}. {describe(t)}", soft_wrap=True)
     wide.print(f"{len(res.optima)} environments ({res.computed_now} evaluations computed now); "
-                  f"report: {out / 'report.md'}; optima: {out / 'optima.csv'} and {out / 'optima.json'}")
+               f"report: {out / 'report.md'}; optima: {out / 'optima.csv'} and {out / 'optima.json'}", soft_wrap=True)

@@ -234,8 +234,14 @@ def describe(t: dict[str, Any]) -> str:
          f"clustered by scenario, 95%), {rho}. ")
     s += ("A slope of 1 (proportional dependence) is within the interval. " if t["slope_low"] <= 1 <= t["slope_high"]
           else "A slope of 1 (proportional dependence) is outside the interval. ")
-    s += f"{t['at_top']} of the {t['n']} optima lie at the top of the range (180 degrees), {t['at_bottom']} at its bottom."
+    s += (f"{t['at_top']} of the {t['n']} optima {'lies' if t['at_top'] == 1 else 'lie'} at the top of the range "
+          f"(180 degrees), {t['at_bottom']} at its bottom.")
     return s
+
+
+def claim_is(verdict: str) -> str:
+    """``the claim holds``, ``the claim is inconclusive``: a verdict as the end of a sentence."""
+    return f"the claim {'is ' if verdict in ('inconclusive', 'not testable') else ''}{verdict}"
 
 
 def report(res: ConjectureResult, plan: ConjecturePlan, seed: int) -> str:
@@ -254,7 +260,7 @@ def report(res: ConjectureResult, plan: ConjecturePlan, seed: int) -> str:
              "partly holds if it lies above 0 and excludes 1; inconclusive if it contains both 0 and 1; "
              "does not hold otherwise.", ""]
     for t in res.tests:
-        lines += [f"## Layout {t['layout']}: the claim {t['verdict']}", "", describe(t), ""]
+        lines += [f"## Layout {t['layout']}: {claim_is(t['verdict'])}", "", describe(t), ""]
     lines += ["## Optima per environment", "",
               f"| scenario | ratio | robots | layout | alpha | ke_base | ke_base not distinguishable | {o} [95% CI] |",
               "|---|---|---|---|---|---|---|---|"]
