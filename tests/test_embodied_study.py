@@ -39,6 +39,13 @@ def test_the_study_writes_its_outputs_and_resumes_from_them(tmp_path):
     assert set(res.mapping.best) == {"s_time", "f_time", "b_time", "capacity"}
     report = (out / "report.md").read_text()
     assert "Fitted mapping: the discrete model with" in report and "## Where the physical defaults come from" in report
+    # the time sentence is computed from its own rows: its gap is the difference of its two means
+    main_rows = res.points[res.points["varied"] == ""].dropna(subset=["embodied_time", "discrete_time"])
+    said = next(f for f in res.findings if f.startswith("Completion takes"))
+    gap = main_rows["embodied_time"].mean() - main_rows["discrete_time"].mean()
+    assert said.startswith(f"Completion takes {abs(gap):.1f} model steps {'longer' if gap >= 0 else 'shorter'} "
+                           f"on average embodied ({main_rows['embodied_time'].mean():.0f} against "
+                           f"{main_rows['discrete_time'].mean():.0f} steps, means over the {len(main_rows)} "), said
     # a rerun reuses every stored point and the timings: the same table
     again = run_embodied(out, TINY, seed=1, workers=1, figures=False)
     pd.testing.assert_frame_equal(res.points, again.points)

@@ -117,7 +117,8 @@ def findings(table, mapping, summaries: dict, rank: dict, plan) -> list[str]:
         sub = main[main["rule"] == r]
         parts.append(f"{r} {v:+.3f} ({int((sub['difference_high'] < 0).sum())} of {len(sub)} points "
                      "significantly lower)")
-    out.append("Mean change by rule, most hurt first: " + "; ".join(parts) + ".")
+    out.append("Mean change by rule, " + ("most hurt first" if order.iloc[0] < 0 else "smallest first")
+               + ": " + "; ".join(parts) + ".")
     out.append(f"The best rule (highest completion rate; ties count as shared) is the same in both worlds at "
                f"{rank['same_best']} of "
                f"{rank['cases']} (set, robots) points" + (
@@ -147,10 +148,13 @@ def findings(table, mapping, summaries: dict, rank: dict, plan) -> list[str]:
             for r in sig.itertuples()) + ".")
     slower = int((main["time_difference_low"] > 0).sum())
     faster = int((main["time_difference_high"] < 0).sum())
-    out.append(f"Completion takes {main['time_difference'].mean():+.1f} model steps longer on average embodied "
-               f"({main['embodied_time'].mean():.0f} against {main['discrete_time'].mean():.0f} steps over the "
-               f"points' successes); significantly longer (95% Welch interval) at {slower} points, shorter at "
-               f"{faster}.")
+    both = main.dropna(subset=["embodied_time", "discrete_time"])  # (the points with successes in both worlds)
+    e_time, d_time = both["embodied_time"].mean(), both["discrete_time"].mean()
+    gap = e_time - d_time  # (the mean of the points' differences: the same rows)
+    out.append(f"Completion takes {abs(gap):.1f} model steps {'longer' if gap >= 0 else 'shorter'} on average "
+               f"embodied ({e_time:.0f} against {d_time:.0f} steps, means over the {len(both)} points with "
+               f"successes in both worlds); significantly longer (95% Welch interval) at {slower} points, shorter "
+               f"at {faster}.")
 
     why = _by_rule(summaries, plan.rules)
     worst = order.index[0]
@@ -173,7 +177,8 @@ def findings(table, mapping, summaries: dict, rank: dict, plan) -> list[str]:
                    f"{_num(why[worst]['choices_per_trial'], '.0f')} choices a trial.")
     else:
         same = rank["same_best"] == rank["cases"]
-        out.append(f"No rule loses to embodiment significantly: the most negative mean change is {worst}'s "
+        least = "most negative" if order.iloc[0] < 0 else "smallest"
+        out.append(f"No rule loses to embodiment significantly: the {least} mean change is {worst}'s "
                    f"({order.iloc[0]:+.3f}), with {int((lost['difference_high'] < 0).sum())} of {len(lost)} points "
                    f"significantly lower, though its robots turned back on {_pct(why[worst]['turn_back_share'])} "
                    "of their trips" + ("; neither that crowding nor the longer trips change which rule is best at "
