@@ -166,3 +166,28 @@ def test_the_clustered_test_counts_a_scenario_once_and_matches_a_mixed_model():
         fit = smf.mixedlm("d ~ 1", pd.DataFrame({"d": diff, "g": clusters}), groups="g").fit(reml=True)
     se = (got["high"] - got["mean"]) / stats.t(5).ppf(0.975)
     assert fit.bse["Intercept"] == pytest.approx(se, rel=1e-4)
+
+
+@pytest.mark.parametrize("regrets, says", [
+    ([0.05, 0.10, 0.10], "exploring has the smallest regret (the tuned rvb's rate minus its own): +0.050"),
+    ([0.10, 0.10, 0.20], "exploring and rvb-wait share the smallest regret (the tuned rvb's rate minus its own): "
+                         "+0.100 each (95% CIs exploring [+0.050, +0.150]; rvb-wait [+0.050, +0.150]"),
+])
+def test_the_smallest_regret_names_every_rule_that_has_it(regrets, says):
+    """A tie at the smallest regret (common in a quick study) names each rule at it; one of them was named
+    as if it alone had it."""
+    import pandas as pd
+
+    from weaverbots.compare.findings import _regret_sentence
+    from weaverbots.compare.plan import HELD_OUT, TUNED
+
+    rules = ["exploring", "rvb-wait", "rvb"]
+    summary = pd.DataFrame([{"group": HELD_OUT, "rule": r, "regret": g, "regret_low": g - 0.05,
+                             "regret_high": g + 0.05, "clusters": 6, "rate": 0.9 - g} for r, g in zip(rules, regrets)]
+                           + [{"group": HELD_OUT, "rule": TUNED, "regret": 0.0, "regret_low": 0.0,
+                               "regret_high": 0.0, "clusters": 6, "rate": 0.9}])
+    part = pd.DataFrame({"environment": ["a", "b"], "cluster": ["a", "b"]})
+    sentence = _regret_sentence(summary, part, HELD_OUT)
+    assert says in sentence, sentence
+    assert sentence.endswith("rvb at its defaults: " + f"{regrets[2]:+.3f} (95% CI [{regrets[2] - 0.05:+.3f}, "
+                             f"{regrets[2] + 0.05:+.3f}]).")

@@ -50,6 +50,11 @@ def test_objective_estimates_on_constructed_rows():
     r = OBJECTIVES["restricted-time"].estimate([a, b])
     assert r.value == pytest.approx(((40 * 200 + 10 * 600) / 50 + 600) / 2)
     assert r.low < r.value < r.high
+    # two spread successes: the normal interval would reach below 0 steps; it stops at 0
+    few = {"successes": 2, "trials": 50, "time_mean": 245.7, "time_std": 197.0, "time_limit": 600}
+    f = OBJECTIVES["time"].estimate([few])
+    assert f.se == pytest.approx(197.0 / math.sqrt(2)) and f.value - 1.96 * f.se < 0
+    assert f.low == 0.0 and f.high == pytest.approx(245.7 + 1.959964 * 197.0 / math.sqrt(2), rel=1e-5)
 
 
 def test_compare_rates_with_fishers_exact_test():

@@ -48,10 +48,18 @@ def _regret_sentence(summary: pd.DataFrame, part: pd.DataFrame, group: str) -> s
              f"{n_clusters(part)} scenarios as clusters; never used to choose a default)" if group == HELD_OUT else
              f"every environment, pooled (secondary: {part['environment'].nunique()} environments in "
              f"{n_clusters(part)} clusters of scenario and order, including those the defaults were chosen on)")
+    tied = rows[rows["regret"] == best.regret]  # (every rule at the smallest regret is named)
+    if len(tied) == 1:
+        smallest = (f"{best.rule} has the smallest regret (the tuned rvb's rate minus its own): {best.regret:+.3f} "
+                    f"(95% CI {ci(best.regret_low, best.regret_high, int(best.clusters))}; mean rate "
+                    f"{best.rate:.3f})")
+    else:
+        names = list(tied["rule"])
+        cis = "; ".join(f"{r.rule} {ci(r.regret_low, r.regret_high, int(r.clusters))}" for r in tied.itertuples())
+        smallest = (f"{', '.join(names[:-1])} and {names[-1]} share the smallest regret (the tuned rvb's rate "
+                    f"minus its own): {best.regret:+.3f} each (95% CIs {cis}; mean rate {best.rate:.3f})")
     return (f"Over {where}, rvb tuned for each environment completes {tuned.rate:.3f} of its "
-            f"trials on average; of the rules that know nothing of their environment, {best.rule} has the "
-            f"smallest regret (the tuned rvb's rate minus its own): {best.regret:+.3f} (95% CI "
-            f"{ci(best.regret_low, best.regret_high, int(best.clusters))}; mean rate {best.rate:.3f}); rvb at its "
+            f"trials on average; of the rules that know nothing of their environment, {smallest}; rvb at its "
             f"defaults: {rvb.regret:+.3f} (95% CI {ci(rvb.regret_low, rvb.regret_high, int(rvb.clusters))}).")
 
 

@@ -92,7 +92,9 @@ def _mean_of(parts, s, n) -> Estimate:
     var = sum(v for _, v in parts) / (k * k)
     se = math.sqrt(var) if math.isfinite(var) else math.nan
     half = Z95 * se if math.isfinite(se) else math.nan
-    return Estimate(value, se, value - half, value + half, s, n)
+    # a time is never negative: the normal interval of a mean of few, spread successes is cut at 0
+    # (it printed 245.7 [-27.4, 518.8]); the standard error, which the tests read, is the normal one
+    return Estimate(value, se, max(value - half, 0.0), value + half, s, n)
 
 
 def _time(rows) -> Estimate:
