@@ -370,6 +370,9 @@ def test_firmware_writes_a_harness_that_passes_on_the_host(tmp_path, capsys, rul
     (["--set", "w_time=70000"], "w_time: 70000"),
     (["--set", "n0=4"], "n0: 4"),
     (["--sectors", "255"], "sectors: 255"),
+    # the value typed, and the limit in its terms (it named w_time * wait_base, 150000.0)
+    (["--rule", "rvb-wait", "--set", "wait_base=1000"], "wait_base: 1000.0 is not allowed; allowed in the C "
+                                                         "controller: w_time * wait_base below 65536"),
 ])
 def test_firmware_bad_input_is_one_error_line_and_writes_nothing(tmp_path, capsys, args, field):
     out = tmp_path / "fw"

@@ -535,10 +535,10 @@ def test_a_sweep_whose_rule_never_returns_stops_within_5_s(world, tmp_path, engi
     assert children.strip() == "", children  # no worker left behind
 
 
-def _interrupt_a_study(args: list[str], cwd: Path, out: Path, points: int) -> None:
+def _interrupt_a_study(args: list[str], cwd: Path, out: Path, points: int, store: str = "store") -> None:
     """Ctrl-C once ``points`` points are stored: one line saying what the folder keeps."""
     proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_for(_stored(out / "store", points))
+    _wait_for(_stored(out / store, points))
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and err.splitlines() == [
@@ -556,6 +556,20 @@ def test_an_interrupted_tune_says_what_was_kept_and_resumes(world, tmp_path):
     r = subprocess.run(args[:args.index("40")] + ["4"] + args[args.index("40") + 1:], cwd=tmp_path,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stderr == "", r.stderr  # (the same study: only --budget changed)
+
+
+@pytest.mark.slow
+def test_an_interrupted_embodied_study_says_what_was_kept_and_nothing_more(tmp_path):
+    """The one line of the other studies; a plain Python rule's fallback warning is not printed after it
+    (it was, by a thread still ending)."""
+    plugin = tmp_path / "plain.py"
+    plugin.write_text("import weaverbots as wb\nfrom weaverbots.rules.builtin import choose_rvb\n\n\n"
+                      "@wb.register_rule('plain-rvb')\ndef plain(values, rng, params):\n"
+                      "    return choose_rvb(values, rng, params)\n")
+    out = tmp_path / "e"
+    args = [H.PY, "-m", "weaverbots.cli", "--plugin", str(plugin), "embodied", "--quick", "--rule", "plain-rvb",
+            "--trials", "2", "--workers", "1", "--no-figures", "--quiet", "--out", str(out)]
+    _interrupt_a_study(args, tmp_path, out, points=1, store="store-embodied")
 
 
 @pytest.mark.slow

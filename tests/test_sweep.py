@@ -155,7 +155,7 @@ def test_cli_table_and_no_progress_bar_when_piped():
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""  # no progress bar, no escape codes
     assert "\x1b[" not in proc.stdout
-    assert "rvb" in proc.stdout and "1 points computed" in proc.stdout
+    assert "rvb" in proc.stdout and "1 point computed" in proc.stdout
 
 
 @pytest.mark.parametrize("args, field", [

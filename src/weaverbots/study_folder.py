@@ -212,7 +212,7 @@ def _other_key(p: Path, kind: str, theirs: Any, ours: Any, field: str) -> Output
                 for k in sorted(set(theirs) | set(ours)) if theirs.get(k) != ours.get(k)]
     else:
         diff = [f"{_short(theirs)} there, {_short(ours)} here"]
-    return OutputError(f"{field}: {str(p)!r} holds a {kind} study of other settings ({'; '.join(diff)}); "
+    return OutputError(f"{field}: {str(p)!r} holds {_a(kind)} study of other settings ({'; '.join(diff)}); "
                        f"nothing was written; allowed: the same settings, or a new --{field}")
 
 
@@ -269,8 +269,8 @@ def claim(path: str | os.PathLike, kind: str, key: Any, *, outputs: Sequence[str
                                   f"allowed: a folder whose {name} is a folder {writer} wrote, or absent")
         other, theirs, has_mark = kind_of(p, field)
         if other is not None and other != kind:
-            raise OutputError(f"{field}: {str(p)!r} holds a {other} study, which {writer_of(other)} wrote, "
-                              f"not a {kind} study; nothing was written; {allowed}")
+            raise OutputError(f"{field}: {str(p)!r} holds {_a(other)} study, which {writer_of(other)} wrote, "
+                              f"not {_a(kind)} study; nothing was written; {allowed}")
         if other is None and strict and any(p.iterdir()):
             raise OutputError(f"{field}: {str(p)!r} holds files but no {MARK_FILE}: it is not a folder "
                               f"{writer} wrote; nothing was written; {allowed}")
@@ -291,3 +291,8 @@ def claim(path: str | os.PathLike, kind: str, key: Any, *, outputs: Sequence[str
             raise OutputError(f"{field}: {str(p)!r} cannot be made: folder {str(parent)!r} is not writable; "
                               "allowed: a folder this user can write")
     return StudyFolder(p, kind, ours, marked, legacy, field, writer)
+
+
+def _a(kind: str) -> str:
+    """``a tune``, ``an embodied``: the article of a study's kind."""
+    return f"{'an' if kind[:1] in 'aeiou' else 'a'} {kind}"

@@ -79,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write(f"warning: {text}\n")
     if argv is None:
         if code != 0:
+            # the one line is all there is: a thread still ending (an interrupted study's) warns no more
+            warnings.simplefilter("ignore")
             _leave_stuck_threads(code)
         sys.exit(code)
     return code

@@ -14,8 +14,8 @@ from typing import Optional
 
 import typer
 
-from ._common import (Json, OutFolder, Quiet, Rules, Scheduler, Seed, Workers, app, console, emit_json, int_option,
-                      note, parse_value)
+from ._common import (STUDY_KEPT, STUDY_RESUME, Json, OutFolder, Quiet, Rules, Scheduler, Seed, Workers, app,
+                      console, emit_json, int_option, kept_on_interrupt, note, parse_value)
 
 
 def _sets(items: list[str], units_option: bool = True) -> dict:
@@ -97,8 +97,9 @@ def embodied_cmd(
         changes["changes"] = tuple(_sets(set_).items())
     plan = dataclasses.replace(plan, **changes)
     progress = None if json_out else note
-    res = run_embodied(out, plan, seed=seed, workers=workers, scheduler=scheduler, progress=progress,
-                       figures=not no_figures)
+    with kept_on_interrupt(out, STUDY_KEPT, STUDY_RESUME):  # (the one line says what is kept, as the others')
+        res = run_embodied(out, plan, seed=seed, workers=workers, scheduler=scheduler, progress=progress,
+                           figures=not no_figures)
     if json_out:
         emit_json({"findings": res.findings, "mapping": res.mapping.to_dict()["best"],
                    "points": len(res.points), "out": str(out)})

@@ -27,7 +27,7 @@ def firmware_cmd(
     rule: OneRule = ["rvb"],
     set_: list[str] = typer.Option([], "--set", metavar="NAME=VALUE",
                                    help="A parameter of the controller (alpha, ke_base, w_time, ...). Repeatable."),
-    sectors: str = typer.Option("15", "--sectors", help="Objects around the border (the scan's sectors), 1..254."),
+    sectors: str = typer.Option("15", "--sectors", metavar="N", help="Objects around the border (the scan's sectors), 1..254."),
     out: StudyFolder = None,
     sizes: bool = typer.Option(False, "--sizes",
                                help="Compile the library and print its sizes (host -Os; Cortex-M0+ where "

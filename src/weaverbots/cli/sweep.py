@@ -136,8 +136,8 @@ def sweep_cmd(
 
         export_table(df, csv=csv, parquet=parquet)
     reused = int(df["reused"].sum())
-    summary = (f"{len(df)} points: computed {len(df) - reused}, reused {reused} from {out}"
-               if out is not None else f"{len(df)} points computed")
+    summary = (f"{_points(len(df))}: computed {len(df) - reused}, reused {reused} from {out}"
+               if out is not None else f"{_points(len(df))} computed")
     if is_stdout(csv) or is_stdout(parquet):
         note(summary)  # standard output holds the table written there
         return
@@ -147,7 +147,7 @@ def sweep_cmd(
             note(summary)
         return
     varying = [name for name, vals in grid.sets if len(vals) > 1]
-    title = (f"{len(df)} points, {trials} trials each, seed {seed}, engine {engine}")
+    title = (f"{_points(len(df))}, {trials} trials each, seed {seed}, engine {engine}")
     # Piped to a file, Rich would squeeze the table into 80 columns: give it room.
     if console.is_terminal:
         console.print(_table(df, varying, title))
@@ -181,8 +181,13 @@ def export_cmd(
         return
     for path in written:
         if not is_stdout(path):
-            message = f"wrote {len(df)} points to {path}"
+            message = f"wrote {_points(len(df))} to {path}"
             if is_stdout(csv) or is_stdout(parquet):
                 note(message)  # standard output holds the table written there
             else:
                 console.print(message)
+
+
+def _points(n: int) -> str:
+    """``1 point``, ``8 points``."""
+    return f"{n} point{'' if n == 1 else 's'}"

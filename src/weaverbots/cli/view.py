@@ -30,10 +30,10 @@ def view_cmd(
                                    help="Override a parameter; lists in brackets: state_units=[1,1,4,8]. Repeatable."),
     trace: Optional[Path] = typer.Option(None, "--trace", metavar="FILE.json",
                                          help="Render a trace written by `simulate --trace` instead of running a trial."),
-    max_frames: Optional[str] = typer.Option(None, "--max-frames",
+    max_frames: Optional[str] = typer.Option(None, "--max-frames", metavar="N",
                                              help="Animations: at most this many frames (default 240 gif, 900 mp4); "
                                                   "longer trials are subsampled evenly."),
-    fps: Optional[str] = typer.Option(None, "--fps", help="Animations: frames per second (default 12 gif, 30 mp4)."),
+    fps: Optional[str] = typer.Option(None, "--fps", metavar="N", help="Animations: frames per second (default 12 gif, 30 mp4)."),
     engine: Engine = None,
     embodied: bool = typer.Option(False, "--embodied",
                                   help="The trial in the embodied world (2-D physics): .html, .gif or .mp4, top "

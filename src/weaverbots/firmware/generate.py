@@ -86,11 +86,17 @@ class FirmwareError(ParameterError):
     """A rule or parameter the C controller cannot represent."""
 
 
-def _fixed(name: str, value: float, bits: int, limit: float) -> int:
-    """``value`` times ``2**bits``, rounded to the nearest integer, refused at or above ``limit``."""
+def _fixed(name: str, value: float, bits: int, limit: float, shown: float | None = None, what: str = "") -> int:
+    """``value`` times ``2**bits``, rounded to the nearest integer, refused at or above ``limit``.
+
+    ``shown`` and ``what``: the parameter as the user gave it, where ``value``
+    is a product of it (the wait's ``w_time * wait_base``), and the limit said
+    in its terms.
+    """
     if not value < limit:
-        raise FirmwareError(name, value, f"allowed in the C controller: below {limit:g} "
-                                         f"(it is held as an integer times 2^-{bits})")
+        raise FirmwareError(name, value if shown is None else shown,
+                            f"allowed in the C controller: {what or f'below {limit:g}'} "
+                            f"(it is held as an integer times 2^-{bits})")
     return math.floor(value * 2.0**bits + 0.5)
 
 
@@ -311,7 +317,9 @@ def configure(params) -> FirmwareConfig:
         alpha_q16=_fixed("alpha", params.alpha, 16, 256.0) if code == RULE_CODES["rvb"] else 0,
         ke_q16=math.floor(params.ke_base * n / 360.0 * _Q16 + 0.5) if code == RULE_CODES["rvb"] else 0,
         fail_q24=_fixed("fail_growth", params.fail_growth, 24, 256.0) if uses(FAILURES) else 0,
-        wait_q16=_fixed("wait_base", params.w_time * params.wait_base, 16, 65536.0) if uses(WAIT) else 0,
+        wait_q16=_fixed("wait_base", params.w_time * params.wait_base, 16, 65536.0, params.wait_base,
+                        f"w_time * wait_base below 65536, so wait_base below {65536.0 / params.w_time:g} at "
+                        f"w_time={params.w_time}") if uses(WAIT) else 0,
         gamma_q16=_fixed("wait_gamma", params.wait_gamma, 16, 256.0) if uses(WAIT) else 0,
         tune_k=tune_k, tune=tune, tune_start=start,
     )
