@@ -288,6 +288,8 @@ CASES = [
     ("compare-into-tune", ["compare", "--quick", "--out", "TUNE0"], {}, _holds("TUNE0", "tune")),
     ("compare-other-seed", ["compare", "--quick", "--seed", "15", "--out", "CMP"], {},
      "error: out: 'CMP' holds a compare study of other settings (seed 14 there, 15 here)"),
+    ("compare-other-trials", ["compare", "--quick", "--seed", "14", "--trials", "7", "--out", "CMP"], {},
+     "error: out: 'CMP' holds a compare study of other settings (plan.trials "),  # (the setting named, not cut off)
     ("compare-into-sweep-store", ["compare", "--quick", "--out", "S"], {}, _holds("S", "sweep")),
     ("reproduce-into-tune", ["reproduce", "--quick", "--out", "TUNE0"], {}, _holds("TUNE0", "tune")),
     ("reproduce-into-conjecture", ["reproduce", "--quick", "--out", "CONJ"], {}, _holds("CONJ", "conjecture")),

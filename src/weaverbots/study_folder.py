@@ -206,12 +206,22 @@ class StudyFolder:
                           self.field)
 
 
-def _other_key(p: Path, kind: str, theirs: Any, ours: Any, field: str) -> OutputError:
+def _differences(theirs: Any, ours: Any, at: str = "") -> list[str]:
+    """``trials 20 there, 40 here`` for each setting that differs, nested ones by their path
+    (``plan.trials``), so that the one that differs is named, not a shortened whole."""
     if isinstance(theirs, dict) and isinstance(ours, dict):
-        diff = [f"{k} {_short(theirs.get(k))} there, {_short(ours.get(k))} here"
-                for k in sorted(set(theirs) | set(ours)) if theirs.get(k) != ours.get(k)]
-    else:
-        diff = [f"{_short(theirs)} there, {_short(ours)} here"]
+        out = []
+        for k in sorted(set(theirs) | set(ours), key=str):
+            if theirs.get(k) != ours.get(k):
+                out += _differences(theirs.get(k), ours.get(k), f"{at}.{k}" if at else str(k))
+        return out
+    return [f"{at + ' ' if at else ''}{_short(theirs)} there, {_short(ours)} here"]
+
+
+def _other_key(p: Path, kind: str, theirs: Any, ours: Any, field: str) -> OutputError:
+    diff = _differences(theirs, ours)
+    if len(diff) > 4:
+        diff = diff[:4] + [f"{len(diff) - 4} more"]
     return OutputError(f"{field}: {str(p)!r} holds {_a(kind)} study of other settings ({'; '.join(diff)}); "
                        f"nothing was written; allowed: the same settings, or a new --{field}")
 
