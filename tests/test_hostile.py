@@ -273,6 +273,8 @@ def world(tmp_path_factory):
     (w / "link.json").symlink_to(w / "store" / "results.sqlite")
     (w / "link.png").symlink_to(w / "store" / "results.sqlite")
     (w / "full.png").symlink_to("/dev/full")  # dangling where there is no /dev/full: those cases skip
+    (w / "DANGLING").mkdir()  # a store's file that is a link to nothing: a store made there would be elsewhere
+    (w / "DANGLING" / "results.sqlite").symlink_to(w / "never-made.sqlite")
     shutil.copy(w / "store" / "results.sqlite", w / "other.db")
     os.mkfifo(w / "nobody.fifo")
     sock = socket.socket(socket.AF_UNIX)
@@ -461,6 +463,9 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("sweep-set-int-past-64-bits", SWEEP + ["--set", f"w_time={10**30}", "--out", "S64"], "w_time", False),
     ("simulate-set-unknown", SIM + ["--set", "warp=9"], "warp", False),
     ("simulate-set-no-equals", SIM + ["--set", "w_time"], "--set", False),
+    ("simulate-set-no-name", SIM + ["--set", "=1"], "--set", False),
+    ("sweep-into-a-dangling-store-link", SWEEP + ["--out", "DANGLING"], "is a link to a file that does not exist",
+     False),
     ("simulate-set-empty-value", SIM + ["--set", "w_time="], "w_time", False),
     ("simulate-set-float-int", SIM + ["--set", "w_time=1.5"], "w_time", False),
     ("simulate-set-bool", SIM + ["--set", "reset_wait=maybe"], "reset_wait", False),

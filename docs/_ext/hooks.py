@@ -2,7 +2,7 @@
 
 The tutorials' code blocks are run while the site is built (markdown-exec), so
 that an example that no longer works fails ``mkdocs build --strict``. They run
-in a fresh temporary folder, so that what they write (results stores, studies,
+in a fresh temporary folder (one for each page), so that what they write (results stores, studies,
 firmware) never lands in the checkout, with this Python's ``weaverbots`` first
 on the ``PATH`` (the ``console`` blocks run the command line as a user types
 it), matplotlib drawing off screen and Rich tables at a fixed width.
@@ -47,6 +47,16 @@ def on_pre_build(config):
     _state["cwd"] = os.getcwd()
     _state["tmp"] = tempfile.TemporaryDirectory(prefix="weaverbots-docs-")
     os.chdir(_state["tmp"].name)
+
+
+def on_page_markdown(markdown, page, config, files):
+    """Each page's examples run in a folder of their own: one page's ``--out results`` is not the
+    store another page's first sweep would find (and show as reused)."""
+    if "tmp" in _state:
+        folder = Path(_state["tmp"].name) / page.file.src_uri.replace("/", "__")
+        folder.mkdir(exist_ok=True)
+        os.chdir(folder)
+    return markdown
 
 
 def _restore():

@@ -354,6 +354,8 @@ def parse_set_item(item: str) -> tuple[str, str]:
         raise ParameterError("--set", item, "allowed: name=value, e.g. --set w_time=100")
     name, text = item.split("=", 1)
     name = name.strip()
+    if not name:  # (`--set =1`: the error would name an empty field)
+        raise ParameterError("--set", item, "allowed: name=value with a parameter's name, e.g. --set w_time=100")
     if name not in names():
         raise ParameterError(name, text, f"unknown parameter; known: {', '.join(names())}")
     if not text.strip():

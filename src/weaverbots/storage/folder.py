@@ -59,6 +59,9 @@ def inspect_store(folder: str | Path) -> dict[str, str] | None:
     if folder.exists() and not folder.is_dir():
         raise StoreError(f"out: {str(folder)!r} is a file; allowed: a folder (new, or holding a results store)")
     path = store_path(folder)
+    if path.is_symlink() and not path.exists():  # a link to nothing: a store made there would be elsewhere
+        raise StoreError(f"out: {str(path)!r} is a link to a file that does not exist; nothing was written; "
+                         "allowed: a folder holding a weaverbots results store, or none")
     if not path.exists():
         return None
     if not path.is_file():
