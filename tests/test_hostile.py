@@ -227,6 +227,7 @@ def world(tmp_path_factory):
     files = {
         "my.toml": 'name = "mine"\nstate_units = [1, 2, 4]\n',
         "broken.toml": "state_units = [1, 2\n",
+        "blank.toml": 'name = " "\nstate_units = [1, 2, 4]\n',
         "p_raise_import.py": "x = 1\nraise RuntimeError('plugin exploded')\n",
         "p_exit_import.py": "import sys\nsys.exit(3)\n",
         "p_exit0_import.py": "import sys\nsys.exit(0)\n",
@@ -479,6 +480,8 @@ CASES: list[tuple[str, list[str], str, bool]] = [
      "nope", False),
     ("simulate-scenario-broken", ["simulate", "--scenario", "broken.toml", "--rule", "rvb", "--robots", "3"],
      "broken.toml", False),
+    ("simulate-scenario-blank-name", ["simulate", "--scenario", "blank.toml", "--rule", "rvb", "--robots", "3"],
+     "name: ' ' is not allowed", False),
     ("simulate-unknown-option", SIM + ["--warp"], "--warp", False),
     ("simulate-missing-robots", ["simulate", "--scenario", "s1", "--rule", "rvb"], "--robots", False),
     ("sweep-robots-range-huge", ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "1..1000000000"],

@@ -139,6 +139,8 @@ def _parse(text: str, source: str, default_name: str) -> Scenario:
     for k, v in meta.items():
         if not isinstance(v, str):
             raise ScenarioError(f"scenario{where}: {k}: {v!r} is not allowed; allowed: a string")
+        if k == "name" and not v.strip():  # (tables, exports and stores label its points by it)
+            raise ScenarioError(f"scenario{where}: name: {v!r} is not allowed; allowed: a name that is not blank")
     known = set(names())
     for key in data:
         if key not in known:
