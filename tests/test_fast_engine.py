@@ -298,14 +298,17 @@ def test_identical_outcomes_hypothesis(p, seed, first):
 def test_huge_durations_release_intervals_and_trial_indices():
     for changes in ({"w_time": 10**15, "robots": 8}, {"release_interval": 10**17, "robots": 50},
                     {"s_time": 10**12, "b_time": 10**18, "release_interval": 2**40},
-                    {"release_interval": 10**30, "robots": 3, "n0": 10**25, "capacity": 10**26},
-                    {"robots": 4, "n0": 4, "capacity": 4, "f_time": 10**40},
+                    # the largest an integer parameter takes (a store and the engines hold 64 bits)
+                    {"release_interval": 2**63 - 1, "robots": 3, "n0": 10**18, "capacity": 2**63 - 1},
+                    {"robots": 4, "n0": 4, "capacity": 4, "f_time": 2**63 - 1},
                     {"robots": 5, "n0": 2, "capacity": 5, "release_interval": 300}):
         p = _s3(time_limit=300, **changes)
         for first in (0, 2**62 - 5):
             twin(p, 4, 6, first, what=(changes, first))
     with pytest.raises(wb.ParameterError):
         fast.run_trials(_s3(), 10, first=2**62)
+    with pytest.raises(wb.ParameterError, match="at most 9223372036854775807"):
+        _s3(f_time=2**63)
 
 
 # -- chunking and workers ---------------------------------------------------------
