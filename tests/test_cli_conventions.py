@@ -206,6 +206,7 @@ def test_json_of_a_path_that_is_not_utf8_is_json_escaped(tmp_path, capsysbinary)
     assert os.fsencode(json.dumps(json.loads(raw.decode("utf-8")))).count(b"bad") >= 1
 
 
+@pytest.mark.slow  # (two command lines started: about 2 s each)
 @pytest.mark.parametrize("args", [["scenarios", "show", "s3"],
                                   ["simulate", "--scenario", "s1", "--rule", "rvb", "--robots", "3"]])
 def test_a_reader_gone_is_exit_141_and_nothing_said(args):

@@ -424,6 +424,7 @@ def test_reproduce_calibrate_bad_input(tmp_path, capsys, extra, field):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_an_edited_plugins_rule_is_another_study(tmp_path, capsys):
     """A tuning study of a user's rule is keyed by the rule's code: after the plugin file changes, its
     folder is refused, never answered with the older code's scores (it was, silently)."""
