@@ -601,6 +601,7 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("trace-string", ["view", "--trace", "string.json", "--out", "v.png"], "string.json", False),
     ("trace-empty-object", ["view", "--trace", "object.json", "--out", "v.png"], "object.json", False),
     ("trace-with-robots", ["view", "--trace", "trace.json", "--robots", "3", "--out", "v.png"], "trace", False),
+    ("view-fps-for-a-chart", VIEW + ["--fps", "5", "--out", "v.png"], "fps", False),  # (it was ignored)
     ("trace-with-seed", ["view", "--trace", "trace.json", "--seed", "5", "--out", "v.png"], "trace", False),
     ("trace-with-trial", ["view", "--trace", "trace.json", "--trial", "2", "--out", "v.png"], "trace", False),
     *[(f"trace-{name.replace('_', '-')}", ["view", "--trace", f"t_{name}.json", "--out", "v.html"],

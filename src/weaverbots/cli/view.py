@@ -58,6 +58,10 @@ def view_cmd(
         max_frames = int_option("max-frames", max_frames, 1, MAX_FRAMES)
     if fps is not None:
         fps = int_option("fps", fps, 1, 1000)
+    for flag, v in (("fps", fps), ("max-frames", max_frames)):
+        if v is not None and out.suffix.lower() in (".png", ".svg", ".pdf"):  # (a chart has no frames)
+            raise WeaverbotsError(f"{flag}: {v} is not allowed for the chart {str(out)!r}; allowed: with an "
+                                  "animation (.html, .gif, .mp4)")
     if trace is not None:
         given = [name for name, v in (("--scenario", scenario), ("--rule", rule or None), ("--robots", robots),
                                       ("--set", set_ or None), ("--engine", engine)) if v is not None]
