@@ -39,13 +39,6 @@ def test_the_study_writes_its_outputs_and_resumes_from_them(tmp_path):
     assert set(res.mapping.best) == {"s_time", "f_time", "b_time", "capacity"}
     report = (out / "report.md").read_text()
     assert "Fitted mapping: the discrete model with" in report and "## Where the physical defaults come from" in report
-    # the time sentence is computed from its own rows: its gap is the difference of its two means
-    main_rows = res.points[res.points["varied"] == ""].dropna(subset=["embodied_time", "discrete_time"])
-    said = next(f for f in res.findings if f.startswith("Completion takes"))
-    gap = main_rows["embodied_time"].mean() - main_rows["discrete_time"].mean()
-    assert said.startswith(f"Completion takes {abs(gap):.1f} model steps {'longer' if gap >= 0 else 'shorter'} "
-                           f"on average embodied ({main_rows['embodied_time'].mean():.0f} against "
-                           f"{main_rows['discrete_time'].mean():.0f} steps, means over the {len(main_rows)} "), said
     # a rerun reuses every stored point and the timings: the same table
     again = run_embodied(out, TINY, seed=1, workers=1, figures=False)
     pd.testing.assert_frame_equal(res.points, again.points)
@@ -223,3 +216,21 @@ def test_embodied_rows_are_the_same_on_two_processes_and_on_dask():
         remote = run_sweep(pts, 6, 3, scheduler=cluster.scheduler_address, engine="embodied", chunk_trials=2)[cols]
     pd.testing.assert_frame_equal(serial, spread)
     pd.testing.assert_frame_equal(serial, remote)
+
+
+def test_the_time_sentence_is_computed_over_one_set_of_points():
+    """Its three numbers come from the points with successes in both worlds, and a negative gap is
+    shorter: it said "-9.5 model steps longer (131 against 127)" from three different sets of rows."""
+    import math
+
+    from weaverbots.embodied.report import time_sentence
+
+    nan = math.nan
+    main = pd.DataFrame({"embodied_time": [120.0, 140.0, 200.0, nan], "discrete_time": [130.0, 150.0, nan, 90.0],
+                         "time_difference_low": [-15.0, -12.0, nan, nan], "time_difference_high": [-5.0, -8.0, nan, nan]})
+    assert time_sentence(main) == ("Completion takes 10.0 model steps shorter on average embodied (130 against 140 "
+                                   "steps, means over the 2 points with successes in both worlds); significantly "
+                                   "longer (95% Welch interval) at 0 points, shorter at 2.")
+    assert time_sentence(main.iloc[2:]) == ("No point has successes in both worlds: their completion times are "
+                                            "not compared.")
+

@@ -49,7 +49,7 @@ def _regret_sentence(summary: pd.DataFrame, part: pd.DataFrame, group: str) -> s
              f"every environment, pooled (secondary: {part['environment'].nunique()} environments in "
              f"{n_clusters(part)} clusters of scenario and order, including those the defaults were chosen on)")
     tied = rows[rows["regret"] == best.regret]  # (every rule at the smallest regret is named)
-    if len(tied) == 1:
+    if len(tied) <= 1:  # (none where the regret is NaN: the one rule, as before)
         smallest = (f"{best.rule} has the smallest regret (the tuned rvb's rate minus its own): {best.regret:+.3f} "
                     f"(95% CI {ci(best.regret_low, best.regret_high, int(best.clusters))}; mean rate "
                     f"{best.rate:.3f})")

@@ -100,6 +100,22 @@ def _by_rule(summaries: dict, rules: Sequence[str]) -> dict:
     return out
 
 
+def time_sentence(main) -> str:
+    """The completion times of the two worlds, all three numbers over the same points: those with
+    successes in both."""
+    slower = int((main["time_difference_low"] > 0).sum())
+    faster = int((main["time_difference_high"] < 0).sum())
+    both = main.dropna(subset=["embodied_time", "discrete_time"])
+    if not len(both):
+        return "No point has successes in both worlds: their completion times are not compared."
+    e_time, d_time = both["embodied_time"].mean(), both["discrete_time"].mean()
+    gap = e_time - d_time  # (the mean of the points' differences, over the same rows)
+    return (f"Completion takes {abs(gap):.1f} model steps {'longer' if gap >= 0 else 'shorter'} on average "
+            f"embodied ({e_time:.0f} against {d_time:.0f} steps, means over the {len(both)} points with "
+            f"successes in both worlds); significantly longer (95% Welch interval) at {slower} points, "
+            f"shorter at {faster}.")
+
+
 def findings(table, mapping, summaries: dict, rank: dict, plan) -> list[str]:
     """The report's sentences (see the module docstring)."""
     main = _main(table)
@@ -146,15 +162,7 @@ def findings(table, mapping, summaries: dict, rank: dict, plan) -> list[str]:
         out.append("Where the difference is significant: " + ", ".join(
             f"{r.rule} at {r.set}/{r.robots} ({r.discrete_rate:.2f} discrete, {r.embodied_rate:.2f} embodied)"
             for r in sig.itertuples()) + ".")
-    slower = int((main["time_difference_low"] > 0).sum())
-    faster = int((main["time_difference_high"] < 0).sum())
-    both = main.dropna(subset=["embodied_time", "discrete_time"])  # (the points with successes in both worlds)
-    e_time, d_time = both["embodied_time"].mean(), both["discrete_time"].mean()
-    gap = e_time - d_time  # (the mean of the points' differences: the same rows)
-    out.append(f"Completion takes {abs(gap):.1f} model steps {'longer' if gap >= 0 else 'shorter'} on average "
-               f"embodied ({e_time:.0f} against {d_time:.0f} steps, means over the {len(both)} points with "
-               f"successes in both worlds); significantly longer (95% Welch interval) at {slower} points, shorter "
-               f"at {faster}.")
+    out.append(time_sentence(main))
 
     why = _by_rule(summaries, plan.rules)
     worst = order.index[0]
