@@ -53,8 +53,12 @@ GOOD_ARGS = ["--scenario", "s3", "--rule", "rvb", "--robots", "3..5", "--trials"
 ])
 def test_a_bad_input_says_what_the_command_line_says(capsys, change, args):
     """Each input is read by the sweep's own parsing, so the page's error text is the command's
-    (the bad option is added to good ones: the sweep's one error line names it)."""
-    expected = _sweep_error(GOOD_ARGS + args, capsys)
+    (the bad option is added to good ones, in place of the good one where it takes one value: the
+    sweep's one error line names it)."""
+    base = list(GOOD_ARGS)
+    if args[0] == "--trials":  # (given twice, the command line refuses the repetition first)
+        del base[base.index("--trials"):base.index("--trials") + 2]
+    expected = _sweep_error(base + args, capsys)
     with pytest.raises(wb.WeaverbotsError) as info:
         read_form(dataclasses.replace(GOOD, **change))
     assert str(info.value) == expected

@@ -465,6 +465,9 @@ CASES: list[tuple[str, list[str], str, bool]] = [
     ("simulate-set-unknown", SIM + ["--set", "warp=9"], "warp", False),
     ("simulate-set-no-equals", SIM + ["--set", "w_time"], "--set", False),
     ("simulate-set-no-name", SIM + ["--set", "=1"], "--set", False),
+    ("simulate-scenario-twice", SIM + ["--scenario", "s3"], "scenario: given twice", False),  # (the last won)
+    ("sweep-seed-twice", SWEEP + ["--seed", "1", "--seed=2", "--out", "S2"], "seed: given twice", False),
+    ("simulate-set-twice", SIM + ["--set", "alpha=1", "--set", "alpha=2"], "alpha", False),
     ("sweep-into-a-dangling-store-link", SWEEP + ["--out", "DANGLING"], "is a link to a file that does not exist",
      False),
     ("simulate-set-empty-value", SIM + ["--set", "w_time="], "w_time", False),

@@ -623,7 +623,7 @@ def test_a_stored_point_is_keyed_by_its_rules_code(world, tmp_path):
     assert run("p_mine_v1.py") == (False, 0)
     assert run("p_mine_v2.py")[0] is False  # another code: computed, not v1's 0 of 10
     assert run("p_mine_v1.py") == (True, 0)  # the same code again: its own point, reused
-    r = H._cli(SWEEP + ["--out", "P", "--trials", "10", "--json"], tmp_path)  # a paper rule beside them: as ever
+    r = H._cli(SWEEP[:-1] + ["10", "--out", "P", "--json"], tmp_path)  # a paper rule beside them: as ever
     assert r.returncode == 0 and json.loads(r.stdout)[0]["reused"] is False
 
 

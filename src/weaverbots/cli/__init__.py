@@ -194,6 +194,43 @@ def _empty_path(args: list[str]) -> None:
             raise WeaverbotsError(f"{name[2:]}: '' is not allowed; allowed: a path (an empty value is not one)")
 
 
+def _given_twice(command, args: list[str]) -> None:
+    """Refuse an option that takes one value given twice (``--seed 1 --seed 2``): click keeps the last,
+    silently, where the run would not be the one asked for. Repeatable options (``--set``, ``--rule``,
+    ``--space``) are not checked; a flag given twice means what it means once."""
+    sub, start = None, len(args)
+    for i, a in enumerate(args):
+        if a == "--":
+            return
+        if a in getattr(command, "commands", {}):
+            sub, start = command.commands[a], i + 1
+            break
+    if sub is None:
+        return
+    options = {o: p for p in sub.params if p.param_type_name == "option" for o in p.opts}
+    seen: dict[str, str] = {}
+    i = start
+    while i < len(args):
+        a = args[i]
+        if a == "--":
+            return
+        name, eq, value = a.partition("=")
+        p = options.get(name)
+        if p is None or getattr(p, "is_flag", False) or getattr(p, "count", False):
+            i += 1
+            continue
+        if not eq:  # its value is the next argument
+            value = args[i + 1] if i + 1 < len(args) else ""
+            i += 1
+        i += 1
+        if getattr(p, "multiple", False):
+            continue
+        if p.name in seen:
+            raise WeaverbotsError(f"{name.lstrip('-')}: given twice ({seen[p.name]!r} and {value!r}); "
+                                  "allowed: once (only the repeatable options, such as --set and --rule, take several)")
+        seen[p.name] = value
+
+
 def _run(args: list[str]) -> int:
     try:
         _empty_path(args)
@@ -202,6 +239,7 @@ def _run(args: list[str]) -> int:
         # main turns Ctrl-C into a bare exit 130 and a broken pipe into exit 1
         # before this function could say what happened.
         command = click_command()
+        _given_twice(command, args)
         with command.make_context("weaverbots", args) as ctx:
             rv = command.invoke(ctx)
         return rv if isinstance(rv, int) else 0

@@ -368,6 +368,9 @@ def parse_sets(items: list[str]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for item in items:
         name, text = parse_set_item(item)
+        if name in out:  # (the last was kept, silently)
+            raise ParameterError(name, text, f"set twice (and to {out[name]!r}); allowed: one value here, "
+                                             "once (a sweep takes several)")
         out[name] = parse_value(name, text)
     return out
 
