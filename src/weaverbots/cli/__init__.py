@@ -185,44 +185,45 @@ def _printable_paths() -> None:
 _PATH_OPTIONS = ("--out", "--csv", "--parquet", "--trace", "--plugin")
 
 
-def _empty_path(args: list[str]) -> None:
-    """Refuse ``--out ''`` (an unset variable): the path would read as the current folder, and a
-    command would write there unasked."""
-    for i, a in enumerate(args):
-        name, eq, value = a.partition("=")
-        if name in _PATH_OPTIONS and ((eq and not value) or (not eq and i + 1 < len(args) and args[i + 1] == "")):
-            raise WeaverbotsError(f"{name[2:]}: '' is not allowed; allowed: a path (an empty value is not one)")
+def _check_options(command, args: list[str]) -> None:
+    """What click would take silently, refused before it reads the line: one pass over the options.
 
+    * an empty path (``--out ''``, an unset variable): it would read as the
+      current folder, and a command would write there unasked;
+    * an option that takes one value given twice (``--seed 1 --seed 2``):
+      click keeps the last, so the run would not be the one asked for.
+      Repeatable options (``--set``, ``--rule``, ``--space``) take several;
+      a flag given twice means what it means once.
 
-def _given_twice(command, args: list[str]) -> None:
-    """Refuse an option that takes one value given twice (``--seed 1 --seed 2``): click keeps the last,
-    silently, where the run would not be the one asked for. Repeatable options (``--set``, ``--rule``,
-    ``--space``) are not checked; a flag given twice means what it means once."""
-    sub, start = None, len(args)
-    for i, a in enumerate(args):
-        if a == "--":
-            return
-        if a in getattr(command, "commands", {}):
-            sub, start = command.commands[a], i + 1
-            break
-    if sub is None:
-        return
-    options = {o: p for p in sub.params if p.param_type_name == "option" for o in p.opts}
+    The root's options are read until the command's name, then the command's;
+    each option's value is skipped, so a value that looks like an option or a
+    command is not taken for one.
+    """
+    options = {o: p for p in command.params if p.param_type_name == "option" for o in p.opts}
     seen: dict[str, str] = {}
-    i = start
+    i = 0
     while i < len(args):
         a = args[i]
         if a == "--":
             return
+        if a in getattr(command, "commands", {}):
+            command = command.commands[a]  # (its options from here on)
+            options = {o: p for p in command.params if p.param_type_name == "option" for o in p.opts}
+            seen = {}
+            i += 1
+            continue
         name, eq, value = a.partition("=")
         p = options.get(name)
         if p is None or getattr(p, "is_flag", False) or getattr(p, "count", False):
             i += 1
             continue
+        given = bool(eq) or i + 1 < len(args)  # (a missing value is click's to name)
         if not eq:  # its value is the next argument
             value = args[i + 1] if i + 1 < len(args) else ""
             i += 1
         i += 1
+        if given and not value and name in _PATH_OPTIONS:
+            raise WeaverbotsError(f"{name[2:]}: '' is not allowed; allowed: a path (an empty value is not one)")
         if getattr(p, "multiple", False):
             continue
         if p.name in seen:
@@ -233,13 +234,12 @@ def _given_twice(command, args: list[str]) -> None:
 
 def _run(args: list[str]) -> int:
     try:
-        _empty_path(args)
         _load_commands()
         # The click command is driven here, not through ``app()``: typer's own
         # main turns Ctrl-C into a bare exit 130 and a broken pipe into exit 1
         # before this function could say what happened.
         command = click_command()
-        _given_twice(command, args)
+        _check_options(command, args)
         with command.make_context("weaverbots", args) as ctx:
             rv = command.invoke(ctx)
         return rv if isinstance(rv, int) else 0
