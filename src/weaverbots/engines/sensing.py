@@ -63,11 +63,6 @@ def _exp(x: float) -> float:
         return math.inf
 
 
-def _floor(x: float) -> float:
-    """``floor(x)`` as a float, as the compiled sensor's: ``inf`` stays ``inf``, a huge value stays exact."""
-    return float(math.floor(x)) if math.isfinite(x) else x
-
-
 def perceive(values: np.ndarray, rng, params, offsets: np.ndarray | None = None) -> np.ndarray:
     """The values the rule is given for the true values ``values`` (steps 1-5 of the module docstring).
 
@@ -102,7 +97,7 @@ def perceive(values: np.ndarray, rng, params, offsets: np.ndarray | None = None)
         if noise:
             v *= _exp(noise * rng.normal())
         if step:
-            v = step * _floor(v / step + 0.5)
+            v = step * float(np.floor(v / step + 0.5))  # (the compiled sensor's floor: a float, inf stays inf)
         if v < threshold:
             v = 0.0
         out[i] = v
