@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import signal
+import sys
 from pathlib import Path
 
 import pytest
 
-import weaverbots as wb
+# The suite keeps its bytecode (``__pycache__``) even where PYTHONDONTWRITEBYTECODE is set:
+# without it pytest rewrites every test module's asserts anew at each run, in each worker
+# (collection took 11.9 s instead of 5.6 s here), and each command a test starts compiles
+# weaverbots' sources again. Only this process's own writing changes; the files are ignored by git.
+sys.dont_write_bytecode = False
+
+import weaverbots as wb  # noqa: E402  (after the line above, so that its bytecode is kept)
 
 
 class FixedRandom:
