@@ -176,6 +176,7 @@ def _scenario_file(tmp_path: Path) -> Path:
     return f
 
 
+@pytest.mark.slow
 def test_json_is_utf8_with_non_ascii_as_it_is(tmp_path, capsysbinary):
     f = _scenario_file(tmp_path)
     for args in (["scenarios", "show", str(f)],

@@ -40,6 +40,7 @@ def test_only_figures_whose_data_changed_are_drawn_again(tmp_path):
     assert set(third.seconds) == {"one"} and (tmp_path / "one.svg").is_file()
 
 
+@pytest.mark.slow
 def test_lazy_arguments_are_computed_only_to_draw(tmp_path):
     calls = []
 

@@ -244,6 +244,7 @@ print("ok")
 """
 
 
+@pytest.mark.slow
 def test_trials_in_two_threads_survive_the_cycle_collector():
     """pymunk's finalizers run where the collector runs: a finished trial's world is emptied first.
 

@@ -148,6 +148,7 @@ def test_view_embodied_writes_html_and_refuses_a_chart(tmp_path, capsys):
     assert capsys.readouterr().err.strip().splitlines()[-1].startswith("error: out:")
 
 
+@pytest.mark.slow
 def test_view_embodied_writes_an_mp4(tmp_path):
     pytest.importorskip("imageio_ffmpeg")
     out = tmp_path / "trial.mp4"

@@ -121,6 +121,7 @@ def test_the_copied_command_computes_the_same_numbers(capsys):
     assert (row["successes"], row["ci_low"], row["ci_high"]) == (m.successes, m.ci_low, m.ci_high)
 
 
+@pytest.mark.slow
 def test_a_plugins_rule_is_compared_and_its_file_is_in_the_command(tmp_path, capsys):
     plug = tmp_path / "tip.py"
     plug.write_text("import weaverbots\n"

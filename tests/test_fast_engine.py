@@ -287,6 +287,7 @@ def test_robots_never_released_take_no_part():
     assert used == [("events", _rules.RULE_RVB, False, "pair"), ("general", -1, False)]
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(p=param_sets(levels=_LEVELS, max_objects=20, max_robots=70, max_n0=5, max_state_time=5,
                     max_w_time=200, max_release=20, max_time_limit=400), seed=st.integers(0, 2**40), first=st.integers(0, 10**9))

@@ -38,6 +38,7 @@ def point(scenario, rule, robots, **kw):
 # -- the library ------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rule,sets", [("rvb", {}), ("rvb-adaptive", {"tune_step": 0.5, "reset_wait": True})])
 def test_every_configuration_compiles_warning_free_with_the_strict_flags(tmp_path, rule, sets):
     config = fw.configure(params(rule, **sets))
@@ -248,6 +249,7 @@ def test_the_state_machine_ticks_as_the_reference_engine(reset_wait):
 POINTS = [(s, rule, robots) for s in ("s1", "s3") for rule in ("exploring", "rvb") for robots in (8, 16)]
 
 
+@pytest.mark.slow
 def test_the_loop_gives_the_same_trials_on_both_engines():
     p = point("s3", "rvb", 8)
     fast = hil.run_trials(p, 30, seed=5, engine="fast")

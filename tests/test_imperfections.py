@@ -232,6 +232,7 @@ def test_a_one_bit_timer_gives_two_numbers_and_a_skew_favours_low_ones():
     assert ties[0] > ties[1] > ties[2] > ties[3]
 
 
+@pytest.mark.slow
 def test_sixteen_bits_are_the_firmwares_timer_number_for_number_and_trial_for_trial():
     from weaverbots.engines import hil
     from weaverbots.firmware.generate import Timer16

@@ -36,6 +36,7 @@ def _configurations(count: int, seed: int):
         yield case, SCENARIOS[str(rng.choice(list(SCENARIOS)))].params(**kw)
 
 
+@pytest.mark.slow
 def test_ten_random_configurations_with_imperfections_are_twins():
     """The edit-test loop's share of the test below: 10 random points of 24 trials (fixed seed), the
     same outcome and draws in each trial; among them breakdowns both ways, a reshuffle, noise and range."""

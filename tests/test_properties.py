@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 import weaverbots as wb
@@ -11,6 +12,7 @@ from weaverbots.rules.builtin import exploration_coefficient
 from strategies import param_sets
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(p=param_sets(), seed=st.integers(0, 2**32))
 def test_trace_invariants(p, seed):

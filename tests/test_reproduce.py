@@ -23,6 +23,7 @@ TINY = StudyPlan(full=Grid((6, 12, 18), (0.25, 1.0, 3.0), (30.0, 180.0)),
                  perturbations=(("capacity", 0), ("alpha", 1.5)), alt_sensitivity_robots=None)
 
 
+@pytest.mark.slow
 def test_study_contexts_cover_every_reading_perturbation_and_seed():
     plan = StudyPlan()
     keys = [c.key for c in contexts(plan)]
@@ -125,6 +126,7 @@ def test_what_if_alpha_zero_breaks_the_rvb_claims():
     assert claim_score(list(zero.values())) < claim_score(list(base.values()))
 
 
+@pytest.mark.slow
 def test_cli_what_if_header_and_json(tmp_path, capsys, monkeypatch):
     import weaverbots.reproduce as R
 

@@ -195,6 +195,7 @@ def test_paper_rules_cannot_be_replaced():
         wb.register_rule("rvb", lambda v, r, p: 0)
 
 
+@pytest.mark.slow
 def test_the_compiled_rule_api_imports_no_numba():
     """rules.compiled (kernel_rule and its Python twin) and the reference engine
     need no Numba; the fast engine still re-exports kernel_rule."""

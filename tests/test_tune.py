@@ -117,6 +117,7 @@ def _key(res):
     return plain(res.trials), plain(res.confirmed)
 
 
+@pytest.mark.slow
 def test_tune_finds_the_dense_grids_best_within_its_interval():
     # A small case of the must-show: one dimension, 16 evaluations,
     # against a grid of every 10 degrees; seeds fixed, so this is deterministic.
@@ -128,6 +129,7 @@ def test_tune_finds_the_dense_grids_best_within_its_interval():
     assert len(res.trials) == 16 and (res.trials.state == "complete").all()
 
 
+@pytest.mark.slow
 def test_answer_does_not_depend_on_workers():
     kw = dict(budget=10, trials=60, seed=2, batch=4, confirm_top=2, confirm_trials=60)
     one = tune("s1", "rvb", 6, SPACE, workers=1, **kw)
@@ -246,6 +248,7 @@ def test_bad_input_is_one_error_line_and_nothing_written(tmp_path, capsys, extra
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_refuses_a_foreign_folder_and_a_study_of_other_settings(tmp_path, capsys):
     foreign = tmp_path / "foreign"
     foreign.mkdir()
@@ -289,6 +292,7 @@ def test_generated_scenarios_are_deterministic_and_within_their_ranges():
             generate_scenario(0, **bad)
 
 
+@pytest.mark.slow
 def test_proportionality_verdicts_on_constructed_optima():
     import pandas as pd
 

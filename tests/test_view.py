@@ -129,6 +129,7 @@ def test_fixture_trial_is_a_success(trace):
     assert trace.result.success and trace.result.time == 211 and trace.result.finished_at == 7
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ext, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml"), (".pdf", b"%PDF")])
 def test_chart_files(tmp_path, capsys, ext, magic):
     out = tmp_path / f"chart{ext}"
@@ -173,6 +174,7 @@ def test_gif_animation(tmp_path, capsys):
     assert first.std() > 10 and np.abs(first - last).mean() > 0.1  # robots moved
 
 
+@pytest.mark.slow
 def test_mp4_or_clear_error(tmp_path, capsys):
     from weaverbots.plotting.animation import find_ffmpeg
 
@@ -317,6 +319,7 @@ def test_failed_render_leaves_old_file_untouched(tmp_path, trace, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["anim.gif"]
 
 
+@pytest.mark.slow
 def test_core_does_not_import_matplotlib():
     code = ("import sys, weaverbots, weaverbots.cli, weaverbots.plotting, weaverbots.tracefile; "
             "print('matplotlib' in sys.modules)")
