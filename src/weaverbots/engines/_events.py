@@ -54,7 +54,7 @@ from numba import types
 from ..rules.memory import EV_FULL, EV_GIVE_UP
 from ._jit import inline
 from ._imperfect import (breakdowns, broken_by, complete_any, decide as decide_imperfect, imperfections, no_look,
-                          seen_snapshot, turn_leaf)
+                          perfect, seen_snapshot, turn_leaf)
 from ._rules import RULE_ADAPTIVE, RULE_USER, fixed_choice, heading_margin
 from ._robots import MAX_ROBOTS, WORD, bit, clear, has, load, meet, minus, most, none, pop, some, store, union
 from ._sets import lowest, n_words, word
@@ -227,15 +227,11 @@ def specialise(key):
         # leaf turned; all off on the ideal path
         if BREAKS:
             perceives, shared, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
-        else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
-            if IMPERFECT:
-                perceives, shared = imperfections(imp, time_limit)[:2]
-            else:
-                perceives = False
-                shared = True
-            rate_log = 0.0
-            leaves = False
-            shuffle_at = BIG
+        elif IMPERFECT:  # a robot's sensor, timer or body, but no breakdown and no turn of the leaf
+            perceives, shared = imperfections(imp, time_limit)[:2]
+            rate_log, leaves, shuffle_at = perfect()[2:]
+        else:
+            perceives, shared, rate_log, leaves, shuffle_at = perfect()
         seen = no_look(n)
         if robots > most(pair) or n < 1 or key[2] < 0:  # (key[2], the digest, keys the cache)
             return STATUS_UNSUPPORTED

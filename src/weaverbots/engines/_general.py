@@ -36,7 +36,7 @@ from ..rules.memory import EV_FULL, EV_GIVE_UP
 from ._jit import inline
 from ._rules import RULE_USER, heading_margin
 from ._imperfect import (breakdowns, complete_any, decide as decide_imperfect, imperfections, no_look,
-                          seen_snapshot, turn_leaf)
+                          perfect, seen_snapshot, turn_leaf)
 from ._sets import has
 from ._steps import (BIG, STATUS_OK, STATUS_UNSUPPORTED, arrive, back_to_deciding, bad_target, best_objects,
                      complete, decide, drew, finish_trial, first_decisions, largest, has_memory, leave, memory_event,
@@ -93,12 +93,8 @@ def specialise(key):
         # the imperfections (docs/imperfections.md): all off on the ideal path
         if IMPERFECT:
             perceives, shared, rate_log, leaves, shuffle_at = imperfections(imp, time_limit)
-        else:  # one constant each, so that the branches on them are pruned (engines/_inlining.py)
-            perceives = False
-            shared = True
-            rate_log = 0.0
-            leaves = False
-            shuffle_at = BIG
+        else:
+            perceives, shared, rate_log, leaves, shuffle_at = perfect()
         seen = no_look(n)
 
         best = best_objects(units, umax, words, wide)  # (found anew in a trial only where the layout moves)

@@ -396,6 +396,17 @@ def imperfections(imp, time_limit):
 
 
 @inline
+def perfect():
+    """:func:`imperfections` on the ideal path, where every robot is the model's: one constant each.
+
+    The loops' branches on them are pruned before typing (``engines/_inlining.py``
+    folds a name unpacked from this tuple into its constant), so the ideal
+    loop holds none of the imperfections' code.
+    """
+    return False, True, 0.0, False, BIG
+
+
+@inline
 def breakdowns(fail, rel, s_time, time_limit, rate_log, s):
     """Each robot's breakdown step into ``fail`` (one draw per robot, in index order); the new state.
 

@@ -67,10 +67,56 @@ def _inlinable(func_ir, expr):
     return value.py_func
 
 
+def _items(func_ir, var):
+    """The items of the tuple ``var`` holds, as their variables or constants, where the IR says them; else None."""
+    found = guard(get_definition, func_ir, var)
+    if isinstance(found, ir.Const) and isinstance(found.value, tuple):
+        return [ir.Const(v, found.loc) for v in found.value]
+    if not isinstance(found, ir.Expr):
+        return None
+    if found.op == "build_tuple":
+        return list(found.items)
+    if found.op == "exhaust_iter":
+        return _items(func_ir, found.value)
+    if found.op == "static_getitem" and isinstance(found.index, slice):
+        items = _items(func_ir, found.value)
+        return None if items is None else items[found.index]
+    return None
+
+
+def _fold_unpacked_constants(func_ir):
+    """Give a name unpacked from a tuple of constants (``a, b = piece()``) the constant itself.
+
+    Numba's branch pruning sees a constant only where a name is assigned one;
+    an item of a tuple that an inlined piece returns (:func:`._imperfect.perfect`)
+    is a ``static_getitem`` of it. Each such item that is a constant, a global
+    or a closure's variable becomes that value, so the branches on it are pruned
+    as those on a literal. The value is the same, so is every operation.
+    """
+    for block in func_ir.blocks.values():
+        for instr in block.body:
+            expr = instr.value if isinstance(instr, ir.Assign) else None
+            if not (isinstance(expr, ir.Expr) and expr.op == "static_getitem" and isinstance(expr.index, int)):
+                continue
+            items = _items(func_ir, expr.value)
+            if items is None or not -len(items) <= expr.index < len(items):
+                continue
+            item = items[expr.index]
+            value = item if isinstance(item, ir.Const) else guard(get_definition, func_ir, item)
+            if isinstance(value, ir.Const):
+                instr.value = ir.Const(value.value, expr.loc)
+            elif isinstance(value, ir.Global):
+                instr.value = ir.Global(value.name, value.value, expr.loc)
+            elif isinstance(value, ir.FreeVar):
+                instr.value = ir.FreeVar(value.index, value.name, value.value, expr.loc)
+
+
 def _prune(state):
     """Prune the branches whose condition is a constant, drop the blocks no longer reached."""
     func_ir = state.func_ir
     while True:
+        func_ir._definitions = build_definitions(func_ir.blocks)
+        _fold_unpacked_constants(func_ir)
         func_ir._definitions = build_definitions(func_ir.blocks)
         dead_branch_prune(func_ir, state.args)
         dead = compute_cfg_from_blocks(func_ir.blocks).dead_nodes()
