@@ -201,6 +201,18 @@ def test_bad_physical_parameters_are_refused_naming_the_field(changes, field):
     assert info.value.field == field
 
 
+@pytest.mark.parametrize("sectors, radius, field", [(200, 0.05, "state_units"), (12, 0.3, "robot_radius"),
+                                                   (40, 0.3, "robot_radius")])
+def test_a_robot_too_wide_for_its_sector_names_what_to_change(sectors, radius, field):
+    # Too many sectors for a robot that fits the paper's 12 is the sectors' count; a robot too wide
+    # for even those is its radius.
+    with pytest.raises(ParameterError, match="fits a robot|fits a sector") as info:
+        EmbodiedParams(state_units=[1] * sectors, rule="rvb", robots=3, robot_radius=radius)
+    assert info.value.field == field
+    if field == "state_units":
+        assert info.value.value == "200 sectors" and "the paper's 12 fit" in str(info.value)
+
+
 def test_a_leaf_with_no_sector_is_refused():
     with pytest.raises(ParameterError, match="state_units"):
         EmbodiedParams(state_units=[], rule="rvb", robots=3)

@@ -172,7 +172,7 @@ class EmbodiedParams(Params):
 
     def _check_room(self) -> None:
         """Robots must fit on the leaf: a disc larger than the leaf is a mistake, not a result."""
-        from .geometry import leaf_of
+        from .geometry import _leaf, leaf_of
 
         reach = self.robot_radius + self.gripper_reach
         if 2.0 * reach + self.home_radius >= min(self.leaf_a, self.leaf_b):
@@ -180,11 +180,19 @@ class EmbodiedParams(Params):
                                  f"allowed: a robot that fits between the centre and the edge: "
                                  f"2 (robot_radius + gripper_reach) + home_radius < {min(self.leaf_a, self.leaf_b):g} m "
                                  "(the leaf's smaller semi-axis)")
-        if max(leaf_of(self).slots) < 1:
+        leaf = leaf_of(self)
+        if max(leaf.slots) < 1:
+            width = f"2 robot_radius + grip_gap = {self.footprint:g} m"
+            paper = _leaf(self.leaf_a, self.leaf_b, PAPER_SECTORS, self.footprint,
+                          self.robot_radius + self.gripper_reach, None)
+            if leaf.sectors > PAPER_SECTORS and max(paper.slots) >= 1:  # the robot fits the paper's sectors
+                raise ParameterError("state_units", f"{leaf.sectors} sectors",
+                                     f"allowed: as many sectors as leave a sector's edge that fits a robot "
+                                     f"({width}); the longest of {leaf.sectors} is {max(leaf.arc):.3g} m, "
+                                     f"and the paper's {PAPER_SECTORS} fit")
             raise ParameterError("robot_radius", self.robot_radius,
-                                 f"allowed: a robot whose width on the edge (2 robot_radius + grip_gap = "
-                                 f"{self.footprint:g} m) fits a sector's edge; the longest is "
-                                 f"{max(leaf_of(self).arc):.3g} m")
+                                 f"allowed: a robot whose width on the edge ({width}) fits a sector's edge; "
+                                 f"the longest is {max(leaf.arc):.3g} m")
 
     # -- derived values ---------------------------------------------------------
 
@@ -335,6 +343,8 @@ _UNITS = {"leaf_a": "m", "leaf_b": "m", "robot_radius": "m", "robot_mass": "kg",
           "scan_rate": "degrees/s", "avoid_range": "m", "approach_distance": "m", "home_radius": "m",
           "stuck_time": "s", "step_seconds": "s", "physics_dt": "s"}
 #: The model's durations and room, which the embodied world makes emerge (used with ideal=true only).
+#: The paper's leaf: "up to 12 different sectors" (section 5), the study's sets' length.
+PAPER_SECTORS = 12
 TIMED_IN_MODEL = ("s_time", "f_time", "b_time", "capacity")
 _EMERGES = {"s_time": "a full turn at scan_rate", "f_time": "the trip out, driven",
             "b_time": "the trip back, driven", "capacity": "the sector's free length over the robot's width"}
