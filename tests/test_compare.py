@@ -139,6 +139,35 @@ def test_an_uncomputed_clustered_test_is_reported_as_not_tested(rates, why):
     assert f"rvb-wait against rvb at its defaults (held out): rate difference +0.000 (not tested: {why})" in text
 
 
+def test_the_rules_a_user_asked_for_each_get_a_finding():
+    # compare --rule exploring named exploring in no finding: only the adaptive rules had one.
+    import pandas as pd
+
+    from weaverbots.compare.findings import headline
+    from weaverbots.compare.measures import group_summary
+    from weaverbots.compare.plan import TUNED
+
+    def rows_of(environments):
+        rows = []
+        for i in range(environments):
+            for rule, r in (("rvb", 0.6), (TUNED, 0.7), ("exploring", 0.4 + 0.01 * i), ("rvb-wait", 0.6)):
+                rows.append({"group": "generated", "environment": f"g{i}/12", "cluster": f"g{i}", "rule": rule,
+                             "rate": r, "time_mean": 100.0, "restricted_time": 200.0, "regret": 0.7 - r,
+                             "vs_rvb_low": -0.05, "vs_rvb_high": 0.05})
+        return pd.DataFrame(rows)
+
+    rows = rows_of(3)
+    summary = group_summary(rows)
+    default = " ".join(headline(summary, rows))
+    asked = " ".join(headline(summary, rows, ["exploring", "rvb"]))
+    assert "rvb-wait against rvb at its defaults" in default and "exploring against rvb" not in default
+    assert "exploring against rvb at its defaults (held out): rate difference -0.190" in asked
+    assert "rvb-wait against rvb" not in asked and "rvb against rvb" not in asked
+    assert "(3 environments, 3 scenarios as clusters;" in asked
+    one = rows_of(1)
+    assert "(1 environment, 1 scenario as a cluster;" in " ".join(headline(group_summary(one), one))
+
+
 def test_the_clustered_test_counts_a_scenario_once_and_matches_a_mixed_model():
     # Three robot counts per scenario move together: the test's unit is the scenario.
     import numpy as np

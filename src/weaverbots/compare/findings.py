@@ -35,6 +35,11 @@ def _effect(r: dict, what: str) -> str:
             f"{verdict}")
 
 
+def _count(n: int, word: str) -> str:
+    """``1 cluster``, ``6 clusters``."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
 def _tag(group: str) -> str:
     return "held out" if group == HELD_OUT else "secondary: pooled over every environment"
 
@@ -44,10 +49,12 @@ def _regret_sentence(summary: pd.DataFrame, part: pd.DataFrame, group: str) -> s
     best = rows.sort_values("regret").iloc[0]
     rvb = rows[rows["rule"] == "rvb"].iloc[0]
     tuned = summary[(summary["group"] == group) & (summary["rule"] == TUNED)].iloc[0]
-    where = (f"the held-out generated environments ({part['environment'].nunique()} environments, "
-             f"{n_clusters(part)} scenarios as clusters; never used to choose a default)" if group == HELD_OUT else
-             f"every environment, pooled (secondary: {part['environment'].nunique()} environments in "
-             f"{n_clusters(part)} clusters of scenario and order, including those the defaults were chosen on)")
+    envs, clusters = _count(part["environment"].nunique(), "environment"), n_clusters(part)
+    where = (f"the held-out generated environments ({envs}, {_count(clusters, 'scenario')} as "
+             f"{'a cluster' if clusters == 1 else 'clusters'}; never "
+             "used to choose a default)" if group == HELD_OUT else
+             f"every environment, pooled (secondary: {envs} in {_count(clusters, 'cluster')} of scenario and "
+             "order, including those the defaults were chosen on)")
     tied = rows[rows["regret"] == best.regret]  # (every rule at the smallest regret is named)
     if len(tied) <= 1:  # (none where the regret is NaN: the one rule, as before)
         smallest = (f"{best.rule} has the smallest regret (the tuned rvb's rate minus its own): {best.regret:+.3f} "
@@ -63,10 +70,10 @@ def _regret_sentence(summary: pd.DataFrame, part: pd.DataFrame, group: str) -> s
             f"defaults: {rvb.regret:+.3f} (95% CI {ci(rvb.regret_low, rvb.regret_high, int(rvb.clusters))}).")
 
 
-def _rule_sentences(part: pd.DataFrame, group: str) -> list[str]:
+def _rule_sentences(part: pd.DataFrame, group: str, named) -> list[str]:
     return [f"{rule} against rvb at its defaults ({_tag(group)}): rate difference "
             + _effect(rule_vs(part, rule, "rvb"), "it") + "."
-            for rule in NEW_RULES if rule in set(part["rule"])]
+            for rule in named if rule in set(part["rule"])]
 
 
 def _control_sentences(part: pd.DataFrame, group: str) -> list[str]:
@@ -82,13 +89,18 @@ def _control_sentences(part: pd.DataFrame, group: str) -> list[str]:
     return out
 
 
-def headline(summary: pd.DataFrame, results: pd.DataFrame) -> list[str]:
-    """The report's findings: the held-out environments first, then, labelled, the pooled ones."""
+def headline(summary: pd.DataFrame, results: pd.DataFrame, named=NEW_RULES) -> list[str]:
+    """The report's findings: the held-out environments first, then, labelled, the pooled ones.
+
+    ``named``: the rules each given a sentence of their own against rvb (the
+    adaptive ones by default; the rules a user asked for, when they did).
+    """
     out = []
+    named = [r for r in named if r not in ("rvb", TUNED, SHORT)]
     held = results[results["group"] == HELD_OUT]
     if len(held):
         out.append(_regret_sentence(summary, held, HELD_OUT))
-        out += _rule_sentences(held, HELD_OUT) + _control_sentences(held, HELD_OUT)
+        out += _rule_sentences(held, HELD_OUT, named) + _control_sentences(held, HELD_OUT)
     if results["group"].nunique() > 1 or not len(held):
         out.append(_regret_sentence(summary, results, "all"))
         out += _control_sentences(results, "all")

@@ -118,7 +118,8 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
         ``fast`` or ``reference`` (default: the package's default); outcomes are the same.
     """
     plan = plan or ComparePlan()
-    rules = list(dict.fromkeys(rules)) if rules is not None else list(PAPER_RULES + NEW_RULES)  # each once
+    asked = None if rules is None else list(dict.fromkeys(rules))
+    rules = list(asked) if asked is not None else list(PAPER_RULES + NEW_RULES)  # each once
     if "rvb" not in rules:
         rules.insert(0, "rvb")  # the reference of "better or worse"
     folder = None
@@ -142,7 +143,8 @@ def run_compare(out: str | Path | None, plan: ComparePlan | None = None, *, seed
     df = df.iloc[[index[p.canonical_json()] for _, p in points]].reset_index(drop=True)
     res = environment_rows(df, labels)
     summary = group_summary(res)
-    result = CompareResult(res, summary, tuned, headline(summary, res), folder)
+    named = NEW_RULES if asked is None else asked  # the rules a user asked for each get their own sentence
+    result = CompareResult(res, summary, tuned, headline(summary, res, named), folder)
     if folder is not None:
         write_text(folder / "results.csv", res.to_csv(index=False))
         write_text(folder / "summary.csv", summary.to_csv(index=False))
