@@ -207,6 +207,40 @@ def test_bad_scenario_file(tmp_path, capsys, text, field):
     assert field in lines[0] and str(f) in lines[0]
 
 
+def test_a_scenario_file_that_takes_a_built_in_name_must_be_that_scenario(tmp_path, capsys):
+    # A file named s3 with other state units ran, and its rows read "s3" beside the paper's s3.
+    from importlib import resources
+
+    edited = tmp_path / "s3.toml"
+    edited.write_text('name = "s3"\nstate_units = [1, 2, 3]\n')
+    code, _, err = run(["simulate", "--scenario", str(edited), "--rule", "rvb", "--robots", "3"], capsys)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: scenario in "), err
+    assert "name: 's3' is not allowed" in lines[0] and "differs in state_units" in lines[0]
+    copy = tmp_path / "copy" / "s3.toml"  # the built-in file itself, copied: the same scenario
+    copy.parent.mkdir()
+    copy.write_text(resources.files("weaverbots.scenarios").joinpath("data", "s3.toml").read_text())
+    assert wb.load_scenario(str(copy)).resolved() == wb.load_scenario("s3").resolved()
+
+
+def test_two_scenarios_of_one_name_in_a_sweep_are_refused(tmp_path, capsys):
+    for folder, units in (("a", "[1, 2, 3]"), ("b", "[1, 2, 4]"), ("c", "[1, 2, 3]")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "m.toml").write_text(f'name = "mine"\nstate_units = {units}\n')
+    out = tmp_path / "sw"
+    args = ["sweep", "--rule", "rvb", "--robots", "3", "--trials", "5", "--out", str(out)]
+    code, _, err = run(args + ["--scenario", str(tmp_path / "a" / "m.toml"), "--scenario",
+                               str(tmp_path / "b" / "m.toml")], capsys)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "'mine' names both" in lines[0] and "state_units" in lines[0], err
+    assert not out.exists()
+    same = [tmp_path / "a" / "m.toml", tmp_path / "c" / "m.toml"]  # two files, one scenario: one point
+    from weaverbots.experiments import expand_grid
+
+    points = expand_grid([str(p) for p in same], "rvb", [3])
+    assert [p.scenario for p in points] == ["mine"]
+
+
 def test_missing_scenario_file(capsys, tmp_path):
     code, _, err = run(["simulate", "--scenario", str(tmp_path / "no.toml"), "--rule", "rvb", "--robots", "3"], capsys)
     assert code == 2 and err.startswith("error: scenario") and "no.toml" in err

@@ -16,7 +16,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
-from ..errors import ParameterError
+from ..errors import ParameterError, ScenarioError
 from ..limits import check_points, check_robots
 from ..params import Params, names
 from ..scenarios import Scenario, load_scenario
@@ -213,6 +213,7 @@ class Grid:
             size *= len(vals)
         check_points(size, "grid", f"{size} points")  # before any is built
         loaded = [_load(s) for s in self.scenarios]
+        _one_scenario_per_name(loaded)
         set_names = [n for n, _ in self.sets]
         seen: set[tuple[str, str]] = set()
         out: list[Point] = []
@@ -236,6 +237,18 @@ class Grid:
             "robots": list(self.robots),
             "sets": {n: [list(v) if isinstance(v, tuple) else v for v in vals] for n, vals in self.sets},
         }
+
+
+def _one_scenario_per_name(scenarios: Sequence[Scenario]) -> None:
+    """Refuse two scenarios of one name that differ: the grid's rows, a store and a figure label points by it."""
+    first: dict[str, Scenario] = {}
+    for scen in scenarios:
+        other = first.setdefault(scen.name, scen)
+        differ = [k for k, v in scen.resolved().items() if other.resolved().get(k) != v]
+        if differ:
+            raise ScenarioError(
+                f"scenario: {scen.name!r} names both {other.source} and {scen.source}, which differ in "
+                f"{', '.join(differ)}; allowed: one scenario per name (give one a name of its own: name = \"...\")")
 
 
 def _load(scenario: str | Scenario) -> Scenario:

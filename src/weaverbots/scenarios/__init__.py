@@ -163,4 +163,17 @@ def _parse(text: str, source: str, default_name: str) -> Scenario:
         scen.params(**{k: v for k, v in (("rule", "random"), ("robots", 1)) if k not in data})
     except ParameterError as exc:
         raise ParameterError(exc.field, exc.value, exc.allowed + where) from None
+    if source != "builtin" and scen.name in builtin_names():
+        # (tables, stores and figures label points by the name: two scenarios under one would read as one)
+        differ = _differences(scen.resolved(), load_scenario(scen.name).resolved())
+        if differ:
+            raise ScenarioError(
+                f"scenario{where}: name: {scen.name!r} is not allowed; allowed: a name that is not a built-in "
+                f"scenario's ({', '.join(builtin_names())}) unless the file is that scenario, and it differs in "
+                f"{', '.join(differ)} (give it a name of its own: name = \"...\")")
     return scen
+
+
+def _differences(mine: dict, theirs: dict) -> list[str]:
+    """The parameters whose values two resolved scenarios do not share, in the table's order."""
+    return [k for k in names() if mine.get(k) != theirs.get(k)]
