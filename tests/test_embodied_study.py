@@ -25,6 +25,7 @@ TINY = EmbodiedPlan(sets=(("s1-like", (1.0,) * 6 + (4.0,) * 5 + (8.0,)),), robot
                     changes=(("time_limit", 120),))
 
 
+@pytest.mark.slow
 def test_the_study_writes_its_outputs_and_resumes_from_them(tmp_path):
     out = tmp_path / "e"
     res = run_embodied(out, TINY, seed=1, workers=1, figures=False)

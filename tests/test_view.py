@@ -300,6 +300,7 @@ def test_bad_max_frames(tmp_path, capsys):
     _one_error(*run(VIEW + ["--out", str(tmp_path / "a.gif"), "--max-frames", "0"], capsys), "max-frames", "0")
 
 
+@pytest.mark.slow
 def test_failed_render_leaves_old_file_untouched(tmp_path, trace, monkeypatch):
     import weaverbots.plotting.animation as animation
 
