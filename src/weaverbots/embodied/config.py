@@ -187,8 +187,8 @@ class EmbodiedParams(Params):
                           self.robot_radius + self.gripper_reach, None)
             if leaf.sectors > PAPER_SECTORS and max(paper.slots) >= 1:  # the robot fits the paper's sectors
                 raise ParameterError("state_units", f"{leaf.sectors} sectors",
-                                     f"allowed: as many sectors as leave a sector's edge that fits a robot "
-                                     f"({width}); the longest of {leaf.sectors} is {max(leaf.arc):.3g} m, "
+                                     f"allowed: few enough sectors that a sector's edge fits a robot "
+                                     f"({width}): the longest edge of {leaf.sectors} is {max(leaf.arc):.3g} m, "
                                      f"and the paper's {PAPER_SECTORS} fit")
             raise ParameterError("robot_radius", self.robot_radius,
                                  f"allowed: a robot whose width on the edge ({width}) fits a sector's edge; "
@@ -342,9 +342,9 @@ _UNITS = {"leaf_a": "m", "leaf_b": "m", "robot_radius": "m", "robot_mass": "kg",
           "wheel_speed": "m/s", "wheel_accel": "m/s^2", "gripper_reach": "m", "grip_gap": "m",
           "scan_rate": "degrees/s", "avoid_range": "m", "approach_distance": "m", "home_radius": "m",
           "stuck_time": "s", "step_seconds": "s", "physics_dt": "s"}
-#: The model's durations and room, which the embodied world makes emerge (used with ideal=true only).
 #: The paper's leaf: "up to 12 different sectors" (section 5), the study's sets' length.
 PAPER_SECTORS = 12
+#: The model's durations and room, which the embodied world makes emerge (used with ideal=true only).
 TIMED_IN_MODEL = ("s_time", "f_time", "b_time", "capacity")
 _EMERGES = {"s_time": "a full turn at scan_rate", "f_time": "the trip out, driven",
             "b_time": "the trip back, driven", "capacity": "the sector's free length over the robot's width"}
