@@ -19,7 +19,7 @@ from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 from ..errors import ParameterError, ScenarioError
 from ..limits import check_points, check_robots
 from ..params import Params, names
-from ..scenarios import Scenario, load_scenario
+from ..scenarios import Scenario, differing, load_scenario
 
 # [0-9], not \d: other scripts' digits (full-width ３) are not numbers here.
 _RANGE = re.compile(r"^\s*(-?[0-9]+)\s*\.\.\s*(-?[0-9]+)\s*(?::\s*(-?[0-9]+)\s*)?$")
@@ -244,7 +244,7 @@ def _one_scenario_per_name(scenarios: Sequence[Scenario]) -> None:
     first: dict[str, Scenario] = {}
     for scen in scenarios:
         other = first.setdefault(scen.name, scen)
-        differ = [k for k, v in scen.resolved().items() if other.resolved().get(k) != v]
+        differ = differing(scen, other)
         if differ:
             raise ScenarioError(
                 f"scenario: {scen.name!r} names both {other.source} and {scen.source}, which differ in "

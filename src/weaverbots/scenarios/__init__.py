@@ -165,7 +165,7 @@ def _parse(text: str, source: str, default_name: str) -> Scenario:
         raise ParameterError(exc.field, exc.value, exc.allowed + where) from None
     if source != "builtin" and scen.name in builtin_names():
         # (tables, stores and figures label points by the name: two scenarios under one would read as one)
-        differ = _differences(scen.resolved(), load_scenario(scen.name).resolved())
+        differ = differing(scen, load_scenario(scen.name))
         if differ:
             raise ScenarioError(
                 f"scenario{where}: name: {scen.name!r} is not allowed; allowed: a name that is not a built-in "
@@ -174,6 +174,18 @@ def _parse(text: str, source: str, default_name: str) -> Scenario:
     return scen
 
 
-def _differences(mine: dict, theirs: dict) -> list[str]:
-    """The parameters whose values two resolved scenarios do not share, in the table's order."""
+def differing(one: Scenario, other: Scenario) -> list[str]:
+    """The parameters whose values two scenarios do not share (defaults included), in MODEL.md's order.
+
+    Parameters
+    ----------
+    one, other : Scenario
+        The two scenarios.
+
+    Returns
+    -------
+    list of str
+        The parameters' names; empty when the two run the same points.
+    """
+    mine, theirs = one.resolved(), other.resolved()
     return [k for k in names() if mine.get(k) != theirs.get(k)]
