@@ -185,6 +185,11 @@ def _printable_paths() -> None:
 _PATH_OPTIONS = ("--out", "--csv", "--parquet", "--trace", "--plugin")
 
 
+def _options_of(command) -> dict:
+    """A click command's options by each of their spellings (``--out``, ``-o``)."""
+    return {o: p for p in command.params if p.param_type_name == "option" for o in p.opts}
+
+
 def _check_options(command, args: list[str]) -> None:
     """What click would take silently, refused before it reads the line: one pass over the options.
 
@@ -199,7 +204,7 @@ def _check_options(command, args: list[str]) -> None:
     each option's value is skipped, so a value that looks like an option or a
     command is not taken for one.
     """
-    options = {o: p for p in command.params if p.param_type_name == "option" for o in p.opts}
+    options = _options_of(command)
     seen: dict[str, str] = {}
     i = 0
     while i < len(args):
@@ -208,7 +213,7 @@ def _check_options(command, args: list[str]) -> None:
             return
         if a in getattr(command, "commands", {}):
             command = command.commands[a]  # (its options from here on)
-            options = {o: p for p in command.params if p.param_type_name == "option" for o in p.opts}
+            options = _options_of(command)
             seen = {}
             i += 1
             continue

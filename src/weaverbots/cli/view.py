@@ -47,6 +47,7 @@ def view_cmd(
     from ..errors import WeaverbotsError
     from ..limits import MAX_TRIAL, check_robots
     from ..plotting import check_view_path, render_view
+    from ..plotting.render import CHART_FORMATS, VIEW_FORMATS
 
     if embodied:
         from .embodied import view_embodied
@@ -59,9 +60,9 @@ def view_cmd(
     if fps is not None:
         fps = int_option("fps", fps, 1, 1000)
     for flag, v in (("fps", fps), ("max-frames", max_frames)):
-        if v is not None and out.suffix.lower() in (".png", ".svg", ".pdf"):  # (a chart has no frames)
+        if v is not None and out.suffix.lower() in CHART_FORMATS:  # (a chart has no frames)
             raise WeaverbotsError(f"{flag}: {v} is not allowed for the chart {str(out)!r}; allowed: with an "
-                                  "animation (.html, .gif, .mp4)")
+                                  f"animation ({', '.join(f for f in VIEW_FORMATS if f not in CHART_FORMATS)})")
     if trace is not None:
         given = [name for name, v in (("--scenario", scenario), ("--rule", rule or None), ("--robots", robots),
                                       ("--set", set_ or None), ("--engine", engine)) if v is not None]
