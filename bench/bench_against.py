@@ -6,8 +6,9 @@ compiles its loop), starts one long-lived process on each tree, and sends
 both the same requests in turn (``run_trials`` of one point, one worker,
 seeds 1, 2, ...), the order alternating round by round. Each process
 times its own call by thread CPU time, which a busy shared machine inflates
-less than the wall clock; the two must return the same outcomes (the summed
-time of every trial, -1 for a failure), or the script stops. It prints the
+less than the wall clock; the two must return the same outcomes (a
+fingerprint of every trial's time and object, as ``bench_limit.py``'s), or
+the script stops. It prints the
 median of the rounds' ratios (this tree's speed over the revision's) with
 the interquartile range.
 
@@ -31,6 +32,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 CHILD = r"""
 import sys, time
+import numpy as np
 import weaverbots as wb
 p = wb.load_scenario(sys.argv[1]).params(rule=sys.argv[2], robots=int(sys.argv[3]))
 wb.run_trials(p, 2000, 0, engine="fast", workers=1)  # compile or load the loop
@@ -39,7 +41,11 @@ for line in sys.stdin:
     seed, n = map(int, line.split())
     c0 = time.thread_time()
     b = wb.run_trials(p, n, seed, engine="fast", workers=1)
-    print(time.thread_time() - c0, int(b.time.sum()), flush=True)
+    c = time.thread_time() - c0
+    k = np.arange(1, n + 1, dtype=np.uint64)
+    with np.errstate(over="ignore"):  # every trial's time and object, as bench_limit's fingerprint
+        f = int((k * (b.time + 2).astype(np.uint64) * (b.finished_at + 2).astype(np.uint64)).sum(dtype=np.uint64))
+    print(c, f, flush=True)
 """
 
 
@@ -54,7 +60,7 @@ def spawn(src: pathlib.Path, args) -> subprocess.Popen:
 
 
 def ask(p: subprocess.Popen, seed: int, trials: int) -> tuple[float, int]:
-    """``(thread CPU seconds, summed trial time)`` of one request."""
+    """``(thread CPU seconds, fingerprint of the trials' outcomes)`` of one request."""
     p.stdin.write(f"{seed} {trials}\n")
     p.stdin.flush()
     cpu, total = p.stdout.readline().split()
