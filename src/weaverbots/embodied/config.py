@@ -172,7 +172,7 @@ class EmbodiedParams(Params):
 
     def _check_room(self) -> None:
         """Robots must fit on the leaf: a disc larger than the leaf is a mistake, not a result."""
-        from .geometry import _leaf, leaf_of
+        from .geometry import leaf_of
 
         reach = self.robot_radius + self.gripper_reach
         if 2.0 * reach + self.home_radius >= min(self.leaf_a, self.leaf_b):
@@ -183,8 +183,7 @@ class EmbodiedParams(Params):
         leaf = leaf_of(self)
         if max(leaf.slots) < 1:
             width = f"2 robot_radius + grip_gap = {self.footprint:g} m"
-            paper = _leaf(self.leaf_a, self.leaf_b, PAPER_SECTORS, self.footprint,
-                          self.robot_radius + self.gripper_reach, None)
+            paper = leaf_of(self, PAPER_SECTORS)
             if leaf.sectors > PAPER_SECTORS and max(paper.slots) >= 1:  # the robot fits the paper's sectors
                 raise ParameterError("state_units", f"{leaf.sectors} sectors",
                                      f"allowed: few enough sectors that a sector's edge fits a robot "

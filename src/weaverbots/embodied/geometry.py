@@ -128,14 +128,17 @@ def _leaf(a: float, b: float, sectors: int, footprint: float, inset: float, coun
     return Leaf(a, b, sectors, tuple(arcs), tuple(rooms), slot_goal, slot_edge, middle_goal, middle_edge)
 
 
-def leaf_of(params) -> Leaf:
+def leaf_of(params, sectors: int | None = None) -> Leaf:
     """The leaf of an :class:`~weaverbots.embodied.config.EmbodiedParams` (cached).
 
     In the ideal configuration robots take no room: every sector has
     ``capacity`` slots (all at its middle; 0 means as many as there are robots).
+    ``sectors``: the same leaf and robots cut into this many sectors instead
+    of one per object (how a robot would fit another cut).
     """
+    sectors = params.n_objects if sectors is None else sectors
     if params.ideal:
         count = params.capacity if params.capacity else params.robots
-        return _leaf(params.leaf_a, params.leaf_b, params.n_objects, 1.0, 0.0, count)
-    return _leaf(params.leaf_a, params.leaf_b, params.n_objects, params.footprint,
+        return _leaf(params.leaf_a, params.leaf_b, sectors, 1.0, 0.0, count)
+    return _leaf(params.leaf_a, params.leaf_b, sectors, params.footprint,
                  params.robot_radius + params.gripper_reach, None)
