@@ -17,10 +17,15 @@ from .plan import HELD_OUT, LEVEL, NEW_RULES, SHORT, TUNED
 from .stats import n_clusters, rule_vs
 
 
+def _count(n: int, word: str) -> str:
+    """``1 cluster``, ``6 clusters``."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
 def ci(low: float, high: float, clusters: int | None = None) -> str:
     """``[+0.011, +0.070]``, or why there is no interval."""
     if math.isnan(low):
-        return "no interval" + (f" ({clusters} cluster{'' if clusters == 1 else 's'})" if clusters is not None else "")
+        return "no interval" + (f" ({_count(clusters, 'cluster')})" if clusters is not None else "")
     return f"[{low:+.3f}, {high:+.3f}]"
 
 
@@ -33,11 +38,6 @@ def _effect(r: dict, what: str) -> str:
                else f"neither clearly helps nor hurts (p >= {LEVEL:g})")
     return (f"{r['mean']:+.3f} (95% CI {ci(r['low'], r['high'])}, p = {r['p']:.2g}, {r['clusters']} clusters): "
             f"{verdict}")
-
-
-def _count(n: int, word: str) -> str:
-    """``1 cluster``, ``6 clusters``."""
-    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def _tag(group: str) -> str:
