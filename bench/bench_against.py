@@ -32,8 +32,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 CHILD = r"""
 import sys, time
-import numpy as np
 import weaverbots as wb
+sys.path.insert(0, sys.argv[4])
+from bench_limit import summary  # (this tree's bench; the engine is the tree's on PYTHONPATH)
 p = wb.load_scenario(sys.argv[1]).params(rule=sys.argv[2], robots=int(sys.argv[3]))
 wb.run_trials(p, 2000, 0, engine="fast", workers=1)  # compile or load the loop
 print("ready", flush=True)
@@ -42,17 +43,15 @@ for line in sys.stdin:
     c0 = time.thread_time()
     b = wb.run_trials(p, n, seed, engine="fast", workers=1)
     c = time.thread_time() - c0
-    k = np.arange(1, n + 1, dtype=np.uint64)
-    with np.errstate(over="ignore"):  # every trial's time and object, as bench_limit's fingerprint
-        f = int((k * (b.time + 2).astype(np.uint64) * (b.finished_at + 2).astype(np.uint64)).sum(dtype=np.uint64))
-    print(c, f, flush=True)
+    print(c, summary(b)[4], flush=True)  # the fingerprint of every trial's time and object
 """
 
 
 def spawn(src: pathlib.Path, args) -> subprocess.Popen:
     """A process running the engine of the tree whose package is under ``src``."""
     env = dict(os.environ, PYTHONPATH=str(src))
-    p = subprocess.Popen([sys.executable, "-c", CHILD, args.scenario, args.rule, str(args.robots)],
+    p = subprocess.Popen([sys.executable, "-c", CHILD, args.scenario, args.rule, str(args.robots),
+                          str(pathlib.Path(__file__).resolve().parent)],
                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
     if p.stdout.readline().strip() != "ready":
         sys.exit(f"error: the engine under {src} did not start")
