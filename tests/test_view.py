@@ -6,7 +6,9 @@ from __future__ import annotations
 import base64
 import json
 import math
+import os
 import re
+import stat
 import subprocess
 import sys
 
@@ -255,6 +257,43 @@ def test_bad_extension(tmp_path, capsys):
     out = tmp_path / "chart.jpg"
     _one_error(*run(VIEW + ["--out", str(out)], capsys), "out:", "chart.jpg", "'.jpg'", ".png", ".html", ".gif")
     assert not out.exists()
+
+
+def test_a_view_into_standard_output_or_a_pipe_names_its_format(tmp_path, capfdbinary):
+    """``--out -`` (or a pipe) has no extension: ``--format`` names the view, the view alone goes to
+    standard output and the lines saying so to standard error (mutation tried: printing them on the
+    console of standard output puts text after the PNG's end: this fails)."""
+    assert main(VIEW + ["--out", "-", "--format", "png"]) == 0
+    out, err = capfdbinary.readouterr()
+    assert out.startswith(b"\x89PNG") and out.endswith(b"IEND\xaeB`\x82")
+    assert b"behaviour chart written to -" in err and b"success at time 211" in err
+    # the same bytes as the file of that name
+    assert main(VIEW + ["--out", str(tmp_path / "c.png")]) == 0
+    capfdbinary.readouterr()
+    assert (tmp_path / "c.png").read_bytes() == out
+    fifo = tmp_path / "view.fifo"
+    os.mkfifo(fifo)
+    reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE)
+    assert main(VIEW + ["--out", str(fifo), "--format", ".SVG"]) == 0
+    assert reader.communicate(timeout=30)[0].startswith(b"<?xml") and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.png", "view.fifo"]  # no temporary left
+
+
+@pytest.mark.parametrize("out, fmt, words", [
+    ("-", None, ["out:", "'-'", "'(none)'", "--format png|svg|pdf|html|gif|mp4"]),
+    ("chart.png", "svg", ["format:", "'svg' disagrees", "'.png'", "allowed: png"]),
+    ("chart", "jpg", ["format:", "'jpg' is not allowed", "png, svg, pdf, html, gif, mp4"]),
+])
+def test_a_format_that_cannot_be_written(tmp_path, capsys, out, fmt, words):
+    args = VIEW + ["--out", out if out == "-" else str(tmp_path / out)] + (["--format", fmt] if fmt else [])
+    _one_error(*run(args, capsys), *words)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_embodied_view_takes_its_own_formats(tmp_path, capsys):
+    args = ["view", "--embodied", "--scenario", "s1", "--rule", "rvb", "--robots", "4"]
+    _one_error(*run(args + ["--out", "-", "--format", "png"], capsys), "format:", "with --embodied",
+               "allowed: html, gif, mp4")
 
 
 def test_missing_folder(tmp_path, capsys):

@@ -115,6 +115,14 @@ console = Console(markup=False, highlight=False)
 err_console = Console(stderr=True, markup=False, highlight=False)
 
 
+def said_beside(out) -> Console:
+    """Where the lines saying what a command wrote to ``out`` go: standard error when ``out`` is
+    standard output (``-``, ``/dev/stdout``), where they would be mixed into what was written."""
+    from .._io import is_stdout
+
+    return err_console if is_stdout(out) else console
+
+
 class _State:
     """Settings of this invocation that every command shares (reset by :func:`weaverbots.cli.main`)."""
 

@@ -15,7 +15,7 @@ from typing import Optional
 import typer
 
 from ._common import (STUDY_KEPT, STUDY_RESUME, Json, OutFolder, Quiet, Rules, Scheduler, Seed, Workers, app,
-                      console, emit_json, int_option, kept_on_interrupt, note, parse_value)
+                      console, emit_json, int_option, kept_on_interrupt, note, parse_value, said_beside)
 
 
 def _sets(items: list[str], units_option: bool = True) -> dict:
@@ -111,17 +111,18 @@ def embodied_cmd(
 
 
 def view_embodied(out: Path, scenario, rule, robots, seed, trial, set_, trace, max_frames, fps,
-                  frames_limit: int) -> None:
+                  frames_limit: int, fmt: str | None = None) -> None:
     """``weaverbots view --embodied``: one embodied trial, top down, as .html, .gif or .mp4."""
     from ..embodied import EmbodiedParams, trace_trial
     from ..embodied.config import names as physical
     from ..errors import WeaverbotsError
     from ..limits import MAX_TRIAL
-    from ..plotting.embodied_view import check_embodied_path, render_embodied
+    from ..plotting._formats import VIEW_KINDS, view_format
+    from ..plotting.embodied_view import EMBODIED_FORMATS, check_embodied_path, render_embodied
     from .simulate import resolve_params
 
     rule = rule[0] if isinstance(rule, list) else rule  # view's --rule: a list of at most one name
-    check_embodied_path(out)
+    check_embodied_path(out, fmt)
     if trace is not None:
         raise WeaverbotsError(f"trace: {str(trace)!r} cannot be shown with --embodied; allowed: --scenario, "
                               "--rule and --robots (an embodied trial is run, not read)")
@@ -140,12 +141,12 @@ def view_embodied(out: Path, scenario, rule, robots, seed, trial, set_, trace, m
     given = {k: getattr(params, k) for k in sets if k not in physical()}  # the model's durations, if ideal
     p = EmbodiedParams.from_model(params, **given, **{k: v for k, v in sets.items() if k in physical()})
     tr = trace_trial(p, seed_n, trial_n)
-    render_embodied(tr, out, scen.name, max_frames=max_frames, fps=fps)
+    render_embodied(tr, out, scen.name, max_frames=max_frames, fps=fps, fmt=fmt)
     res = tr.result
     outcome = (f"success at time {res.time} steps ({tr.times[-1]:.1f} s), sector {res.finished_at}"
                if res.success else "not finished")
-    console.print(f"{'animated view' if out.suffix.lower() == '.html' else 'animation'} written to {out}",
-                  soft_wrap=True)
-    console.print(f"{scen.name}, embodied, rule {p.rule}, {p.robots} robots, seed {seed_n}, trial {trial_n}: "
+    said = said_beside(out)
+    said.print(f"{VIEW_KINDS[view_format(out, fmt, EMBODIED_FORMATS)]} written to {out}", soft_wrap=True)
+    said.print(f"{scen.name}, embodied, rule {p.rule}, {p.robots} robots, seed {seed_n}, trial {trial_n}: "
                   f"{tr.steps} frames, {tr.physics_steps} physics steps of {p.dt:g} s, {outcome}", soft_wrap=True)
 

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ._common import Engine, OneRule, Seed, app, console, int_option
+from ._common import Engine, OneRule, Seed, app, int_option, said_beside
 
 #: Most frames an animation may have (each is an image held while it is encoded).
 MAX_FRAMES = 5_000
@@ -18,7 +18,11 @@ def view_cmd(
     ctx: typer.Context,
     out: Path = typer.Option(..., "--out", metavar="FILE",
                              help="Output file; its extension picks the view: .png/.svg/.pdf behaviour chart "
-                                  "(Fig. 9), .html animated view (standalone, offline), .gif/.mp4 animation."),
+                                  "(Fig. 9), .html animated view (standalone, offline), .gif/.mp4 animation; "
+                                  "- is standard output."),
+    fmt: Optional[str] = typer.Option(None, "--format", metavar="FORMAT",
+                                      help="png, svg, pdf, html, gif or mp4: the view, for an --out whose name "
+                                           "has no extension (-, a pipe, a device). Default: --out's extension."),
     scenario: Optional[str] = typer.Option(None, "--scenario", metavar="NAME_OR_FILE",
                                            help="Built-in scenario or a .toml file."),
     rule: OneRule = [],
@@ -47,20 +51,23 @@ def view_cmd(
     from ..errors import WeaverbotsError
     from ..limits import MAX_TRIAL, check_robots
     from ..plotting import check_view_path, render_view
-    from ..plotting.render import CHART_FORMATS, VIEW_FORMATS
+    from ..plotting.render import CHART_FORMATS, VIEW_FORMATS, view_format
+    from ..plotting._formats import VIEW_KINDS
 
     if embodied:
         from .embodied import view_embodied
 
-        return view_embodied(out, scenario, rule, robots, seed, trial, set_, trace, max_frames, fps, MAX_FRAMES)
+        return view_embodied(out, scenario, rule, robots, seed, trial, set_, trace, max_frames, fps, MAX_FRAMES,
+                             fmt)
     # Everything that can be wrong is checked before the (possibly long) run.
-    check_view_path(out)
+    check_view_path(out, fmt)
+    kind = view_format(out, fmt)
     if max_frames is not None:
         max_frames = int_option("max-frames", max_frames, 1, MAX_FRAMES)
     if fps is not None:
         fps = int_option("fps", fps, 1, 1000)
     for flag, v in (("fps", fps), ("max-frames", max_frames)):
-        if v is not None and out.suffix.lower() in CHART_FORMATS:  # (a chart has no frames)
+        if v is not None and kind in CHART_FORMATS:  # (a chart has no frames)
             raise WeaverbotsError(f"{flag}: {v} is not allowed for the chart {str(out)!r}; allowed: with an "
                                   f"animation ({', '.join(f for f in VIEW_FORMATS if f not in CHART_FORMATS)})")
     if trace is not None:
@@ -88,13 +95,12 @@ def view_cmd(
         check_robots(params.robots, "robots", steps=params.time_limit)  # the trace is held whole to draw it
         tr, _ = traced_trial(params, seed, trial, engine)
         name = scen.name
-    render_view(tr, out, name, max_frames=max_frames, fps=fps)
+    render_view(tr, out, name, max_frames=max_frames, fps=fps, fmt=fmt)
     res = tr.result
     outcome = (f"success at time {res.time}, object {res.finished_at}" if res is not None and res.success
                else "not finished")
-    kind = {".html": "animated view", ".gif": "animation", ".mp4": "animation"}.get(out.suffix.lower(),
-                                                                                   "behaviour chart")
-    console.print(f"{kind} written to {out}", soft_wrap=True)
-    console.print(f"{name}, rule {tr.params.rule}, {tr.params.robots} robots, seed {tr.seed}, trial {tr.trial}: "
+    said = said_beside(out)
+    said.print(f"{VIEW_KINDS[kind]} written to {out}", soft_wrap=True)
+    said.print(f"{name}, rule {tr.params.rule}, {tr.params.robots} robots, seed {tr.seed}, trial {tr.trial}: "
                   f"{tr.steps} steps, {outcome}", soft_wrap=True)
 

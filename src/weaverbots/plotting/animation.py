@@ -187,8 +187,8 @@ def render_frames(trace, scenario: str | None = None, max_frames: int = MAX_FRAM
 
 
 def save_animation(trace, path: str | Path, scenario: str | None = None, max_frames: int | None = None,
-                   fps: int | None = None, render=None) -> Path:
-    """Write the animation of ``trace`` to ``path`` (.gif or .mp4), atomically.
+                   fps: int | None = None, render=None, fmt: str | None = None) -> Path:
+    """Write the animation of ``trace`` to ``path`` (.gif or .mp4, or as ``fmt`` says), atomically.
 
     Parameters
     ----------
@@ -200,11 +200,14 @@ def save_animation(trace, path: str | Path, scenario: str | None = None, max_fra
     render : callable, optional
         ``render(trace, scenario, max_frames)`` yielding the frames (default
         :func:`render_frames`; the embodied trial's view has its own).
+    fmt : str, optional
+        ``"gif"`` or ``"mp4"``, for an output whose name has no extension
+        (:func:`weaverbots.plotting.render.view_format`).
     """
+    from ._formats import ANIMATION_FORMATS, view_format
+
     p = Path(path)
-    kind = p.suffix.lower().lstrip(".")
-    if kind not in ("gif", "mp4"):
-        raise PlottingError(f"out: {str(p)!r}: an animation file must end in .gif or .mp4")
+    kind = view_format(p, fmt, ANIMATION_FORMATS).lstrip(".")
     ffmpeg = check_ffmpeg(p) if kind == "mp4" else None
     max_frames = MAX_FRAMES[kind] if max_frames is None else max_frames
     fps = FPS[kind] if fps is None else fps

@@ -196,13 +196,15 @@ def _values_panel(axv, trace, units, best, done):
                    ncols=2 if len(lifted) > 6 else 1)
 
 
-def save_chart(trace, path: str | Path, scenario: str | None = None, dpi: int = 150) -> Path:
-    """Draw the behaviour chart and write it to ``path`` (.png, .svg or .pdf), atomically."""
+def save_chart(trace, path: str | Path, scenario: str | None = None, dpi: int = 150, fmt: str | None = None) -> Path:
+    """Draw the behaviour chart and write it to ``path`` (.png, .svg or .pdf, or as ``fmt`` says), atomically."""
+    from ._formats import CHART_FORMATS, view_format
+
     p = Path(path)
+    kind = view_format(p, fmt, CHART_FORMATS)
     fig = draw_chart(trace, scenario)
     with output_file(p) as tmp:
-        fig.savefig(tmp, format=p.suffix.lstrip(".").lower(), dpi=dpi,
-                    metadata=_metadata(p.suffix.lower()))
+        fig.savefig(tmp, format=kind.lstrip("."), dpi=dpi, metadata=_metadata(kind))
     return p
 
 

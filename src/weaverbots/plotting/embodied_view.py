@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import style
+from ._formats import view_format
 from ._mpl import PlottingError, figure
 from .html import _b64, _packed, player_data, save_html
 
@@ -102,27 +103,25 @@ def view_data(trace, scenario: str | None = None) -> dict:
     }
 
 
-def check_embodied_path(path: str | Path) -> Path:
+def check_embodied_path(path: str | Path, fmt: str | None = None) -> Path:
     """The formats an embodied trial is shown in: .html, .gif, .mp4 (checked as :func:`check_view_path` does)."""
     from .render import check_view_path
 
     p = Path(path)
-    if p.suffix.lower() not in EMBODIED_FORMATS:
-        raise PlottingError(f"out: {str(p)!r} has the extension {p.suffix.lower() or '(none)'!r}, which is not "
-                            f"allowed with --embodied; allowed: {', '.join(EMBODIED_FORMATS)} (the behaviour chart "
-                            "is the model's view)")
-    return check_view_path(p)
+    view_format(p, fmt, EMBODIED_FORMATS, " with --embodied (the behaviour chart is the model's view)")
+    return check_view_path(p, fmt)
 
 
 def render_embodied(trace, path: str | Path, scenario: str | None = None, *, max_frames: int | None = None,
-                    fps: int | None = None) -> Path:
-    """Write the view of an embodied trial that ``path``'s extension asks for (.html, .gif, .mp4)."""
-    p = check_embodied_path(path)
-    if p.suffix.lower() == ".html":
+                    fps: int | None = None, fmt: str | None = None) -> Path:
+    """Write the view of an embodied trial that ``path``'s extension (or ``fmt``) asks for (.html, .gif, .mp4)."""
+    p = check_embodied_path(path, fmt)
+    kind = view_format(p, fmt, EMBODIED_FORMATS)
+    if kind == ".html":
         return save_html(trace, p, scenario, data=view_data(trace, scenario))
     from .animation import save_animation
 
-    return save_animation(trace, p, scenario, max_frames=max_frames, fps=fps, render=render_frames)
+    return save_animation(trace, p, scenario, max_frames=max_frames, fps=fps, render=render_frames, fmt=kind)
 
 
 def render_frames(trace, scenario: str | None = None, max_frames: int = 240):
