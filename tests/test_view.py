@@ -259,6 +259,7 @@ def test_bad_extension(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_view_into_standard_output_or_a_pipe_names_its_format(tmp_path, capfdbinary):
     """``--out -`` (or a pipe) has no extension: ``--format`` names the view, the view alone goes to
     standard output and the lines saying so to standard error (mutation tried: printing them on the
