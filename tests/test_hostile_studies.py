@@ -537,6 +537,60 @@ def test_a_sweep_whose_rule_never_returns_stops_within_5_s(world, tmp_path, engi
     assert children.strip() == "", children  # no worker left behind
 
 
+@pytest.mark.slow
+def test_a_sweep_of_one_endless_compiled_chunk_stops_within_5_s(tmp_path):
+    """One chunk of a trial that runs for hours (one robot never lifts an object, to a time_limit of
+    10**15) is computed in the worker thread, not in the one that takes the signal: before, the
+    command line went on until the trial ended (still running 16 s after SIGINT, tried; this test
+    failed then)."""
+    out = tmp_path / "store"
+    proc = subprocess.Popen([H.PY, "-m", "weaverbots.cli", "sweep", "--scenario", "s1", "--rule", "rvb",
+                             "--robots", "1", "--trials", "2", "--set", "time_limit=1000000000000000",
+                             "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        def running() -> bool:
+            try:
+                return (out / "results.sqlite").exists() and _points(out)[2] == "running"
+            except sqlite3.DatabaseError:
+                return False
+        _wait_for(running)
+        time.sleep(5.0)  # past the loading of the compiled loops (1-2 s), into the trial
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        stopped = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    print(f"stopped {stopped:.2f} s after SIGINT")
+    assert stopped < 5.0, stopped
+    assert proc.returncode == 130, err
+    assert err.splitlines() == [f"error: interrupted; the points finished so far are stored in {str(out)!r}; "
+                                "rerun the same command to compute the rest"], err
+    assert _points(out) == ("ok", 0, "interrupted")
+
+
+@pytest.mark.slow
+def test_simulate_of_an_endless_compiled_trial_stops_within_5_s(tmp_path):
+    """``simulate``'s one trial is computed off the thread that takes Ctrl-C, as a sweep's chunks are."""
+    proc = subprocess.Popen([H.PY, "-m", "weaverbots.cli", "simulate", "--scenario", "s1", "--rule", "rvb",
+                             "--robots", "1", "--set", "time_limit=1000000000000000"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(6.0)  # past the start and the loading of the compiled loops, into the trial
+        assert proc.poll() is None, proc.communicate()
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+        stopped = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert stopped < 5.0, stopped
+    assert proc.returncode == 130 and err.splitlines() == ["error: interrupted"] and out == "", err
+
+
 def _interrupt_a_study(args: list[str], cwd: Path, out: Path, points: int, store: str = "store") -> None:
     """Ctrl-C once ``points`` points are stored: one line saying what the folder keeps."""
     proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import Optional
 
@@ -55,9 +56,14 @@ def simulate_cmd(
     else:
         from ..rules.usercode import running
 
+        from ..engines import holds_gil
+        from ..experiments.execution import off_this_thread
+
         used_engine = DEFAULT_ENGINE if engine is None else engine
+        # a compiled trial off the thread that Ctrl-C reaches (a long one would not see it)
+        run = run_trials if holds_gil(used_engine) else partial(off_this_thread, run_trials)
         with running(params.rule):  # a user's compiled kernel failing inside the fast engine
-            batch = run_trials(params, 1, seed, first=trial, engine=used_engine)
+            batch = run(params, 1, seed, first=trial, engine=used_engine)
         from ..engines.reference import trial_stream
         from ..model import TrialResult, lay_out
 

@@ -35,7 +35,7 @@ import concurrent.futures as cf
 import hashlib
 import queue
 import sys
-from typing import Any, Iterator, NamedTuple, Sequence
+from typing import Any, Callable, Iterator, NamedTuple, Sequence
 
 from ..checks import check_chunk_trials
 from ..errors import WeaverbotsError
@@ -214,10 +214,10 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
     if backend == "serial" or workers <= 1 or len(tasks) <= 1:
         from ..engines import holds_gil
 
-        if holds_gil(engine) or sum(map(len, tasks)) <= 1:
-            # Nothing to overlap: the reference engine holds the GIL, and a
-            # single chunk has nothing after it. Computed in this thread, each
-            # chunk handed on alone (a reference task may take many seconds).
+        if holds_gil(engine):
+            # Nothing to overlap: the reference engine holds the GIL. Computed in
+            # this thread, each chunk handed on alone (a reference task may take
+            # many seconds); Ctrl-C reaches it between two of its steps.
             for task in tasks:
                 for c in task:
                     yield [(c, run_task(_specs([c]), engine)[0])]
@@ -225,6 +225,9 @@ def run_local(tasks: Sequence[Sequence[Chunk]], engine: str, workers: int,
         # One worker computes, task after task, in a thread of its own (the
         # fast kernel releases the GIL), while the caller makes the rows and
         # stores the task before: the sweep's own work hides behind the engine's.
+        # A single chunk too: this thread then waits on a queue, where Ctrl-C
+        # and SIGTERM reach it, and not inside a compiled trial, which they do
+        # not reach until it ends (at a time_limit of 10**12, in minutes).
         pool: cf.Executor = cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots")
     elif backend == "processes":
         import multiprocessing
@@ -330,6 +333,23 @@ def stop(pool: cf.Executor, finished: bool) -> None:
     manager = getattr(pool, "_executor_manager_thread", None)
     if manager is not None:
         manager.join(2.0)
+
+
+def off_this_thread(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)`` computed in a worker thread, this one waiting for it.
+
+    For a compiled trial run from the thread that takes Ctrl-C and SIGTERM: in
+    compiled code it would not see them until the trial ends (at a huge
+    ``time_limit``, hours), while a wait does at once. On an interrupt the
+    worker is left to the command line's exit, as :func:`stop` leaves a sweep's.
+    Only for code that releases the GIL (the fast engine): a Python rule's own
+    ``KeyboardInterrupt`` would otherwise come back here as the user's.
+    """
+    pool = cf.ThreadPoolExecutor(1, thread_name_prefix="weaverbots")
+    try:
+        return pool.submit(fn, *args, **kwargs).result()
+    finally:
+        pool.shutdown(wait=False)
 
 
 def _as_finished(pool: cf.Executor, tasks: Sequence[Sequence[Chunk]], engine: str,
