@@ -384,6 +384,17 @@ def test_firmware_bad_input_is_one_error_line_and_writes_nothing(tmp_path, capsy
     assert not out.exists()
 
 
+@pytest.mark.parametrize("args,field", [
+    ([], "firmware: nothing to do; allowed: --out DIR"),
+    # a value given is named first, with or without an output (it said "nothing to do")
+    (["--sectors", "0"], "sectors: 0 is not allowed"),
+    (["--set", "alpha=-1"], "alpha: -1.0 is not allowed"),
+])
+def test_firmware_without_an_output_says_what_is_wrong_first(capsys, args, field):
+    code, text, err = run(["firmware", *args], capsys)
+    assert code == 2 and text == "" and err.count("\n") == 1 and err.startswith("error: " + field), err
+
+
 def test_firmware_refuses_a_foreign_folder(tmp_path, capsys):
     (tmp_path / "notes.txt").write_text("mine")
     code, _, err = run(["firmware", "--out", str(tmp_path)], capsys)

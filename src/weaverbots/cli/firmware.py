@@ -42,10 +42,10 @@ def firmware_cmd(
     rule = rule[0] if rule else "rvb"
     from ..firmware.generate import RULE_CODES, check_out, measure_sizes, write_firmware
 
+    n = int_option("sectors", sectors, 1, 254)
+    config = controller_config(rule, n, set_)  # a value given is checked first: the line names it
     if out is None and not sizes:
         raise WeaverbotsError("firmware: nothing to do; allowed: --out DIR (write the files), --sizes, or both")
-    n = int_option("sectors", sectors, 1, 254)
-    config = controller_config(rule, n, set_)
     if out is not None:
         check_out(out)  # before any work: nothing is written into a folder it may not use
         write_firmware(config, out)
