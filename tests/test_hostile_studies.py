@@ -505,6 +505,33 @@ def _stored(folder: Path, n: int):
     return enough
 
 
+def _signal_when(args: list[str], cwd: Path, ready, settle: float, sig=signal.SIGINT):
+    """Start the command line on ``args``; once ``ready()`` and ``settle`` seconds more, send ``sig``:
+    ``(exit status, stdout, stderr, seconds from the signal to the exit)``."""
+    proc = subprocess.Popen([H.PY, "-m", "weaverbots.cli", *args], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: ready() or proc.poll() is not None)
+        time.sleep(settle)
+        assert proc.poll() is None, proc.communicate()  # still running when signalled
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+        stopped = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    print(f"stopped {stopped:.2f} s after {signal.Signals(sig).name}")
+    return proc.returncode, out, err, stopped
+
+
+def _kept(out: Path, sig=signal.SIGINT) -> list[str]:
+    """The one line of an interrupted sweep."""
+    what = "terminated by SIGTERM" if sig == signal.SIGTERM else "interrupted"
+    return [f"error: {what}; the points finished so far are stored in {str(out)!r}; rerun the same command to "
+            "compute the rest"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("engine, sig", [("fast", signal.SIGTERM), ("reference", signal.SIGTERM),
                                          ("reference", signal.SIGINT)],
@@ -512,26 +539,12 @@ def _stored(folder: Path, n: int):
 def test_a_sweep_whose_rule_never_returns_stops_within_5_s(world, tmp_path, engine, sig):
     """Worker threads or processes end with their parent: the finished points stay, the run is marked."""
     out = tmp_path / "store"
-    proc = subprocess.Popen([H.PY, "-m", "weaverbots.cli", "--plugin", str(world / "p_hang.py"), "sweep",
-                             "--scenario", "s1", "--rule", "hang5", "--robots", "3,4,5", "--trials", "2",
-                             "--workers", "2", "--engine", engine, "--out", str(out)],
-                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        _wait_for(_stored(out, 2))  # robots 3 and 4 are done; robots 5 never returns
-        time.sleep(0.3)
-        t0 = time.monotonic()
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=30)
-        stopped = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    print(f"stopped {stopped:.2f} s after {signal.Signals(sig).name} ({engine})")
+    code, _, err, stopped = _signal_when(
+        ["--plugin", str(world / "p_hang.py"), "sweep", "--scenario", "s1", "--rule", "hang5", "--robots",
+         "3,4,5", "--trials", "2", "--workers", "2", "--engine", engine, "--out", str(out)],
+        tmp_path, _stored(out, 2), 0.3, sig)  # robots 3 and 4 are done; robots 5 never returns
     assert stopped < 5.0, stopped
-    assert proc.returncode == 128 + sig, err
-    what = "terminated by SIGTERM" if sig == signal.SIGTERM else "interrupted"
-    assert err.splitlines() == [f"error: {what}; the points finished so far are stored in {str(out)!r}; "
-                                "rerun the same command to compute the rest"], err
+    assert code == 128 + sig and err.splitlines() == _kept(out, sig), err
     assert _points(out) == ("ok", 2, "interrupted")
     children = subprocess.run(["pgrep", "-f", str(world / "p_hang.py")], capture_output=True, text=True).stdout
     assert children.strip() == "", children  # no worker left behind
@@ -544,51 +557,30 @@ def test_a_sweep_of_one_endless_compiled_chunk_stops_within_5_s(tmp_path):
     command line went on until the trial ended (still running 16 s after SIGINT, tried; this test
     failed then)."""
     out = tmp_path / "store"
-    proc = subprocess.Popen([H.PY, "-m", "weaverbots.cli", "sweep", "--scenario", "s1", "--rule", "rvb",
-                             "--robots", "1", "--trials", "2", "--set", "time_limit=1000000000000000",
-                             "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        def running() -> bool:
-            try:
-                return (out / "results.sqlite").exists() and _points(out)[2] == "running"
-            except sqlite3.DatabaseError:
-                return False
-        _wait_for(running)
-        time.sleep(5.0)  # past the loading of the compiled loops (1-2 s), into the trial
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
-        stopped = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    print(f"stopped {stopped:.2f} s after SIGINT")
+
+    def running() -> bool:
+        try:
+            return (out / "results.sqlite").exists() and _points(out)[2] == "running"
+        except sqlite3.DatabaseError:
+            return False
+
+    code, _, err, stopped = _signal_when(
+        ["sweep", "--scenario", "s1", "--rule", "rvb", "--robots", "1", "--trials", "2", "--set",
+         "time_limit=1000000000000000", "--out", str(out)],
+        tmp_path, running, 5.0)  # past the loading of the compiled loops (1-2 s), into the trial
     assert stopped < 5.0, stopped
-    assert proc.returncode == 130, err
-    assert err.splitlines() == [f"error: interrupted; the points finished so far are stored in {str(out)!r}; "
-                                "rerun the same command to compute the rest"], err
+    assert code == 130 and err.splitlines() == _kept(out), err
     assert _points(out) == ("ok", 0, "interrupted")
 
 
 @pytest.mark.slow
 def test_simulate_of_an_endless_compiled_trial_stops_within_5_s(tmp_path):
     """``simulate``'s one trial is computed off the thread that takes Ctrl-C, as a sweep's chunks are."""
-    proc = subprocess.Popen([H.PY, "-m", "weaverbots.cli", "simulate", "--scenario", "s1", "--rule", "rvb",
-                             "--robots", "1", "--set", "time_limit=1000000000000000"], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        time.sleep(6.0)  # past the start and the loading of the compiled loops, into the trial
-        assert proc.poll() is None, proc.communicate()
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-        stopped = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    code, out, err, stopped = _signal_when(
+        ["simulate", "--scenario", "s1", "--rule", "rvb", "--robots", "1", "--set", "time_limit=1000000000000000"],
+        tmp_path, lambda: True, 6.0)  # past the start and the loading of the compiled loops, into the trial
     assert stopped < 5.0, stopped
-    assert proc.returncode == 130 and err.splitlines() == ["error: interrupted"] and out == "", err
+    assert code == 130 and err.splitlines() == ["error: interrupted"] and out == "", err
 
 
 def _interrupt_a_study(args: list[str], cwd: Path, out: Path, points: int, store: str = "store") -> None:
