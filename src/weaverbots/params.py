@@ -11,6 +11,7 @@ import dataclasses
 import functools
 import json
 import math
+import operator
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
@@ -161,17 +162,18 @@ class Params:
     reshuffle_at: int = 0
 
     def __post_init__(self) -> None:
-        # Normalise types first (frozen: go through object.__setattr__), then check.
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("state_units", _coerce_units(self.state_units))
+        # Normalise types first, then check. Frozen: the fields are set in the instance's
+        # dict, as object.__setattr__ would (a study builds thousands of points).
+        d = self.__dict__
+        d["state_units"] = _coerce_units(d["state_units"])
         for name in _INT_MIN:
-            set_(name, _coerce_int(name, getattr(self, name)))
+            d[name] = _coerce_int(name, d[name])
         for name in _FLOATS:
-            set_(name, _coerce_float(name, getattr(self, name)))
+            d[name] = _coerce_float(name, d[name])
         for name in _BOOLS:
-            set_(name, _coerce_bool(name, getattr(self, name)))
+            d[name] = _coerce_bool(name, d[name])
         for name in _STRINGS:
-            set_(name, _coerce_str(name, getattr(self, name)))
+            d[name] = _coerce_str(name, d[name])
         self._validate()
 
     def _validate(self) -> None:
@@ -426,6 +428,8 @@ def _parse_number(name: str, text: str) -> float | int:
 def _coerce_units(value: Any) -> tuple[float, ...]:
     if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
         raise ParameterError("state_units", value, "allowed: a non-empty list of positive finite numbers")
+    if type(value) is tuple and value and all(type(u) is float and 0.0 < u < math.inf for u in value):
+        return value  # (a Params' own units: replace() and a scenario's points)
     units = []
     for u in value:
         if isinstance(u, bool) or not isinstance(u, (int, float)) and not hasattr(u, "__float__"):
@@ -443,6 +447,8 @@ def _coerce_units(value: Any) -> tuple[float, ...]:
 
 
 def _coerce_int(name: str, value: Any) -> int:
+    if type(value) is int:  # the common case (a study builds thousands of points): the checks below, less
+        return check_int(name, value)
     if isinstance(value, bool):
         raise ParameterError(name, value, "allowed: an integer")
     if isinstance(value, str):
@@ -452,14 +458,14 @@ def _coerce_int(name: str, value: Any) -> int:
             raise ParameterError(name, value, "allowed: an integer")
         return check_int(name, int(value))
     try:
-        import operator
-
         return check_int(name, operator.index(value))  # (a store and the engines hold 64 bits)
     except TypeError:
         raise ParameterError(name, value, "allowed: an integer") from None
 
 
 def _coerce_float(name: str, value: Any) -> float:
+    if type(value) is float and value == value:  # the common case: a float, not NaN (the checks below)
+        return value + 0.0
     if isinstance(value, bool):
         raise ParameterError(name, value, "allowed: a number")
     if isinstance(value, str):
