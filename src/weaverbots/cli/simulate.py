@@ -54,10 +54,9 @@ def simulate_cmd(
         if is_stdout(trace):
             return  # the trace is this command's output
     else:
-        from ..rules.usercode import running
-
         from ..engines import holds_gil
         from ..experiments.execution import off_this_thread
+        from ..rules.usercode import running
 
         used_engine = DEFAULT_ENGINE if engine is None else engine
         # a compiled trial off the thread that Ctrl-C reaches (a long one would not see it)
