@@ -23,6 +23,17 @@ def run(args, capsys):
 SIM = ["simulate", "--scenario", "s3", "--rule", "rvb", "--robots", "12", "--seed", "1"]
 
 
+def test_version_names_the_package_python_numpy_and_numba(capsys):
+    import platform
+    from importlib.metadata import version
+
+    code, out, err = run(["--version"], capsys)
+    assert code == 0 and err == ""
+    assert out == (f"weaverbots {wb.__version__} (Python {platform.python_version()}, NumPy {version('numpy')}, "
+                   f"Numba {version('numba')})\n")
+    assert run(["--version", "sweep", "--trials", "0"], capsys)[:2] == (0, out)  # eager: before the command
+
+
 def test_simulate_prints_outcome(capsys):
     code, out, err = run(SIM, capsys)
     r = wb.run_trial(wb.load_scenario("s3").params(rule="rvb", robots=12), seed=1)

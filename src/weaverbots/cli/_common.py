@@ -133,8 +133,31 @@ class _State:
 state = _State()
 
 
+def _show_version(value: bool) -> None:
+    """``--version``: this package's version, and Python's, NumPy's and Numba's (outcomes depend on
+    Numba's, which is pinned), for a bug report or a paper's methods; then exit."""
+    if not value:
+        return
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    from .. import __version__
+
+    def of(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "not installed"
+
+    console.print(f"weaverbots {__version__} (Python {platform.python_version()}, NumPy {of('numpy')}, "
+                  f"Numba {of('numba')})", soft_wrap=True)
+    raise typer.Exit()
+
+
 @app.callback()
 def _root(
+    version: bool = typer.Option(False, "--version", is_eager=True, callback=_show_version,
+                                 help="Print the version (and Python's, NumPy's and Numba's) and exit."),
     plugin: list[Path] = typer.Option(
         [], "--plugin", metavar="FILE.py",
         help="Import a Python file before running (to register your own decision rules; "
