@@ -102,10 +102,29 @@ def test_a_command_that_writes_a_folder_requires_out(tmp_path, monkeypatch, caps
         if name in WRITE_A_FOLDER:
             assert out is not None and out.required and out.help == _common.OUT_FOLDER_HELP, name
             assert main([name]) == 2
-            assert capsys.readouterr().err == "error: Missing option '--out'.\n"
+            assert capsys.readouterr().err == (f"error: out: missing; allowed: --out DIR (`weaverbots {name} "
+                                               "--help` says more)\n")
         elif out is not None and out.metavar == "DIR":
             assert not out.required and out.help == _common.STUDY_FOLDER_HELP, name
     assert list(tmp_path.iterdir()) == []  # nothing written into the current folder
+
+
+@pytest.mark.parametrize("args, says", [
+    (["export"], "error: folder: missing; allowed: `weaverbots export DIR` (`weaverbots export --help` says more)"),
+    (["simulate", "--rule", "rvb"], "error: scenario: missing; allowed: --scenario NAME_OR_FILE "
+                                    "(`weaverbots simulate --help` says more)"),
+    (["sweep", "--seeds", "3"], "error: --seeds: no such option of `weaverbots sweep`; allowed: the options "
+                                "`weaverbots sweep --help` lists (did you mean --seed or --set?)"),
+    (["--bogus"], "error: --bogus: no such option of `weaverbots`; allowed: the options `weaverbots --help` lists"),
+    (["simualte"], "error: command: 'simualte' is not one; allowed: scenarios, simulate, sweep, export, "
+                   "reproduce, view, tune, conjecture, compare, robustness, firmware, embodied, explore "
+                   "(did you mean 'simulate'?)"),
+])
+def test_what_click_refuses_is_said_as_every_error_is(capsys, args, says):
+    """A missing option or argument, an unknown option or command: the field, then what is allowed
+    (click said "Missing option '--out'.", "No such option: --seeds", "No such command 'simualte'.")."""
+    assert main(args) == 2
+    assert capsys.readouterr().err == says + "\n"
 
 
 @pytest.mark.parametrize("flag, value, says", [

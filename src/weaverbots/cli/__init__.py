@@ -10,6 +10,7 @@ import contextlib
 import errno
 import importlib
 import os
+import re
 import signal
 import sys
 import threading
@@ -252,7 +253,7 @@ def _run(args: list[str]) -> int:
         print(exc.ctx.get_help())
         return 0
     except _cx.UsageError as exc:
-        _error(exc.format_message(), exc)
+        _error(_usage(exc), exc)
         return 2
     except WeaverbotsError as exc:
         _error(str(exc), exc)
@@ -292,6 +293,35 @@ def _run(args: list[str]) -> int:
         _error(f"internal error ({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); this is a bug in "
                "weaverbots: please report it with the output of the same command with --debug", exc)
         return 1
+
+
+def _usage(exc) -> str:
+    """Click's usage errors in this command line's form: the field, what is wrong, what is allowed.
+
+    A missing option or argument, an unknown option and an unknown command
+    (click says "Missing option '--out'.", "No such option: --scenaro",
+    "No such command 'nosuch'."); any other keeps click's own words.
+    """
+    ctx = getattr(exc, "ctx", None)
+    where = f"weaverbots {ctx.command_path.split(' ', 1)[1]}" if ctx is not None and " " in ctx.command_path \
+        else "weaverbots"
+    if isinstance(exc, _cx.MissingParameter) and exc.param is not None:
+        p = exc.param
+        if p.param_type_name == "option":
+            flag = p.opts[0]
+            meta = f" {p.metavar}" if p.metavar else ""
+            return f"{flag.lstrip('-')}: missing; allowed: {flag}{meta} (`{where} --help` says more)"
+        name = p.metavar or p.name.upper()
+        return f"{p.name}: missing; allowed: `{where} {name}` (`{where} --help` says more)"
+    if isinstance(exc, _cx.NoSuchOption):
+        maybe = f" (did you mean {' or '.join(exc.possibilities)}?)" if exc.possibilities else ""
+        return f"{exc.option_name}: no such option of `{where}`; allowed: the options `{where} --help` lists{maybe}"
+    message = exc.format_message()
+    unknown = re.fullmatch(r"No such command ('.*?')\.(?: Did you mean ('.*?')\?)?", message)
+    if ctx is not None and hasattr(ctx.command, "list_commands") and unknown:
+        maybe = f" (did you mean {unknown[2]}?)" if unknown[2] else ""
+        return f"command: {unknown[1]} is not one; allowed: {', '.join(ctx.command.list_commands(ctx))}{maybe}"
+    return message
 
 
 def _interrupted(what: str, exc: BaseException) -> str:
