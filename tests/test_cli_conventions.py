@@ -119,10 +119,16 @@ def test_a_command_that_writes_a_folder_requires_out(tmp_path, monkeypatch, caps
     (["simualte"], "error: command: 'simualte' is not one; allowed: scenarios, simulate, sweep, export, "
                    "reproduce, view, tune, conjecture, compare, robustness, firmware, embodied, explore "
                    "(did you mean 'simulate'?)"),
+    (["sweep", "--scenario"], "error: scenario: no value given; allowed: --scenario NAME_OR_FILE "
+                              "(`weaverbots sweep --help` says more)"),
+    (["simulate", "--scenario", "s1", "--rule", "rvb", "--robots", "2", "extra"],
+     "error: extra: not an option or a value of `weaverbots simulate`; allowed: the options `weaverbots simulate "
+     "--help` lists, each followed by its value"),
 ])
 def test_what_click_refuses_is_said_as_every_error_is(capsys, args, says):
-    """A missing option or argument, an unknown option or command: the field, then what is allowed
-    (click said "Missing option '--out'.", "No such option: --seeds", "No such command 'simualte'.")."""
+    """A missing option, argument or value, an unknown option or command, a stray argument: the field,
+    then what is allowed (click said "Missing option '--out'.", "No such option: --seeds", "No such
+    command 'simualte'.", "Option '--scenario' requires an argument.", "Got unexpected extra argument(s)")."""
     assert main(args) == 2
     assert capsys.readouterr().err == says + "\n"
 

@@ -253,7 +253,7 @@ def _run(args: list[str]) -> int:
         print(exc.ctx.get_help())
         return 0
     except _cx.UsageError as exc:
-        _error(_usage(exc), exc)
+        _error(_usage(exc, args), exc)
         return 2
     except WeaverbotsError as exc:
         _error(str(exc), exc)
@@ -295,7 +295,7 @@ def _run(args: list[str]) -> int:
         return 1
 
 
-def _usage(exc) -> str:
+def _usage(exc, args: list[str]) -> str:
     """Click's usage errors in this command line's form: the field, what is wrong, what is allowed.
 
     A missing option or argument, an unknown option and an unknown command
@@ -303,8 +303,17 @@ def _usage(exc) -> str:
     "No such command 'nosuch'."); any other keeps click's own words.
     """
     ctx = getattr(exc, "ctx", None)
-    where = f"weaverbots {ctx.command_path.split(' ', 1)[1]}" if ctx is not None and " " in ctx.command_path \
-        else "weaverbots"
+    command = click_command()
+    # the command named on the line (the parser's own errors carry no context)
+    named, root, i = None, _options_of(command), 0
+    while i < len(args) and named is None:
+        opt = root.get(args[i].partition("=")[0])
+        if args[i] in command.commands:
+            named = args[i]
+        elif opt is not None and not opt.is_flag and "=" not in args[i]:
+            i += 1  # (its value)
+        i += 1
+    where = "weaverbots" if named is None else f"weaverbots {named}"
     if isinstance(exc, _cx.MissingParameter) and exc.param is not None:
         p = exc.param
         if p.param_type_name == "option":
@@ -317,6 +326,15 @@ def _usage(exc) -> str:
         maybe = f" (did you mean {' or '.join(exc.possibilities)}?)" if exc.possibilities else ""
         return f"{exc.option_name}: no such option of `{where}`; allowed: the options `{where} --help` lists{maybe}"
     message = exc.format_message()
+    if isinstance(exc, _cx.BadOptionUsage) and message.endswith("requires an argument."):
+        params = (command.commands[named] if named is not None else command).params
+        meta = next((f" {p.metavar}" for p in params if exc.option_name in getattr(p, "opts", ()) and p.metavar), "")
+        return (f"{exc.option_name.lstrip('-')}: no value given; allowed: {exc.option_name}{meta} "
+                f"(`{where} --help` says more)")
+    extra = re.fullmatch(r"Got unexpected extra argument\(s\) \((.*)\)", message)
+    if extra:
+        return (f"{extra[1]}: not an option or a value of `{where}`; allowed: the options `{where} --help` lists, "
+                "each followed by its value")
     unknown = re.fullmatch(r"No such command ('.*?')\.(?: Did you mean ('.*?')\?)?", message)
     if ctx is not None and hasattr(ctx.command, "list_commands") and unknown:
         maybe = f" (did you mean {unknown[2]}?)" if unknown[2] else ""
