@@ -10,9 +10,11 @@ from __future__ import annotations
 import contextlib
 import os
 import random
+import signal
 import subprocess
 import sys
 import threading
+import time
 import warnings
 from unittest import mock
 
@@ -327,6 +329,44 @@ def test_outcomes_do_not_depend_on_workers_or_chunking():
     pieces = [fast.run_trials(p, n, seed=4, first=f) for f, n in ((0, 1), (1, 999), (1000, 2000))]
     _assert_same(wb.TrialBatch.concat(pieces), whole, "pieces")
     _assert_same(wb.run_trials(p, 3000, seed=4, workers=None), whole, "all cores")
+
+
+def test_a_long_run_goes_in_pieces_of_at_most_max_piece_with_the_same_outcomes(monkeypatch):
+    """So that Ctrl-C reaches the caller between two (the slow test below)."""
+    import weaverbots.engines as engines
+
+    p = _s3(layout="shuffled")
+    whole = fast.run_trials(p, 1000, seed=4)
+    monkeypatch.setattr(engines, "MAX_PIECE", 96)
+    real, calls = fast.run_trials, []
+    monkeypatch.setattr(fast, "run_trials", lambda p, n, *a, **k: calls.append(n) or real(p, n, *a, **k))
+    for workers in (1, 2):
+        calls.clear()
+        _assert_same(wb.run_trials(p, 1000, seed=4, workers=workers), whole, workers)
+        assert max(calls) <= 96 and sum(calls) == 1000, calls
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_stops_a_long_run_point_within_a_moment(workers):
+    """Before, one compiled call ran all 10**7 trials (40 s; workers=1), or the pool was
+    waited for whole (workers=2): both failed here then."""
+    code = ("import weaverbots as wb; p = wb.load_scenario('s3').params(rule='rvb', robots=12); "
+            f"wb.run_point(p, 2000, workers=1); print('running', flush=True); "
+            f"wb.run_point(p, 10**7, workers={workers})")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        assert proc.stdout.readline() == "running\n"
+        time.sleep(4.0)  # into the run, past its arrays' allocation (1-2 s)
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        stopped = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "KeyboardInterrupt" in err and stopped < 3.0, (stopped, err[-300:])
 
 
 def test_run_trials_from_many_threads_at_once():

@@ -29,6 +29,10 @@ DEFAULT_ENGINE = "fast"
 
 #: Fewer trials than this are not worth a thread of their own.
 MIN_PIECE = 64
+#: Most trials of one compiled call from :func:`run_trials`: Ctrl-C reaches its caller between two
+#: (a call of as many takes a fraction of a second on the paper's points), so that a long
+#: ``run_point`` in a notebook can be interrupted, not only waited for.
+MAX_PIECE = 1 << 16
 
 #: Engine families beyond the model's (``weaverbots.embodied``), registered by
 #: their package when it is imported: name -> (its parameters' type, run_trials).
@@ -131,16 +135,26 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
     from . import fast
 
     pieces = 1 if workers == 1 else min(4 * workers, max(1, trials // MIN_PIECE))
+    pieces = max(pieces, -(-trials // MAX_PIECE))
     if pieces == 1:
         return fast.run_trials(params, trials, seed, first, point_seed=pseed)
     # every trial owns its stream, so a point's trials split into consecutive
     # pieces give the same batch; the kernel releases the GIL, so threads overlap
     size = -(-trials // pieces)
-    with ThreadPoolExecutor(max_workers=min(workers, pieces)) as pool:
-        parts = list(pool.map(lambda o: fast.run_trials(params, min(size, trials - o), seed, first + o,
-                                                              point_seed=pseed),
-                              range(0, trials, size)))
-    return TrialBatch.concat(parts)
+
+    def piece(o: int) -> TrialBatch:
+        return fast.run_trials(params, min(size, trials - o), seed, first + o, point_seed=pseed)
+
+    if workers == 1:  # (Ctrl-C is seen between two pieces)
+        return TrialBatch.concat([piece(o) for o in range(0, trials, size)])
+    pool = ThreadPoolExecutor(max_workers=min(workers, pieces))
+    try:
+        futures = [pool.submit(piece, o) for o in range(0, trials, size)]
+        return TrialBatch.concat([f.result() for f in futures])
+    finally:
+        # after Ctrl-C (it reaches this thread, waiting), the pieces not started are dropped and those
+        # running end on their own a moment later, rather than the caller waiting for the whole point
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 def run_point(params: Params, trials: int = 500, seed: int = 0,
