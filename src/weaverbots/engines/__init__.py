@@ -114,8 +114,10 @@ def run_trials(params: Params, trials: int, seed: int = 0, first: int = 0,
         ``fast`` or ``reference``; both give identical outcomes.
     workers : int or None
         Threads for the fast engine (None: all cores), each running a piece of
-        consecutive trials (a few pieces per thread, for balance); outcomes do
-        not depend on it. The reference engine always runs on one thread.
+        consecutive trials (a few pieces per thread, for balance, and at most
+        :data:`MAX_PIECE` trials each, so that Ctrl-C reaches the caller);
+        outcomes do not depend on it. The reference engine always runs on one
+        thread.
     point_seed : PointSeed, optional
         The point's seed, from :func:`weaverbots.rng.point_seed_of` (default:
         computed here); one made for other parameters or another root seed is
