@@ -191,7 +191,7 @@ def _options_of(command) -> dict:
     return {o: p for p in command.params if p.param_type_name == "option" for o in p.opts}
 
 
-def _check_options(command, args: list[str]) -> None:
+def _check_options(command, args: list[str]) -> list:
     """What click would take silently, refused before it reads the line: one pass over the options.
 
     * an empty path (``--out ''``, an unset variable): it would read as the
@@ -203,17 +203,20 @@ def _check_options(command, args: list[str]) -> None:
 
     The root's options are read until the command's name, then the command's;
     each option's value is skipped, so a value that looks like an option or a
-    command is not taken for one.
+    command is not taken for one. Returns the commands named on the line, the
+    root first (for :func:`_usage`: click's parser says no command's name).
     """
     options = _options_of(command)
+    named = [command]
     seen: dict[str, str] = {}
     i = 0
     while i < len(args):
         a = args[i]
         if a == "--":
-            return
+            return named
         if a in getattr(command, "commands", {}):
             command = command.commands[a]  # (its options from here on)
+            named.append(command)
             options = _options_of(command)
             seen = {}
             i += 1
@@ -236,16 +239,18 @@ def _check_options(command, args: list[str]) -> None:
             raise WeaverbotsError(f"{name.lstrip('-')}: given twice ({seen[p.name]!r} and {value!r}); "
                                   "allowed: once (only the repeatable options, such as --set and --rule, take several)")
         seen[p.name] = value
+    return named
 
 
 def _run(args: list[str]) -> int:
+    named: list = []  # the commands on the line (_check_options)
     try:
         _load_commands()
         # The click command is driven here, not through ``app()``: typer's own
         # main turns Ctrl-C into a bare exit 130 and a broken pipe into exit 1
         # before this function could say what happened.
         command = click_command()
-        _check_options(command, args)
+        named = _check_options(command, args)
         with command.make_context("weaverbots", args) as ctx:
             rv = command.invoke(ctx)
         return rv if isinstance(rv, int) else 0
@@ -253,7 +258,7 @@ def _run(args: list[str]) -> int:
         print(exc.ctx.get_help())
         return 0
     except _cx.UsageError as exc:
-        _error(_usage(exc, args), exc)
+        _error(_usage(exc, named), exc)
         return 2
     except WeaverbotsError as exc:
         _error(str(exc), exc)
@@ -295,25 +300,17 @@ def _run(args: list[str]) -> int:
         return 1
 
 
-def _usage(exc, args: list[str]) -> str:
+def _usage(exc, named: list) -> str:
     """Click's usage errors in this command line's form: the field, what is wrong, what is allowed.
 
-    A missing option or argument, an unknown option and an unknown command
-    (click says "Missing option '--out'.", "No such option: --scenaro",
-    "No such command 'nosuch'."); any other keeps click's own words.
+    A missing option, argument or value, an unknown option or command, a
+    stray argument (click says "Missing option '--out'.", "No such option:
+    --scenaro", "No such command 'nosuch'."...); any other keeps click's own
+    words. ``named``: the commands on the line (:func:`_check_options`; the
+    parser's own errors carry no context).
     """
     ctx = getattr(exc, "ctx", None)
-    command = click_command()
-    # the command named on the line (the parser's own errors carry no context)
-    named, root, i = None, _options_of(command), 0
-    while i < len(args) and named is None:
-        opt = root.get(args[i].partition("=")[0])
-        if args[i] in command.commands:
-            named = args[i]
-        elif opt is not None and not opt.is_flag and "=" not in args[i]:
-            i += 1  # (its value)
-        i += 1
-    where = "weaverbots" if named is None else f"weaverbots {named}"
+    where = " ".join(["weaverbots", *(c.name for c in named[1:])])
     if isinstance(exc, _cx.MissingParameter) and exc.param is not None:
         p = exc.param
         if p.param_type_name == "option":
@@ -327,7 +324,7 @@ def _usage(exc, args: list[str]) -> str:
         return f"{exc.option_name}: no such option of `{where}`; allowed: the options `{where} --help` lists{maybe}"
     message = exc.format_message()
     if isinstance(exc, _cx.BadOptionUsage) and message.endswith("requires an argument."):
-        params = (command.commands[named] if named is not None else command).params
+        params = named[-1].params if named else ()
         meta = next((f" {p.metavar}" for p in params if exc.option_name in getattr(p, "opts", ()) and p.metavar), "")
         return (f"{exc.option_name.lstrip('-')}: no value given; allowed: {exc.option_name}{meta} "
                 f"(`{where} --help` says more)")
