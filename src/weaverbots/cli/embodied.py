@@ -117,8 +117,8 @@ def view_embodied(out: Path, scenario, rule, robots, seed, trial, set_, trace, m
     from ..embodied.config import names as physical
     from ..errors import WeaverbotsError
     from ..limits import MAX_TRIAL
-    from ..plotting._formats import VIEW_KINDS, view_format
     from ..plotting.embodied_view import EMBODIED_FORMATS, check_embodied_path, render_embodied
+    from ..plotting.render import VIEW_KINDS, view_format
     from .simulate import resolve_params
 
     rule = rule[0] if isinstance(rule, list) else rule  # view's --rule: a list of at most one name

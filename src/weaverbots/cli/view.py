@@ -51,8 +51,7 @@ def view_cmd(
     from ..errors import WeaverbotsError
     from ..limits import MAX_TRIAL, check_robots
     from ..plotting import check_view_path, render_view
-    from ..plotting.render import CHART_FORMATS, VIEW_FORMATS, view_format
-    from ..plotting._formats import VIEW_KINDS
+    from ..plotting.render import CHART_FORMATS, VIEW_FORMATS, VIEW_KINDS, view_format
 
     if embodied:
         from .embodied import view_embodied

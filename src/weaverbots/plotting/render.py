@@ -16,9 +16,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from .._io import check_writable
-from ._formats import ANIMATION_FORMATS, CHART_FORMATS, VIEW_FORMATS, view_format
+from ._formats import ANIMATION_FORMATS, CHART_FORMATS, VIEW_FORMATS, VIEW_KINDS, view_format
 
-__all__ = ["ANIMATION_FORMATS", "CHART_FORMATS", "VIEW_FORMATS", "check_view_path", "render_view", "view_format"]
+__all__ = ["ANIMATION_FORMATS", "CHART_FORMATS", "VIEW_FORMATS", "VIEW_KINDS", "check_view_path", "render_view",
+           "view_format"]
 
 
 def check_view_path(path: str | Path, fmt: str | None = None) -> Path:
